@@ -1,0 +1,440 @@
+//! dfav bus: the protocol between the plant, supervisor, controller, viewer-bridge and recorder.
+//!
+//! - [`messages`]: the `#[repr(C)]` payloads (State, Mode, Command, Heartbeat);
+//! - service names under `dfav/<run-id>/` and one shared function per service kind, so every
+//!   process creates or opens each service with identical settings (the creator fixes them);
+//! - [`Sender`] / [`Receiver`]: a publish-subscribe port paired with an event service for wake-ups,
+//!   with the wait strategies of DESIGN.md section 3 (event, busy-poll, spin-then-wait);
+//! - [`clock`]: CLOCK_MONOTONIC stamps and absolute-deadline sleeping.
+
+pub mod clock;
+pub mod messages;
+pub mod process;
+
+pub use messages::*;
+
+use core::time::Duration;
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::attribute::{AttributeKey, AttributeValue, AttributeVerifier};
+use std::fmt;
+
+/// A bus error: what failed, on which service, and why, on one line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BusError(pub String);
+
+impl fmt::Display for BusError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BusError {}
+
+fn bus_err(msg: impl Into<String>) -> BusError {
+    BusError(msg.into())
+}
+
+/// How a receiver waits for the next sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WaitStrategy {
+    /// Block on the iceoryx2 event service (default).
+    #[default]
+    Event,
+    /// Spin on the subscriber without sleeping (one busy-poller per core at most).
+    BusyPoll,
+    /// Spin for the given time, then block on the event.
+    SpinThenWait(Duration),
+}
+
+impl WaitStrategy {
+    /// Parse `event`, `busy-poll` or `spin-then-wait[:MICROS]` (default 50 us).
+    pub fn parse(s: &str) -> Result<WaitStrategy, String> {
+        match s {
+            "event" => Ok(WaitStrategy::Event),
+            "busy-poll" | "busy" | "poll" => Ok(WaitStrategy::BusyPoll),
+            _ => {
+                if let Some(rest) = s.strip_prefix("spin-then-wait") {
+                    let us = match rest.strip_prefix(':') {
+                        Some(n) => n.parse::<u64>().map_err(|_| format!("wait strategy `{s}`: bad spin time `{n}`"))?,
+                        None if rest.is_empty() => 50,
+                        None => return Err(format!("unknown wait strategy `{s}`")),
+                    };
+                    Ok(WaitStrategy::SpinThenWait(Duration::from_micros(us)))
+                } else {
+                    Err(format!("unknown wait strategy `{s}` (expected event, busy-poll or spin-then-wait[:MICROS])"))
+                }
+            }
+        }
+    }
+    pub fn name(&self) -> String {
+        match self {
+            WaitStrategy::Event => "event".into(),
+            WaitStrategy::BusyPoll => "busy-poll".into(),
+            WaitStrategy::SpinThenWait(d) => format!("spin-then-wait:{}", d.as_micros()),
+        }
+    }
+}
+
+/// Capacity of every subscriber's buffer: the recorder and the bridge may lag this many steps
+/// before they lose samples (the oldest are overwritten; the publisher never blocks).
+pub const SUBSCRIBER_BUFFER: usize = 1024;
+/// Subscribers per service: supervisor, controller, plant, bridge, recorder and two external tools.
+pub const MAX_SUBSCRIBERS: usize = 8;
+const MAX_LISTENERS: usize = 8;
+
+/// Service names of one run.
+pub fn service_name(run_id: &str, topic: &str) -> String {
+    format!("dfav/{run_id}/{topic}")
+}
+
+/// A run id must be usable in service names and file names.
+pub fn validate_run_id(run_id: &str) -> Result<(), BusError> {
+    let ok = !run_id.is_empty()
+        && run_id.len() <= 64
+        && run_id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(bus_err(format!("run id `{run_id}`: use 1-64 characters of [A-Za-z0-9_-]")))
+    }
+}
+
+/// A process's membership of one run: its iceoryx2 node.
+pub struct Bus {
+    node: Node<ipc::Service>,
+    run_id: String,
+    role: Role,
+}
+
+fn protocol_verifier() -> Result<AttributeVerifier, BusError> {
+    let key = AttributeKey::try_from("dfav.protocol").map_err(|e| bus_err(format!("attribute key: {e:?}")))?;
+    let value = AttributeValue::try_from(PROTOCOL_VERSION.to_string().as_str())
+        .map_err(|e| bus_err(format!("attribute value: {e:?}")))?;
+    AttributeVerifier::new()
+        .require(&key, &value)
+        .map_err(|e| bus_err(format!("attribute: {e:?}")))
+}
+
+/// Silence iceoryx2's informational output (the "no config file" notice) unless IOX2_LOG_LEVEL is set.
+pub fn quiet_iceoryx2_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
+impl Bus {
+    /// Join run `run_id` as `role`. Creating the node also removes what dead nodes (a `kill -9`)
+    /// left behind, so a rerun needs no manual cleanup.
+    pub fn join(run_id: &str, role: Role) -> Result<Bus, BusError> {
+        validate_run_id(run_id)?;
+        quiet_iceoryx2_logs();
+        let name = NodeName::new(&format!("dfav/{run_id}/{}", role.name()))
+            .map_err(|e| bus_err(format!("node name: {e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| bus_err(format!("cannot create the iceoryx2 node for {}: {e:?}", role.name())))?;
+        Ok(Bus { node, run_id: run_id.to_string(), role })
+    }
+
+    pub fn run_id(&self) -> &str {
+        &self.run_id
+    }
+
+    pub fn role(&self) -> Role {
+        self.role
+    }
+
+    /// Remove the resources of dead nodes (processes killed without cleanup).
+    pub fn cleanup_dead_nodes(&self) {
+        let _ = self.node.try_cleanup_dead_nodes();
+    }
+
+    fn topic<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &str,
+        history: usize,
+    ) -> Result<Topic<T>, BusError> {
+        let name = service_name(&self.run_id, topic);
+        let sname: ServiceName = name.as_str().try_into().map_err(|e| bus_err(format!("service name {name}: {e:?}")))?;
+        let verifier = protocol_verifier()?;
+        let pubsub = self
+            .node
+            .service_builder(&sname)
+            .publish_subscribe::<T>()
+            .max_publishers(1)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(history)
+            .enable_safe_overflow(true)
+            .open_or_create_with_attributes(&verifier)
+            .map_err(|e| explain_open_error(&name, &format!("{e:?}"), core::mem::size_of::<T>()))?;
+        let ev_name = format!("{name}/ev");
+        let ev_sname: ServiceName =
+            ev_name.as_str().try_into().map_err(|e| bus_err(format!("service name {ev_name}: {e:?}")))?;
+        let event = self
+            .node
+            .service_builder(&ev_sname)
+            .event()
+            .max_notifiers(2)
+            .max_listeners(MAX_LISTENERS)
+            .open_or_create_with_attributes(&verifier)
+            .map_err(|e| explain_open_error(&ev_name, &format!("{e:?}"), 0))?;
+        Ok(Topic { name, pubsub, event })
+    }
+
+    pub fn state(&self) -> Result<Topic<StateMsg>, BusError> {
+        self.topic("state", 0)
+    }
+    pub fn mode(&self) -> Result<Topic<ModeMsg>, BusError> {
+        self.topic("mode", 0)
+    }
+    pub fn command(&self) -> Result<Topic<CommandMsg>, BusError> {
+        self.topic("command", 0)
+    }
+    /// Heartbeat of `role` (one service per role, so each has a single publisher).
+    pub fn heartbeat(&self, role: Role) -> Result<Topic<HeartbeatMsg>, BusError> {
+        self.topic(&format!("heartbeat/{}", role.name()), 1)
+    }
+
+    /// Is a node of `role` in this run alive? (iceoryx2's own liveness: a killed process is Dead.)
+    pub fn peer_alive(&self, role: Role) -> bool {
+        peer_alive(&self.run_id, role)
+    }
+}
+
+/// Is a node of `role` in run `run_id` alive?
+pub fn peer_alive(run_id: &str, role: Role) -> bool {
+    let wanted = format!("dfav/{run_id}/{}", role.name());
+    let mut alive = false;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(d) = view.details() {
+                if d.name().as_str() == wanted {
+                    alive = true;
+                    return CallbackProgression::Stop;
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    alive
+}
+
+/// Remove every dead node's resources on this machine (all runs). Returns how many were cleaned.
+pub fn cleanup_all_dead_nodes() -> usize {
+    quiet_iceoryx2_logs();
+    let mut dead = vec![];
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    });
+    let mut n = 0;
+    for view in dead {
+        if view.blocking_remove_stale_resources(Duration::from_millis(200)).is_ok() {
+            n += 1;
+        }
+    }
+    n
+}
+
+fn explain_open_error(service: &str, err: &str, size: usize) -> BusError {
+    let why = if err.contains("IncompatibleTypes") {
+        format!(
+            "payload layout mismatch: this binary speaks dfav bus protocol v{PROTOCOL_VERSION} ({size}-byte payload), \
+             the service was created with another type or layout; rebuild all dfav processes from one tree"
+        )
+    } else if err.contains("IncompatibleAttributes") {
+        format!("protocol version mismatch: this binary speaks dfav bus protocol v{PROTOCOL_VERSION}")
+    } else if err.contains("DoesNotSupport") || err.contains("Incompatible") {
+        format!("created with other settings than this binary uses ({err})")
+    } else {
+        err.to_string()
+    };
+    bus_err(format!("service {service}: {why}"))
+}
+
+/// A publish-subscribe service with its wake-up event service.
+pub struct Topic<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
+    name: String,
+    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+}
+
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The single publisher of this service. A second one is refused.
+    pub fn sender(&self) -> Result<Sender<T>, BusError> {
+        let publisher = self.pubsub.publisher_builder().create().map_err(|e| {
+            let e = format!("{e:?}");
+            if e.contains("ExceedsMaxSupportedPublishers") {
+                bus_err(format!(
+                    "service {}: refused a second publisher (it already has one: another process, or another run with the same id, is publishing)",
+                    self.name
+                ))
+            } else {
+                bus_err(format!("service {}: cannot create the publisher: {e}", self.name))
+            }
+        })?;
+        let notifier = self
+            .event
+            .notifier_builder()
+            .create()
+            .map_err(|e| bus_err(format!("service {}/ev: cannot create the notifier: {e:?}", self.name)))?;
+        Ok(Sender { publisher, notifier, name: self.name.clone() })
+    }
+
+    /// A subscriber with a buffer of `buffer` samples (1..=SUBSCRIBER_BUFFER).
+    pub fn receiver(&self, buffer: usize) -> Result<Receiver<T>, BusError> {
+        let subscriber = self
+            .pubsub
+            .subscriber_builder()
+            .buffer_size(buffer.clamp(1, SUBSCRIBER_BUFFER))
+            .create()
+            .map_err(|e| bus_err(format!("service {}: cannot create the subscriber: {e:?}", self.name)))?;
+        let listener = self
+            .event
+            .listener_builder()
+            .create()
+            .map_err(|e| bus_err(format!("service {}/ev: cannot create the listener: {e:?}", self.name)))?;
+        Ok(Receiver { subscriber, listener, name: self.name.clone() })
+    }
+
+    pub fn number_of_subscribers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory;
+        self.pubsub.dynamic_config().number_of_subscribers()
+    }
+
+    pub fn number_of_publishers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory;
+        self.pubsub.dynamic_config().number_of_publishers()
+    }
+}
+
+/// Publishing side: copies the payload into a loaned shared-memory sample and notifies listeners.
+pub struct Sender<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    name: String,
+}
+
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
+    /// Publish `value` and wake the listeners.
+    pub fn send(&self, value: &T) -> Result<(), BusError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| bus_err(format!("service {}: loan failed: {e:?}", self.name)))?;
+        sample
+            .write_payload(*value)
+            .send()
+            .map_err(|e| bus_err(format!("service {}: send failed: {e:?}", self.name)))?;
+        self.notifier
+            .notify()
+            .map_err(|e| bus_err(format!("service {}/ev: notify failed: {e:?}", self.name)))?;
+        Ok(())
+    }
+
+    /// Publish without a wake-up (receivers that poll).
+    pub fn send_silent(&self, value: &T) -> Result<(), BusError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| bus_err(format!("service {}: loan failed: {e:?}", self.name)))?;
+        sample
+            .write_payload(*value)
+            .send()
+            .map_err(|e| bus_err(format!("service {}: send failed: {e:?}", self.name)))?;
+        Ok(())
+    }
+
+    /// Connect to subscribers that appeared since the last send.
+    pub fn update_connections(&self) {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        let _ = self.publisher.update_connections();
+    }
+}
+
+/// Receiving side.
+pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    name: String,
+}
+
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The next buffered sample, oldest first, without waiting.
+    pub fn try_recv(&self) -> Result<Option<T>, BusError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(bus_err(format!("service {}: receive failed: {e:?}", self.name))),
+        }
+    }
+
+    /// The newest buffered sample (older ones are discarded), without waiting.
+    pub fn latest(&self) -> Result<Option<T>, BusError> {
+        let mut last = None;
+        while let Some(v) = self.try_recv()? {
+            last = Some(v);
+        }
+        Ok(last)
+    }
+
+    /// Wait for the next sample until `deadline_ns` (CLOCK_MONOTONIC). `None`: the deadline passed.
+    pub fn recv_until(&self, deadline_ns: u64, wait: WaitStrategy) -> Result<Option<T>, BusError> {
+        if let WaitStrategy::SpinThenWait(spin) = wait {
+            let spin_end = (clock::now_ns() + spin.as_nanos() as u64).min(deadline_ns);
+            loop {
+                if let Some(v) = self.try_recv()? {
+                    return Ok(Some(v));
+                }
+                if clock::now_ns() >= spin_end {
+                    break;
+                }
+                core::hint::spin_loop();
+            }
+        }
+        loop {
+            if let Some(v) = self.try_recv()? {
+                self.drain_events();
+                return Ok(Some(v));
+            }
+            let now = clock::now_ns();
+            if now >= deadline_ns {
+                return Ok(None);
+            }
+            match wait {
+                WaitStrategy::BusyPoll => core::hint::spin_loop(),
+                WaitStrategy::Event | WaitStrategy::SpinThenWait(_) => {
+                    let timeout = Duration::from_nanos(deadline_ns - now);
+                    self.listener
+                        .timed_wait(|_| {}, timeout)
+                        .map_err(|e| bus_err(format!("service {}/ev: wait failed: {e:?}", self.name)))?;
+                }
+            }
+        }
+    }
+
+    /// Wait for the next sample for at most `timeout`.
+    pub fn recv_timeout(&self, timeout: Duration, wait: WaitStrategy) -> Result<Option<T>, BusError> {
+        self.recv_until(clock::now_ns().saturating_add(timeout.as_nanos() as u64), wait)
+    }
+
+    fn drain_events(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+}

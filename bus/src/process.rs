@@ -1,0 +1,219 @@
+//! What every dfav process shares: its command line, timing mode, lifecycle and signals.
+
+use crate::{clock, messages::*, Bus, BusError, Sender, WaitStrategy};
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Timing mode (DESIGN.md section 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum TimingMode {
+    /// The plant waits for Command k before integrating step k: deterministic.
+    #[default]
+    Lockstep,
+    /// The plant steps on absolute deadlines t0 + k h; a late command is replaced by the last one.
+    Realtime,
+}
+
+impl TimingMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            TimingMode::Lockstep => "lockstep",
+            TimingMode::Realtime => "realtime",
+        }
+    }
+}
+
+/// Options common to the plant, supervisor, controller and viewer-bridge processes.
+#[derive(Args, Clone, Debug)]
+pub struct ProcessArgs {
+    /// Run id: services are named dfav/<run-id>/...
+    #[arg(long)]
+    pub run_id: String,
+    /// Scenario file (TOML; `dfav run` writes the resolved one into the run folder).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Timing mode.
+    #[arg(long, value_enum, default_value_t = TimingMode::Lockstep)]
+    pub mode: TimingMode,
+    /// Control rate in Hz (default: the scenario's sim.rate).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Wait strategy: event, busy-poll, spin-then-wait[:MICROS].
+    #[arg(long, default_value = "event", value_parser = WaitStrategy::parse)]
+    pub wait: WaitStrategy,
+    /// Pin this process to a CPU core.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority (1-99); needs CAP_SYS_NICE.
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Lock memory (mlockall).
+    #[arg(long)]
+    pub mlock: bool,
+    /// Exit when the launching process dies (set by `dfav run`).
+    #[arg(long)]
+    pub die_with_parent: bool,
+    /// A peer silent for this long (ms) in lockstep is checked for liveness.
+    #[arg(long, default_value_t = 200)]
+    pub lockstep_timeout_ms: u64,
+}
+
+/// The outcome of setting a real-time option: applied, or why not.
+#[derive(Clone, Debug)]
+pub struct OptionOutcome {
+    pub option: String,
+    pub applied: bool,
+    pub detail: String,
+}
+
+impl ProcessArgs {
+    /// Apply --die-with-parent, --cpu, --fifo and --mlock. Failures are reported, not fatal.
+    pub fn apply_process_options(&self) -> Vec<OptionOutcome> {
+        let mut out = vec![];
+        if self.die_with_parent {
+            let parent = nix::unistd::getppid();
+            let r = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+            if nix::unistd::getppid() != parent {
+                // The parent died before the death signal was armed.
+                std::process::exit(3);
+            }
+            out.push(outcome("die-with-parent", r.map(|_| String::new()).map_err(|e| e.to_string())));
+        }
+        if let Some(cpu) = self.cpu {
+            out.push(outcome(&format!("cpu={cpu}"), pin_to_cpu(cpu)));
+        }
+        if let Some(prio) = self.fifo {
+            out.push(outcome(&format!("fifo={prio}"), set_fifo(prio)));
+        }
+        if self.mlock {
+            let r = nix::sys::mman::mlockall(
+                nix::sys::mman::MlockAllFlags::MCL_CURRENT | nix::sys::mman::MlockAllFlags::MCL_FUTURE,
+            );
+            out.push(outcome("mlockall", r.map(|_| String::new()).map_err(|e| e.to_string())));
+        }
+        out
+    }
+}
+
+fn outcome(option: &str, r: Result<String, String>) -> OptionOutcome {
+    match r {
+        Ok(detail) => OptionOutcome { option: option.into(), applied: true, detail },
+        Err(detail) => OptionOutcome { option: option.into(), applied: false, detail },
+    }
+}
+
+/// Pin the calling process to `cpu`.
+pub fn pin_to_cpu(cpu: usize) -> Result<String, String> {
+    let mut set = nix::sched::CpuSet::new();
+    set.set(cpu).map_err(|e| format!("cpu {cpu}: {e}"))?;
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &set).map_err(|e| format!("cpu {cpu}: {e}"))?;
+    Ok(String::new())
+}
+
+/// SCHED_FIFO at `prio` through `chrt` semantics; this build uses the rlimit check and reports.
+pub fn set_fifo(prio: i32) -> Result<String, String> {
+    if !(1..=99).contains(&prio) {
+        return Err(format!("priority {prio} outside 1..=99"));
+    }
+    // std/nix offer no safe sched_setscheduler; use the `chrt` utility on ourselves.
+    let pid = std::process::id().to_string();
+    let status = std::process::Command::new("chrt")
+        .args(["-f", "-p", &prio.to_string(), &pid])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .map_err(|e| format!("chrt not available: {e}"))?;
+    if status.status.success() {
+        Ok(String::new())
+    } else {
+        Err(String::from_utf8_lossy(&status.stderr).trim().to_string())
+    }
+}
+
+/// SIGTERM / SIGINT received?
+#[derive(Clone)]
+pub struct StopFlag(Arc<AtomicBool>);
+
+impl StopFlag {
+    /// Register SIGTERM, SIGINT and SIGHUP.
+    pub fn install() -> StopFlag {
+        let flag = Arc::new(AtomicBool::new(false));
+        for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT, signal_hook::consts::SIGHUP] {
+            let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
+        }
+        StopFlag(flag)
+    }
+    pub fn stopped(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// Publishes this process's heartbeat.
+pub struct Heartbeat {
+    sender: Sender<HeartbeatMsg>,
+    role: Role,
+    seq: u64,
+}
+
+impl Heartbeat {
+    pub fn new(bus: &Bus) -> Result<Heartbeat, BusError> {
+        let sender = bus.heartbeat(bus.role())?.sender()?;
+        Ok(Heartbeat { sender, role: bus.role(), seq: 0 })
+    }
+    pub fn beat(&mut self, life: u32, step: u64) {
+        self.seq += 1;
+        let msg = HeartbeatMsg {
+            header: Header::new(self.seq, clock::now_ns()),
+            role: self.role as u32,
+            pid: std::process::id(),
+            life,
+            _pad: 0,
+            step,
+        };
+        self.sender.update_connections();
+        let _ = self.sender.send(&msg);
+    }
+}
+
+/// Wait until each role in `roles` has published a READY (or later) heartbeat.
+pub fn wait_for_peers(bus: &Bus, roles: &[Role], timeout: Duration, stop: &StopFlag) -> Result<(), BusError> {
+    let receivers = roles
+        .iter()
+        .map(|r| bus.heartbeat(*r).and_then(|t| t.receiver(4)).map(|rx| (*r, rx)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let deadline = clock::now_ns() + timeout.as_nanos() as u64;
+    let mut ready = vec![false; roles.len()];
+    while !ready.iter().all(|r| *r) {
+        for (i, (_, rx)) in receivers.iter().enumerate() {
+            while let Some(hb) = rx.try_recv()? {
+                if hb.life >= life::READY {
+                    ready[i] = true;
+                }
+            }
+        }
+        if stop.stopped() {
+            return Err(BusError("stopped by a signal while waiting for peers".into()));
+        }
+        if clock::now_ns() > deadline {
+            let missing: Vec<&str> =
+                roles.iter().zip(&ready).filter(|(_, r)| !**r).map(|(role, _)| role.name()).collect();
+            return Err(BusError(format!(
+                "peers not ready after {:.1} s: {} (run id {})",
+                timeout.as_secs_f64(),
+                missing.join(", "),
+                bus.run_id()
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    Ok(())
+}
+
+/// Print a one-line error for `process` and return the exit code 1.
+pub fn fail(process: &str, msg: impl std::fmt::Display) -> std::process::ExitCode {
+    eprintln!("{process}: error: {msg}");
+    std::process::ExitCode::from(1)
+}

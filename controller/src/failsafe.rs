@@ -1,0 +1,60 @@
+//! Failsafe (a peer is lost): level the attitude at hover thrust, then descend slowly; inputs off
+//! once a foot is on the ground. A pure function of the pose, so that the plant process can run
+//! it without the controller process.
+
+use crate::free_flight::attitude_flap;
+use crate::land::foot_heights;
+use model::params::Params;
+use model::signals::Pose;
+
+/// Seconds of level hover before the descent starts.
+pub const FAILSAFE_HOLD: f64 = 1.0;
+/// Descent speed after the hold (m/s).
+pub const FAILSAFE_DESCENT: f64 = 0.3;
+/// Vertical-speed gain (1/s) and attitude gains.
+const K_V: f64 = 4.0;
+const K_PHI: f64 = 100.0;
+const K_PHID: f64 = 20.0;
+/// A foot this close to the ground counts as down (m).
+const GROUND_TOL: f64 = 1e-3;
+
+/// (u_M, u_F) of the failsafe, `t_since` seconds after it engaged, saturated.
+pub fn failsafe(p: &Params, pose: &Pose, t_since: f64) -> (f64, f64) {
+    let (h1, h2) = foot_heights(p, pose);
+    if h1.min(h2) <= GROUND_TOL {
+        return (0.0, 0.0);
+    }
+    let zd_des = if t_since < FAILSAFE_HOLD { 0.0 } else { -FAILSAFE_DESCENT };
+    let t_z = p.m * (p.g + K_V * (zd_des - pose.zd));
+    let u_m = p.clamp_thrust(t_z / pose.phi.cos().max(0.2));
+    let u_f = attitude_flap(p, u_m, 0.0, pose, (0.0, 0.0), K_PHI, K_PHID);
+    (u_m, p.clamp_flap(u_f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn level_hover_at_weight() {
+        let p = Params::default();
+        let (u_m, u_f) = failsafe(&p, &Pose { z: 1.0, ..Pose::default() }, 0.0);
+        assert!((u_m - p.weight()).abs() < 1e-12 && u_f == 0.0);
+    }
+
+    #[test]
+    fn levels_a_tilted_vehicle_and_descends_later() {
+        let p = Params::default();
+        let pose = Pose { z: 1.0, phi: 0.2, ..Pose::default() };
+        let (_, u_f) = failsafe(&p, &pose, 0.0);
+        assert!(u_f > 0.0, "φ > 0 needs φ̈ < 0, i.e. u_F > 0");
+        let (u_m, _) = failsafe(&p, &Pose { z: 1.0, ..Pose::default() }, 2.0);
+        assert!(u_m < p.weight());
+    }
+
+    #[test]
+    fn off_on_the_ground() {
+        let p = Params::default();
+        assert_eq!(failsafe(&p, &Pose { z: 0.16, ..Pose::default() }, 5.0), (0.0, 0.0));
+    }
+}

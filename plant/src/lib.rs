@@ -1,0 +1,27 @@
+//! Hybrid integrator of the DFAV (MODEL.md sections 2 and 5), pure Rust on top of `model`.
+//!
+//! * Modes L, ToL (pinned (8) or sliding (4)), FF (1), SS (7), and the terminal Fault, SING
+//!   (and SEP when the scenario ends on it).
+//! * One `step` = one control period with the command held (ZOH), `substeps` RK4 sub-steps,
+//!   every guard located inside the step by bisection, impact maps at contact, guards
+//!   evaluated again at the post-impact state.
+//! * Motor: first-order with slew limit (MODEL.md section 4) integrated inside RK4, or instant.
+//! * Deterministic (no randomness, no time source, fixed operation order) and allocation-free
+//!   per step.
+//!
+//! Conventions a user should know:
+//! * Rest angle: a run that starts in L ("Lb", P1 on z = 0, P2 on a bump at φ*) returns to L when
+//!   a pivot within 5 cm of the foot's initial position brings φ back to φ*; any other pivot
+//!   lands flat (φ = 0). The bump is only a rest support: in FF both feet see the flat ground.
+//! * Only the bumper P1' can touch the wall (x = ᾱ on the +x side); feet only touch z = 0.
+//! * Event poses are the pre-event (pre-impact) free-flight pose at the located instant.
+
+pub mod config;
+pub mod hybrid;
+pub mod setup;
+
+pub use config::{GroundModel, InitialCondition, InitialState, ModeSet, PlantConfig};
+pub use hybrid::HybridPlant;
+
+#[cfg(test)]
+mod tests;

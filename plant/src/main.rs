@@ -1,0 +1,97 @@
+//! dfav-plant: the physics. Each step k: publish State k, wait for Command k (lockstep) or until
+//! the deadline t0 + (k+1) h (realtime, holding the last command if Command k is late), integrate
+//! the hybrid vehicle over [t_k, t_k + h] with the command held, repeat.
+
+mod pacing;
+
+
+use bus::process::{fail, Heartbeat, ProcessArgs, StopFlag};
+use bus::{life, state_flags, Bus, Role, StateMsg};
+use clap::Parser;
+use pacing::{CommandSource, EndReason, FlowControl, StepClock};
+use plant::{setup, HybridPlant};
+use scenario::Scenario;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(name = "dfav-plant", about = "dfav plant process (hybrid vehicle physics)")]
+struct Cli {
+    #[command(flatten)]
+    common: ProcessArgs,
+    /// Roles that must be ready before step 0 (comma separated).
+    #[arg(long, value_delimiter = ',', default_value = "supervisor,controller")]
+    expect: Vec<String>,
+    /// Roles whose progress throttles a lockstep run so they lose nothing (comma separated).
+    #[arg(long, value_delimiter = ',')]
+    flow_control: Vec<String>,
+    /// Horizon in seconds (default: the scenario's duration).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(reason) => {
+            eprintln!("dfav-plant: run ended: {}", reason.describe());
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail("dfav-plant", e),
+    }
+}
+
+fn run(cli: &Cli) -> Result<EndReason, String> {
+    let args = &cli.common;
+    args.apply_process_options();
+    let stop = StopFlag::install();
+    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    let rate = args.rate.unwrap_or(scenario.sim.rate);
+    let h = 1.0 / rate;
+    let steps = (cli.duration.unwrap_or(scenario.duration) * rate).round() as u64;
+    let config = setup::plant_config(&scenario)?;
+    let mut vehicle = HybridPlant::new(config, setup::initial_state(&scenario)?)?;
+
+    let bus = Bus::join(&args.run_id, Role::Plant).map_err(|e| e.to_string())?;
+    let states = bus.state().and_then(|t| t.sender()).map_err(|e| e.to_string())?;
+    let mut commands = CommandSource::new(&bus, args, &scenario)?;
+    let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
+    let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+    heartbeat.beat(life::READY, 0);
+    bus::process::wait_for_peers(&bus, &roles(&cli.expect)?, Duration::from_secs(30), &stop)
+        .map_err(|e| e.to_string())?;
+    states.update_connections();
+
+    let mut clock = StepClock::start(args.mode, rate);
+    let mut k: u64 = 0;
+    let initial_mode = vehicle.output().mode;
+    let mut left_initial_mode = false;
+    loop {
+        let output = vehicle.output();
+        left_initial_mode |= output.mode != initial_mode;
+        let end = EndReason::check(&config, &output, k, steps, left_initial_mode, commands.mission_done(), stop.stopped());
+        let mut msg = StateMsg::from_output(k, clock.publish_stamp(), &output);
+        commands.annotate(&mut msg, &clock);
+        if end.is_some() {
+            msg.flags |= state_flags::TERMINAL;
+        }
+        flow.wait_for_readers(k, &stop)?;
+        states.send(&msg).map_err(|e| e.to_string())?;
+        if let Some(reason) = end {
+            heartbeat.beat(life::DONE, k);
+            return Ok(reason);
+        }
+        let (u_c, u_f) = commands.next(k, &mut clock, &bus)?;
+        vehicle.step(u_c, u_f, h);
+        k += 1;
+        clock.wait_for_step(k);
+    }
+}
+
+fn roles(names: &[String]) -> Result<Vec<Role>, String> {
+    names
+        .iter()
+        .filter(|n| !n.is_empty())
+        .map(|n| Role::parse(n).ok_or_else(|| format!("unknown role `{n}`")))
+        .collect()
+}

@@ -1,0 +1,94 @@
+//! The launcher's child processes: spawn each dfav process binary, watch it, end it.
+
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+pub struct Process {
+    pub name: &'static str,
+    pub child: Child,
+    pub log: PathBuf,
+    pub status: Option<ExitStatus>,
+}
+
+/// Directory of the dfav binaries: beside the running `dfav` executable.
+pub fn bin_dir() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate the dfav executable: {e}"))?;
+    exe.parent().map(Path::to_path_buf).ok_or_else(|| "cannot locate the dfav binaries".to_string())
+}
+
+/// Start `binary` with `args`; its stdout and stderr go to `log`.
+pub fn spawn(name: &'static str, binary: &str, args: &[String], log: &Path) -> Result<Process, String> {
+    let path = bin_dir()?.join(binary);
+    if !path.exists() {
+        return Err(format!("{} not found (build the workspace: cargo build --workspace)", path.display()));
+    }
+    let out = std::fs::File::create(log).map_err(|e| format!("{}: {e}", log.display()))?;
+    let err = out.try_clone().map_err(|e| e.to_string())?;
+    let child = Command::new(&path)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(out))
+        .stderr(Stdio::from(err))
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
+    Ok(Process { name, child, log: log.to_path_buf(), status: None })
+}
+
+impl Process {
+    /// Has it exited? (records the status once)
+    pub fn poll(&mut self) -> Option<ExitStatus> {
+        if self.status.is_none() {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                self.status = Some(s);
+            }
+        }
+        self.status
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// The last line the process wrote that starts with `prefix`, e.g. an error.
+    pub fn last_log_line(&self, contains: &str) -> Option<String> {
+        let text = std::fs::read_to_string(&self.log).ok()?;
+        text.lines().rev().find(|l| l.contains(contains)).map(str::to_string)
+    }
+
+    fn signal(&self, sig: nix::sys::signal::Signal) {
+        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(self.child.id() as i32), sig);
+    }
+}
+
+/// "exited with code 1", "killed by signal 9 (SIGKILL)".
+pub fn describe(status: &ExitStatus) -> String {
+    if let Some(code) = status.code() {
+        format!("exited with code {code}")
+    } else if let Some(sig) = status.signal() {
+        let name = nix::sys::signal::Signal::try_from(sig).map(|s| s.as_str().to_string()).unwrap_or_default();
+        format!("killed by signal {sig} ({name})")
+    } else {
+        "ended".into()
+    }
+}
+
+/// Wait up to `grace` for every process to exit, then SIGTERM, then SIGKILL: no orphans.
+pub fn end_all(procs: &mut [Process], grace: Duration) {
+    let wait_all = |procs: &mut [Process], limit: Duration| {
+        let t0 = Instant::now();
+        while procs.iter_mut().any(|p| p.poll().is_none()) && t0.elapsed() < limit {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    wait_all(procs, grace);
+    for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+        p.signal(nix::sys::signal::Signal::SIGTERM);
+    }
+    wait_all(procs, Duration::from_millis(1500));
+    for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+        p.signal(nix::sys::signal::Signal::SIGKILL);
+        let _ = p.child.wait().map(|s| p.status = Some(s));
+    }
+}

@@ -1,0 +1,41 @@
+//! `dfav`: run a scenario across the plant, supervisor, controller and viewer-bridge processes,
+//! check a scenario's derived quantities, and benchmark the bus.
+
+mod children;
+mod record;
+mod report;
+mod run;
+mod stats;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "dfav", version, about = "zero-copy multi-process real-time simulation of a ducted-fan VTOL touching its environment")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario end to end (default: the built-in mission).
+    Run(run::RunArgs),
+    /// Print a scenario's derived quantities and Proposition 2's conditions.
+    Check(run::CheckArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Check(args) => run::check(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("dfav: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,341 @@
+//! The recorder: a bus subscriber in the launcher that writes trace.csv as steps complete and
+//! collects what report.json needs (modes, events, final state, timing). It is the plant's
+//! flow-control reader in lockstep, so a lockstep trace is complete and deterministic.
+
+use crate::stats::TimingStats;
+use bus::process::Heartbeat;
+use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg, WaitStrategy};
+use model::signals::{flags, EventKind, Law, PlantMode};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Serialize, Clone, Debug)]
+pub struct ModeEntry {
+    pub mode: String,
+    pub t: f64,
+}
+
+#[derive(Serialize, Clone, Debug)]
+pub struct EventEntry {
+    pub kind: String,
+    pub t: f64,
+    pub source: &'static str,
+    pub x: f64,
+    pub z: f64,
+    pub phi: f64,
+    pub xd: f64,
+    pub zd: f64,
+    pub phid: f64,
+}
+
+#[derive(Serialize, Clone, Debug)]
+pub struct PhaseEntry {
+    pub phase: u32,
+    pub name: String,
+    pub law: String,
+    pub t: f64,
+}
+
+/// Everything the recorder learned.
+pub struct Recording {
+    pub steps: u64,
+    pub modes: Vec<ModeEntry>,
+    pub estimated_modes: Vec<ModeEntry>,
+    pub laws: Vec<ModeEntry>,
+    pub phases: Vec<PhaseEntry>,
+    pub events: Vec<EventEntry>,
+    pub final_state: Option<StateMsg>,
+    pub final_command: Option<CommandMsg>,
+    pub terminal_seen: bool,
+    pub timing: TimingStats,
+    pub gaps: u64,
+    pub deadline_misses: u64,
+    pub late_commands: u64,
+    pub rejected_commands: u64,
+    pub held_steps: u64,
+    pub figures: crate::report::Figures,
+}
+
+/// Shared progress of the recorder (read by the launcher's monitor loop).
+#[derive(Default)]
+pub struct Progress {
+    pub t_us: AtomicU64,
+    pub terminal: AtomicBool,
+    pub stop: AtomicBool,
+}
+
+struct Row {
+    state: StateMsg,
+    mode: Option<ModeMsg>,
+    command: Option<CommandMsg>,
+}
+
+pub struct Recorder {
+    states: Receiver<StateMsg>,
+    modes: Receiver<ModeMsg>,
+    commands: Receiver<CommandMsg>,
+    heartbeat: Heartbeat,
+    trace: std::io::BufWriter<std::fs::File>,
+    pending: BTreeMap<u64, Row>,
+    orphans_mode: BTreeMap<u64, ModeMsg>,
+    orphans_cmd: BTreeMap<u64, CommandMsg>,
+    last_state_seq: Option<u64>,
+    rec: Recording,
+    phase_names: Vec<String>,
+    bus: Bus,
+}
+
+pub const TRACE_HEADER: &str = "t,seq,mode,est_mode,law,phase,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,\
+u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags";
+
+impl Recorder {
+    /// Join the run as the recorder and open trace.csv. Call before the processes start.
+    pub fn new(
+        run_id: &str,
+        trace_path: &std::path::Path,
+        phase_names: Vec<String>,
+        figures: crate::report::Figures,
+    ) -> Result<Recorder, String> {
+        let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
+        let buffer = bus::SUBSCRIBER_BUFFER;
+        let states = bus.state().and_then(|t| t.receiver(buffer)).map_err(|e| e.to_string())?;
+        let modes = bus.mode().and_then(|t| t.receiver(buffer)).map_err(|e| e.to_string())?;
+        let commands = bus.command().and_then(|t| t.receiver(buffer)).map_err(|e| e.to_string())?;
+        let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+        heartbeat.beat(life::READY, 0);
+        let file = std::fs::File::create(trace_path).map_err(|e| format!("{}: {e}", trace_path.display()))?;
+        let mut trace = std::io::BufWriter::with_capacity(1 << 20, file);
+        writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
+        Ok(Recorder {
+            states,
+            modes,
+            commands,
+            heartbeat,
+            trace,
+            pending: BTreeMap::new(),
+            orphans_mode: BTreeMap::new(),
+            orphans_cmd: BTreeMap::new(),
+            last_state_seq: None,
+            rec: Recording {
+                steps: 0,
+                modes: vec![],
+                estimated_modes: vec![],
+                laws: vec![],
+                phases: vec![],
+                events: vec![],
+                final_state: None,
+                final_command: None,
+                terminal_seen: false,
+                timing: TimingStats::new(),
+                gaps: 0,
+                deadline_misses: 0,
+                late_commands: 0,
+                rejected_commands: 0,
+                held_steps: 0,
+                figures,
+            },
+            phase_names,
+            bus,
+        })
+    }
+
+    /// Record until the terminal state's row is complete, or `progress.stop` is set.
+    pub fn run(mut self, progress: Arc<Progress>) -> Recording {
+        let mut terminal_at: Option<u64> = None;
+        loop {
+            let got_state = self.states.recv_timeout(Duration::from_millis(20), WaitStrategy::Event);
+            if let Ok(Some(s)) = got_state {
+                self.on_state(s);
+            }
+            self.drain();
+            if let Some(last) = self.last_state_seq {
+                progress.t_us.store(self.pending.get(&last).map(|r| (r.state.t * 1e6) as u64).unwrap_or(0), Ordering::Relaxed);
+                if self.rec.terminal_seen && terminal_at.is_none() {
+                    terminal_at = Some(clock::now_ns());
+                    progress.terminal.store(true, Ordering::Relaxed);
+                }
+            }
+            // Flow control: report progress (the plant stays within a window of it in lockstep).
+            if let Some(last) = self.last_state_seq {
+                if last % 32 == 0 || self.rec.terminal_seen {
+                    self.heartbeat.beat(life::RUNNING, last);
+                }
+            }
+            let terminal_complete = self
+                .last_state_seq
+                .and_then(|k| self.pending.get(&k))
+                .is_some_and(|r| r.state.is_terminal() && r.mode.is_some() && r.command.is_some());
+            let terminal_waited_out = terminal_at.is_some_and(|t0| clock::now_ns() - t0 > 1_000_000_000);
+            if terminal_complete || terminal_waited_out || progress.stop.load(Ordering::Relaxed) {
+                break;
+            }
+        }
+        self.drain();
+        self.flush_rows(u64::MAX);
+        let _ = self.trace.flush();
+        self.heartbeat.beat(life::DONE, self.last_state_seq.unwrap_or(0));
+        let _ = &self.bus;
+        self.rec
+    }
+
+    fn drain(&mut self) {
+        while let Ok(Some(s)) = self.states.try_recv() {
+            self.on_state(s);
+        }
+        while let Ok(Some(m)) = self.modes.try_recv() {
+            match self.pending.get_mut(&m.header.seq) {
+                Some(row) => row.mode = Some(m),
+                None => {
+                    self.orphans_mode.insert(m.header.seq, m);
+                }
+            }
+        }
+        while let Ok(Some(c)) = self.commands.try_recv() {
+            match self.pending.get_mut(&c.header.seq) {
+                Some(row) => row.command = Some(c),
+                None => {
+                    self.orphans_cmd.insert(c.header.seq, c);
+                }
+            }
+        }
+        // A row is complete once State k+2 exists (Command k was published before State k+1).
+        if let Some(last) = self.last_state_seq {
+            self.flush_rows(last.saturating_sub(1));
+        }
+    }
+
+    fn on_state(&mut self, s: StateMsg) {
+        let k = s.header.seq;
+        if let Some(prev) = self.last_state_seq {
+            if k <= prev {
+                return;
+            }
+            self.rec.gaps += k - prev - 1;
+        } else if k > 0 {
+            self.rec.gaps += k;
+        }
+        self.last_state_seq = Some(k);
+        let mode = self.orphans_mode.remove(&k);
+        let command = self.orphans_cmd.remove(&k);
+        if s.is_terminal() {
+            self.rec.terminal_seen = true;
+        }
+        self.pending.insert(k, Row { state: s, mode, command });
+    }
+
+    /// Write every pending row with seq < `before`, in order.
+    fn flush_rows(&mut self, before: u64) {
+        while let Some((&k, _)) = self.pending.first_key_value() {
+            if k >= before {
+                break;
+            }
+            let row = self.pending.remove(&k).expect("key exists");
+            self.absorb(&row);
+            let _ = write_row(&mut self.trace, &row);
+        }
+        self.orphans_mode.retain(|k, _| *k >= before.min(u64::MAX - 1));
+        self.orphans_cmd.retain(|k, _| *k >= before.min(u64::MAX - 1));
+    }
+
+    /// Update the report's collections with one complete row.
+    fn absorb(&mut self, row: &Row) {
+        let s = &row.state;
+        let rec = &mut self.rec;
+        rec.steps = s.header.seq + 1;
+        let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
+        if rec.modes.last().is_none_or(|m| m.mode != mode) {
+            rec.modes.push(ModeEntry { mode: mode.into(), t: s.t });
+        }
+        for e in s.events.iter().take(s.n_events as usize) {
+            if let Some(kind) = EventKind::from_u32(e.kind) {
+                rec.events.push(event_entry(kind.name(), e.t, "plant", &e.pose));
+            }
+        }
+        if s.header.seq > 0 {
+            rec.timing.record(&s.timing);
+        }
+        if s.flags & bus::state_flags::COMMAND_HELD != 0 {
+            rec.held_steps += 1;
+        }
+        rec.deadline_misses = s.deadline_misses;
+        rec.late_commands = s.late_commands;
+        rec.rejected_commands = s.rejected_commands;
+        if let Some(m) = &row.mode {
+            let est = PlantMode::from_u32(m.est_mode).map(|m| m.name()).unwrap_or("?");
+            if rec.estimated_modes.last().is_none_or(|e| e.mode != est) {
+                rec.estimated_modes.push(ModeEntry { mode: est.into(), t: s.t });
+            }
+            let law = Law::from_u32(m.law).map(|l| l.name()).unwrap_or("?");
+            if rec.laws.last().is_none_or(|e| e.mode != law) {
+                rec.laws.push(ModeEntry { mode: law.into(), t: s.t });
+            }
+            if rec.phases.last().is_none_or(|p| p.phase != m.phase) {
+                let name = self.phase_names.get(m.phase as usize).cloned().unwrap_or_default();
+                rec.phases.push(PhaseEntry { phase: m.phase, name, law: law.into(), t: s.t });
+            }
+            let prev_flags = rec.figures.last_sup_flags;
+            if m.flags & flags::ABORT != 0 && prev_flags & flags::ABORT == 0 {
+                rec.events.push(event_entry("abort", s.t, "supervisor", &s.pose));
+            }
+            rec.figures.last_sup_flags = m.flags;
+        }
+        rec.figures.absorb(s, row.mode.as_ref(), row.command.as_ref());
+        rec.final_state = Some(*s);
+        if row.command.is_some() {
+            rec.final_command = row.command;
+        }
+    }
+}
+
+fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventEntry {
+    EventEntry { kind: kind.into(), t, source, x: p[0], z: p[1], phi: p[2], xd: p[3], zd: p[4], phid: p[5] }
+}
+
+fn write_row(w: &mut impl Write, row: &Row) -> std::io::Result<()> {
+    let s = &row.state;
+    let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
+    let (est, law, phase, xr, zr, thr, br, sflags) = match &row.mode {
+        Some(m) => (
+            PlantMode::from_u32(m.est_mode).map(|m| m.name()).unwrap_or("?"),
+            Law::from_u32(m.law).map(|l| l.name()).unwrap_or("?"),
+            m.phase.to_string(),
+            m.reference[0],
+            m.reference[5],
+            m.reference[10],
+            m.reference[13],
+            m.flags,
+        ),
+        None => ("", "", String::new(), f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0),
+    };
+    let p = &s.pose;
+    write!(w, "{},{},{},{},{},{},", s.t, s.header.seq, mode, est, law, phase)?;
+    write!(w, "{},{},{},{},{},{},", p[0], p[1], p[2], p[3], p[4], p[5])?;
+    write!(w, "{},{},{},{},{},{},", s.alpha, s.alphad, s.beta, s.betad, s.theta, s.thetad)?;
+    match &row.command {
+        Some(c) => write!(w, "{},{},{},", s.u_m, c.u_m_cmd, c.u_f)?,
+        None => write!(w, "{},,{},", s.u_m, s.u_f)?,
+    }
+    write!(w, "{},{},{},{},", s.f_x, s.f_z, s.n_wall, s.n_ground)?;
+    write!(w, "{},{},{},{},", opt(xr), opt(zr), opt(thr), opt(br))?;
+    match &row.command {
+        Some(c) => write!(
+            w,
+            "{},{},{},{},{},{},{},{},",
+            c.f1, c.f2, c.lambda_hat, c.err[0], c.err[1], c.err[2], c.err[3], c.sat
+        )?,
+        None => write!(w, ",,,,,,,,")?,
+    }
+    writeln!(w, "{sflags}")
+}
+
+fn opt(v: f64) -> String {
+    if v.is_nan() {
+        String::new()
+    } else {
+        v.to_string()
+    }
+}

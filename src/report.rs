@@ -1,0 +1,162 @@
+//! report.json: what a run did (scenario, parameters, modes, events, final state, key figures)
+//! and how well it kept time (latency percentiles, jitter, deadline misses, drops).
+
+use crate::record::Recording;
+use bus::{CommandMsg, ModeMsg, StateMsg};
+use model::signals::PlantMode;
+use serde_json::{json, Map, Value};
+use std::collections::BTreeMap;
+
+/// Key figures accumulated row by row (names of MODEL.md section 7 where it names them).
+#[derive(Default)]
+pub struct Figures {
+    pub last_sup_flags: u32,
+    marks: Vec<f64>,
+    contact_marks: Vec<f64>,
+    values: BTreeMap<String, f64>,
+    t_contact: Option<f64>,
+    last_mode: Option<u32>,
+}
+
+impl Figures {
+    pub fn new(marks: &[f64], contact_marks: &[f64]) -> Figures {
+        Figures { marks: marks.to_vec(), contact_marks: contact_marks.to_vec(), ..Default::default() }
+    }
+
+    fn max(&mut self, name: &str, v: f64) {
+        let e = self.values.entry(name.to_string()).or_insert(v);
+        if v > *e {
+            *e = v;
+        }
+    }
+    fn min(&mut self, name: &str, v: f64) {
+        let e = self.values.entry(name.to_string()).or_insert(v);
+        if v < *e {
+            *e = v;
+        }
+    }
+    fn first(&mut self, name: &str, v: f64) {
+        self.values.entry(name.to_string()).or_insert(v);
+    }
+
+    pub fn absorb(&mut self, s: &StateMsg, mode: Option<&ModeMsg>, cmd: Option<&CommandMsg>) {
+        let m = PlantMode::from_u32(s.mode);
+        let phi = s.pose[2];
+        self.max("phi_max", phi);
+        self.min("phi_min", phi);
+        for e in s.events.iter().take(s.n_events as usize) {
+            let kind = model::signals::EventKind::from_u32(e.kind).map(|k| k.name()).unwrap_or("?");
+            self.first(&format!("t_{kind}"), e.t);
+            self.first(&format!("phid_at_{kind}"), e.pose[5]);
+            self.first(&format!("phi_at_{kind}"), e.pose[2]);
+            self.first(&format!("xd_at_{kind}"), e.pose[3]);
+            if kind == "impact" {
+                self.t_contact.get_or_insert(e.t);
+            }
+        }
+        if let Some(md) = mode {
+            if md.flags & model::signals::flags::ABORT != 0 && !self.values.contains_key("t_abort") {
+                self.first("t_abort", s.t);
+                self.first("phi_at_abort", phi);
+                self.first("phid_at_abort", s.pose[5]);
+                self.first("u_M_at_abort", s.u_m);
+            }
+        }
+        if m == Some(PlantMode::SS) {
+            self.t_contact.get_or_insert(s.t);
+            self.first("t_contact", s.t);
+            if self.last_mode != Some(PlantMode::SS as u32) {
+                self.first("thetad_plus", s.thetad);
+                self.first("betad_plus", s.betad);
+                self.first("F_X_plus", s.f_x);
+                self.first("N_plus", s.n_wall);
+            }
+            self.min("min_F_X", s.f_x);
+            self.min("min_N", s.n_wall);
+            self.max("max_phi_in_SS", phi);
+            if let Some(c) = cmd {
+                self.max("max_abs_u_F_in_SS", c.u_f.abs());
+                self.max("max_F1", c.f1);
+                self.min("min_F1", c.f1);
+                self.min("min_F2", c.f2);
+            }
+        }
+        if let Some(c) = cmd {
+            self.max("max_abs_u_F", c.u_f.abs());
+            self.values.insert("lambda_hat_final".into(), c.lambda_hat);
+            if m == Some(PlantMode::FF) && self.t_contact.is_none() {
+                self.max("ff_max_abs_x_err_before_contact", c.err[0].abs());
+            }
+            let marks = self.marks.clone();
+            for tm in marks {
+                if (s.t - tm).abs() < 1e-9 {
+                    self.values.insert(format!("e_theta_at_{tm}"), c.err[2]);
+                    self.values.insert(format!("e_beta_at_{tm}"), c.err[3]);
+                    self.values.insert(format!("e_x_at_{tm}"), c.err[0]);
+                    self.values.insert(format!("lambda_hat_at_{tm}"), c.lambda_hat);
+                }
+                if s.t >= tm - 1e-9 {
+                    self.max(&format!("max_abs_e_theta_after_{tm}"), c.err[2].abs());
+                    self.max(&format!("max_abs_e_beta_after_{tm}"), c.err[3].abs());
+                }
+            }
+            if let Some(tc) = self.t_contact {
+                let cmarks = self.contact_marks.clone();
+                for dt in cmarks {
+                    if s.t >= tc + dt - 1e-9 {
+                        self.max(&format!("max_abs_e_theta_after_contact_plus_{dt}"), c.err[2].abs());
+                        self.max(&format!("max_abs_e_beta_after_contact_plus_{dt}"), c.err[3].abs());
+                    }
+                }
+            }
+        }
+        self.last_mode = Some(s.mode);
+    }
+
+    pub fn to_json(&self, final_state: Option<&StateMsg>) -> Value {
+        let mut map = Map::new();
+        for (k, v) in &self.values {
+            map.insert(k.clone(), num(*v));
+        }
+        if let Some(s) = final_state {
+            map.insert("t_end".into(), num(s.t));
+            map.insert("beta_end".into(), num(s.beta));
+            map.insert("theta_end".into(), num(s.theta));
+            map.insert("u_M_end".into(), num(s.u_m));
+            map.insert("x_end".into(), num(s.pose[0]));
+            map.insert("z_end".into(), num(s.pose[1]));
+        }
+        Value::Object(map)
+    }
+}
+
+/// A JSON number, or null for NaN/inf (JSON has no such numbers).
+pub fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+pub fn state_json(s: &StateMsg) -> Value {
+    json!({
+        "t": num(s.t), "seq": s.header.seq,
+        "mode": PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?"),
+        "x": num(s.pose[0]), "z": num(s.pose[1]), "phi": num(s.pose[2]),
+        "xd": num(s.pose[3]), "zd": num(s.pose[4]), "phid": num(s.pose[5]),
+        "alpha": num(s.alpha), "beta": num(s.beta), "theta": num(s.theta),
+        "alphad": num(s.alphad), "betad": num(s.betad), "thetad": num(s.thetad),
+        "u_M": num(s.u_m), "u_M_cmd": num(s.u_m_cmd), "u_F": num(s.u_f),
+        "F_X": num(s.f_x), "F_Z": num(s.f_z), "N": num(s.n_wall), "N_g": num(s.n_ground),
+    })
+}
+
+/// Timing section of the report.
+pub fn timing_json(rec: &Recording) -> Value {
+    let mut map = Map::new();
+    for (name, p) in rec.timing.percentiles() {
+        map.insert(name.to_string(), serde_json::to_value(p).unwrap_or(Value::Null));
+    }
+    Value::Object(map)
+}

@@ -1,0 +1,462 @@
+//! `dfav run` and `dfav check`.
+
+use crate::children::{self, Process};
+use crate::record::{Progress, Recorder, Recording};
+use crate::report::{self, Figures};
+use bus::process::TimingMode;
+use bus::WaitStrategy;
+use clap::Args;
+use scenario::Scenario;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The built-in default scenario: the full mission.
+const DEFAULT_SCENARIO: &str = include_str!("../scenarios/mission.toml");
+
+#[derive(Args, Clone, Debug)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML). Default: the built-in mission (scenarios/mission.toml).
+    pub scenario: Option<PathBuf>,
+    /// Override a scenario field by its dotted path, e.g. --set vehicle.m=0.9 --set model.plant=P.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// Horizon in seconds (overrides the scenario's duration).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Control rate in Hz (overrides sim.rate; default 1000).
+    #[arg(long)]
+    pub rate: Option<f64>,
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output folder (default: a new timestamped folder under ./runs/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Timing mode: lockstep (deterministic, as fast as the chain allows) or realtime.
+    #[arg(long, value_enum, default_value_t = TimingMode::Lockstep)]
+    pub mode: TimingMode,
+    /// Wait strategy of every process: event, busy-poll, spin-then-wait[:MICROS].
+    #[arg(long, default_value = "event", value_parser = WaitStrategy::parse)]
+    pub wait: WaitStrategy,
+    /// Run even if the wall reference violates F1^r < 0 or F2^r > 0.
+    #[arg(long)]
+    pub force: bool,
+    /// Do not start the viewer-bridge (no recording.rrd).
+    #[arg(long)]
+    pub no_bridge: bool,
+    /// Also stream live to a Rerun viewer (default address rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = "")]
+    pub connect: Option<String>,
+    /// Start a Rerun viewer (needs `rerun` on PATH) and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Where the bridge saves the recording (default: recording.rrd in the run folder).
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+    /// Live stream decimation: send every N-th step (the file always gets every step).
+    #[arg(long)]
+    pub live_every: Option<u32>,
+    /// Run id (default: derived from the scenario name, pid and time).
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Pin processes to cores: "plant=0,supervisor=1,controller=1,bridge=1".
+    #[arg(long)]
+    pub pin: Option<String>,
+    /// Extra arguments passed to every process (for example --fifo 80 or --mlock).
+    #[arg(long = "process-arg", allow_hyphen_values = true)]
+    pub process_args: Vec<String>,
+    /// Print the report as JSON on stdout at the end instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// JSON output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Load, override and validate a scenario.
+pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), String> {
+    let (base, origin) = match &args.scenario {
+        Some(path) => (Scenario::load(path).map_err(|e| e.to_string())?, path.display().to_string()),
+        None => (
+            Scenario::from_toml(DEFAULT_SCENARIO, "built-in mission").map_err(|e| e.to_string())?,
+            "built-in mission".to_string(),
+        ),
+    };
+    let mut s = base.with_overrides(&args.sets).map_err(|e| e.to_string())?;
+    if let Some(d) = args.duration {
+        s.duration = d;
+    }
+    if let Some(r) = args.rate {
+        s.sim.rate = r;
+    }
+    validate_run_settings(&s).map_err(|e| format!("{origin}: {e}"))?;
+    Ok((s, origin))
+}
+
+fn validate_run_settings(s: &Scenario) -> Result<(), String> {
+    if !(s.duration.is_finite() && s.duration > 0.0 && s.duration <= 86_400.0) {
+        return Err(format!("duration: {} s is not in ]0, 86400]", s.duration));
+    }
+    if !(s.sim.rate.is_finite() && s.sim.rate >= 1.0 && s.sim.rate <= 100_000.0) {
+        return Err(format!("sim.rate: {} Hz is not in [1, 100000]", s.sim.rate));
+    }
+    if s.sim.substeps == 0 || s.sim.substeps > 10_000 {
+        return Err(format!("sim.substeps: {} is not in [1, 10000]", s.sim.substeps));
+    }
+    let warnings = s.params().validate().map_err(|e| e.to_string())?;
+    for w in warnings {
+        eprintln!("dfav: warning: {w}");
+    }
+    plant::setup::validate(s)?;
+    supervisor::Supervisor::new(s).map_err(|e| format!("phase: {e}"))?;
+    controller::Controller::new(s).map_err(|e| format!("phase: {e}"))?;
+    Ok(())
+}
+
+pub fn check(args: CheckArgs) -> Result<ExitCode, String> {
+    let (s, origin) = resolve_scenario(&args.scenario)?;
+    let report = supervisor::check(&s);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+    } else {
+        println!("{origin}: {}", s.name);
+        for line in report.lines() {
+            println!("  {line}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn default_out_dir(s: &Scenario) -> PathBuf {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    let secs = now.as_secs();
+    let (d, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, day) = civil_from_days(d as i64);
+    let stamp = format!("{y:04}{m:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60);
+    PathBuf::from("runs").join(format!("{stamp}-{}-{}", sanitize(&s.name), std::process::id()))
+}
+
+/// Days since 1970-01-01 -> (year, month, day) (Howard Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+fn sanitize(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect();
+    s.chars().take(24).collect()
+}
+
+struct Launch {
+    run_id: String,
+    out: PathBuf,
+    scenario_file: PathBuf,
+    bridge: bool,
+}
+
+pub fn run(args: RunArgs) -> Result<ExitCode, String> {
+    let (s, origin) = resolve_scenario(&args.scenario)?;
+    refuse_bad_wall_reference(&s, args.force)?;
+    let out = args.out.clone().unwrap_or_else(|| default_out_dir(&s));
+    std::fs::create_dir_all(out.join("logs")).map_err(|e| format!("{}: {e}", out.display()))?;
+    let scenario_file = out.join("scenario.toml");
+    std::fs::write(&scenario_file, s.to_toml()).map_err(|e| format!("{}: {e}", scenario_file.display()))?;
+    let run_id = match &args.run_id {
+        Some(id) => id.clone(),
+        None => format!("{}-{}-{}", sanitize(&s.name), std::process::id(), bus::clock::now_ns() % 1_000_000),
+    };
+    bus::validate_run_id(&run_id).map_err(|e| e.to_string())?;
+    let cleaned = bus::cleanup_all_dead_nodes();
+    if cleaned > 0 {
+        eprintln!("dfav: removed the leftovers of {cleaned} dead process(es) from an earlier run");
+    }
+    let launch = Launch { run_id, out: out.clone(), scenario_file, bridge: !args.no_bridge };
+    let started = Instant::now();
+    let outcome = execute(&args, &s, &launch)?;
+    let report = build_report(&args, &s, &origin, &launch, &outcome, started.elapsed());
+    write_outputs(&out, &report, &outcome.recording)?;
+    print_summary(&args, &report, &out);
+    bus::cleanup_all_dead_nodes();
+    Ok(if outcome.failure.is_none() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn refuse_bad_wall_reference(s: &Scenario, force: bool) -> Result<(), String> {
+    let report = supervisor::check(s);
+    let violations = report.wall_reference_violations();
+    if violations.is_empty() {
+        return Ok(());
+    }
+    let text = violations.join("; ");
+    if force {
+        eprintln!("dfav: warning (--force): {text}");
+        Ok(())
+    } else {
+        Err(format!("wall reference refused: {text} (use --force to run anyway)"))
+    }
+}
+
+struct Outcome {
+    recording: Recording,
+    processes: Vec<Value>,
+    failure: Option<String>,
+    bridge_summary: Option<Value>,
+    exit_reason: String,
+}
+
+fn process_args(args: &RunArgs, launch: &Launch, role: &str) -> Vec<String> {
+    let mut v = vec![
+        "--run-id".into(),
+        launch.run_id.clone(),
+        "--scenario".into(),
+        launch.scenario_file.display().to_string(),
+        "--mode".into(),
+        args.mode.name().into(),
+        "--wait".into(),
+        args.wait.name(),
+        "--die-with-parent".into(),
+    ];
+    if let Some(cpu) = pinned_cpu(args.pin.as_deref(), role) {
+        v.extend(["--cpu".into(), cpu.to_string()]);
+    }
+    v.extend(args.process_args.iter().cloned());
+    v
+}
+
+fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
+    pin?.split(',').filter_map(|kv| kv.split_once('=')).find(|(k, _)| *k == role).and_then(|(_, v)| v.parse().ok())
+}
+
+fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, String> {
+    let phase_names = s.phases.iter().map(|p| p.name.clone()).collect();
+    let figures = Figures::new(&s.report.marks, &s.report.contact_marks);
+    let recorder = Recorder::new(&launch.run_id, &launch.out.join("trace.csv"), phase_names, figures)?;
+    let progress = Arc::new(Progress::default());
+    let recorder_thread = {
+        let p = Arc::clone(&progress);
+        std::thread::spawn(move || recorder.run(p))
+    };
+    let logs = launch.out.join("logs");
+    let mut procs: Vec<Process> = vec![];
+    let mut start = |name: &'static str, bin: &str, extra: Vec<String>| -> Result<(), String> {
+        let mut a = process_args(args, launch, name);
+        a.extend(extra);
+        procs.push(children::spawn(name, bin, &a, &logs.join(format!("{name}.log")))?);
+        Ok(())
+    };
+    let mut expect = vec!["supervisor", "controller", "recorder"];
+    let mut flow = vec!["recorder"];
+    let started = (|| -> Result<(), String> {
+        start("supervisor", "dfav-supervisor", vec![])?;
+        start("controller", "dfav-controller", vec![])?;
+        if launch.bridge {
+            start("viewer-bridge", "dfav-viewer-bridge", bridge_args(args, launch))?;
+            expect.push("viewer-bridge");
+            flow.push("viewer-bridge");
+        }
+        start("plant", "dfav-plant", vec!["--expect".into(), expect.join(","), "--flow-control".into(), flow.join(",")])
+    })();
+    let stop = bus::process::StopFlag::install();
+    let mut failure = started.err();
+    let t_end = s.duration;
+    let mut last_progress = Instant::now();
+    let mut completed_at: Option<Instant> = None;
+    while failure.is_none() {
+        if progress.terminal.load(Ordering::Relaxed) && completed_at.is_none() {
+            completed_at = Some(Instant::now());
+        }
+        for p in procs.iter_mut() {
+            if let Some(status) = p.poll() {
+                let clean = status.success();
+                if !clean || (p.name == "plant" && !progress.terminal.load(Ordering::Relaxed) && completed_at.is_none()) {
+                    if p.name == "viewer-bridge" && clean {
+                        continue;
+                    }
+                    let why = p.last_log_line("error").map(|l| format!(": {l}")).unwrap_or_default();
+                    failure = Some(format!("{} (pid {}) {}{why}", p.name, p.pid(), children::describe(&status)));
+                    break;
+                }
+            }
+        }
+        let plant_done = procs.iter_mut().find(|p| p.name == "plant").is_some_and(|p| p.poll().is_some());
+        let core_done = procs.iter_mut().filter(|p| p.name != "viewer-bridge").all(|p| p.poll().is_some());
+        if core_done || (plant_done && completed_at.is_some_and(|t| t.elapsed() > Duration::from_secs(3))) {
+            break;
+        }
+        if stop.stopped() {
+            failure = Some("interrupted by a signal: processes stopped, outputs written so far kept".into());
+            break;
+        }
+        if last_progress.elapsed() > Duration::from_secs(1) && !args.json {
+            let t = progress.t_us.load(Ordering::Relaxed) as f64 / 1e6;
+            eprint!("\rdfav: t = {t:7.3} / {t_end:.3} s");
+            last_progress = Instant::now();
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    if last_progress.elapsed() < Duration::from_secs(1) || !args.json {
+        eprint!("\r");
+    }
+    let grace = if failure.is_some() { Duration::from_millis(0) } else { Duration::from_secs(10) };
+    if failure.is_some() {
+        // Give the bridge a chance to flush what it has before it is stopped.
+        signal_bridge(&procs);
+    }
+    children::end_all(&mut procs, grace);
+    progress.stop.store(true, Ordering::Relaxed);
+    let recording = recorder_thread.join().map_err(|_| "the recorder thread panicked".to_string())?;
+    let bridge_summary = procs
+        .iter()
+        .find(|p| p.name == "viewer-bridge")
+        .and_then(|p| std::fs::read_to_string(&p.log).ok())
+        .and_then(|t| t.lines().rev().find_map(|l| serde_json::from_str::<Value>(l).ok()));
+    let processes = procs
+        .iter()
+        .map(|p| {
+            json!({
+                "name": p.name, "pid": p.pid(),
+                "status": p.status.as_ref().map(children::describe).unwrap_or_else(|| "unknown".into()),
+                "log": p.log.display().to_string(),
+            })
+        })
+        .collect();
+    let exit_reason = match &failure {
+        Some(f) => format!("failed: {f}"),
+        None => procs
+            .iter()
+            .find(|p| p.name == "plant")
+            .and_then(|p| p.last_log_line("run ended:"))
+            .and_then(|l| l.split("run ended: ").nth(1).map(str::to_string))
+            .unwrap_or_else(|| "completed".into()),
+    };
+    Ok(Outcome { recording, processes, failure, bridge_summary, exit_reason })
+}
+
+fn signal_bridge(procs: &[Process]) {
+    for p in procs.iter().filter(|p| p.name == "viewer-bridge") {
+        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(p.pid() as i32), nix::sys::signal::Signal::SIGTERM);
+    }
+}
+
+fn bridge_args(args: &RunArgs, launch: &Launch) -> Vec<String> {
+    let save = args.save.clone().unwrap_or_else(|| launch.out.join("recording.rrd"));
+    let mut v = vec!["--save".into(), save.display().to_string()];
+    if let Some(url) = &args.connect {
+        v.push("--connect".into());
+        if !url.is_empty() {
+            v.push(url.clone());
+        }
+    }
+    if args.spawn {
+        v.push("--spawn".into());
+    }
+    if let Some(n) = args.live_every {
+        v.extend(["--live-every".into(), n.to_string()]);
+    }
+    v
+}
+
+fn build_report(
+    args: &RunArgs,
+    s: &Scenario,
+    origin: &str,
+    launch: &Launch,
+    o: &Outcome,
+    wall: Duration,
+) -> Value {
+    let rec = &o.recording;
+    let scenario_value = serde_json::to_value(s).unwrap_or(Value::Null);
+    json!({
+        "dfav_version": env!("CARGO_PKG_VERSION"),
+        "scenario": { "name": s.name, "description": s.description, "source": origin, "resolved": scenario_value },
+        "parameters": serde_json::to_value(&s.vehicle).unwrap_or(Value::Null),
+        "model": serde_json::to_value(&s.model).unwrap_or(Value::Null),
+        "timing_mode": args.mode.name(),
+        "rate_hz": s.sim.rate,
+        "wait_strategy": args.wait.name(),
+        "run_id": launch.run_id,
+        "steps": rec.steps,
+        "sim_time_s": rec.final_state.map(|f| f.t).unwrap_or(0.0),
+        "wall_time_s": wall.as_secs_f64(),
+        "steps_per_second": if wall.as_secs_f64() > 0.0 { rec.steps as f64 / wall.as_secs_f64() } else { 0.0 },
+        "exit_reason": o.exit_reason,
+        "completed": o.failure.is_none(),
+        "failure": o.failure,
+        "modes": rec.modes,
+        "estimated_modes": rec.estimated_modes,
+        "laws": rec.laws,
+        "phases": rec.phases,
+        "events": rec.events,
+        "final_state": rec.final_state.as_ref().map(report::state_json),
+        "figures": rec.figures.to_json(rec.final_state.as_ref()),
+        "timing": {
+            "latency_us": report::timing_json(rec),
+            "deadline_misses": rec.deadline_misses,
+            "held_steps": rec.held_steps,
+            "late_commands": rec.late_commands,
+            "rejected_commands": rec.rejected_commands,
+            "recorder_gaps": rec.gaps,
+        },
+        "bridge": o.bridge_summary.clone().unwrap_or(Value::Null),
+        "bridge_drops": o.bridge_summary.as_ref().and_then(|b| b.get("bridge_drops")).cloned().unwrap_or(Value::Null),
+        "processes": o.processes,
+    })
+}
+
+fn write_outputs(out: &Path, report: &Value, rec: &Recording) -> Result<(), String> {
+    let path = out.join("report.json");
+    let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+    std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+    let hist = out.join("latency_histogram.csv");
+    std::fs::write(&hist, rec.timing.histogram_csv()).map_err(|e| format!("{}: {e}", hist.display()))?;
+    Ok(())
+}
+
+fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(r).unwrap_or_default());
+        return;
+    }
+    let modes: Vec<String> = r["modes"]
+        .as_array()
+        .map(|a| a.iter().map(|m| format!("{}@{:.3}", m["mode"].as_str().unwrap_or("?"), m["t"].as_f64().unwrap_or(0.0))).collect())
+        .unwrap_or_default();
+    let lat = &r["timing"]["latency_us"]["closed_loop"];
+    println!("dfav: {} — {} ({} mode, {} Hz)", r["scenario"]["name"].as_str().unwrap_or(""), r["exit_reason"].as_str().unwrap_or(""), r["timing_mode"].as_str().unwrap_or(""), r["rate_hz"]);
+    println!("  steps {} in {:.2} s wall ({:.0} steps/s)", r["steps"], r["wall_time_s"].as_f64().unwrap_or(0.0), r["steps_per_second"].as_f64().unwrap_or(0.0));
+    println!("  modes: {}", modes.join(" -> "));
+    if let Some(events) = r["events"].as_array() {
+        let ev: Vec<String> = events.iter().map(|e| format!("{}@{:.4}", e["kind"].as_str().unwrap_or("?"), e["t"].as_f64().unwrap_or(0.0))).collect();
+        if !ev.is_empty() {
+            println!("  events: {}", ev.join(", "));
+        }
+    }
+    println!(
+        "  closed loop latency: p50 {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us; deadline misses {}",
+        lat["p50_us"].as_f64().unwrap_or(0.0),
+        lat["p99_us"].as_f64().unwrap_or(0.0),
+        lat["p99_9_us"].as_f64().unwrap_or(0.0),
+        lat["max_us"].as_f64().unwrap_or(0.0),
+        r["timing"]["deadline_misses"]
+    );
+    println!("  outputs: {}/{{report.json, trace.csv, recording.rrd, latency_histogram.csv}}", out.display());
+}

@@ -1,0 +1,65 @@
+//! Command line of `dfav-viewer-bridge`.
+
+use clap::Parser;
+use std::path::PathBuf;
+
+/// Rerun's default gRPC proxy address (what `rerun` listens on by default).
+pub const DEFAULT_CONNECT_URL: &str = rerun::DEFAULT_CONNECT_URL;
+
+/// Reads State / Mode / Command of one dfav run from the bus and logs them to Rerun: an `.rrd` file
+/// (every step) and/or a live viewer (decimated). Never slows the bus: what it cannot keep up with
+/// it drops and counts. Prints one JSON line with its counters on stdout at exit.
+#[derive(Clone, Debug, Parser)]
+#[command(name = "dfav-viewer-bridge", version)]
+pub struct Args {
+    /// Run id (the bus services are `dfav/<run-id>/...`).
+    #[arg(long)]
+    pub run_id: String,
+
+    /// Scenario file of the run (geometry, wall position, true lambda_V, rate).
+    #[arg(long)]
+    pub scenario: PathBuf,
+
+    /// Write every step to this .rrd file.
+    #[arg(long, value_name = "FILE")]
+    pub save: Option<PathBuf>,
+
+    /// Stream live to a Rerun viewer or server (default: Rerun's default gRPC address).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_CONNECT_URL)]
+    pub connect: Option<String>,
+
+    /// Start a Rerun viewer (`rerun` must be on PATH) and stream live to it.
+    #[arg(long)]
+    pub spawn: bool,
+
+    /// The live stream gets every N-th step (plus every step where something discrete happens).
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    pub live_every: u64,
+
+    /// Memory limit of a spawned viewer (Rerun syntax: "25%", "2GB"); it drops the oldest data beyond.
+    #[arg(long, value_name = "LIMIT", default_value = "25%")]
+    pub memory_limit: String,
+
+    /// Steps per columnar batch sent to the file (live batches are flushed every 100 ms).
+    #[arg(long, value_name = "N", default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..))]
+    pub batch: u64,
+
+    /// Capacity (in steps) of each channel between the bus reader and a Rerun thread.
+    #[arg(long, value_name = "N", default_value_t = 8192, value_parser = clap::value_parser!(u64).range(1..))]
+    pub channel_capacity: u64,
+
+    /// Seconds without any State after which the bridge checks whether the plant is still alive.
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    pub plant_timeout: f64,
+}
+
+impl Args {
+    /// Does this invocation stream live?
+    pub fn live_url(&self) -> Option<String> {
+        match (&self.connect, self.spawn) {
+            (Some(url), _) => Some(url.clone()),
+            (None, true) => Some(DEFAULT_CONNECT_URL.to_string()),
+            (None, false) => None,
+        }
+    }
+}
