@@ -146,10 +146,14 @@ impl Recorder {
     /// Record until the terminal state's row is complete, or `progress.stop` is set.
     pub fn run(mut self, progress: Arc<Progress>) -> Recording {
         let mut terminal_at: Option<u64> = None;
+        let mut last_beat = 0;
         loop {
-            let got_state = self.states.recv_timeout(Duration::from_millis(20), WaitStrategy::Event);
+            let wait = if self.last_state_seq.is_none() { 5 } else { 20 };
+            let got_state = self.states.recv_timeout(Duration::from_millis(wait), WaitStrategy::Event);
             if let Ok(Some(s)) = got_state {
                 self.on_state(s);
+            } else if self.last_state_seq.is_none() {
+                self.heartbeat.beat(life::READY, 0);
             }
             self.drain();
             if let Some(last) = self.last_state_seq {
@@ -161,8 +165,9 @@ impl Recorder {
             }
             // Flow control: report progress (the plant stays within a window of it in lockstep).
             if let Some(last) = self.last_state_seq {
-                if last % 32 == 0 || self.rec.terminal_seen {
+                if last >= last_beat + 32 || self.rec.terminal_seen {
                     self.heartbeat.beat(life::RUNNING, last);
+                    last_beat = last;
                 }
             }
             let terminal_complete = self

@@ -129,15 +129,48 @@ fn validate_run_settings(s: &Scenario) -> Result<(), String> {
 pub fn check(args: CheckArgs) -> Result<ExitCode, String> {
     let (s, origin) = resolve_scenario(&args.scenario)?;
     let report = supervisor::check(&s);
+    let value = serde_json::to_value(&report).map_err(|e| e.to_string())?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?);
     } else {
         println!("{origin}: {}", s.name);
-        for line in report.lines() {
-            println!("  {line}");
+        print_tree(&value, 1);
+        let verdict = if report.ok() { "all conditions hold".to_string() } else { format!("{} violation(s)", report.violations.len()) };
+        println!("  => {verdict}");
+    }
+    Ok(if report.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn print_tree(v: &Value, depth: usize) {
+    let pad = "  ".repeat(depth);
+    if let Value::Object(map) = v {
+        for (k, v) in map {
+            match v {
+                Value::Object(_) => {
+                    println!("{pad}{k}:");
+                    print_tree(v, depth + 1);
+                }
+                Value::Array(items) if items.iter().any(Value::is_object) => {
+                    println!("{pad}{k}:");
+                    for item in items {
+                        println!("{pad}  - {}", compact(item));
+                    }
+                }
+                _ => println!("{pad}{k}: {}", compact(v)),
+            }
         }
     }
-    Ok(ExitCode::SUCCESS)
+}
+
+fn compact(v: &Value) -> String {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(f) if n.is_f64() => format!("{f:.6}"),
+            _ => n.to_string(),
+        },
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
 }
 
 fn default_out_dir(s: &Scenario) -> PathBuf {
@@ -202,11 +235,15 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
 
 fn refuse_bad_wall_reference(s: &Scenario, force: bool) -> Result<(), String> {
     let report = supervisor::check(s);
-    let violations = report.wall_reference_violations();
-    if violations.is_empty() {
+    let (refused, other): (Vec<_>, Vec<_>) =
+        report.violations.iter().partition(|v| v.check.starts_with("F₁^r") || v.check.starts_with("F₂^r"));
+    for v in other {
+        eprintln!("dfav: warning: {v}");
+    }
+    if refused.is_empty() {
         return Ok(());
     }
-    let text = violations.join("; ");
+    let text = refused.iter().map(|v| v.to_string()).collect::<Vec<_>>().join("; ");
     if force {
         eprintln!("dfav: warning (--force): {text}");
         Ok(())
@@ -249,12 +286,25 @@ fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
 fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, String> {
     let phase_names = s.phases.iter().map(|p| p.name.clone()).collect();
     let figures = Figures::new(&s.report.marks, &s.report.contact_marks);
-    let recorder = Recorder::new(&launch.run_id, &launch.out.join("trace.csv"), phase_names, figures)?;
     let progress = Arc::new(Progress::default());
+    // iceoryx2 ports are not Send: the recorder is built inside its thread, which reports back
+    // once it has joined the bus (so the plant finds it ready).
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let recorder_thread = {
         let p = Arc::clone(&progress);
-        std::thread::spawn(move || recorder.run(p))
+        let (run_id, trace) = (launch.run_id.clone(), launch.out.join("trace.csv"));
+        std::thread::spawn(move || match Recorder::new(&run_id, &trace, phase_names, figures) {
+            Ok(recorder) => {
+                let _ = ready_tx.send(Ok(()));
+                Some(recorder.run(p))
+            }
+            Err(e) => {
+                let _ = ready_tx.send(Err(e));
+                None
+            }
+        })
     };
+    ready_rx.recv().map_err(|_| "the recorder thread died".to_string())??;
     let logs = launch.out.join("logs");
     let mut procs: Vec<Process> = vec![];
     let mut start = |name: &'static str, bin: &str, extra: Vec<String>| -> Result<(), String> {
@@ -279,6 +329,7 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
     let mut failure = started.err();
     let t_end = s.duration;
     let mut last_progress = Instant::now();
+    let tty = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let mut completed_at: Option<Instant> = None;
     while failure.is_none() {
         if progress.terminal.load(Ordering::Relaxed) && completed_at.is_none() {
@@ -306,15 +357,15 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
             failure = Some("interrupted by a signal: processes stopped, outputs written so far kept".into());
             break;
         }
-        if last_progress.elapsed() > Duration::from_secs(1) && !args.json {
+        if last_progress.elapsed() > Duration::from_secs(1) && tty {
             let t = progress.t_us.load(Ordering::Relaxed) as f64 / 1e6;
             eprint!("\rdfav: t = {t:7.3} / {t_end:.3} s");
             last_progress = Instant::now();
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    if last_progress.elapsed() < Duration::from_secs(1) || !args.json {
-        eprint!("\r");
+    if tty {
+        eprint!("\r{:40}\r", "");
     }
     let grace = if failure.is_some() { Duration::from_millis(0) } else { Duration::from_secs(10) };
     if failure.is_some() {
@@ -323,7 +374,10 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
     }
     children::end_all(&mut procs, grace);
     progress.stop.store(true, Ordering::Relaxed);
-    let recording = recorder_thread.join().map_err(|_| "the recorder thread panicked".to_string())?;
+    let recording = recorder_thread
+        .join()
+        .map_err(|_| "the recorder thread panicked".to_string())?
+        .ok_or("the recorder could not start")?;
     let bridge_summary = procs
         .iter()
         .find(|p| p.name == "viewer-bridge")

@@ -438,3 +438,22 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         let _ = self.listener.try_wait(|_| {});
     }
 }
+
+/// Nodes of run `run_id` known to iceoryx2: (alive, dead). Both are 0 after a clean run.
+pub fn nodes_of_run(run_id: &str) -> (usize, usize) {
+    let prefix = format!("dfav/{run_id}/");
+    let (mut alive, mut dead) = (0, 0);
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        match &state {
+            NodeState::Alive(v) if v.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&prefix)) => {
+                alive += 1
+            }
+            NodeState::Dead(v) if v.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&prefix)) => {
+                dead += 1
+            }
+            _ => {}
+        }
+        CallbackProgression::Continue
+    });
+    (alive, dead)
+}

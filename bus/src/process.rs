@@ -217,3 +217,27 @@ pub fn fail(process: &str, msg: impl std::fmt::Display) -> std::process::ExitCod
     eprintln!("{process}: error: {msg}");
     std::process::ExitCode::from(1)
 }
+
+/// Before the first sample: announce READY every few milliseconds (a heartbeat subscriber that
+/// joins later sees it), and wait for the first sample on `rx`.
+pub fn announce_ready_until_first<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+    rx: &crate::Receiver<T>,
+    heartbeat: &mut Heartbeat,
+    wait: WaitStrategy,
+    stop: &StopFlag,
+    startup_timeout: Duration,
+) -> Result<T, String> {
+    let deadline = clock::now_ns() + startup_timeout.as_nanos() as u64;
+    loop {
+        heartbeat.beat(life::READY, 0);
+        if let Some(first) = rx.recv_timeout(Duration::from_millis(5), wait).map_err(|e| e.to_string())? {
+            return Ok(first);
+        }
+        if stop.stopped() {
+            return Err("stopped by a signal before the run started".into());
+        }
+        if clock::now_ns() > deadline {
+            return Err(format!("no data on {} within {:.0} s of start", rx.name(), startup_timeout.as_secs_f64()));
+        }
+    }
+}

@@ -19,7 +19,7 @@ pub mod takeoff;
 pub mod wall;
 
 use model::params::{MotorModel, Params};
-use model::signals::{sat, Actuation, Decision, Law, PlantOutput};
+use model::signals::{sat, Actuation, Decision, Law, PlantMode, PlantOutput};
 use model::wall_control::WallModel;
 use scenario::{LawCfg, Scenario};
 
@@ -128,7 +128,11 @@ impl Controller {
             (Law::ThrustStep, Some(LawCfg::ThrustStep { u_c, kappa, u_f })) => {
                 takeoff::thrust_step(u_c.unwrap_or_else(|| takeoff::u_m_star(p, *kappa, phi_star)), *u_f)
             }
-            (Law::HybridTakeoff, Some(LawCfg::HybridTakeoff { kappa, .. })) => takeoff::hybrid(p, *kappa, phi_star),
+            (Law::HybridTakeoff, Some(LawCfg::HybridTakeoff { kappa, release_flap, .. })) => match decision.est_mode {
+                PlantMode::FF => takeoff::climb_out(p, *kappa, phi_star, &state.pose, flap_thrust),
+                _ if *release_flap => takeoff::hybrid_releasing(p, *kappa, phi_star, state.pose.phi, state.u_m),
+                _ => takeoff::hybrid(p, *kappa, phi_star),
+            },
             (Law::FreeFlight, Some(LawCfg::FreeFlight { kp, kd, k_phi, k_phid, .. })) => {
                 let gains = free_flight::FfGains { kp: *kp, kd: *kd, k_phi: *k_phi, k_phid: *k_phid };
                 free_flight::track(p, &state.pose, &decision.reference, &gains, flap_thrust)

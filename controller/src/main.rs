@@ -1,7 +1,7 @@
 //! dfav-controller: the continuous control laws. Each step: wait for Mode k, read State k,
 //! compute (u_M, u_F) for the law the supervisor selected, publish Command k.
 
-use bus::process::{fail, Heartbeat, ProcessArgs, StopFlag};
+use bus::process::{announce_ready_until_first, fail, Heartbeat, ProcessArgs, StopFlag};
 use bus::{clock, life, Bus, CommandMsg, Role, StateMsg};
 use clap::Parser;
 use controller::Controller;
@@ -35,20 +35,24 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let modes = bus.mode().and_then(|t| t.receiver(16)).map_err(|e| e.to_string())?;
     let commands = bus.command().and_then(|t| t.sender()).map_err(|e| e.to_string())?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
-    heartbeat.beat(life::READY, 0);
     let mut state: Option<StateMsg> = None;
+    let mut first = Some(announce_ready_until_first(&modes, &mut heartbeat, args.wait, &stop, STARTUP)?);
 
     loop {
-        let Some(mode) = modes
-            .recv_timeout(Duration::from_millis(args.lockstep_timeout_ms), args.wait)
-            .map_err(|e| e.to_string())?
-        else {
+        let next = match first.take() {
+            Some(m) => Some(m),
+            None => modes
+                .recv_timeout(Duration::from_millis(args.lockstep_timeout_ms), args.wait)
+                .map_err(|e| e.to_string())?,
+        };
+        let Some(mode) = next else {
             if stop.stopped() {
                 return Err("stopped by a signal".into());
             }
             if !bus.peer_alive(Role::Supervisor) && !bus.peer_alive(Role::Plant) {
                 return Err("the supervisor and the plant are gone".into());
             }
+            heartbeat.beat(life::RUNNING, state.map(|s| s.header.seq).unwrap_or(0));
             continue;
         };
         let received = clock::now_ns();
@@ -76,3 +80,6 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
         }
     }
 }
+
+/// How long the chain may take to deliver Mode 0 after this process started.
+const STARTUP: Duration = Duration::from_secs(60);

@@ -1,7 +1,9 @@
 //! Open-loop take-off laws of MODEL.md section 5 (TO1, TO2) and III-A.
 
+use crate::free_flight::attitude_flap;
 use crate::RawCommand;
 use model::params::Params;
+use model::signals::Pose;
 use model::thresholds::{optimal_takeoff_flap, u_to};
 
 /// Naive ramp: u_c(t) = min(max, rate · t_phase), constant flap u_F.
@@ -19,10 +21,35 @@ pub fn u_m_star(p: &Params, kappa: f64, phi_star: f64) -> f64 {
     (kappa * u_to(p, phi_star, optimal_takeoff_flap(p))).min(p.u_M_max)
 }
 
-/// Hybrid take-off of III-A, continuous part: u_c = u_M*, u_F = u_F* = −ū_F. The discrete part
-/// (abort on entering D_us) is the supervisor's: it then selects `off`.
+/// Hybrid take-off of III-A, continuous part, on the ground (L, ToL): u_c = u_M*, u_F = u_F* = −ū_F.
+/// The discrete part (abort on entering D_us) is the supervisor's: it then selects `off`.
 pub fn hybrid(p: &Params, kappa: f64, phi_star: f64) -> RawCommand {
     RawCommand::inputs(u_m_star(p, kappa, phi_star), optimal_takeoff_flap(p))
+}
+
+/// Hybrid take-off with the flap released near lift-off: u_F = 0 once u_M ≥ 0.98 u_to(φ, −ū_F).
+pub fn hybrid_releasing(p: &Params, kappa: f64, phi_star: f64, phi: f64, u_m_actual: f64) -> RawCommand {
+    let mut c = hybrid(p, kappa, phi_star);
+    if u_m_actual >= 0.98 * u_to(p, phi, optimal_takeoff_flap(p)) {
+        c.u_f = 0.0;
+    }
+    c
+}
+
+/// Attitude gains of the climb-out.
+const CLIMB_OUT_K_PHI: f64 = 100.0;
+const CLIMB_OUT_K_PHID: f64 = 20.0;
+
+/// Climb-out after lift-off (our addition; the paper stops at FF): keep u_c = u_M* and hold the
+/// lift-off attitude φ* with the free-flight attitude loop. The open-loop u_F = −ū_F would spin the
+/// vehicle up in FF (J φ̈ = −k_τ u_M u_F > 0), and leveling at once would swing the upper foot down
+/// onto the ground; with u_M* > u_to(φ*) the vehicle climbs away at φ* until the next phase starts.
+///
+pub fn climb_out(p: &Params, kappa: f64, phi_star: f64, pose: &Pose, flap_thrust: Option<f64>) -> RawCommand {
+    let u_m = u_m_star(p, kappa, phi_star);
+    let flap_u_m = flap_thrust.unwrap_or(u_m);
+    let u_f = attitude_flap(p, flap_u_m, phi_star, pose, (0.0, 0.0), CLIMB_OUT_K_PHI, CLIMB_OUT_K_PHID);
+    RawCommand::inputs(u_m, u_f)
 }
 
 #[cfg(test)]

@@ -163,7 +163,14 @@ impl ContactModel {
 
     /// True ground reaction on the pivot foot, positive upwards, for a given θ̈ (from (8) or (4)):
     /// N_g = m l (cosθ θ̈ − sinθ θ̇²) − F_Z.
-    pub fn ground_reaction(&self, theta: f64, thetad: f64, thetadd: f64, u_m: f64, u_f: f64) -> f64 {
+    pub fn ground_reaction(
+        &self,
+        theta: f64,
+        thetad: f64,
+        thetadd: f64,
+        u_m: f64,
+        u_f: f64,
+    ) -> f64 {
         let (_, f_z) = resultant_forces(&self.params, self.geom.phi(theta), u_m, u_f);
         let (s, c) = theta.sin_cos();
         self.params.m * self.geom.l * (c * thetadd - s * thetad * thetad) - f_z

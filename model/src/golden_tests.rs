@@ -9,6 +9,10 @@ use crate::signals::Pose;
 use crate::thresholds::*;
 
 fn close(what: &str, got: f64, want: f64, tol: f64) {
+    println!(
+        "{what:<18} want {want:>14.9} got {got:>14.9} diff {:+.2e}",
+        got - want
+    );
     assert!(
         (got - want).abs() <= tol,
         "{what}: got {got:.9}, want {want:.9} (diff {:.3e} > {tol:.1e})",
@@ -33,7 +37,12 @@ fn geometry_foot_and_bumper() {
     // d_l cos γ_F = l cos γ, d_l sin γ_F = l sin γ − d (section 1).
     for g in [f, b] {
         close("cos", g.d_l * g.gamma_F.cos(), g.l * g.gamma.cos(), 1e-15);
-        close("sin", g.d_l * g.gamma_F.sin(), g.l * g.gamma.sin() - p.d, 1e-15);
+        close(
+            "sin",
+            g.d_l * g.gamma_F.sin(),
+            g.l * g.gamma.sin() - p.d,
+            1e-15,
+        );
     }
 }
 
@@ -53,14 +62,32 @@ fn derived_numbers_section_4() {
     close("u_M hat", eq.u_m, 7.8697, 5e-5);
     close("u_F hat", eq.u_f, 0.08638, 5e-6);
     close("F_X hat", eq.f_x, 0.63095, 5e-6);
-    close("rho_wall", ContactModel::bumper(&p, Variant::C).rho(), 0.301, 5e-4);
-    close("rho_foot", ContactModel::foot(&p, Variant::C).rho(), 0.166, 5e-4);
+    close(
+        "rho_wall",
+        ContactModel::bumper(&p, Variant::C).rho(),
+        0.301,
+        5e-4,
+    );
+    close(
+        "rho_foot",
+        ContactModel::foot(&p, Variant::C).rho(),
+        0.166,
+        5e-4,
+    );
     assert_eq!(ContactModel::bumper(&p, Variant::P).rho(), 0.0);
     let (_, a1min) = min_a1(&p.bumper_geom(), 20000);
     close("min a1", a1min, 0.0196, 5e-5);
-    close("phi_hat max", flap_limited_max_phi(&p, &p.bumper_geom()), 0.127, 5e-4);
+    close(
+        "phi_hat max",
+        flap_limited_max_phi(&p, &p.bumper_geom()),
+        0.127,
+        5e-4,
+    );
     let thr = f1_threshold_paper(&p.bumper_geom(), 0.05, p.g);
-    assert!((70.0..80.0).contains(&thr), "F1 threshold {thr} should be ~75");
+    assert!(
+        (70.0..80.0).contains(&thr),
+        "F1 threshold {thr} should be ~75"
+    );
 }
 
 #[test]
@@ -75,7 +102,12 @@ fn limit_angular_velocity_golden() {
         close("LAV-C", limit_angular_velocity(&cc, phi), want_c[i], 1e-6);
     }
     let cp = ContactModel::foot(&p, Variant::P);
-    close("eig P", limit_eigenvalue(&cp), (p.g / cp.geom.l).sqrt(), 1e-12);
+    close(
+        "eig P",
+        limit_eigenvalue(&cp),
+        (p.g / cp.geom.l).sqrt(),
+        1e-12,
+    );
     assert_eq!(limit_angular_velocity(&cp, 0.8), 0.0);
 }
 
@@ -87,7 +119,12 @@ fn thresholds_match_dynamics() {
         let tn = u_tn(&p, &c.geom, phi, uf);
         close("phidd at u_tn", c.pinned_phi_dd(phi, tn, uf), 0.0, 1e-12);
         let to = u_to(&p, phi, uf);
-        close("F_Z at u_to", resultant_forces(&p, phi, to, uf).1, 0.0, 1e-12);
+        close(
+            "F_Z at u_to",
+            resultant_forces(&p, phi, to, uf).1,
+            0.0,
+            1e-12,
+        );
         assert!(tn < p.weight() && p.weight() < to || uf != 0.0);
     }
 }
@@ -109,7 +146,12 @@ fn wall_equilibrium_is_a_rest_point_of_7_with_n_equal_f_x_hat() {
             close("beta dd", bdd, 0.0, 1e-12);
             close("theta dd", tdd, 0.0, 1e-10);
             close("N", c.wall_reaction(&w, eq.u_m, eq.u_f), eq.f_x, 1e-12);
-            close("F_X", resultant_forces(&p, phi, eq.u_m, eq.u_f).0, eq.f_x, 1e-12);
+            close(
+                "F_X",
+                resultant_forces(&p, phi, eq.u_m, eq.u_f).0,
+                eq.f_x,
+                1e-12,
+            );
             assert!(eq.f_x > 0.0);
         }
     }
@@ -272,6 +314,11 @@ fn ff_to_wall_conserves_p_beta_and_h_and_tends_to_21() {
     close("(21) thetad", a.thetad, b.thetad, 1e-12);
     close("(21) betad", a.betad, b.betad, 1e-12);
     close("(21) ~2.3 rad/s", a.thetad, 2.296, 2e-3);
+    // The general map tends to (21) as J_c -> 0.
+    let tiny = ContactModel::new(&p, p.bumper_geom(), 1e-12);
+    let c = ff_to_wall(&tiny, &pose);
+    close("J_c->0 thetad", c.thetad, b.thetad, 1e-8);
+    close("J_c->0 betad", c.betad, b.betad, 1e-8);
     // (21) conserves ẋ and kinetic energy (J = 0).
     let post = cp.wall_pose(&a, 0.0);
     close("(21) xd", post.xd, pose.xd, 1e-15);

@@ -347,7 +347,8 @@ impl Params {
         if prop1_margin(self, bumper) <= 0.0 {
             w.push(Warning::new(
                 "vehicle.bumper",
-                "l' cos γ' − k_F d_l' |sin γ_F'| ū_F <= 0: the bumper torque can reverse".to_string(),
+                "l' cos γ' − k_F d_l' |sin γ_F'| ū_F <= 0: the bumper torque can reverse"
+                    .to_string(),
             ));
         }
         w
@@ -382,7 +383,10 @@ fn positive(field: &'static str, v: f64) -> Result<(), ParamError> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("{v} must be finite and > 0")))
+        Err(ParamError::new(
+            field,
+            format!("{v} must be finite and > 0"),
+        ))
     }
 }
 

@@ -81,7 +81,10 @@ pub enum InitialCondition {
         alphad: f64,
     },
     /// FF. With `foot_height = Some(h)`, z is replaced so that foot P1 is h above the ground.
-    Free { pose: Pose, foot_height: Option<f64> },
+    Free {
+        pose: Pose,
+        foot_height: Option<f64>,
+    },
     /// SS on the wall (needs `wall_x`): x = ᾱ − l' cos θ, z = β + l' sin θ, φ = θ − γ'.
     Wall {
         beta: f64,

@@ -226,7 +226,15 @@ impl HybridPlant {
                 } else {
                     alphad
                 };
-                self.y = [sign * alpha, theta, sign * alphad, sign * phid, 0.0, 0.0, 0.0];
+                self.y = [
+                    sign * alpha,
+                    theta,
+                    sign * alphad,
+                    sign * phid,
+                    0.0,
+                    0.0,
+                    0.0,
+                ];
                 self.mode = PlantMode::ToL;
                 self.layout = Layout::Pivot;
             }
@@ -277,7 +285,10 @@ impl HybridPlant {
             thetad: 0.0,
         };
         let pose = self.unmirror(sign, self.foot.ground_pose(&g, 0.0));
-        let (x1, x2) = (self.foot_point(Foot::P1, &pose).0, self.foot_point(Foot::P2, &pose).0);
+        let (x1, x2) = (
+            self.foot_point(Foot::P1, &pose).0,
+            self.foot_point(Foot::P2, &pose).0,
+        );
         self.spot = Some(RestSpot {
             alpha: [x1, x2],
             phi,
@@ -537,7 +548,10 @@ impl HybridPlant {
                 g.push(Trigger::Liftoff, -f_z);
                 let geom = &self.foot.geom;
                 g.push(Trigger::Turn(Foot::P1), u_tn(p, geom, phi, self.u_f) - u_m);
-                g.push(Trigger::Turn(Foot::P2), u_tn(p, geom, -phi, -self.u_f) - u_m);
+                g.push(
+                    Trigger::Turn(Foot::P2),
+                    u_tn(p, geom, -phi, -self.u_f) - u_m,
+                );
             }
             PlantMode::ToL => {
                 let phi = self.foot.geom.phi(y[1]);
@@ -547,8 +561,14 @@ impl HybridPlant {
             }
             PlantMode::FF => {
                 let pose = free_pose(y);
-                g.push(Trigger::Touchdown(Foot::P1), self.foot_point(Foot::P1, &pose).1);
-                g.push(Trigger::Touchdown(Foot::P2), self.foot_point(Foot::P2, &pose).1);
+                g.push(
+                    Trigger::Touchdown(Foot::P1),
+                    self.foot_point(Foot::P1, &pose).1,
+                );
+                g.push(
+                    Trigger::Touchdown(Foot::P2),
+                    self.foot_point(Foot::P2, &pose).1,
+                );
                 if let Some(wall_x) = self.cfg.wall_x {
                     g.push(Trigger::Impact, wall_x - self.bumper.contact_point(&pose).0);
                 }
@@ -557,9 +577,7 @@ impl HybridPlant {
                 let phi = self.bumper.geom.phi(y[1]);
                 g.push(Trigger::Singular, self.bumper.geom.gamma_F.abs() - phi);
                 let sep = match self.cfg.guard {
-                    Guard::Paper => {
-                        dynamics::resultant_forces(p, phi, u_m, self.u_f).0
-                    }
+                    Guard::Paper => dynamics::resultant_forces(p, phi, u_m, self.u_f).0,
                     Guard::Reaction => self.wall_reaction(y),
                 };
                 g.push(Trigger::Separation, sep);
@@ -678,7 +696,10 @@ impl HybridPlant {
             alphad: 0.0,
             thetad: 0.0,
         };
-        self.rest_pose = self.unmirror(self.pivot.sign, self.foot.ground_pose(&g, self.pivot.height));
+        self.rest_pose = self.unmirror(
+            self.pivot.sign,
+            self.foot.ground_pose(&g, self.pivot.height),
+        );
         self.y = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, u_m];
         self.enter(PlantMode::L, Layout::Rest);
     }

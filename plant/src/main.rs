@@ -82,7 +82,9 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             return Ok(reason);
         }
         let (u_c, u_f) = commands.next(k, &mut clock, &bus)?;
+        let integrate_start = bus::clock::now_ns();
         vehicle.step(u_c, u_f, h);
+        commands.record_compute(bus::clock::now_ns() - integrate_start);
         k += 1;
         clock.wait_for_step(k);
     }

@@ -53,9 +53,9 @@ pub struct CommandSource {
     held: (f64, f64),
     last_flags: u32,
     applied_seq: u64,
-    received_ns: u64,
     timing: StepTiming,
     held_this_step: bool,
+    compute_ns: i64,
     deadline_misses: u64,
     late_commands: u64,
     rejected_commands: u64,
@@ -74,9 +74,9 @@ impl CommandSource {
             held: (scenario.initial.u_m, 0.0),
             last_flags: 0,
             applied_seq: u64::MAX,
-            received_ns: 0,
             timing: StepTiming::default(),
             held_this_step: false,
+            compute_ns: -1,
             deadline_misses: 0,
             late_commands: 0,
             rejected_commands: 0,
@@ -123,7 +123,6 @@ impl CommandSource {
                 return Ok(self.held);
             }
             self.timing = chain_timing(&cmd, now);
-            self.received_ns = now;
             self.applied_seq = cmd.header.seq;
             self.last_flags = cmd.flags;
             self.held = (cmd.u_m_cmd, cmd.u_f);
@@ -131,14 +130,17 @@ impl CommandSource {
         }
     }
 
+    /// Integration time of the last step (ns).
+    pub fn record_compute(&mut self, ns: u64) {
+        self.compute_ns = ns as i64;
+    }
+
     /// Fill the timing and counters of the step that produced `msg`.
     pub fn annotate(&self, msg: &mut StateMsg, clock: &StepClock) {
         msg.applied_command_seq = self.applied_seq;
         msg.timing = self.timing;
         msg.timing.wake_jitter_ns = clock.last_wake_jitter_ns;
-        if self.received_ns > 0 && msg.header.stamp_ns >= self.received_ns && clock.mode == TimingMode::Lockstep {
-            msg.timing.plant_compute_ns = (msg.header.stamp_ns - self.received_ns) as i64;
-        }
+        msg.timing.plant_compute_ns = self.compute_ns;
         msg.deadline_misses = self.deadline_misses;
         msg.late_commands = self.late_commands;
         msg.rejected_commands = self.rejected_commands;
@@ -194,7 +196,7 @@ impl FlowControl {
     }
 
     pub fn wait_for_readers(&mut self, k: u64, stop: &StopFlag) -> Result<(), String> {
-        if !self.enabled || k % 32 != 0 {
+        if !self.enabled || !k.is_multiple_of(32) {
             return Ok(());
         }
         for (role, rx, progress, alive) in self.readers.iter_mut() {

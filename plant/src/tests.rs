@@ -91,7 +91,10 @@ fn u_m_star(p: &Params) -> f64 {
 }
 
 fn report(what: &str, got: f64, want: f64, tol: f64) {
-    println!("{what:<32} golden {want:>12.6}  plant {got:>12.6}  diff {:+.2e}", got - want);
+    println!(
+        "{what:<32} golden {want:>12.7}  plant {got:>12.7}  diff {:+.2e}",
+        got - want
+    );
     assert!(
         (got - want).abs() <= tol,
         "{what}: {got} vs {want} (tol {tol})"
@@ -102,7 +105,10 @@ fn report(what: &str, got: f64, want: f64, tol: f64) {
 fn ground_reaction_zero(trace: &Trace) -> Option<f64> {
     trace.outputs.windows(2).find_map(|w| {
         let (a, b) = (&w[0], &w[1]);
-        (a.mode == PlantMode::ToL && b.mode == PlantMode::ToL && a.n_ground > 0.0 && b.n_ground <= 0.0)
+        (a.mode == PlantMode::ToL
+            && b.mode == PlantMode::ToL
+            && a.n_ground > 0.0
+            && b.n_ground <= 0.0)
             .then(|| a.t + (b.t - a.t) * a.n_ground / (a.n_ground - b.n_ground))
     })
 }
@@ -123,10 +129,57 @@ fn to1_naive_ramp_overturns() {
         );
         assert_eq!(trace.kinds(), vec![EventKind::Turn, EventKind::Overturn]);
         let over = trace.event(EventKind::Overturn).unwrap();
-        report("t_turn", trace.event(EventKind::Turn).unwrap().t, t_turn, 1e-3);
+        report(
+            "t_turn",
+            trace.event(EventKind::Turn).unwrap().t,
+            t_turn,
+            1e-3,
+        );
         report("t_overturn", over.t, t_over, 1e-3);
         report("phid at overturn", over.pose.phid, phid_over, 5e-3);
-        report("t(N_g = 0)", ground_reaction_zero(&trace).unwrap(), t_ng0, 2e-3);
+        report(
+            "t(N_g = 0)",
+            ground_reaction_zero(&trace).unwrap(),
+            t_ng0,
+            2e-3,
+        );
+        // The only systematic error is the ZOH of the ramp: a delay of h/2.
+        report("t_overturn - h/2", over.t - 0.5 * H, t_over, 2e-6);
+    }
+}
+
+#[test]
+fn to1_naive_ramp_with_the_reaction_guard_hops_when_n_g_vanishes() {
+    let golden = [(Variant::P, 1.600883), (Variant::C, 1.626827)];
+    for (variant, t_ng0) in golden {
+        let cfg = PlantConfig {
+            variant,
+            guard: Guard::Reaction,
+            motor: MotorModel::SLOW,
+            end_on: ModeSet::of(&[PlantMode::L, PlantMode::FF]),
+            ..PlantConfig::default()
+        };
+        let init = InitialState {
+            condition: InitialCondition::Rest {
+                alpha: 0.0,
+                phi: PHI_STAR,
+            },
+            u_m: 0.0,
+            t0: 0.0,
+        };
+        let plant = HybridPlant::new(cfg, init).unwrap();
+        let trace = run(plant, 6.0, H, |o| ((6.0 * o.t).min(13.0), 0.0));
+        assert_eq!(
+            trace.mode_sequence(),
+            vec![PlantMode::L, PlantMode::ToL, PlantMode::FF]
+        );
+        let lift = trace.event(EventKind::Liftoff).unwrap();
+        report(
+            &format!("TO1-naive-{variant:?} N_g=0 - h/2"),
+            lift.t - 0.5 * H,
+            t_ng0,
+            2e-6,
+        );
     }
 }
 
@@ -136,7 +189,12 @@ fn to1_naive_ramp_converges_with_the_control_period() {
     let plant = takeoff_plant(Variant::P, MotorModel::SLOW, Params::default());
     let trace = run(plant, 6.0, 1e-4, |o| ((6.0 * o.t).min(13.0), 0.0));
     let over = trace.event(EventKind::Overturn).unwrap();
-    report("t_turn (h=0.1ms)", trace.event(EventKind::Turn).unwrap().t, 1.191858, 1e-4);
+    report(
+        "t_turn (h=0.1ms)",
+        trace.event(EventKind::Turn).unwrap().t,
+        1.191858,
+        1e-4,
+    );
     report("t_overturn (h=0.1ms)", over.t, 1.627267, 1e-4);
     report("phid at overturn (h=0.1ms)", over.pose.phid, 4.112520, 5e-4);
 }
@@ -155,7 +213,12 @@ fn to1_thrust_step_overturns() {
         // Slew-limited spin-up u_M = 8 t is exact for RK4: the turn is at u_tn/8.
         let t_turn = u_tn(&p, &p.foot_geom(), PHI_STAR, 0.0) / 8.0;
         let turn = trace.event(EventKind::Turn).unwrap();
-        assert!((turn.t - t_turn).abs() < 1e-11, "t_turn {} vs {}", turn.t, t_turn);
+        assert!(
+            (turn.t - t_turn).abs() < 1e-11,
+            "t_turn {} vs {}",
+            turn.t,
+            t_turn
+        );
         report(
             &format!("TO1-step-{variant:?} t_overturn"),
             trace.event(EventKind::Overturn).unwrap().t,
@@ -169,8 +232,26 @@ fn to1_thrust_step_overturns() {
 fn to1_hybrid_with_abort_in_the_loop_lands_back_on_the_bump() {
     // The supervisor's abort emulated at each step start: D_us = {φ̇ > φ̇^L(φ) − 1.6}.
     let golden = [
-        (Variant::P, 0.710425, 0.951725, 1.378222, 0.501096, 0.327501, 1.041296, 7.613796),
-        (Variant::C, 0.710425, 0.955490, 1.339586, 0.453618, 0.318671, 0.900602, 7.643924),
+        (
+            Variant::P,
+            0.710425,
+            0.951725,
+            1.378222,
+            0.501096,
+            0.327501,
+            1.041296,
+            7.613796,
+        ),
+        (
+            Variant::C,
+            0.710425,
+            0.955490,
+            1.339586,
+            0.453618,
+            0.318671,
+            0.900602,
+            7.643924,
+        ),
     ];
     for (variant, t_turn, t_abort, t_land, phi_max, phi_ab, phid_ab, um_ab) in golden {
         let p = Params::default();
@@ -196,14 +277,28 @@ fn to1_hybrid_with_abort_in_the_loop_lands_back_on_the_bump() {
             vec![PlantMode::L, PlantMode::ToL, PlantMode::L]
         );
         let a = abort.unwrap();
-        report("t_turn", trace.event(EventKind::Turn).unwrap().t, t_turn, 1e-6);
+        report(
+            "t_turn",
+            trace.event(EventKind::Turn).unwrap().t,
+            t_turn,
+            1e-6,
+        );
         report("t_abort (1 ms grid)", a.t, t_abort, 1e-3);
         report("phi at abort", a.pose.phi, phi_ab, 5e-3);
         report("phid at abort", a.pose.phid, phid_ab, 1e-2);
         report("u_M at abort", a.u_m, um_ab, 1e-2);
-        let phi_peak = trace.outputs.iter().map(|o| o.pose.phi).fold(f64::MIN, f64::max);
+        let phi_peak = trace
+            .outputs
+            .iter()
+            .map(|o| o.pose.phi)
+            .fold(f64::MIN, f64::max);
         report("phi_max (1 ms grid)", phi_peak, phi_max, 5e-3);
-        report("t_land", trace.event(EventKind::Landed).unwrap().t, t_land, 5e-3);
+        report(
+            "t_land",
+            trace.event(EventKind::Landed).unwrap().t,
+            t_land,
+            5e-3,
+        );
         let last = trace.outputs.last().unwrap();
         assert!((last.pose.phi - PHI_STAR).abs() < 1e-12 && last.pose.phid == 0.0);
     }
@@ -221,7 +316,13 @@ fn to2_hybrid_nominal_motor_lifts_off() {
             vec![PlantMode::L, PlantMode::ToL, PlantMode::FF]
         );
         let lift = trace.event(EventKind::Liftoff).unwrap();
-        let fz = model::dynamics::resultant_forces(&p, lift.pose.phi, trace.outputs.last().unwrap().u_m, -p.u_F_max).1;
+        let fz = model::dynamics::resultant_forces(
+            &p,
+            lift.pose.phi,
+            trace.outputs.last().unwrap().u_m,
+            -p.u_F_max,
+        )
+        .1;
         assert!(fz.abs() < 1e-8, "F_Z at lift-off {fz}");
         assert!(lift.t < 0.5 && lift.pose.phi < PHI_STAR + 0.1, "{lift:?}");
     }
@@ -259,8 +360,12 @@ fn d1_plant(variant: Variant, sign: f64, ground: GroundModel) -> HybridPlant {
 #[test]
 fn d1_drop_lands_via_pivot_either_foot() {
     for variant in [Variant::P, Variant::C] {
-        let right = run(d1_plant(variant, 1.0, GroundModel::Pinned), 3.0, H, |_| (0.0, 0.0));
-        let left = run(d1_plant(variant, -1.0, GroundModel::Pinned), 3.0, H, |_| (0.0, 0.0));
+        let right = run(d1_plant(variant, 1.0, GroundModel::Pinned), 3.0, H, |_| {
+            (0.0, 0.0)
+        });
+        let left = run(d1_plant(variant, -1.0, GroundModel::Pinned), 3.0, H, |_| {
+            (0.0, 0.0)
+        });
         for (trace, foot) in [(&right, Foot::P1), (&left, Foot::P2)] {
             assert_eq!(
                 trace.mode_sequence(),
@@ -279,7 +384,12 @@ fn d1_drop_lands_via_pivot_either_foot() {
         }
         let td = right.event(EventKind::Touchdown).unwrap();
         let drop_time = (2.0 * 0.05 / 9.81f64).sqrt();
-        assert!((td.t - drop_time).abs() < 1e-11, "touchdown {} vs {}", td.t, drop_time);
+        assert!(
+            (td.t - drop_time).abs() < 1e-11,
+            "touchdown {} vs {}",
+            td.t,
+            drop_time
+        );
         println!(
             "D1-{variant:?}: touchdown {:.6} s, landed {:.6} s",
             td.t,
@@ -290,7 +400,12 @@ fn d1_drop_lands_via_pivot_either_foot() {
 
 #[test]
 fn d1_drop_with_sliding_foot_also_lands() {
-    let trace = run(d1_plant(Variant::C, 1.0, GroundModel::Sliding), 3.0, H, |_| (0.0, 0.0));
+    let trace = run(
+        d1_plant(Variant::C, 1.0, GroundModel::Sliding),
+        3.0,
+        H,
+        |_| (0.0, 0.0),
+    );
     assert_eq!(
         trace.mode_sequence(),
         vec![PlantMode::FF, PlantMode::ToL, PlantMode::L]
@@ -383,7 +498,10 @@ fn limit_angular_velocity_closed_form_equals_plant_bisection() {
         for phi in [0.0, 0.2, 0.4, 0.6] {
             let num = numeric_limit_velocity(variant, phi);
             let closed = limit_angular_velocity(&c, phi);
-            println!("LAV-{variant:?}({phi}): plant {num:.9}, closed form {closed:.9}, diff {:+.2e}", num - closed);
+            println!(
+                "LAV-{variant:?}({phi}): plant {num:.9}, closed form {closed:.9}, diff {:+.2e}",
+                num - closed
+            );
             assert!((num - closed).abs() < 1e-6);
         }
     }
@@ -397,7 +515,9 @@ fn p_and_c_agree_when_j_goes_to_zero() {
     };
     let u = u_m_star(&p);
     let t = |variant| {
-        let trace = run(takeoff_plant(variant, MotorModel::SLOW, p), 6.0, H, |_| (u, 0.0));
+        let trace = run(takeoff_plant(variant, MotorModel::SLOW, p), 6.0, H, |_| {
+            (u, 0.0)
+        });
         trace.event(EventKind::Overturn).unwrap()
     };
     let (a, b) = (t(Variant::P), t(Variant::C));
@@ -414,7 +534,12 @@ fn runs_are_bit_identical() {
     assert_eq!(go(), go());
 }
 
-fn wall_plant(variant: Variant, guard: Guard, end_on: ModeSet, init: InitialCondition) -> HybridPlant {
+fn wall_plant(
+    variant: Variant,
+    guard: Guard,
+    end_on: ModeSet,
+    init: InitialCondition,
+) -> HybridPlant {
     let cfg = PlantConfig {
         variant,
         guard,
@@ -422,7 +547,15 @@ fn wall_plant(variant: Variant, guard: Guard, end_on: ModeSet, init: InitialCond
         end_on,
         ..PlantConfig::default()
     };
-    HybridPlant::new(cfg, InitialState { condition: init, u_m: 7.9, t0: 0.0 }).unwrap()
+    HybridPlant::new(
+        cfg,
+        InitialState {
+            condition: init,
+            u_m: 7.9,
+            t0: 0.0,
+        },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -472,7 +605,10 @@ fn impact_applies_the_map_and_checks_the_guard_at_the_post_impact_state() {
     for variant in [Variant::P, Variant::C] {
         let plant = wall_plant(variant, Guard::Paper, ModeSet::of(&[PlantMode::SEP]), free);
         let trace = run(plant, 0.1, H, |_| (u_m, u_f));
-        assert_eq!(trace.kinds(), vec![EventKind::Impact, EventKind::Separation]);
+        assert_eq!(
+            trace.kinds(),
+            vec![EventKind::Impact, EventKind::Separation]
+        );
         let (hit, sep) = (trace.events[0], trace.events[1]);
         assert_eq!(hit.t, sep.t, "separation at the impact instant");
         assert_eq!(*trace.modes.last().unwrap(), PlantMode::SEP);
@@ -480,10 +616,18 @@ fn impact_applies_the_map_and_checks_the_guard_at_the_post_impact_state() {
         let c = ContactModel::bumper(&p, variant);
         let w = model::impact::ff_to_wall(&c, &hit.pose);
         assert!((sep.pose.phid - w.thetad).abs() < 1e-12);
-        assert!((c.contact_point(&hit.pose).0).abs() < 1e-9, "bumper on the wall at the hit");
+        assert!(
+            (c.contact_point(&hit.pose).0).abs() < 1e-9,
+            "bumper on the wall at the hit"
+        );
     }
     // With flap towards the wall the contact holds and SS continues.
-    let plant = wall_plant(Variant::C, Guard::Paper, ModeSet::of(&[PlantMode::SEP]), free);
+    let plant = wall_plant(
+        Variant::C,
+        Guard::Paper,
+        ModeSet::of(&[PlantMode::SEP]),
+        free,
+    );
     let trace = run(plant, 0.1, H, |_| (u_m, 0.1));
     assert_eq!(trace.kinds(), vec![EventKind::Impact]);
     assert_eq!(*trace.modes.last().unwrap(), PlantMode::SS);
@@ -500,10 +644,19 @@ fn separation_without_end_continues_in_free_flight() {
         thetad: 0.0,
     };
     let plant = wall_plant(Variant::C, Guard::Paper, ModeSet::EMPTY, init);
-    let trace = run(plant, 0.3, H, |o| if o.t < 0.1 { (7.87, 0.086) } else { (p.weight(), -0.3) });
+    let trace = run(plant, 0.3, H, |o| {
+        if o.t < 0.1 {
+            (7.87, 0.086)
+        } else {
+            (p.weight(), -0.3)
+        }
+    });
     assert_eq!(trace.mode_sequence(), vec![PlantMode::SS, PlantMode::FF]);
     let sep = trace.event(EventKind::Separation).unwrap();
-    assert!((sep.t - 0.1).abs() < 1e-12, "input jump fires at the step start");
+    assert!(
+        (sep.t - 0.1).abs() < 1e-12,
+        "input jump fires at the step start"
+    );
     assert!(trace.outputs.last().unwrap().pose.x < -b.l * (b.gamma + 0.05).cos());
 }
 
@@ -522,29 +675,78 @@ fn rolling_into_the_wall_is_singular() {
     assert_eq!(trace.kinds(), vec![EventKind::Singular]);
     assert_eq!(*trace.modes.last().unwrap(), PlantMode::SING);
     let e = trace.event(EventKind::Singular).unwrap();
-    assert!((e.pose.phi - b.gamma_F.abs()).abs() < 1e-9, "{}", e.pose.phi);
+    assert!(
+        (e.pose.phi - b.gamma_F.abs()).abs() < 1e-9,
+        "{}",
+        e.pose.phi
+    );
 }
 
 #[test]
 fn invalid_inputs_are_refused() {
     let bad = PlantConfig {
-        params: Params { m: 0.0, ..Params::default() },
+        params: Params {
+            m: 0.0,
+            ..Params::default()
+        },
         ..PlantConfig::default()
     };
     let init = InitialState {
-        condition: InitialCondition::Rest { alpha: 0.0, phi: 0.0 },
+        condition: InitialCondition::Rest {
+            alpha: 0.0,
+            phi: 0.0,
+        },
         u_m: 0.0,
         t0: 0.0,
     };
-    assert!(HybridPlant::new(bad, init).unwrap_err().contains("vehicle.m"));
+    assert!(HybridPlant::new(bad, init)
+        .unwrap_err()
+        .contains("vehicle.m"));
     let wall = InitialState {
-        condition: InitialCondition::Wall { beta: 1.0, theta: 0.2, betad: 0.0, thetad: 0.0 },
+        condition: InitialCondition::Wall {
+            beta: 1.0,
+            theta: 0.2,
+            betad: 0.0,
+            thetad: 0.0,
+        },
         ..init
     };
     assert!(HybridPlant::new(PlantConfig::default(), wall).is_err());
     let sunk = InitialState {
-        condition: InitialCondition::Free { pose: Pose::default(), foot_height: None },
+        condition: InitialCondition::Free {
+            pose: Pose::default(),
+            foot_height: None,
+        },
         ..init
     };
     assert!(HybridPlant::new(PlantConfig::default(), sunk).is_err());
+}
+
+/// Cost of one 1 ms step with 10 sub-steps (run with --release --ignored --nocapture).
+#[test]
+#[ignore]
+fn step_cost() {
+    let p = Params::default();
+    let b = p.bumper_geom();
+    let eq = model::equilibria::wall_equilibrium(&p, &b, 0.05);
+    let init = InitialCondition::Wall {
+        beta: 1.0,
+        theta: b.gamma + 0.05,
+        betad: 0.0,
+        thetad: 0.0,
+    };
+    let mut plant = wall_plant(Variant::C, Guard::Reaction, ModeSet::EMPTY, init);
+    let n = 200_000;
+    let start = std::time::Instant::now();
+    for _ in 0..n {
+        plant.step(eq.u_m, eq.u_f, H);
+        std::hint::black_box(plant.output());
+    }
+    let per = start.elapsed().as_secs_f64() / n as f64;
+    println!("SS step + output, 10 sub-steps: {:.2} us", per * 1e6);
+    let plant = takeoff_plant(Variant::C, MotorModel::SLOW, p);
+    let start = std::time::Instant::now();
+    let trace = run(plant, 6.0, H, |o| ((6.0 * o.t).min(13.0), 0.0));
+    let per = start.elapsed().as_secs_f64() / trace.outputs.len() as f64;
+    println!("TO1-naive step incl. events: {:.2} us", per * 1e6);
 }

@@ -116,6 +116,12 @@ pub enum LawCfg {
         /// Margin of the unsafe domain D_us = {phid > phid^L(phi) - eps_phi}.
         #[serde(default = "d_eps_phi")]
         eps_phi: f64,
+        /// Release the flap (u_F = 0) once the actual thrust is within 2 % of u_to(phi, -u_F_max):
+        /// the vehicle then lifts off at u_to(phi, 0) with no flap torque, which in FF would spin it
+        /// up and push foot P1 back into the ground (a lift-off/touchdown chatter). Off by default
+        /// (MODEL.md's TO scenarios keep u_F = u_F* throughout).
+        #[serde(default)]
+        release_flap: bool,
     },
     FreeFlight {
         #[serde(default)]
@@ -240,7 +246,7 @@ impl LawCfg {
             Law::Off => LawCfg::Off {},
             Law::NaiveRamp => LawCfg::NaiveRamp { rate: d_ramp_rate(), max: d_ramp_max(), u_f: 0.0 },
             Law::ThrustStep => LawCfg::ThrustStep { u_c: None, kappa: d_kappa(), u_f: 0.0 },
-            Law::HybridTakeoff => LawCfg::HybridTakeoff { kappa: d_kappa(), eps_phi: d_eps_phi() },
+            Law::HybridTakeoff => LawCfg::HybridTakeoff { kappa: d_kappa(), eps_phi: d_eps_phi(), release_flap: false },
             Law::FreeFlight => LawCfg::FreeFlight {
                 reference: FfReference::default(),
                 kp: d_four(),

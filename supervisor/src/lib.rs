@@ -20,7 +20,7 @@ pub use check::{check, CheckReport};
 
 use estimate::{Contacts, World};
 use model::dynamics::ContactModel;
-use model::params::{ContactGeom, Params};
+use model::params::ContactGeom;
 use model::signals::{flags, Decision, Law, PlantMode, PlantOutput, Pose, Reference};
 use model::thresholds::limit_angular_velocity;
 use scenario::{LawCfg, Phase, Scenario, Trigger};
@@ -99,7 +99,6 @@ struct Latches {
 /// The hybrid automaton of one run.
 #[derive(Clone, Debug)]
 pub struct Supervisor {
-    params: Params,
     foot: ContactModel,
     bumper: ContactGeom,
     world: World,
@@ -111,6 +110,8 @@ pub struct Supervisor {
     /// Since when the estimated mode has been what it is (for `hold`).
     est_since: f64,
     bumper_was_on_wall: bool,
+    /// The scenario's initial mode, the estimate of State 0.
+    initial_mode: Option<PlantMode>,
     latches: Latches,
     events: Vec<SupervisorEvent>,
 }
@@ -125,7 +126,6 @@ impl Supervisor {
         let foot = ContactModel::foot(&params, variant);
         let bump = initial_bump(scenario, &foot.geom);
         Ok(Supervisor {
-            params,
             foot,
             bumper: params.bumper_geom(),
             world: World::new(&params, scenario.world.wall_x, bump, scenario.model.guard.guard()),
@@ -136,6 +136,7 @@ impl Supervisor {
             est: None,
             est_since: 0.0,
             bumper_was_on_wall: false,
+            initial_mode: PlantMode::parse(&scenario.initial.mode),
             latches: Latches::default(),
             events: Vec::new(),
         })
@@ -163,7 +164,12 @@ impl Supervisor {
             self.begin_phase(0, state);
         }
         let contacts = self.world.contacts(&state.pose);
-        let mut est = self.world.estimate(state, &contacts);
+        let mut est = match (self.est, self.initial_mode) {
+            // State 0 carries the inputs before the first command: the guards are not yet
+            // meaningful, so the scenario's initial mode stands.
+            (None, Some(m)) => m,
+            _ => self.world.estimate(state, &contacts),
+        };
         let prev = self.est;
         self.check_safety(state, &contacts, est);
         est = self.latched_mode(est);
@@ -231,7 +237,7 @@ impl Supervisor {
         let was_ss = prev == Some(PlantMode::SS);
         let new_touch = c.bumper_wall && !self.bumper_was_on_wall;
         self.bumper_was_on_wall = c.bumper_wall;
-        let contact_step = est == PlantMode::SS && !was_ss;
+        let contact_step = est == PlantMode::SS && prev.is_some() && !was_ss;
         if contact_step {
             self.push(s.t, SupervisorEventKind::Contact);
         }

@@ -1,7 +1,7 @@
 //! dfav-supervisor: the discrete part. Each step: wait for State k, run the hybrid automaton,
 //! publish Mode k (estimated mode, active law, reference sample, flags).
 
-use bus::process::{fail, Heartbeat, ProcessArgs, StopFlag, TimingMode};
+use bus::process::{announce_ready_until_first, fail, Heartbeat, ProcessArgs, StopFlag, TimingMode};
 use bus::{clock, life, Bus, BusError, ModeMsg, Role};
 use clap::Parser;
 use scenario::Scenario;
@@ -33,15 +33,19 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let states = bus.state().and_then(|t| t.receiver(16)).map_err(|e| e.to_string())?;
     let modes = bus.mode().and_then(|t| t.sender()).map_err(|e| e.to_string())?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
-    heartbeat.beat(life::READY, 0);
     let silence = silence_limit(args, &scenario);
+    let mut first = Some(announce_ready_until_first(&states, &mut heartbeat, args.wait, &stop, STARTUP)?);
 
     loop {
-        let Some(state) = states.recv_timeout(silence, args.wait).map_err(|e| e.to_string())? else {
+        let next = match first.take() {
+            Some(s) => Some(s),
+            None => states.recv_timeout(silence, args.wait).map_err(|e| e.to_string())?,
+        };
+        let Some(state) = next else {
             if stop.stopped() {
                 return Err("stopped by a signal".into());
             }
-            if !bus.peer_alive(Role::Plant) && !waiting_for_first_state(&bus) {
+            if !bus.peer_alive(Role::Plant) {
                 return Err("the plant is gone (no State and its node is not alive)".into());
             }
             continue;
@@ -61,10 +65,8 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     }
 }
 
-/// Before the plant has ever joined, its absence is not a failure.
-fn waiting_for_first_state(bus: &Bus) -> bool {
-    bus.state().map(|t| t.number_of_publishers() == 0).unwrap_or(false) && bus.peer_alive(Role::Plant)
-}
+/// How long the plant may take to publish State 0 after this process started.
+const STARTUP: Duration = Duration::from_secs(60);
 
 /// How long State may be silent before the plant's liveness is checked.
 fn silence_limit(args: &ProcessArgs, scenario: &Scenario) -> Duration {

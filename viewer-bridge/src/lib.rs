@@ -1,1 +1,202 @@
+//! dfav viewer bridge: bus -> Rerun, never slowing the bus (DESIGN.md section 5).
+//!
+//! The main thread reads the bus ([`reader::BusReader`]), pairs State/Mode/Command by step
+//! ([`pairing`]) and offers each step record to one bounded channel per Rerun stream
+//! ([`Fanout`], `try_send`, drops counted). One thread per stream ([`logger::Logger`]) batches the
+//! records and logs them columnar ([`content`]): the `.rrd` file gets every step, the live stream
+//! every N-th step plus every step where something discrete happened.
 
+pub mod blueprint;
+pub mod cli;
+pub mod content;
+pub mod geometry;
+pub mod logger;
+pub mod pairing;
+pub mod reader;
+pub mod sinks;
+
+use crate::content::Context;
+use crate::geometry::Vehicle;
+use crate::logger::{Logger, LoggerCfg, LoggerStats};
+use crate::pairing::StepRecord;
+use crossbeam_channel::{Sender, TrySendError};
+use scenario::Scenario;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// A failure to start: bad arguments, unreadable scenario, no viewer, no bus. Exit status 2.
+#[derive(Debug)]
+pub struct StartError(pub String);
+
+impl std::fmt::Display for StartError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// Load the run constants from the scenario file.
+pub fn context(run_id: &str, scenario: &Scenario) -> Context {
+    Context {
+        run_id: run_id.to_string(),
+        scenario_name: scenario.name.clone(),
+        vehicle: Vehicle::new(scenario.params()),
+        lambda_v: scenario.vehicle.lambda_V,
+        h: scenario.step(),
+        wall_x: scenario.world.wall_x,
+        initial_x: scenario.initial.x,
+        phase_names: scenario.phases.iter().map(|p| p.name.clone()).collect(),
+    }
+}
+
+struct Outlet {
+    tx: Sender<StepRecord>,
+    logger: Logger,
+    every: u64,
+    dropped: u64,
+    primary: bool,
+}
+
+/// The Rerun side: one bounded channel and one logger thread per stream.
+pub struct Fanout {
+    outlets: Vec<Outlet>,
+}
+
+/// Counters printed at exit (one JSON line on stdout).
+#[derive(Clone, Debug, Default)]
+pub struct Summary {
+    /// Steps dropped in the primary stream's channel (the file when saving, else the live stream).
+    pub bridge_drops: u64,
+    /// Samples missing from the State, Mode and Command sequences (lost on the bus).
+    pub bus_gaps: u64,
+    /// Steps logged to the primary stream.
+    pub steps_logged: u64,
+    /// Steps dropped for the live stream (when it is not the primary one).
+    pub live_drops: u64,
+    pub live_steps_logged: u64,
+    pub end: String,
+    pub cpu_s: f64,
+    pub errors: Vec<String>,
+}
+
+impl Summary {
+    pub fn json(&self) -> String {
+        serde_json::json!({
+            "bridge_drops": self.bridge_drops,
+            "bus_gaps": self.bus_gaps,
+            "steps_logged": self.steps_logged,
+            "cpu_s": (self.cpu_s * 1e3).round() / 1e3,
+            "live_drops": self.live_drops,
+            "live_steps_logged": self.live_steps_logged,
+            "end": self.end,
+            "errors": self.errors,
+        })
+        .to_string()
+    }
+}
+
+impl Fanout {
+    /// Open the streams asked for on the command line and start their logger threads.
+    pub fn open(args: &cli::Args, ctx: Context) -> Result<Fanout, StartError> {
+        let ctx = Arc::new(ctx);
+        let capacity = args.channel_capacity as usize;
+        let mut outlets = vec![];
+        let name = ctx.scenario_name.clone();
+        if let Some(path) = &args.save {
+            let rec = sinks::open_file(path, &args.run_id, &name).map_err(StartError)?;
+            let cfg = LoggerCfg {
+                name: "file",
+                batch: args.batch as usize,
+                max_latency: Duration::from_millis(1000),
+                flush_timeout: Duration::from_secs(30),
+            };
+            let (tx, rx) = crossbeam_channel::bounded(capacity);
+            outlets.push(Outlet { tx, logger: Logger::spawn(rec, rx, ctx.clone(), cfg), every: 1, dropped: 0, primary: true });
+        }
+        if let Some(url) = args.live_url() {
+            let rec = sinks::open_live(args, &url, &name).map_err(StartError)?;
+            let cfg = LoggerCfg {
+                name: "live",
+                batch: 100,
+                max_latency: Duration::from_millis(100),
+                flush_timeout: Duration::from_secs(5),
+            };
+            let (tx, rx) = crossbeam_channel::bounded(capacity);
+            let primary = outlets.is_empty();
+            let logger = Logger::spawn(rec, rx, ctx.clone(), cfg);
+            outlets.push(Outlet { tx, logger, every: args.live_every, dropped: 0, primary });
+        }
+        if outlets.is_empty() {
+            return Err(StartError("nothing to do: give --save FILE, --connect [URL] or --spawn".into()));
+        }
+        Ok(Fanout { outlets })
+    }
+
+    /// Progress of the file logger (the last step it took from its channel), when saving: the
+    /// bridge's heartbeat reports it so that a lockstep plant never outruns the file (the plant's
+    /// flow control; the bus side itself never waits). `Some(None)`: saving, nothing taken yet.
+    pub fn file_progress(&self) -> Option<Option<u64>> {
+        self.outlets.iter().find(|o| o.every == 1 && o.logger.name() == "file").map(|o| o.logger.consumed())
+    }
+
+    /// Hand records to the Rerun threads without ever waiting: a full channel drops (and counts).
+    pub fn offer(&mut self, records: &[StepRecord]) {
+        for o in &mut self.outlets {
+            for r in records {
+                if o.every > 1 && r.seq() % o.every != 0 && !r.notable {
+                    continue;
+                }
+                match o.tx.try_send(*r) {
+                    Ok(()) => {}
+                    Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => o.dropped += 1,
+                }
+            }
+        }
+    }
+
+    /// Close the channels, let the threads log what is queued and flush; fill the counters.
+    pub fn finish(self, summary: &mut Summary) {
+        let mut waiting = vec![];
+        for o in self.outlets {
+            drop(o.tx);
+            waiting.push((o.logger, o.dropped, o.primary));
+        }
+        for (logger, dropped, primary) in waiting {
+            let name = logger.name();
+            let stats = logger.finish(Duration::from_secs(40)).unwrap_or_else(|| LoggerStats {
+                last_error: Some(format!("{name}: the Rerun thread did not finish in time")),
+                ..LoggerStats::default()
+            });
+            if primary {
+                summary.bridge_drops = dropped;
+                summary.steps_logged = stats.steps_logged;
+            } else {
+                summary.live_drops = dropped;
+                summary.live_steps_logged = stats.steps_logged;
+            }
+            summary.errors.extend(stats.last_error.map(|e| format!("{name}: {e}")));
+            summary.errors.extend(stats.flush_failed.map(|e| format!("{name}: final flush: {e}")));
+        }
+    }
+}
+
+/// User + system CPU time of this process, seconds.
+pub fn cpu_seconds() -> f64 {
+    use nix::sys::resource::{getrusage, UsageWho};
+    match getrusage(UsageWho::RUSAGE_SELF) {
+        Ok(u) => {
+            let tv = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
+            tv(u.user_time()) + tv(u.system_time())
+        }
+        Err(_) => 0.0,
+    }
+}
+
+/// A flag raised by SIGTERM or SIGINT.
+pub fn stop_flag() -> Result<Arc<AtomicBool>, StartError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| StartError(format!("signal handler: {e}")))?;
+    }
+    Ok(stop)
+}

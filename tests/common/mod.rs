@@ -1,0 +1,96 @@
+//! Helpers of the end-to-end tests: run the real `dfav` binary (which starts the real processes
+//! over real iceoryx2 shared memory) and read what it wrote.
+
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn dfav() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dfav"))
+}
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn scenario(name: &str) -> String {
+    repo().join("scenarios").join(name).display().to_string()
+}
+
+/// A fresh output folder for one test.
+pub fn out_dir(test: &str) -> PathBuf {
+    let dir = repo().join("target").join("e2e").join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `dfav run ARGS --out DIR`; panics with the output if it fails.
+pub fn run_ok(out: &Path, args: &[&str]) -> Value {
+    let o = run(out, args);
+    assert!(
+        o.status.success(),
+        "dfav run {args:?} failed: {}\nstdout: {}\nstderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    report(out)
+}
+
+pub fn run(out: &Path, args: &[&str]) -> Output {
+    dfav().arg("run").args(args).arg("--out").arg(out).output().expect("dfav runs")
+}
+
+pub fn report(out: &Path) -> Value {
+    let text = std::fs::read_to_string(out.join("report.json")).expect("report.json written");
+    serde_json::from_str(&text).expect("report.json is JSON")
+}
+
+/// Plant mode names of report.modes, in order.
+pub fn mode_sequence(report: &Value) -> Vec<String> {
+    report["modes"].as_array().unwrap().iter().map(|m| m["mode"].as_str().unwrap().to_string()).collect()
+}
+
+/// The trace as rows of named columns.
+pub fn trace(out: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv written");
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let rows = lines.map(|l| l.split(',').map(str::to_string).collect()).collect();
+    (header, rows)
+}
+
+pub fn column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
+    let i = header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    rows.iter().map(|r| r[i].parse::<f64>().unwrap_or(f64::NAN)).collect()
+}
+
+/// The real Rerun CLI from the project's venv (scripts/setup-venv.sh), if installed.
+pub fn rerun_cli() -> Option<PathBuf> {
+    let p = repo().join(".venv").join("bin").join("rerun");
+    if p.exists() {
+        Some(p)
+    } else if std::env::var("CI").is_ok() {
+        panic!("CI: the Rerun CLI is missing: run scripts/setup-venv.sh");
+    } else {
+        eprintln!("skipping the Rerun CLI check: .venv missing (run scripts/setup-venv.sh)");
+        None
+    }
+}
+
+/// Processes whose command line mentions `needle` (to find orphans).
+pub fn processes_with(needle: &str) -> Vec<String> {
+    let mut found = vec![];
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        if let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            if cmd.contains(needle) && !cmd.contains("cargo") {
+                found.push(cmd);
+            }
+        }
+    }
+    found
+}

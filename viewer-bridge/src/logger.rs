@@ -1,0 +1,133 @@
+//! A Rerun thread: takes step records from its bounded channel, batches them and logs them
+//! columnar to one RecordingStream, then flushes it when the channel closes.
+
+use crate::content::{self, Context, Memory};
+use crate::pairing::StepRecord;
+use crossbeam_channel::{Receiver, RecvTimeoutError};
+use rerun::RecordingStream;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+/// What a logger thread did.
+#[derive(Clone, Debug, Default)]
+pub struct LoggerStats {
+    pub steps_logged: u64,
+    pub batches: u64,
+    pub errors: u64,
+    pub last_error: Option<String>,
+    /// The final flush did not complete in time (data may be missing at the end).
+    pub flush_failed: Option<String>,
+}
+
+/// How a logger batches.
+#[derive(Clone, Copy, Debug)]
+pub struct LoggerCfg {
+    pub name: &'static str,
+    /// Records per batch (one chunk per entity per batch).
+    pub batch: usize,
+    /// A batch is sent at the latest this long after its first record arrived.
+    pub max_latency: Duration,
+    /// Final flush timeout.
+    pub flush_timeout: Duration,
+}
+
+/// A running logger thread.
+pub struct Logger {
+    done: Receiver<LoggerStats>,
+    name: &'static str,
+    consumed: Arc<AtomicU64>,
+}
+
+/// `consumed` before the first record.
+pub const NONE_CONSUMED: u64 = u64::MAX;
+
+impl Logger {
+    pub fn spawn(rec: RecordingStream, rx: Receiver<StepRecord>, ctx: Arc<Context>, cfg: LoggerCfg) -> Logger {
+        let (done_tx, done) = crossbeam_channel::bounded(1);
+        let consumed = Arc::new(AtomicU64::new(NONE_CONSUMED));
+        let mark = consumed.clone();
+        thread::Builder::new()
+            .name(format!("rerun-{}", cfg.name))
+            .spawn(move || {
+                let stats = run(&rec, &rx, &ctx, cfg, &mark);
+                drop(rec);
+                let _ = done_tx.send(stats);
+            })
+            .expect("spawn a logger thread");
+        Logger { done, name: cfg.name, consumed }
+    }
+
+    /// Sequence number of the last record taken from the channel (None before the first).
+    pub fn consumed(&self) -> Option<u64> {
+        let c = self.consumed.load(Ordering::Relaxed);
+        (c != NONE_CONSUMED).then_some(c)
+    }
+
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+
+    /// Wait for the thread to log what is queued and flush (after its channel was closed).
+    /// None: it did not finish in time (a live viewer that does not take data, say).
+    pub fn finish(self, timeout: Duration) -> Option<LoggerStats> {
+        self.done.recv_timeout(timeout).ok()
+    }
+}
+
+fn run(rec: &RecordingStream, rx: &Receiver<StepRecord>, ctx: &Context, cfg: LoggerCfg, mark: &AtomicU64) -> LoggerStats {
+    let mut stats = LoggerStats::default();
+    let note = |stats: &mut LoggerStats, r: rerun::RecordingStreamResult<()>| {
+        if let Err(e) = r {
+            stats.errors += 1;
+            if stats.last_error.is_none() {
+                eprintln!("dfav-viewer-bridge: {}: rerun logging error: {e}", cfg.name);
+            }
+            stats.last_error = Some(e.to_string());
+        }
+    };
+    note(&mut stats, content::log_static(rec, ctx));
+    note(&mut stats, crate::blueprint::send(rec));
+    let mut mem = Memory::default();
+    let mut batch: Vec<StepRecord> = Vec::with_capacity(cfg.batch);
+    let mut first_at = Instant::now();
+    loop {
+        let wait = if batch.is_empty() { Duration::from_millis(500) } else { cfg.max_latency.saturating_sub(first_at.elapsed()) };
+        let closed = match rx.recv_timeout(wait) {
+            Ok(r) => {
+                if batch.is_empty() {
+                    first_at = Instant::now();
+                }
+                batch.push(r);
+                // Take what is already queued without waiting.
+                while batch.len() < cfg.batch {
+                    match rx.try_recv() {
+                        Ok(r) => batch.push(r),
+                        Err(_) => break,
+                    }
+                }
+                if let Some(last) = batch.last() {
+                    mark.store(last.seq(), Ordering::Relaxed);
+                }
+                false
+            }
+            Err(RecvTimeoutError::Timeout) => false,
+            Err(RecvTimeoutError::Disconnected) => true,
+        };
+        let due = batch.len() >= cfg.batch || (!batch.is_empty() && first_at.elapsed() >= cfg.max_latency);
+        if due || (closed && !batch.is_empty()) {
+            note(&mut stats, content::log_batch(rec, ctx, &mut mem, &batch));
+            stats.steps_logged += batch.len() as u64;
+            stats.batches += 1;
+            batch.clear();
+        }
+        if closed {
+            break;
+        }
+    }
+    if let Err(e) = rec.flush_with_timeout(cfg.flush_timeout) {
+        stats.flush_failed = Some(e.to_string());
+    }
+    stats
+}

@@ -1,0 +1,82 @@
+//! Opening the Rerun streams: the .rrd file (every step) and the live stream (decimated).
+
+use crate::cli::Args;
+use rerun::log::ChunkBatcherConfig;
+use rerun::{RecordingStream, RecordingStreamBuilder, SpawnOptions};
+use std::path::{Path, PathBuf};
+
+/// Rerun application id of every dfav recording (blueprints are per application).
+pub const APP_ID: &str = "dfav";
+
+/// Upper bound of what the SDK keeps in flight towards a live viewer before it applies backpressure
+/// (to our logger thread, never to the bus: the bridge then drops, and counts, in its channel).
+const LIVE_MAX_BYTES_IN_FLIGHT: u64 = 32 * 1024 * 1024;
+
+fn builder(run_id: &str, name: &str, recording_id: String) -> RecordingStreamBuilder {
+    RecordingStreamBuilder::new(APP_ID)
+        .recording_id(recording_id)
+        .recording_name(format!("{run_id}: {name}"))
+        .send_properties(true)
+        .default_enabled(true)
+}
+
+/// The .rrd file stream.
+pub fn open_file(path: &Path, run_id: &str, name: &str) -> Result<RecordingStream, String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(format!("--save {}: directory {} does not exist", path.display(), dir.display()));
+        }
+    }
+    builder(run_id, name, run_id.to_string())
+        .batcher_config(ChunkBatcherConfig::DEFAULT)
+        .save(path)
+        .map_err(|e| format!("--save {}: {e}", path.display()))
+}
+
+/// Is there an executable `name` on PATH?
+pub fn find_on_path(name: &str) -> Option<PathBuf> {
+    use std::os::unix::fs::PermissionsExt;
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|dir| dir.join(name))
+        .find(|p| p.metadata().is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0))
+}
+
+fn port_of(url: &str) -> Option<u16> {
+    let rest = url.split("://").nth(1)?;
+    let host_port = rest.split('/').next()?;
+    host_port.rsplit(':').next()?.parse().ok()
+}
+
+/// The live stream: to `--connect URL`, or to a viewer started with `--spawn`.
+pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, String> {
+    let config = ChunkBatcherConfig { max_bytes_in_flight: LIVE_MAX_BYTES_IN_FLIGHT, ..ChunkBatcherConfig::LOW_LATENCY };
+    let b = builder(&args.run_id, name, format!("{}-live", args.run_id)).batcher_config(config);
+    if args.spawn {
+        let Some(exe) = find_on_path("rerun") else {
+            return Err("--spawn: no `rerun` executable on PATH (install the viewer: pip install rerun-sdk==0.36.3, \
+                        or scripts/setup-venv.sh and put .venv/bin on PATH)"
+                .into());
+        };
+        let opts = SpawnOptions {
+            port: port_of(url).unwrap_or(rerun::DEFAULT_SERVER_PORT),
+            memory_limit: args.memory_limit.clone(),
+            executable_path: Some(exe.display().to_string()),
+            hide_welcome_screen: true,
+            ..SpawnOptions::default()
+        };
+        b.spawn_opts(&opts).map_err(|e| format!("--spawn: {e}"))
+    } else {
+        b.connect_grpc_opts(url.to_string()).map_err(|e| format!("--connect {url}: {e}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn port_from_url() {
+        assert_eq!(super::port_of("rerun+http://127.0.0.1:9876/proxy"), Some(9876));
+        assert_eq!(super::port_of("rerun+http://localhost:1234/proxy"), Some(1234));
+        assert_eq!(super::port_of("nonsense"), None);
+    }
+}
