@@ -5,7 +5,7 @@
 //! The bridge binary is target/<profile>/dfav-viewer-bridge: `cargo test --workspace` builds it;
 //! otherwise this test builds it with `cargo build -p viewer-bridge`.
 
-use bus::{clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, HeartbeatMsg, ModeMsg, Role, StateMsg, StepTiming};
+use bus::{clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg, StepTiming};
 use model::signals::{flags, EventKind, Law, PlantMode};
 use serde_json::Value;
 use std::io::Read;

@@ -179,7 +179,7 @@ fn takeoff_check(s: &Scenario, p: &Params, v: &mut Violations) -> TakeoffCheck {
     };
     for phase in &s.phases {
         match phase.law {
-            LawCfg::HybridTakeoff { kappa, eps_phi } if out.u_m_star.is_none() => {
+            LawCfg::HybridTakeoff { kappa, eps_phi, .. } if out.u_m_star.is_none() => {
                 let u_star = (kappa * out.u_to_opt).min(p.u_M_max);
                 out.u_m_star = Some(u_star);
                 out.eps_phi = Some(eps_phi);
