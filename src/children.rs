@@ -14,15 +14,26 @@ pub struct Process {
 
 /// Directory of the dfav binaries: beside the running `dfav` executable.
 pub fn bin_dir() -> Result<PathBuf, String> {
-    let exe = std::env::current_exe().map_err(|e| format!("cannot locate the dfav executable: {e}"))?;
-    exe.parent().map(Path::to_path_buf).ok_or_else(|| "cannot locate the dfav binaries".to_string())
+    let exe =
+        std::env::current_exe().map_err(|e| format!("cannot locate the dfav executable: {e}"))?;
+    exe.parent()
+        .map(Path::to_path_buf)
+        .ok_or_else(|| "cannot locate the dfav binaries".to_string())
 }
 
 /// Start `binary` with `args`; its stdout and stderr go to `log`.
-pub fn spawn(name: &'static str, binary: &str, args: &[String], log: &Path) -> Result<Process, String> {
+pub fn spawn(
+    name: &'static str,
+    binary: &str,
+    args: &[String],
+    log: &Path,
+) -> Result<Process, String> {
     let path = bin_dir()?.join(binary);
     if !path.exists() {
-        return Err(format!("{} not found (build the workspace: cargo build --workspace)", path.display()));
+        return Err(format!(
+            "{} not found (build the workspace: cargo build --workspace)",
+            path.display()
+        ));
     }
     let out = std::fs::File::create(log).map_err(|e| format!("{}: {e}", log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
@@ -33,7 +44,12 @@ pub fn spawn(name: &'static str, binary: &str, args: &[String], log: &Path) -> R
         .stderr(Stdio::from(err))
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
-    Ok(Process { name, child, log: log.to_path_buf(), status: None })
+    Ok(Process {
+        name,
+        child,
+        log: log.to_path_buf(),
+        status: None,
+    })
 }
 
 impl Process {
@@ -54,7 +70,10 @@ impl Process {
     /// The last line the process wrote that starts with `prefix`, e.g. an error.
     pub fn last_log_line(&self, contains: &str) -> Option<String> {
         let text = std::fs::read_to_string(&self.log).ok()?;
-        text.lines().rev().find(|l| l.contains(contains)).map(str::to_string)
+        text.lines()
+            .rev()
+            .find(|l| l.contains(contains))
+            .map(str::to_string)
     }
 
     fn signal(&self, sig: nix::sys::signal::Signal) {
@@ -67,7 +86,9 @@ pub fn describe(status: &ExitStatus) -> String {
     if let Some(code) = status.code() {
         format!("exited with code {code}")
     } else if let Some(sig) = status.signal() {
-        let name = nix::sys::signal::Signal::try_from(sig).map(|s| s.as_str().to_string()).unwrap_or_default();
+        let name = nix::sys::signal::Signal::try_from(sig)
+            .map(|s| s.as_str().to_string())
+            .unwrap_or_default();
         format!("killed by signal {sig} ({name})")
     } else {
         "ended".into()

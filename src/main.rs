@@ -1,6 +1,7 @@
 //! `dfav`: run a scenario across the plant, supervisor, controller and viewer-bridge processes,
 //! check a scenario's derived quantities, and benchmark the bus.
 
+mod bench;
 mod children;
 mod record;
 mod report;
@@ -11,7 +12,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "dfav", version, about = "zero-copy multi-process real-time simulation of a ducted-fan VTOL touching its environment")]
+#[command(
+    name = "dfav",
+    version,
+    about = "zero-copy multi-process real-time simulation of a ducted-fan VTOL touching its environment"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -23,6 +28,11 @@ enum Command {
     Run(run::RunArgs),
     /// Print a scenario's derived quantities and Proposition 2's conditions.
     Check(run::CheckArgs),
+    /// Measure the transport floor, the closed loop and lockstep throughput side by side.
+    Bench(bench::BenchArgs),
+    /// (internal) One process of the benchmark's raw iceoryx2 chain.
+    #[command(hide = true)]
+    ChainNode(bench::ChainArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +40,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Check(args) => run::check(args),
+        Command::Bench(args) => bench::bench(args),
+        Command::ChainNode(args) => bench::chain_node(args),
     };
     match result {
         Ok(code) => code,

@@ -102,12 +102,22 @@ impl Recorder {
     ) -> Result<Recorder, String> {
         let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
         let buffer = bus::SUBSCRIBER_BUFFER;
-        let states = bus.state().and_then(|t| t.receiver(buffer)).map_err(|e| e.to_string())?;
-        let modes = bus.mode().and_then(|t| t.receiver(buffer)).map_err(|e| e.to_string())?;
-        let commands = bus.command().and_then(|t| t.receiver(buffer)).map_err(|e| e.to_string())?;
+        let states = bus
+            .state()
+            .and_then(|t| t.receiver(buffer))
+            .map_err(|e| e.to_string())?;
+        let modes = bus
+            .mode()
+            .and_then(|t| t.receiver(buffer))
+            .map_err(|e| e.to_string())?;
+        let commands = bus
+            .command()
+            .and_then(|t| t.receiver(buffer))
+            .map_err(|e| e.to_string())?;
         let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
         heartbeat.beat(life::READY, 0);
-        let file = std::fs::File::create(trace_path).map_err(|e| format!("{}: {e}", trace_path.display()))?;
+        let file = std::fs::File::create(trace_path)
+            .map_err(|e| format!("{}: {e}", trace_path.display()))?;
         let mut trace = std::io::BufWriter::with_capacity(1 << 20, file);
         writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
         Ok(Recorder {
@@ -149,7 +159,9 @@ impl Recorder {
         let mut last_beat = 0;
         loop {
             let wait = if self.last_state_seq.is_none() { 5 } else { 20 };
-            let got_state = self.states.recv_timeout(Duration::from_millis(wait), WaitStrategy::Event);
+            let got_state = self
+                .states
+                .recv_timeout(Duration::from_millis(wait), WaitStrategy::Event);
             if let Ok(Some(s)) = got_state {
                 self.on_state(s);
             } else if self.last_state_seq.is_none() {
@@ -157,7 +169,13 @@ impl Recorder {
             }
             self.drain();
             if let Some(last) = self.last_state_seq {
-                progress.t_us.store(self.pending.get(&last).map(|r| (r.state.t * 1e6) as u64).unwrap_or(0), Ordering::Relaxed);
+                progress.t_us.store(
+                    self.pending
+                        .get(&last)
+                        .map(|r| (r.state.t * 1e6) as u64)
+                        .unwrap_or(0),
+                    Ordering::Relaxed,
+                );
                 if self.rec.terminal_seen && terminal_at.is_none() {
                     terminal_at = Some(clock::now_ns());
                     progress.terminal.store(true, Ordering::Relaxed);
@@ -174,7 +192,8 @@ impl Recorder {
                 .last_state_seq
                 .and_then(|k| self.pending.get(&k))
                 .is_some_and(|r| r.state.is_terminal() && r.mode.is_some() && r.command.is_some());
-            let terminal_waited_out = terminal_at.is_some_and(|t0| clock::now_ns() - t0 > 1_000_000_000);
+            let terminal_waited_out =
+                terminal_at.is_some_and(|t0| clock::now_ns() - t0 > 1_000_000_000);
             if terminal_complete || terminal_waited_out || progress.stop.load(Ordering::Relaxed) {
                 break;
             }
@@ -182,7 +201,8 @@ impl Recorder {
         self.drain();
         self.flush_rows(u64::MAX);
         let _ = self.trace.flush();
-        self.heartbeat.beat(life::DONE, self.last_state_seq.unwrap_or(0));
+        self.heartbeat
+            .beat(life::DONE, self.last_state_seq.unwrap_or(0));
         let _ = &self.bus;
         self.rec
     }
@@ -229,7 +249,14 @@ impl Recorder {
         if s.is_terminal() {
             self.rec.terminal_seen = true;
         }
-        self.pending.insert(k, Row { state: s, mode, command });
+        self.pending.insert(
+            k,
+            Row {
+                state: s,
+                mode,
+                command,
+            },
+        );
     }
 
     /// Write every pending row with seq < `before`, in order.
@@ -242,8 +269,10 @@ impl Recorder {
             self.absorb(&row);
             let _ = write_row(&mut self.trace, &row);
         }
-        self.orphans_mode.retain(|k, _| *k >= before.min(u64::MAX - 1));
-        self.orphans_cmd.retain(|k, _| *k >= before.min(u64::MAX - 1));
+        self.orphans_mode
+            .retain(|k, _| *k >= before.min(u64::MAX - 1));
+        self.orphans_cmd
+            .retain(|k, _| *k >= before.min(u64::MAX - 1));
     }
 
     /// Update the report's collections with one complete row.
@@ -253,11 +282,15 @@ impl Recorder {
         rec.steps = s.header.seq + 1;
         let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
         if rec.modes.last().is_none_or(|m| m.mode != mode) {
-            rec.modes.push(ModeEntry { mode: mode.into(), t: s.t });
+            rec.modes.push(ModeEntry {
+                mode: mode.into(),
+                t: s.t,
+            });
         }
         for e in s.events.iter().take(s.n_events as usize) {
             if let Some(kind) = EventKind::from_u32(e.kind) {
-                rec.events.push(event_entry(kind.name(), e.t, "plant", &e.pose));
+                rec.events
+                    .push(event_entry(kind.name(), e.t, "plant", &e.pose));
             }
         }
         if s.header.seq > 0 {
@@ -270,25 +303,44 @@ impl Recorder {
         rec.late_commands = s.late_commands;
         rec.rejected_commands = s.rejected_commands;
         if let Some(m) = &row.mode {
-            let est = PlantMode::from_u32(m.est_mode).map(|m| m.name()).unwrap_or("?");
+            let est = PlantMode::from_u32(m.est_mode)
+                .map(|m| m.name())
+                .unwrap_or("?");
             if rec.estimated_modes.last().is_none_or(|e| e.mode != est) {
-                rec.estimated_modes.push(ModeEntry { mode: est.into(), t: s.t });
+                rec.estimated_modes.push(ModeEntry {
+                    mode: est.into(),
+                    t: s.t,
+                });
             }
             let law = Law::from_u32(m.law).map(|l| l.name()).unwrap_or("?");
             if rec.laws.last().is_none_or(|e| e.mode != law) {
-                rec.laws.push(ModeEntry { mode: law.into(), t: s.t });
+                rec.laws.push(ModeEntry {
+                    mode: law.into(),
+                    t: s.t,
+                });
             }
             if rec.phases.last().is_none_or(|p| p.phase != m.phase) {
-                let name = self.phase_names.get(m.phase as usize).cloned().unwrap_or_default();
-                rec.phases.push(PhaseEntry { phase: m.phase, name, law: law.into(), t: s.t });
+                let name = self
+                    .phase_names
+                    .get(m.phase as usize)
+                    .cloned()
+                    .unwrap_or_default();
+                rec.phases.push(PhaseEntry {
+                    phase: m.phase,
+                    name,
+                    law: law.into(),
+                    t: s.t,
+                });
             }
             let prev_flags = rec.figures.last_sup_flags;
             if m.flags & flags::ABORT != 0 && prev_flags & flags::ABORT == 0 {
-                rec.events.push(event_entry("abort", s.t, "supervisor", &s.pose));
+                rec.events
+                    .push(event_entry("abort", s.t, "supervisor", &s.pose));
             }
             rec.figures.last_sup_flags = m.flags;
         }
-        rec.figures.absorb(s, row.mode.as_ref(), row.command.as_ref());
+        rec.figures
+            .absorb(s, row.mode.as_ref(), row.command.as_ref());
         rec.final_state = Some(*s);
         if row.command.is_some() {
             rec.final_command = row.command;
@@ -297,7 +349,17 @@ impl Recorder {
 }
 
 fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventEntry {
-    EventEntry { kind: kind.into(), t, source, x: p[0], z: p[1], phi: p[2], xd: p[3], zd: p[4], phid: p[5] }
+    EventEntry {
+        kind: kind.into(),
+        t,
+        source,
+        x: p[0],
+        z: p[1],
+        phi: p[2],
+        xd: p[3],
+        zd: p[4],
+        phid: p[5],
+    }
 }
 
 fn write_row(w: &mut impl Write, row: &Row) -> std::io::Result<()> {
@@ -305,7 +367,9 @@ fn write_row(w: &mut impl Write, row: &Row) -> std::io::Result<()> {
     let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
     let (est, law, phase, xr, zr, thr, br, sflags) = match &row.mode {
         Some(m) => (
-            PlantMode::from_u32(m.est_mode).map(|m| m.name()).unwrap_or("?"),
+            PlantMode::from_u32(m.est_mode)
+                .map(|m| m.name())
+                .unwrap_or("?"),
             Law::from_u32(m.law).map(|l| l.name()).unwrap_or("?"),
             m.phase.to_string(),
             m.reference[0],
@@ -314,12 +378,29 @@ fn write_row(w: &mut impl Write, row: &Row) -> std::io::Result<()> {
             m.reference[13],
             m.flags,
         ),
-        None => ("", "", String::new(), f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0),
+        None => (
+            "",
+            "",
+            String::new(),
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            0,
+        ),
     };
     let p = &s.pose;
-    write!(w, "{},{},{},{},{},{},", s.t, s.header.seq, mode, est, law, phase)?;
+    write!(
+        w,
+        "{},{},{},{},{},{},",
+        s.t, s.header.seq, mode, est, law, phase
+    )?;
     write!(w, "{},{},{},{},{},{},", p[0], p[1], p[2], p[3], p[4], p[5])?;
-    write!(w, "{},{},{},{},{},{},", s.alpha, s.alphad, s.beta, s.betad, s.theta, s.thetad)?;
+    write!(
+        w,
+        "{},{},{},{},{},{},",
+        s.alpha, s.alphad, s.beta, s.betad, s.theta, s.thetad
+    )?;
     match &row.command {
         Some(c) => write!(w, "{},{},{},", s.u_m, c.u_m_cmd, c.u_f)?,
         None => write!(w, "{},,{},", s.u_m, s.u_f)?,

@@ -8,8 +8,14 @@ use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 
 /// Key figures accumulated row by row (names of MODEL.md section 7 where it names them).
+///
+/// Wall forces (min_F_X, min_N) are sampled at t_k+, the instant Command k takes effect: F_X of
+/// (1) and the true reaction N from the pose at t_k and the inputs held over [t_k, t_k + h]. That
+/// is what a continuous-time reference reports at the control instants; the trace's F_X, N columns
+/// are the plant's values at t_k- (with the inputs of the step that ended at t_k).
 #[derive(Default)]
 pub struct Figures {
+    physics: Option<(model::params::Params, model::params::Variant, bool)>,
     pub last_sup_flags: u32,
     marks: Vec<f64>,
     contact_marks: Vec<f64>,
@@ -19,8 +25,34 @@ pub struct Figures {
 }
 
 impl Figures {
-    pub fn new(marks: &[f64], contact_marks: &[f64]) -> Figures {
-        Figures { marks: marks.to_vec(), contact_marks: contact_marks.to_vec(), ..Default::default() }
+    pub fn new(s: &scenario::Scenario) -> Figures {
+        let instant = s.motor.model == scenario::MotorKind::Instant;
+        Figures {
+            physics: Some((s.params(), s.model.plant.variant(), instant)),
+            marks: s.report.marks.clone(),
+            contact_marks: s.report.contact_marks.clone(),
+            ..Default::default()
+        }
+    }
+
+    /// (F_X, N) at t_k+ in SS: the pose at t_k with Command k's inputs.
+    fn wall_forces_after_command(&self, s: &StateMsg, c: &CommandMsg) -> Option<(f64, f64)> {
+        let (p, variant, instant) = self.physics?;
+        let u_m = if instant {
+            p.clamp_thrust(c.u_m_cmd)
+        } else {
+            s.u_m
+        };
+        let u_f = p.clamp_flap(c.u_f);
+        let (f_x, _) = model::dynamics::resultant_forces(&p, s.pose[2], u_m, u_f);
+        let wall = model::dynamics::WallCoords {
+            beta: s.beta,
+            theta: s.theta,
+            betad: s.betad,
+            thetad: s.thetad,
+        };
+        let n = model::dynamics::ContactModel::bumper(&p, variant).wall_reaction(&wall, u_m, u_f);
+        Some((f_x, n))
     }
 
     fn max(&mut self, name: &str, v: f64) {
@@ -45,7 +77,9 @@ impl Figures {
         self.max("phi_max", phi);
         self.min("phi_min", phi);
         for e in s.events.iter().take(s.n_events as usize) {
-            let kind = model::signals::EventKind::from_u32(e.kind).map(|k| k.name()).unwrap_or("?");
+            let kind = model::signals::EventKind::from_u32(e.kind)
+                .map(|k| k.name())
+                .unwrap_or("?");
             self.first(&format!("t_{kind}"), e.t);
             self.first(&format!("phid_at_{kind}"), e.pose[5]);
             self.first(&format!("phi_at_{kind}"), e.pose[2]);
@@ -55,7 +89,8 @@ impl Figures {
             }
         }
         if let Some(md) = mode {
-            if md.flags & model::signals::flags::ABORT != 0 && !self.values.contains_key("t_abort") {
+            if md.flags & model::signals::flags::ABORT != 0 && !self.values.contains_key("t_abort")
+            {
                 self.first("t_abort", s.t);
                 self.first("phi_at_abort", phi);
                 self.first("phid_at_abort", s.pose[5]);
@@ -71,9 +106,14 @@ impl Figures {
                 self.first("F_X_plus", s.f_x);
                 self.first("N_plus", s.n_wall);
             }
-            self.min("min_F_X", s.f_x);
-            self.min("min_N", s.n_wall);
             self.max("max_phi_in_SS", phi);
+            if let Some((f_x, n)) = cmd.and_then(|c| self.wall_forces_after_command(s, c)) {
+                if self.last_mode != Some(PlantMode::SS as u32) {
+                    self.first("F_X_plus_after_command", f_x);
+                }
+                self.min("min_F_X", f_x);
+                self.min("min_N", n);
+            }
             if let Some(c) = cmd {
                 self.max("max_abs_u_F_in_SS", c.u_f.abs());
                 self.max("max_F1", c.f1);
@@ -93,7 +133,8 @@ impl Figures {
                     self.values.insert(format!("e_theta_at_{tm}"), c.err[2]);
                     self.values.insert(format!("e_beta_at_{tm}"), c.err[3]);
                     self.values.insert(format!("e_x_at_{tm}"), c.err[0]);
-                    self.values.insert(format!("lambda_hat_at_{tm}"), c.lambda_hat);
+                    self.values
+                        .insert(format!("lambda_hat_at_{tm}"), c.lambda_hat);
                 }
                 if s.t >= tm - 1e-9 {
                     self.max(&format!("max_abs_e_theta_after_{tm}"), c.err[2].abs());
@@ -104,8 +145,14 @@ impl Figures {
                 let cmarks = self.contact_marks.clone();
                 for dt in cmarks {
                     if s.t >= tc + dt - 1e-9 {
-                        self.max(&format!("max_abs_e_theta_after_contact_plus_{dt}"), c.err[2].abs());
-                        self.max(&format!("max_abs_e_beta_after_contact_plus_{dt}"), c.err[3].abs());
+                        self.max(
+                            &format!("max_abs_e_theta_after_contact_plus_{dt}"),
+                            c.err[2].abs(),
+                        );
+                        self.max(
+                            &format!("max_abs_e_beta_after_contact_plus_{dt}"),
+                            c.err[3].abs(),
+                        );
                     }
                 }
             }
@@ -156,7 +203,10 @@ pub fn state_json(s: &StateMsg) -> Value {
 pub fn timing_json(rec: &Recording) -> Value {
     let mut map = Map::new();
     for (name, p) in rec.timing.percentiles() {
-        map.insert(name.to_string(), serde_json::to_value(p).unwrap_or(Value::Null));
+        map.insert(
+            name.to_string(),
+            serde_json::to_value(p).unwrap_or(Value::Null),
+        );
     }
     Value::Object(map)
 }

@@ -89,7 +89,10 @@ pub struct CheckArgs {
 /// Load, override and validate a scenario.
 pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), String> {
     let (base, origin) = match &args.scenario {
-        Some(path) => (Scenario::load(path).map_err(|e| e.to_string())?, path.display().to_string()),
+        Some(path) => (
+            Scenario::load(path).map_err(|e| e.to_string())?,
+            path.display().to_string(),
+        ),
         None => (
             Scenario::from_toml(DEFAULT_SCENARIO, "built-in mission").map_err(|e| e.to_string())?,
             "built-in mission".to_string(),
@@ -114,7 +117,10 @@ fn validate_run_settings(s: &Scenario) -> Result<(), String> {
         return Err(format!("sim.rate: {} Hz is not in [1, 100000]", s.sim.rate));
     }
     if s.sim.substeps == 0 || s.sim.substeps > 10_000 {
-        return Err(format!("sim.substeps: {} is not in [1, 10000]", s.sim.substeps));
+        return Err(format!(
+            "sim.substeps: {} is not in [1, 10000]",
+            s.sim.substeps
+        ));
     }
     let warnings = s.params().validate().map_err(|e| e.to_string())?;
     for w in warnings {
@@ -131,14 +137,25 @@ pub fn check(args: CheckArgs) -> Result<ExitCode, String> {
     let report = supervisor::check(&s);
     let value = serde_json::to_value(&report).map_err(|e| e.to_string())?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?
+        );
     } else {
         println!("{origin}: {}", s.name);
         print_tree(&value, 1);
-        let verdict = if report.ok() { "all conditions hold".to_string() } else { format!("{} violation(s)", report.violations.len()) };
+        let verdict = if report.ok() {
+            "all conditions hold".to_string()
+        } else {
+            format!("{} violation(s)", report.violations.len())
+        };
         println!("  => {verdict}");
     }
-    Ok(if report.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.ok() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 fn print_tree(v: &Value, depth: usize) {
@@ -174,12 +191,23 @@ fn compact(v: &Value) -> String {
 }
 
 fn default_out_dir(s: &Scenario) -> PathBuf {
-    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
     let secs = now.as_secs();
     let (d, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, day) = civil_from_days(d as i64);
-    let stamp = format!("{y:04}{m:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60);
-    PathBuf::from("runs").join(format!("{stamp}-{}-{}", sanitize(&s.name), std::process::id()))
+    let stamp = format!(
+        "{y:04}{m:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    );
+    PathBuf::from("runs").join(format!(
+        "{stamp}-{}-{}",
+        sanitize(&s.name),
+        std::process::id()
+    ))
 }
 
 /// Days since 1970-01-01 -> (year, month, day) (Howard Hinnant's algorithm).
@@ -196,7 +224,10 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
 }
 
 fn sanitize(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect();
+    let s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
     s.chars().take(24).collect()
 }
 
@@ -213,42 +244,65 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&s));
     std::fs::create_dir_all(out.join("logs")).map_err(|e| format!("{}: {e}", out.display()))?;
     let scenario_file = out.join("scenario.toml");
-    std::fs::write(&scenario_file, s.to_toml()).map_err(|e| format!("{}: {e}", scenario_file.display()))?;
+    std::fs::write(&scenario_file, s.to_toml())
+        .map_err(|e| format!("{}: {e}", scenario_file.display()))?;
     let run_id = match &args.run_id {
         Some(id) => id.clone(),
-        None => format!("{}-{}-{}", sanitize(&s.name), std::process::id(), bus::clock::now_ns() % 1_000_000),
+        None => format!(
+            "{}-{}-{}",
+            sanitize(&s.name),
+            std::process::id(),
+            bus::clock::now_ns() % 1_000_000
+        ),
     };
     bus::validate_run_id(&run_id).map_err(|e| e.to_string())?;
     let cleaned = bus::cleanup_all_dead_nodes();
     if cleaned > 0 {
         eprintln!("dfav: removed the leftovers of {cleaned} dead process(es) from an earlier run");
     }
-    let launch = Launch { run_id, out: out.clone(), scenario_file, bridge: !args.no_bridge };
+    let launch = Launch {
+        run_id,
+        out: out.clone(),
+        scenario_file,
+        bridge: !args.no_bridge,
+    };
     let started = Instant::now();
     let outcome = execute(&args, &s, &launch)?;
     let report = build_report(&args, &s, &origin, &launch, &outcome, started.elapsed());
     write_outputs(&out, &report, &outcome.recording)?;
     print_summary(&args, &report, &out);
     bus::cleanup_all_dead_nodes();
-    Ok(if outcome.failure.is_none() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if outcome.failure.is_none() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 fn refuse_bad_wall_reference(s: &Scenario, force: bool) -> Result<(), String> {
     let report = supervisor::check(s);
-    let (refused, other): (Vec<_>, Vec<_>) =
-        report.violations.iter().partition(|v| v.check.starts_with("F₁^r") || v.check.starts_with("F₂^r"));
+    let (refused, other): (Vec<_>, Vec<_>) = report
+        .violations
+        .iter()
+        .partition(|v| v.check.starts_with("F₁^r") || v.check.starts_with("F₂^r"));
     for v in other {
         eprintln!("dfav: warning: {v}");
     }
     if refused.is_empty() {
         return Ok(());
     }
-    let text = refused.iter().map(|v| v.to_string()).collect::<Vec<_>>().join("; ");
+    let text = refused
+        .iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join("; ");
     if force {
         eprintln!("dfav: warning (--force): {text}");
         Ok(())
     } else {
-        Err(format!("wall reference refused: {text} (use --force to run anyway)"))
+        Err(format!(
+            "wall reference refused: {text} (use --force to run anyway)"
+        ))
     }
 }
 
@@ -280,12 +334,15 @@ fn process_args(args: &RunArgs, launch: &Launch, role: &str) -> Vec<String> {
 }
 
 fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
-    pin?.split(',').filter_map(|kv| kv.split_once('=')).find(|(k, _)| *k == role).and_then(|(_, v)| v.parse().ok())
+    pin?.split(',')
+        .filter_map(|kv| kv.split_once('='))
+        .find(|(k, _)| *k == role)
+        .and_then(|(_, v)| v.parse().ok())
 }
 
 fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, String> {
     let phase_names = s.phases.iter().map(|p| p.name.clone()).collect();
-    let figures = Figures::new(&s.report.marks, &s.report.contact_marks);
+    let figures = Figures::new(s);
     let progress = Arc::new(Progress::default());
     // iceoryx2 ports are not Send: the recorder is built inside its thread, which reports back
     // once it has joined the bus (so the plant finds it ready).
@@ -293,24 +350,39 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
     let recorder_thread = {
         let p = Arc::clone(&progress);
         let (run_id, trace) = (launch.run_id.clone(), launch.out.join("trace.csv"));
-        std::thread::spawn(move || match Recorder::new(&run_id, &trace, phase_names, figures) {
-            Ok(recorder) => {
-                let _ = ready_tx.send(Ok(()));
-                Some(recorder.run(p))
-            }
-            Err(e) => {
-                let _ = ready_tx.send(Err(e));
-                None
-            }
-        })
+        std::thread::spawn(
+            move || match Recorder::new(&run_id, &trace, phase_names, figures) {
+                Ok(recorder) => {
+                    let _ = ready_tx.send(Ok(()));
+                    Some(recorder.run(p))
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    None
+                }
+            },
+        )
     };
-    ready_rx.recv().map_err(|_| "the recorder thread died".to_string())??;
+    ready_rx
+        .recv()
+        .map_err(|_| "the recorder thread died".to_string())??;
     let logs = launch.out.join("logs");
     let mut procs: Vec<Process> = vec![];
     let mut start = |name: &'static str, bin: &str, extra: Vec<String>| -> Result<(), String> {
-        let mut a = process_args(args, launch, name);
+        // The bridge takes only the run id and the scenario besides its own options.
+        let mut a = if name == "viewer-bridge" {
+            let common = process_args(args, launch, name);
+            common[..4].to_vec()
+        } else {
+            process_args(args, launch, name)
+        };
         a.extend(extra);
-        procs.push(children::spawn(name, bin, &a, &logs.join(format!("{name}.log")))?);
+        procs.push(children::spawn(
+            name,
+            bin,
+            &a,
+            &logs.join(format!("{name}.log")),
+        )?);
         Ok(())
     };
     let mut expect = vec!["supervisor", "controller", "recorder"];
@@ -319,11 +391,24 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
         start("supervisor", "dfav-supervisor", vec![])?;
         start("controller", "dfav-controller", vec![])?;
         if launch.bridge {
-            start("viewer-bridge", "dfav-viewer-bridge", bridge_args(args, launch))?;
+            start(
+                "viewer-bridge",
+                "dfav-viewer-bridge",
+                bridge_args(args, launch),
+            )?;
             expect.push("viewer-bridge");
             flow.push("viewer-bridge");
         }
-        start("plant", "dfav-plant", vec!["--expect".into(), expect.join(","), "--flow-control".into(), flow.join(",")])
+        start(
+            "plant",
+            "dfav-plant",
+            vec![
+                "--expect".into(),
+                expect.join(","),
+                "--flow-control".into(),
+                flow.join(","),
+            ],
+        )
     })();
     let stop = bus::process::StopFlag::install();
     let mut failure = started.err();
@@ -338,23 +423,45 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
         for p in procs.iter_mut() {
             if let Some(status) = p.poll() {
                 let clean = status.success();
-                if !clean || (p.name == "plant" && !progress.terminal.load(Ordering::Relaxed) && completed_at.is_none()) {
+                if !clean
+                    || (p.name == "plant"
+                        && !progress.terminal.load(Ordering::Relaxed)
+                        && completed_at.is_none())
+                {
                     if p.name == "viewer-bridge" && clean {
                         continue;
                     }
-                    let why = p.last_log_line("error").map(|l| format!(": {l}")).unwrap_or_default();
-                    failure = Some(format!("{} (pid {}) {}{why}", p.name, p.pid(), children::describe(&status)));
+                    let why = p
+                        .last_log_line("error")
+                        .map(|l| format!(": {l}"))
+                        .unwrap_or_default();
+                    failure = Some(format!(
+                        "{} (pid {}) {}{why}",
+                        p.name,
+                        p.pid(),
+                        children::describe(&status)
+                    ));
                     break;
                 }
             }
         }
-        let plant_done = procs.iter_mut().find(|p| p.name == "plant").is_some_and(|p| p.poll().is_some());
-        let core_done = procs.iter_mut().filter(|p| p.name != "viewer-bridge").all(|p| p.poll().is_some());
-        if core_done || (plant_done && completed_at.is_some_and(|t| t.elapsed() > Duration::from_secs(3))) {
+        let plant_done = procs
+            .iter_mut()
+            .find(|p| p.name == "plant")
+            .is_some_and(|p| p.poll().is_some());
+        let core_done = procs
+            .iter_mut()
+            .filter(|p| p.name != "viewer-bridge")
+            .all(|p| p.poll().is_some());
+        if core_done
+            || (plant_done && completed_at.is_some_and(|t| t.elapsed() > Duration::from_secs(3)))
+        {
             break;
         }
         if stop.stopped() {
-            failure = Some("interrupted by a signal: processes stopped, outputs written so far kept".into());
+            failure = Some(
+                "interrupted by a signal: processes stopped, outputs written so far kept".into(),
+            );
             break;
         }
         if last_progress.elapsed() > Duration::from_secs(1) && tty {
@@ -367,7 +474,11 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
     if tty {
         eprint!("\r{:40}\r", "");
     }
-    let grace = if failure.is_some() { Duration::from_millis(0) } else { Duration::from_secs(10) };
+    let grace = if failure.is_some() {
+        Duration::from_millis(0)
+    } else {
+        Duration::from_secs(10)
+    };
     if failure.is_some() {
         // Give the bridge a chance to flush what it has before it is stopped.
         signal_bridge(&procs);
@@ -382,7 +493,11 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
         .iter()
         .find(|p| p.name == "viewer-bridge")
         .and_then(|p| std::fs::read_to_string(&p.log).ok())
-        .and_then(|t| t.lines().rev().find_map(|l| serde_json::from_str::<Value>(l).ok()));
+        .and_then(|t| {
+            t.lines()
+                .rev()
+                .find_map(|l| serde_json::from_str::<Value>(l).ok())
+        });
     let processes = procs
         .iter()
         .map(|p| {
@@ -402,17 +517,29 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
             .and_then(|l| l.split("run ended: ").nth(1).map(str::to_string))
             .unwrap_or_else(|| "completed".into()),
     };
-    Ok(Outcome { recording, processes, failure, bridge_summary, exit_reason })
+    Ok(Outcome {
+        recording,
+        processes,
+        failure,
+        bridge_summary,
+        exit_reason,
+    })
 }
 
 fn signal_bridge(procs: &[Process]) {
     for p in procs.iter().filter(|p| p.name == "viewer-bridge") {
-        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(p.pid() as i32), nix::sys::signal::Signal::SIGTERM);
+        let _ = nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(p.pid() as i32),
+            nix::sys::signal::Signal::SIGTERM,
+        );
     }
 }
 
 fn bridge_args(args: &RunArgs, launch: &Launch) -> Vec<String> {
-    let save = args.save.clone().unwrap_or_else(|| launch.out.join("recording.rrd"));
+    let save = args
+        .save
+        .clone()
+        .unwrap_or_else(|| launch.out.join("recording.rrd"));
     let mut v = vec!["--save".into(), save.display().to_string()];
     if let Some(url) = &args.connect {
         v.push("--connect".into());
@@ -481,7 +608,8 @@ fn write_outputs(out: &Path, report: &Value, rec: &Recording) -> Result<(), Stri
     let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
     std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
     let hist = out.join("latency_histogram.csv");
-    std::fs::write(&hist, rec.timing.histogram_csv()).map_err(|e| format!("{}: {e}", hist.display()))?;
+    std::fs::write(&hist, rec.timing.histogram_csv())
+        .map_err(|e| format!("{}: {e}", hist.display()))?;
     Ok(())
 }
 
@@ -492,14 +620,44 @@ fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
     }
     let modes: Vec<String> = r["modes"]
         .as_array()
-        .map(|a| a.iter().map(|m| format!("{}@{:.3}", m["mode"].as_str().unwrap_or("?"), m["t"].as_f64().unwrap_or(0.0))).collect())
+        .map(|a| {
+            a.iter()
+                .map(|m| {
+                    format!(
+                        "{}@{:.3}",
+                        m["mode"].as_str().unwrap_or("?"),
+                        m["t"].as_f64().unwrap_or(0.0)
+                    )
+                })
+                .collect()
+        })
         .unwrap_or_default();
     let lat = &r["timing"]["latency_us"]["closed_loop"];
-    println!("dfav: {} — {} ({} mode, {} Hz)", r["scenario"]["name"].as_str().unwrap_or(""), r["exit_reason"].as_str().unwrap_or(""), r["timing_mode"].as_str().unwrap_or(""), r["rate_hz"]);
-    println!("  steps {} in {:.2} s wall ({:.0} steps/s)", r["steps"], r["wall_time_s"].as_f64().unwrap_or(0.0), r["steps_per_second"].as_f64().unwrap_or(0.0));
+    println!(
+        "dfav: {} — {} ({} mode, {} Hz)",
+        r["scenario"]["name"].as_str().unwrap_or(""),
+        r["exit_reason"].as_str().unwrap_or(""),
+        r["timing_mode"].as_str().unwrap_or(""),
+        r["rate_hz"]
+    );
+    println!(
+        "  steps {} in {:.2} s wall ({:.0} steps/s)",
+        r["steps"],
+        r["wall_time_s"].as_f64().unwrap_or(0.0),
+        r["steps_per_second"].as_f64().unwrap_or(0.0)
+    );
     println!("  modes: {}", modes.join(" -> "));
     if let Some(events) = r["events"].as_array() {
-        let ev: Vec<String> = events.iter().map(|e| format!("{}@{:.4}", e["kind"].as_str().unwrap_or("?"), e["t"].as_f64().unwrap_or(0.0))).collect();
+        let ev: Vec<String> = events
+            .iter()
+            .map(|e| {
+                format!(
+                    "{}@{:.4}",
+                    e["kind"].as_str().unwrap_or("?"),
+                    e["t"].as_f64().unwrap_or(0.0)
+                )
+            })
+            .collect();
         if !ev.is_empty() {
             println!("  events: {}", ev.join(", "));
         }
@@ -512,5 +670,8 @@ fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
         lat["max_us"].as_f64().unwrap_or(0.0),
         r["timing"]["deadline_misses"]
     );
-    println!("  outputs: {}/{{report.json, trace.csv, recording.rrd, latency_histogram.csv}}", out.display());
+    println!(
+        "  outputs: {}/{{report.json, trace.csv, recording.rrd, latency_histogram.csv}}",
+        out.display()
+    );
 }

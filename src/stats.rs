@@ -36,7 +36,9 @@ impl TimingStats {
     pub fn new() -> TimingStats {
         let histograms = QUANTITIES
             .iter()
-            .map(|_| Histogram::new_with_bounds(1, 120_000_000_000, 3).expect("valid histogram bounds"))
+            .map(|_| {
+                Histogram::new_with_bounds(1, 120_000_000_000, 3).expect("valid histogram bounds")
+            })
             .collect();
         TimingStats { histograms }
     }
@@ -65,7 +67,13 @@ impl TimingStats {
             .iter()
             .zip(&self.histograms)
             .map(|(name, h)| {
-                let q = |p: f64| if h.is_empty() { 0.0 } else { h.value_at_quantile(p) as f64 / 1000.0 };
+                let q = |p: f64| {
+                    if h.is_empty() {
+                        0.0
+                    } else {
+                        h.value_at_quantile(p) as f64 / 1000.0
+                    }
+                };
                 (
                     *name,
                     Percentiles {
@@ -75,7 +83,11 @@ impl TimingStats {
                         p99_us: q(0.99),
                         p99_9_us: q(0.999),
                         p99_99_us: q(0.9999),
-                        max_us: if h.is_empty() { 0.0 } else { h.max() as f64 / 1000.0 },
+                        max_us: if h.is_empty() {
+                            0.0
+                        } else {
+                            h.max() as f64 / 1000.0
+                        },
                         mean_us: if h.is_empty() { 0.0 } else { h.mean() / 1000.0 },
                     },
                 )
@@ -85,7 +97,13 @@ impl TimingStats {
 
     /// cyclictest-style histogram: one row per microsecond bucket, one count column per quantity.
     pub fn histogram_csv(&self) -> String {
-        let max_us = self.histograms.iter().filter(|h| !h.is_empty()).map(|h| h.max() / 1000).max().unwrap_or(0);
+        let max_us = self
+            .histograms
+            .iter()
+            .filter(|h| !h.is_empty())
+            .map(|h| h.max() / 1000)
+            .max()
+            .unwrap_or(0);
         let max_us = max_us.min(100_000);
         let mut out = String::from("bucket_us");
         for q in QUANTITIES {
@@ -96,7 +114,11 @@ impl TimingStats {
         for bucket in 0..=max_us {
             let lo = bucket * 1000;
             let hi = lo + 999;
-            let counts: Vec<u64> = self.histograms.iter().map(|h| h.count_between(lo.max(1), hi)).collect();
+            let counts: Vec<u64> = self
+                .histograms
+                .iter()
+                .map(|h| h.count_between(lo.max(1), hi))
+                .collect();
             if counts.iter().all(|c| *c == 0) {
                 continue;
             }

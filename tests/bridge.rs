@@ -5,7 +5,13 @@
 //! The bridge binary is target/<profile>/dfav-viewer-bridge: `cargo test --workspace` builds it;
 //! otherwise this test builds it with `cargo build -p viewer-bridge`.
 
-use bus::{clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg, StepTiming};
+// The fake publisher fills messages field by field, like a process would.
+#![allow(clippy::field_reassign_with_default)]
+
+use bus::{
+    clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg,
+    StepTiming,
+};
 use model::signals::{flags, EventKind, Law, PlantMode};
 use serde_json::Value;
 use std::io::Read;
@@ -25,7 +31,11 @@ fn venv_bin(name: &str) -> PathBuf {
 fn rerun_venv(test: &str) -> Option<PathBuf> {
     let py = venv_bin("python");
     let ok = py.exists()
-        && Command::new(&py).args(["-c", "import rerun"]).status().map(|s| s.success()).unwrap_or(false);
+        && Command::new(&py)
+            .args(["-c", "import rerun"])
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
     if ok {
         return Some(py);
     }
@@ -54,12 +64,22 @@ fn bridge_exe() -> PathBuf {
     if !exe.exists() {
         let release = profile_dir.file_name().is_some_and(|n| n == "release");
         let mut cmd = Command::new(env!("CARGO"));
-        cmd.args(["build", "-p", "viewer-bridge", "--bin", "dfav-viewer-bridge"]);
+        cmd.args([
+            "build",
+            "-p",
+            "viewer-bridge",
+            "--bin",
+            "dfav-viewer-bridge",
+        ]);
         if release {
             cmd.arg("--release");
         }
         let status = cmd.current_dir(repo()).status().expect("cargo runs");
-        assert!(status.success() && exe.exists(), "could not build {}", exe.display());
+        assert!(
+            status.success() && exe.exists(),
+            "could not build {}",
+            exe.display()
+        );
     }
     exe
 }
@@ -114,7 +134,10 @@ fn wait_ready(id: &str, bridge: &mut Child) {
             let (out, err) = outputs(bridge);
             panic!("the bridge exited early ({status}): {out} {err}");
         }
-        assert!(t0.elapsed() < Duration::from_secs(30), "no READY heartbeat from the bridge");
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "no READY heartbeat from the bridge"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
 }
@@ -145,9 +168,16 @@ fn finish(mut bridge: Child, timeout: Duration) -> Value {
         std::thread::sleep(Duration::from_millis(20));
     };
     let (out, err) = outputs(&mut bridge);
-    assert!(status.success(), "bridge failed ({status}): stdout {out} stderr {err}");
-    let line = out.lines().last().unwrap_or_else(|| panic!("no summary line; stderr: {err}"));
-    let v: Value = serde_json::from_str(line).unwrap_or_else(|e| panic!("summary `{line}` is not JSON: {e}"));
+    assert!(
+        status.success(),
+        "bridge failed ({status}): stdout {out} stderr {err}"
+    );
+    let line = out
+        .lines()
+        .last()
+        .unwrap_or_else(|| panic!("no summary line; stderr: {err}"));
+    let v: Value =
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary `{line}` is not JSON: {e}"));
     for key in ["bridge_drops", "bus_gaps", "steps_logged", "cpu_s"] {
         assert!(v.get(key).is_some(), "summary lacks {key}: {line}");
     }
@@ -166,15 +196,35 @@ struct FakeRun {
 fn script(k: u64, n: u64) -> (PlantMode, Law, u32, Option<EventKind>) {
     let f = |x: f64| (x * n as f64) as u64;
     if k + 1 == n {
-        (PlantMode::Fault, Law::Adaptive, 2, Some(EventKind::Overturn))
+        (
+            PlantMode::Fault,
+            Law::Adaptive,
+            2,
+            Some(EventKind::Overturn),
+        )
     } else if k < f(0.15) {
         (PlantMode::L, Law::ThrustStep, 0, None)
     } else if k < f(0.3) {
-        (PlantMode::ToL, Law::HybridTakeoff, 0, (k == f(0.15)).then_some(EventKind::Turn))
+        (
+            PlantMode::ToL,
+            Law::HybridTakeoff,
+            0,
+            (k == f(0.15)).then_some(EventKind::Turn),
+        )
     } else if k < f(0.6) {
-        (PlantMode::FF, Law::FreeFlight, 1, (k == f(0.3)).then_some(EventKind::Liftoff))
+        (
+            PlantMode::FF,
+            Law::FreeFlight,
+            1,
+            (k == f(0.3)).then_some(EventKind::Liftoff),
+        )
     } else {
-        (PlantMode::SS, Law::Adaptive, 2, (k == f(0.6)).then_some(EventKind::Impact))
+        (
+            PlantMode::SS,
+            Law::Adaptive,
+            2,
+            (k == f(0.6)).then_some(EventKind::Impact),
+        )
     }
 }
 
@@ -202,7 +252,14 @@ impl FakeRun {
             s.header = Header::new(k, clock::now_ns());
             s.t = t;
             s.mode = mode as u32;
-            s.pose = [0.1 * t, 0.5 + 0.1 * (3.0 * t).sin(), 0.2 * (2.0 * t).sin(), 0.1, 0.3 * (3.0 * t).cos(), 0.4 * (2.0 * t).cos()];
+            s.pose = [
+                0.1 * t,
+                0.5 + 0.1 * (3.0 * t).sin(),
+                0.2 * (2.0 * t).sin(),
+                0.1,
+                0.3 * (3.0 * t).cos(),
+                0.4 * (2.0 * t).cos(),
+            ];
             s.u_m = 7.0 + (5.0 * t).sin();
             s.u_m_cmd = 7.5;
             s.u_f = 0.1 * (4.0 * t).sin();
@@ -215,7 +272,12 @@ impl FakeRun {
             }
             if let Some(e) = event {
                 s.n_events = 1;
-                s.events[0] = EventMsg { kind: e as u32, _pad: 0, t: t - 0.3 * h, pose: s.pose };
+                s.events[0] = EventMsg {
+                    kind: e as u32,
+                    _pad: 0,
+                    t: t - 0.3 * h,
+                    pose: s.pose,
+                };
             }
             if terminal && k + 1 == n {
                 s.flags |= state_flags::TERMINAL;
@@ -285,13 +347,27 @@ print(json.dumps({"rows": rows, "texts": texts, "timelines": sorted(timelines)})
 "#;
 
 fn inspect(py: &Path, rrd: &Path) -> Value {
-    let out = Command::new(py).arg("-c").arg(INSPECT).arg(rrd).output().unwrap();
-    assert!(out.status.success(), "inspect {}: {}", rrd.display(), String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(py)
+        .arg("-c")
+        .arg(INSPECT)
+        .arg(rrd)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "inspect {}: {}",
+        rrd.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
 fn verify(py: &Path, rrd: &Path) {
-    let out = Command::new(rerun_binary(py)).args(["rrd", "verify"]).arg(rrd).output().unwrap();
+    let out = Command::new(rerun_binary(py))
+        .args(["rrd", "verify"])
+        .arg(rrd)
+        .output()
+        .unwrap();
     assert!(
         out.status.success(),
         "rerun rrd verify {}: {}{}",
@@ -319,7 +395,9 @@ fn texts(v: &Value) -> Vec<(String, String, String)> {
 
 #[test]
 fn bridge_records_every_step_of_a_1khz_run_to_rrd() {
-    let Some(py) = rerun_venv("bridge_records_every_step_of_a_1khz_run_to_rrd") else { return };
+    let Some(py) = rerun_venv("bridge_records_every_step_of_a_1khz_run_to_rrd") else {
+        return;
+    };
     let dir = out_dir("rrd");
     let id = run_id("rrd");
     let scenario = write_scenario(&dir);
@@ -334,6 +412,8 @@ fn bridge_records_every_step_of_a_1khz_run_to_rrd() {
     assert_eq!(summary["steps_logged"], n, "{summary}");
     assert_eq!(summary["bridge_drops"], 0, "{summary}");
     assert_eq!(summary["bus_gaps"], 0, "{summary}");
+    assert_eq!(summary["mode_gaps"], 0, "{summary}");
+    assert_eq!(summary["command_gaps"], 0, "{summary}");
 
     verify(&py, &rrd);
     let v = inspect(&py, &rrd);
@@ -361,40 +441,73 @@ fn bridge_records_every_step_of_a_1khz_run_to_rrd() {
         "plots/timing/loop_us",
         "plots/timing/period_jitter_us",
     ] {
-        let expect = if path == "plots/timing/period_jitter_us" { n - 1 } else { n };
+        let expect = if path == "plots/timing/period_jitter_us" {
+            n - 1
+        } else {
+            n
+        };
         assert_eq!(rows(&v, path), expect, "rows of {path}: {}", v["rows"]);
     }
     let trail = rows(&v, "scene/trail");
-    assert!(trail >= 50 && trail <= 62, "trail rows {trail}");
+    assert!((50..=62).contains(&trail), "trail rows {trail}");
     // Deadline misses: the counter rises at k = 500, 1000, ... 2500.
     assert_eq!(rows(&v, "plots/timing/deadline_misses"), 5);
 
     let t = texts(&v);
     let has = |entity: &str, level: &str, needle: &str| {
-        t.iter().any(|(e, l, s)| e == &format!("/{entity}") && l == level && s.contains(needle))
+        t.iter()
+            .any(|(e, l, s)| e == &format!("/{entity}") && l == level && s.contains(needle))
     };
-    assert!(has("events/plant", "INFO", "plant mode L at start"), "{t:?}");
+    assert!(
+        has("events/plant", "INFO", "plant mode L at start"),
+        "{t:?}"
+    );
     assert!(has("events/plant", "INFO", "turn at t"), "{t:?}");
     assert!(has("events/plant", "INFO", "plant mode L -> ToL"), "{t:?}");
     assert!(has("events/plant", "INFO", "liftoff"), "{t:?}");
     assert!(has("events/plant", "INFO", "impact"), "{t:?}");
     assert!(has("events/plant", "ERROR", "overturn"), "{t:?}");
-    assert!(has("events/plant", "ERROR", "plant mode SS -> Fault"), "{t:?}");
+    assert!(
+        has("events/plant", "ERROR", "plant mode SS -> Fault"),
+        "{t:?}"
+    );
     assert!(has("events/plant", "INFO", "terminal state"), "{t:?}");
-    assert!(has("events/supervisor", "INFO", "law thrust_step -> hybrid_takeoff"), "{t:?}");
+    assert!(
+        has(
+            "events/supervisor",
+            "INFO",
+            "law thrust_step -> hybrid_takeoff"
+        ),
+        "{t:?}"
+    );
     assert!(has("events/supervisor", "INFO", "phase 0 -> 1"), "{t:?}");
-    assert!(has("events/supervisor", "INFO", "estimated mode FF -> SS"), "{t:?}");
+    assert!(
+        has("events/supervisor", "INFO", "estimated mode FF -> SS"),
+        "{t:?}"
+    );
     assert!(has("events/supervisor", "WARN", "abort"), "{t:?}");
     // Each change is logged once.
-    assert_eq!(t.iter().filter(|(_, _, s)| s.contains("plant mode FF -> SS")).count(), 1, "{t:?}");
+    assert_eq!(
+        t.iter()
+            .filter(|(_, _, s)| s.contains("plant mode FF -> SS"))
+            .count(),
+        1,
+        "{t:?}"
+    );
     for tl in ["sim_time", "step"] {
-        assert!(v["timelines"].as_array().unwrap().iter().any(|x| x == tl), "timeline {tl}: {}", v["timelines"]);
+        assert!(
+            v["timelines"].as_array().unwrap().iter().any(|x| x == tl),
+            "timeline {tl}: {}",
+            v["timelines"]
+        );
     }
 }
 
 #[test]
 fn bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone() {
-    let Some(py) = rerun_venv("bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone") else { return };
+    let Some(py) = rerun_venv("bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone") else {
+        return;
+    };
     let dir = out_dir("exits");
     let scenario = write_scenario(&dir);
 
@@ -403,7 +516,11 @@ fn bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone() {
     let rrd = dir.join("sigterm.rrd");
     let mut bridge = spawn_bridge(&id, &scenario, &["--save", rrd.to_str().unwrap()]);
     wait_ready(&id, &mut bridge);
-    nix::sys::signal::kill(nix::unistd::Pid::from_raw(bridge.id() as i32), nix::sys::signal::Signal::SIGTERM).unwrap();
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(bridge.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
     let summary = finish(bridge, Duration::from_secs(20));
     assert_eq!(summary["end"], "signal");
     assert_eq!(summary["steps_logged"], 0);
@@ -412,7 +529,11 @@ fn bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone() {
     // The plant publishes 300 steps (no TERMINAL state) and goes away.
     let id = run_id("gone");
     let rrd = dir.join("gone.rrd");
-    let mut bridge = spawn_bridge(&id, &scenario, &["--save", rrd.to_str().unwrap(), "--plant-timeout", "0.5"]);
+    let mut bridge = spawn_bridge(
+        &id,
+        &scenario,
+        &["--save", rrd.to_str().unwrap(), "--plant-timeout", "0.5"],
+    );
     wait_ready(&id, &mut bridge);
     {
         let fake = FakeRun::join(&id);
@@ -439,7 +560,10 @@ fn bridge_start_errors_exit_2_with_one_line() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--spawn: no `rerun` executable on PATH"), "{err}");
+    assert!(
+        err.contains("--spawn: no `rerun` executable on PATH"),
+        "{err}"
+    );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 
     let out = Command::new(bridge_exe())
@@ -452,7 +576,11 @@ fn bridge_start_errors_exit_2_with_one_line() {
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 /// Kills (SIGTERM, then SIGKILL) a rerun server started by a test.
@@ -476,7 +604,9 @@ impl Drop for Server {
 
 #[test]
 fn bridge_streams_live_decimated_while_saving_every_step() {
-    let Some(py) = rerun_venv("bridge_streams_live_decimated_while_saving_every_step") else { return };
+    let Some(py) = rerun_venv("bridge_streams_live_decimated_while_saving_every_step") else {
+        return;
+    };
     let rerun = rerun_binary(&py);
     let dir = out_dir("live");
     let scenario = write_scenario(&dir);
@@ -484,7 +614,13 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
     let server = Server(
         Command::new(&rerun)
-            .args(["--serve-grpc", "--bind", "127.0.0.1", "--port", &port.to_string()])
+            .args([
+                "--serve-grpc",
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                &port.to_string(),
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -493,14 +629,28 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
     // Wait for the server to listen.
     let t0 = Instant::now();
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(t0.elapsed() < Duration::from_secs(20), "rerun --serve-grpc did not listen on {port}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "rerun --serve-grpc did not listen on {port}"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
 
     let id = run_id("live");
     let rrd = dir.join("recording.rrd");
     let fake = FakeRun::join(&id);
-    let mut bridge = spawn_bridge(&id, &scenario, &["--save", rrd.to_str().unwrap(), "--connect", &url, "--live-every", "10"]);
+    let mut bridge = spawn_bridge(
+        &id,
+        &scenario,
+        &[
+            "--save",
+            rrd.to_str().unwrap(),
+            "--connect",
+            &url,
+            "--live-every",
+            "10",
+        ],
+    );
     wait_ready(&id, &mut bridge);
     let n = 2000;
     fake.publish(n, 1000.0, true);
@@ -518,28 +668,36 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
         .arg(&pulled)
         .arg(&url)
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
+        .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let t0 = Instant::now();
-    let status = loop {
-        if let Some(s) = pull.try_wait().unwrap() {
-            break Some(s);
+    // The pull streams forever: stop it once the file stopped growing.
+    let (t0, mut last_len, mut stable_since) = (Instant::now(), 0, Instant::now());
+    while t0.elapsed() < Duration::from_secs(20) {
+        let len = std::fs::metadata(&pulled).map(|m| m.len()).unwrap_or(0);
+        if len != last_len {
+            (last_len, stable_since) = (len, Instant::now());
+        } else if len > 100_000 && stable_since.elapsed() > Duration::from_secs(3) {
+            break;
         }
-        if t0.elapsed() > Duration::from_secs(20) {
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    if status.is_none() {
-        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pull.id() as i32), nix::sys::signal::Signal::SIGINT);
-        let _ = pull.wait();
+        std::thread::sleep(Duration::from_millis(100));
     }
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pull.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    );
+    let _ = pull.wait();
     drop(server);
-    verify(&py, &pulled);
+    // (A pulled stream has no footer, so `rrd verify` does not apply; the reader scans it.)
     let v = inspect(&py, &pulled);
     assert_eq!(rows(&v, "plots/states/position"), live, "{}", v["rows"]);
-    assert!(texts(&v).iter().any(|(_, l, s)| l == "ERROR" && s.contains("overturn")), "{:?}", texts(&v));
+    assert!(
+        texts(&v)
+            .iter()
+            .any(|(_, l, s)| l == "ERROR" && s.contains("overturn")),
+        "{:?}",
+        texts(&v)
+    );
     // The file got every step meanwhile.
     assert_eq!(rows(&inspect(&py, &rrd), "plots/states/position"), n);
 }

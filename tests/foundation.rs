@@ -24,11 +24,23 @@ fn hover_step_lockstep_completes_and_holds_position() {
     let x_r = column(&header, &rows, "x_r");
     let x = column(&header, &rows, "x");
     let last = rows.len() - 2;
-    assert!((x[last] - x_r[last]).abs() < 1e-2, "x {} vs x_r {}", x[last], x_r[last]);
-    assert!((f["x"].as_f64().unwrap() - (x_r[0] + 0.5)).abs() < 1e-2, "final x {}", f["x"]);
+    assert!(
+        (x[last] - x_r[last]).abs() < 1e-2,
+        "x {} vs x_r {}",
+        x[last],
+        x_r[last]
+    );
+    assert!(
+        (f["x"].as_f64().unwrap() - (x_r[0] + 0.5)).abs() < 1e-2,
+        "final x {}",
+        f["x"]
+    );
     assert!(f["phi"].as_f64().unwrap().abs() < 1e-2);
     assert!(out.join("recording.rrd").exists());
-    for col in ["t", "seq", "mode", "x", "z", "phi", "xd", "zd", "phid", "u_M", "u_M_cmd", "u_F", "F_X", "F_Z", "x_r", "z_r"] {
+    for col in [
+        "t", "seq", "mode", "x", "z", "phi", "xd", "zd", "phid", "u_M", "u_M_cmd", "u_F", "F_X",
+        "F_Z", "x_r", "z_r",
+    ] {
         assert!(header.iter().any(|h| h == col), "trace lacks {col}");
     }
     let lat = &r["timing"]["latency_us"]["closed_loop"];
@@ -40,7 +52,15 @@ fn two_lockstep_runs_give_identical_traces() {
     let a = out_dir("determinism_a");
     let b = out_dir("determinism_b");
     for out in [&a, &b] {
-        run_ok(out, &[&scenario("hover-step.toml"), "--duration", "2", "--no-bridge"]);
+        run_ok(
+            out,
+            &[
+                &scenario("hover-step.toml"),
+                "--duration",
+                "2",
+                "--no-bridge",
+            ],
+        );
     }
     let ta = std::fs::read(a.join("trace.csv")).unwrap();
     let tb = std::fs::read(b.join("trace.csv")).unwrap();
@@ -53,9 +73,22 @@ fn recording_passes_rerun_verification() {
     let out = out_dir("recording_verify");
     run_ok(&out, &[&scenario("hover-step.toml"), "--duration", "1"]);
     let Some(rerun) = rerun_cli() else { return };
-    let o = std::process::Command::new(&rerun).args(["rrd", "verify"]).arg(out.join("recording.rrd")).output().unwrap();
-    assert!(o.status.success(), "rerun rrd verify: {}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    let o = std::process::Command::new(&rerun).args(["rrd", "stats"]).arg(out.join("recording.rrd")).output().unwrap();
+    let o = std::process::Command::new(&rerun)
+        .args(["rrd", "verify"])
+        .arg(out.join("recording.rrd"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "rerun rrd verify: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = std::process::Command::new(&rerun)
+        .args(["rrd", "stats"])
+        .arg(out.join("recording.rrd"))
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "rerun rrd stats: {text}");
 }
@@ -63,11 +96,28 @@ fn recording_passes_rerun_verification() {
 #[test]
 fn realtime_run_reports_timing_percentiles() {
     let out = out_dir("realtime");
-    let r = run_ok(&out, &[&scenario("hover-step.toml"), "--mode", "realtime", "--rate", "1000", "--duration", "2"]);
+    let r = run_ok(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--mode",
+            "realtime",
+            "--rate",
+            "1000",
+            "--duration",
+            "2",
+        ],
+    );
     assert_eq!(r["timing_mode"], "realtime");
     assert_eq!(r["steps"], 2001);
     let lat = &r["timing"]["latency_us"];
-    for q in ["closed_loop", "hop_state_to_supervisor", "hop_mode_to_controller", "hop_command_to_plant", "period_jitter"] {
+    for q in [
+        "closed_loop",
+        "hop_state_to_supervisor",
+        "hop_mode_to_controller",
+        "hop_command_to_plant",
+        "period_jitter",
+    ] {
         let p = &lat[q];
         assert!(p["count"].as_u64().unwrap() > 1000, "{q}: {p}");
         for k in ["p50_us", "p90_us", "p99_us", "p99_9_us", "max_us"] {
@@ -83,21 +133,49 @@ fn expect_error(args: &[&str], needle: &str) {
     let o = dfav().args(args).arg("--out").arg(&out).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{args:?} should fail");
-    assert!(err.contains(needle), "{args:?}: expected `{needle}` in: {err}");
-    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("dfav: error")).collect();
+    assert!(
+        err.contains(needle),
+        "{args:?}: expected `{needle}` in: {err}"
+    );
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("dfav: error"))
+        .collect();
     assert_eq!(lines.len(), 1, "one-line reason expected: {err}");
 }
 
 #[test]
 fn bad_input_gives_one_line_errors() {
-    expect_error(&["run", "/nonexistent/scenario.toml"], "cannot read scenario file");
+    expect_error(
+        &["run", "/nonexistent/scenario.toml"],
+        "cannot read scenario file",
+    );
     let dir = out_dir("bad_toml_file");
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "name = \"x\"\n[vehicle]\nm = = 3\n").unwrap();
     expect_error(&["run", bad.to_str().unwrap()], "line 3, column");
-    expect_error(&["run", &scenario("hover-step.toml"), "--set", "vehicle.mass=1"], "vehicle.mass");
-    expect_error(&["run", &scenario("hover-step.toml"), "--set", "vehicle.m=heavy"], "vehicle.m");
-    expect_error(&["run", &scenario("hover-step.toml"), "--set", "vehicle.m=-1"], "vehicle.m");
+    expect_error(
+        &[
+            "run",
+            &scenario("hover-step.toml"),
+            "--set",
+            "vehicle.mass=1",
+        ],
+        "vehicle.mass",
+    );
+    expect_error(
+        &[
+            "run",
+            &scenario("hover-step.toml"),
+            "--set",
+            "vehicle.m=heavy",
+        ],
+        "vehicle.m",
+    );
+    expect_error(
+        &["run", &scenario("hover-step.toml"), "--set", "vehicle.m=-1"],
+        "vehicle.m",
+    );
     let unknown = dir.join("unknown.toml");
     std::fs::write(&unknown, "[vehicle]\nmasss = 1.0\n").unwrap();
     expect_error(&["run", unknown.to_str().unwrap()], "masss");
@@ -108,7 +186,15 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
     let out = out_dir("kill_controller");
     let run_id = format!("killtest{}", std::process::id());
     let mut child = dfav()
-        .args(["run", &scenario("hover-step.toml"), "--mode", "realtime", "--duration", "20", "--no-bridge"])
+        .args([
+            "run",
+            &scenario("hover-step.toml"),
+            "--mode",
+            "realtime",
+            "--duration",
+            "20",
+            "--no-bridge",
+        ])
         .args(["--run-id", &run_id, "--out"])
         .arg(&out)
         .stdout(std::process::Stdio::null())
@@ -119,14 +205,17 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
     let t0 = Instant::now();
     let controller_pid = loop {
         assert!(t0.elapsed() < Duration::from_secs(30), "run did not start");
-        let running = std::fs::metadata(out.join("trace.csv")).map(|m| m.len() > 0).unwrap_or(false);
+        let running = std::fs::metadata(out.join("trace.csv"))
+            .map(|m| m.len() > 0)
+            .unwrap_or(false);
         let pids: Vec<i32> = std::fs::read_dir("/proc")
             .unwrap()
             .flatten()
             .filter_map(|e| {
                 let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
                 let cmd = String::from_utf8_lossy(&cmd).to_string();
-                (cmd.contains("dfav-controller") && cmd.contains(&run_id)).then(|| e.file_name().to_str()?.parse().ok())?
+                (cmd.contains("dfav-controller") && cmd.contains(&run_id))
+                    .then(|| e.file_name().to_str()?.parse().ok())?
             })
             .collect();
         if running && !pids.is_empty() {
@@ -135,20 +224,47 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    nix::sys::signal::kill(nix::unistd::Pid::from_raw(controller_pid), nix::sys::signal::Signal::SIGKILL).unwrap();
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(controller_pid),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .unwrap();
     let killed_at = Instant::now();
     let status = child.wait().unwrap();
-    assert!(killed_at.elapsed() < Duration::from_secs(10), "the run did not stop in bounded time");
-    assert!(!status.success(), "a run whose controller died must exit non-zero");
+    assert!(
+        killed_at.elapsed() < Duration::from_secs(10),
+        "the run did not stop in bounded time"
+    );
+    assert!(
+        !status.success(),
+        "a run whose controller died must exit non-zero"
+    );
     let r = report(&out);
     assert_eq!(r["completed"], false);
     let failure = r["failure"].as_str().unwrap();
-    assert!(failure.contains("controller") && failure.contains("SIGKILL"), "{failure}");
+    assert!(
+        failure.contains("controller") && failure.contains("SIGKILL"),
+        "{failure}"
+    );
     std::thread::sleep(Duration::from_millis(200));
-    assert!(processes_with(&run_id).is_empty(), "orphans: {:?}", processes_with(&run_id));
+    assert!(
+        processes_with(&run_id).is_empty(),
+        "orphans: {:?}",
+        processes_with(&run_id)
+    );
     let (alive, dead) = bus::nodes_of_run(&run_id);
     assert_eq!((alive, dead), (0, 0), "iceoryx2 nodes left behind");
     // A rerun right after works with no manual cleanup.
     let again = out_dir("kill_controller_rerun");
-    run_ok(&again, &[&scenario("hover-step.toml"), "--duration", "0.5", "--no-bridge", "--run-id", &run_id]);
+    run_ok(
+        &again,
+        &[
+            &scenario("hover-step.toml"),
+            "--duration",
+            "0.5",
+            "--no-bridge",
+            "--run-id",
+            &run_id,
+        ],
+    );
 }

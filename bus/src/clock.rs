@@ -12,9 +12,16 @@ pub fn now_ns() -> u64 {
 /// Sleep until the absolute CLOCK_MONOTONIC time `deadline_ns` (no drift: the deadline is absolute).
 /// Interrupted sleeps resume.
 pub fn sleep_until(deadline_ns: u64) {
-    let ts = TimeSpec::new((deadline_ns / 1_000_000_000) as i64, (deadline_ns % 1_000_000_000) as i64);
+    let ts = TimeSpec::new(
+        (deadline_ns / 1_000_000_000) as i64,
+        (deadline_ns % 1_000_000_000) as i64,
+    );
     loop {
-        match clock_nanosleep(ClockId::CLOCK_MONOTONIC, ClockNanosleepFlags::TIMER_ABSTIME, &ts) {
+        match clock_nanosleep(
+            ClockId::CLOCK_MONOTONIC,
+            ClockNanosleepFlags::TIMER_ABSTIME,
+            &ts,
+        ) {
             Ok(_) => return,
             Err(nix::errno::Errno::EINTR) => continue,
             Err(_) => return,

@@ -60,7 +60,9 @@ impl WaitStrategy {
             _ => {
                 if let Some(rest) = s.strip_prefix("spin-then-wait") {
                     let us = match rest.strip_prefix(':') {
-                        Some(n) => n.parse::<u64>().map_err(|_| format!("wait strategy `{s}`: bad spin time `{n}`"))?,
+                        Some(n) => n
+                            .parse::<u64>()
+                            .map_err(|_| format!("wait strategy `{s}`: bad spin time `{n}`"))?,
                         None if rest.is_empty() => 50,
                         None => return Err(format!("unknown wait strategy `{s}`")),
                     };
@@ -96,11 +98,15 @@ pub fn service_name(run_id: &str, topic: &str) -> String {
 pub fn validate_run_id(run_id: &str) -> Result<(), BusError> {
     let ok = !run_id.is_empty()
         && run_id.len() <= 64
-        && run_id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        && run_id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
     if ok {
         Ok(())
     } else {
-        Err(bus_err(format!("run id `{run_id}`: use 1-64 characters of [A-Za-z0-9_-]")))
+        Err(bus_err(format!(
+            "run id `{run_id}`: use 1-64 characters of [A-Za-z0-9_-]"
+        )))
     }
 }
 
@@ -112,7 +118,8 @@ pub struct Bus {
 }
 
 fn protocol_verifier() -> Result<AttributeVerifier, BusError> {
-    let key = AttributeKey::try_from("dfav.protocol").map_err(|e| bus_err(format!("attribute key: {e:?}")))?;
+    let key = AttributeKey::try_from("dfav.protocol")
+        .map_err(|e| bus_err(format!("attribute key: {e:?}")))?;
     let value = AttributeValue::try_from(PROTOCOL_VERSION.to_string().as_str())
         .map_err(|e| bus_err(format!("attribute value: {e:?}")))?;
     AttributeVerifier::new()
@@ -137,8 +144,17 @@ impl Bus {
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| bus_err(format!("cannot create the iceoryx2 node for {}: {e:?}", role.name())))?;
-        Ok(Bus { node, run_id: run_id.to_string(), role })
+            .map_err(|e| {
+                bus_err(format!(
+                    "cannot create the iceoryx2 node for {}: {e:?}",
+                    role.name()
+                ))
+            })?;
+        Ok(Bus {
+            node,
+            run_id: run_id.to_string(),
+            role,
+        })
     }
 
     pub fn run_id(&self) -> &str {
@@ -160,7 +176,10 @@ impl Bus {
         history: usize,
     ) -> Result<Topic<T>, BusError> {
         let name = service_name(&self.run_id, topic);
-        let sname: ServiceName = name.as_str().try_into().map_err(|e| bus_err(format!("service name {name}: {e:?}")))?;
+        let sname: ServiceName = name
+            .as_str()
+            .try_into()
+            .map_err(|e| bus_err(format!("service name {name}: {e:?}")))?;
         let verifier = protocol_verifier()?;
         let pubsub = self
             .node
@@ -174,8 +193,10 @@ impl Bus {
             .open_or_create_with_attributes(&verifier)
             .map_err(|e| explain_open_error(&name, &format!("{e:?}"), core::mem::size_of::<T>()))?;
         let ev_name = format!("{name}/ev");
-        let ev_sname: ServiceName =
-            ev_name.as_str().try_into().map_err(|e| bus_err(format!("service name {ev_name}: {e:?}")))?;
+        let ev_sname: ServiceName = ev_name
+            .as_str()
+            .try_into()
+            .map_err(|e| bus_err(format!("service name {ev_name}: {e:?}")))?;
         let event = self
             .node
             .service_builder(&ev_sname)
@@ -184,7 +205,11 @@ impl Bus {
             .max_listeners(MAX_LISTENERS)
             .open_or_create_with_attributes(&verifier)
             .map_err(|e| explain_open_error(&ev_name, &format!("{e:?}"), 0))?;
-        Ok(Topic { name, pubsub, event })
+        Ok(Topic {
+            name,
+            pubsub,
+            event,
+        })
     }
 
     pub fn state(&self) -> Result<Topic<StateMsg>, BusError> {
@@ -237,7 +262,10 @@ pub fn cleanup_all_dead_nodes() -> usize {
     });
     let mut n = 0;
     for view in dead {
-        if view.blocking_remove_stale_resources(Duration::from_millis(200)).is_ok() {
+        if view
+            .blocking_remove_stale_resources(Duration::from_millis(200))
+            .is_ok()
+        {
             n += 1;
         }
     }
@@ -251,7 +279,9 @@ fn explain_open_error(service: &str, err: &str, size: usize) -> BusError {
              the service was created with another type or layout; rebuild all dfav processes from one tree"
         )
     } else if err.contains("IncompatibleAttributes") {
-        format!("protocol version mismatch: this binary speaks dfav bus protocol v{PROTOCOL_VERSION}")
+        format!(
+            "protocol version mismatch: this binary speaks dfav bus protocol v{PROTOCOL_VERSION}"
+        )
     } else if err.contains("DoesNotSupport") || err.contains("Incompatible") {
         format!("created with other settings than this binary uses ({err})")
     } else {
@@ -285,12 +315,17 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
                 bus_err(format!("service {}: cannot create the publisher: {e}", self.name))
             }
         })?;
-        let notifier = self
-            .event
-            .notifier_builder()
-            .create()
-            .map_err(|e| bus_err(format!("service {}/ev: cannot create the notifier: {e:?}", self.name)))?;
-        Ok(Sender { publisher, notifier, name: self.name.clone() })
+        let notifier = self.event.notifier_builder().create().map_err(|e| {
+            bus_err(format!(
+                "service {}/ev: cannot create the notifier: {e:?}",
+                self.name
+            ))
+        })?;
+        Ok(Sender {
+            publisher,
+            notifier,
+            name: self.name.clone(),
+        })
     }
 
     /// A subscriber with a buffer of `buffer` samples (1..=SUBSCRIBER_BUFFER).
@@ -300,13 +335,23 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, SUBSCRIBER_BUFFER))
             .create()
-            .map_err(|e| bus_err(format!("service {}: cannot create the subscriber: {e:?}", self.name)))?;
-        let listener = self
-            .event
-            .listener_builder()
-            .create()
-            .map_err(|e| bus_err(format!("service {}/ev: cannot create the listener: {e:?}", self.name)))?;
-        Ok(Receiver { subscriber, listener, name: self.name.clone() })
+            .map_err(|e| {
+                bus_err(format!(
+                    "service {}: cannot create the subscriber: {e:?}",
+                    self.name
+                ))
+            })?;
+        let listener = self.event.listener_builder().create().map_err(|e| {
+            bus_err(format!(
+                "service {}/ev: cannot create the listener: {e:?}",
+                self.name
+            ))
+        })?;
+        Ok(Receiver {
+            subscriber,
+            listener,
+            name: self.name.clone(),
+        })
     }
 
     pub fn number_of_subscribers(&self) -> usize {
@@ -381,7 +426,10 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample)),
             Ok(None) => Ok(None),
-            Err(e) => Err(bus_err(format!("service {}: receive failed: {e:?}", self.name))),
+            Err(e) => Err(bus_err(format!(
+                "service {}: receive failed: {e:?}",
+                self.name
+            ))),
         }
     }
 
@@ -421,17 +469,24 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
                 WaitStrategy::BusyPoll => core::hint::spin_loop(),
                 WaitStrategy::Event | WaitStrategy::SpinThenWait(_) => {
                     let timeout = Duration::from_nanos(deadline_ns - now);
-                    self.listener
-                        .timed_wait(|_| {}, timeout)
-                        .map_err(|e| bus_err(format!("service {}/ev: wait failed: {e:?}", self.name)))?;
+                    self.listener.timed_wait(|_| {}, timeout).map_err(|e| {
+                        bus_err(format!("service {}/ev: wait failed: {e:?}", self.name))
+                    })?;
                 }
             }
         }
     }
 
     /// Wait for the next sample for at most `timeout`.
-    pub fn recv_timeout(&self, timeout: Duration, wait: WaitStrategy) -> Result<Option<T>, BusError> {
-        self.recv_until(clock::now_ns().saturating_add(timeout.as_nanos() as u64), wait)
+    pub fn recv_timeout(
+        &self,
+        timeout: Duration,
+        wait: WaitStrategy,
+    ) -> Result<Option<T>, BusError> {
+        self.recv_until(
+            clock::now_ns().saturating_add(timeout.as_nanos() as u64),
+            wait,
+        )
     }
 
     fn drain_events(&self) {
@@ -445,10 +500,18 @@ pub fn nodes_of_run(run_id: &str) -> (usize, usize) {
     let (mut alive, mut dead) = (0, 0);
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
         match &state {
-            NodeState::Alive(v) if v.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&prefix)) => {
+            NodeState::Alive(v)
+                if v.details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str().starts_with(&prefix)) =>
+            {
                 alive += 1
             }
-            NodeState::Dead(v) if v.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&prefix)) => {
+            NodeState::Dead(v)
+                if v.details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str().starts_with(&prefix)) =>
+            {
                 dead += 1
             }
             _ => {}

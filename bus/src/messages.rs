@@ -6,7 +6,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use model::signals::{
-    Actuation, Decision, Event, EventKind, Foot, Law, PlantMode, PlantOutput, Pose, Reference, MAX_EVENTS_PER_STEP,
+    Actuation, Decision, Event, EventKind, Foot, Law, PlantMode, PlantOutput, Pose, Reference,
+    MAX_EVENTS_PER_STEP,
 };
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
@@ -27,7 +28,12 @@ pub struct Header {
 
 impl Header {
     pub fn new(seq: u64, stamp_ns: u64) -> Header {
-        Header { protocol: PROTOCOL_VERSION, _pad: 0, seq, stamp_ns }
+        Header {
+            protocol: PROTOCOL_VERSION,
+            _pad: 0,
+            seq,
+            stamp_ns,
+        }
     }
 }
 
@@ -140,7 +146,14 @@ fn pose_array(p: &Pose) -> [f64; 6] {
 }
 
 fn pose_from(a: &[f64; 6]) -> Pose {
-    Pose { x: a[0], z: a[1], phi: a[2], xd: a[3], zd: a[4], phid: a[5] }
+    Pose {
+        x: a[0],
+        z: a[1],
+        phi: a[2],
+        xd: a[3],
+        zd: a[4],
+        phid: a[5],
+    }
 }
 
 impl StateMsg {
@@ -148,7 +161,12 @@ impl StateMsg {
         let mut events = [EventMsg::default(); MAX_EVENTS_PER_STEP];
         for (slot, e) in events.iter_mut().zip(o.events.iter()) {
             if let Some(e) = e {
-                *slot = EventMsg { kind: e.kind as u32, _pad: 0, t: e.t, pose: pose_array(&e.pose) };
+                *slot = EventMsg {
+                    kind: e.kind as u32,
+                    _pad: 0,
+                    t: e.t,
+                    pose: pose_array(&e.pose),
+                };
             }
         }
         StateMsg {
@@ -184,9 +202,17 @@ impl StateMsg {
     /// The logical plant output carried by this message.
     pub fn output(&self) -> PlantOutput {
         let mut events = [None; MAX_EVENTS_PER_STEP];
-        for (slot, e) in events.iter_mut().zip(self.events.iter()).take(self.n_events as usize) {
+        for (slot, e) in events
+            .iter_mut()
+            .zip(self.events.iter())
+            .take(self.n_events as usize)
+        {
             if let Some(kind) = EventKind::from_u32(e.kind) {
-                *slot = Some(Event { kind, t: e.t, pose: pose_from(&e.pose) });
+                *slot = Some(Event {
+                    kind,
+                    t: e.t,
+                    pose: pose_from(&e.pose),
+                });
             }
         }
         PlantOutput {
@@ -225,10 +251,26 @@ impl StateMsg {
             return Err("unknown mode");
         }
         let floats = [
-            self.t, self.alpha, self.alphad, self.beta, self.betad, self.theta, self.thetad, self.u_m, self.u_m_cmd,
-            self.u_f, self.f_x, self.f_z, self.n_wall, self.n_ground,
+            self.t,
+            self.alpha,
+            self.alphad,
+            self.beta,
+            self.betad,
+            self.theta,
+            self.thetad,
+            self.u_m,
+            self.u_m_cmd,
+            self.u_f,
+            self.f_x,
+            self.f_z,
+            self.n_wall,
+            self.n_ground,
         ];
-        if floats.iter().chain(self.pose.iter()).any(|v| !v.is_finite()) {
+        if floats
+            .iter()
+            .chain(self.pose.iter())
+            .any(|v| !v.is_finite())
+        {
             return Err("non-finite value");
         }
         Ok(())
@@ -254,7 +296,13 @@ pub struct ModeMsg {
 }
 
 impl ModeMsg {
-    pub fn from_decision(seq: u64, state_stamp_ns: u64, state_recv_ns: u64, stamp_ns: u64, d: &Decision) -> ModeMsg {
+    pub fn from_decision(
+        seq: u64,
+        state_stamp_ns: u64,
+        state_recv_ns: u64,
+        stamp_ns: u64,
+        d: &Decision,
+    ) -> ModeMsg {
         let r = &d.reference;
         let mut reference = [0.0; 16];
         reference[0..5].copy_from_slice(&r.x);
@@ -331,7 +379,13 @@ pub struct CommandMsg {
 }
 
 impl CommandMsg {
-    pub fn from_actuation(seq: u64, mode: &ModeMsg, mode_recv_ns: u64, stamp_ns: u64, a: &Actuation) -> CommandMsg {
+    pub fn from_actuation(
+        seq: u64,
+        mode: &ModeMsg,
+        mode_recv_ns: u64,
+        stamp_ns: u64,
+        a: &Actuation,
+    ) -> CommandMsg {
         CommandMsg {
             header: Header::new(seq, stamp_ns),
             state_stamp_ns: mode.state_stamp_ns,
@@ -373,7 +427,10 @@ impl CommandMsg {
         if !self.u_m_cmd.is_finite() || !self.u_f.is_finite() {
             return Err("non-finite input");
         }
-        if self.u_m_cmd < -1e-9 || self.u_m_cmd > u_m_max * (1.0 + 1e-9) || self.u_f.abs() > u_f_max * (1.0 + 1e-9) {
+        if self.u_m_cmd < -1e-9
+            || self.u_m_cmd > u_m_max * (1.0 + 1e-9)
+            || self.u_f.abs() > u_f_max * (1.0 + 1e-9)
+        {
             return Err("input out of range");
         }
         if Law::from_u32(self.law).is_none() {
@@ -395,7 +452,13 @@ pub enum Role {
 }
 
 impl Role {
-    pub const ALL: [Role; 5] = [Role::Plant, Role::Supervisor, Role::Controller, Role::Bridge, Role::Recorder];
+    pub const ALL: [Role; 5] = [
+        Role::Plant,
+        Role::Supervisor,
+        Role::Controller,
+        Role::Bridge,
+        Role::Recorder,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             Role::Plant => "plant",

@@ -80,7 +80,10 @@ impl ProcessArgs {
                 // The parent died before the death signal was armed.
                 std::process::exit(3);
             }
-            out.push(outcome("die-with-parent", r.map(|_| String::new()).map_err(|e| e.to_string())));
+            out.push(outcome(
+                "die-with-parent",
+                r.map(|_| String::new()).map_err(|e| e.to_string()),
+            ));
         }
         if let Some(cpu) = self.cpu {
             out.push(outcome(&format!("cpu={cpu}"), pin_to_cpu(cpu)));
@@ -90,9 +93,13 @@ impl ProcessArgs {
         }
         if self.mlock {
             let r = nix::sys::mman::mlockall(
-                nix::sys::mman::MlockAllFlags::MCL_CURRENT | nix::sys::mman::MlockAllFlags::MCL_FUTURE,
+                nix::sys::mman::MlockAllFlags::MCL_CURRENT
+                    | nix::sys::mman::MlockAllFlags::MCL_FUTURE,
             );
-            out.push(outcome("mlockall", r.map(|_| String::new()).map_err(|e| e.to_string())));
+            out.push(outcome(
+                "mlockall",
+                r.map(|_| String::new()).map_err(|e| e.to_string()),
+            ));
         }
         out
     }
@@ -100,8 +107,16 @@ impl ProcessArgs {
 
 fn outcome(option: &str, r: Result<String, String>) -> OptionOutcome {
     match r {
-        Ok(detail) => OptionOutcome { option: option.into(), applied: true, detail },
-        Err(detail) => OptionOutcome { option: option.into(), applied: false, detail },
+        Ok(detail) => OptionOutcome {
+            option: option.into(),
+            applied: true,
+            detail,
+        },
+        Err(detail) => OptionOutcome {
+            option: option.into(),
+            applied: false,
+            detail,
+        },
     }
 }
 
@@ -109,7 +124,8 @@ fn outcome(option: &str, r: Result<String, String>) -> OptionOutcome {
 pub fn pin_to_cpu(cpu: usize) -> Result<String, String> {
     let mut set = nix::sched::CpuSet::new();
     set.set(cpu).map_err(|e| format!("cpu {cpu}: {e}"))?;
-    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &set).map_err(|e| format!("cpu {cpu}: {e}"))?;
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &set)
+        .map_err(|e| format!("cpu {cpu}: {e}"))?;
     Ok(String::new())
 }
 
@@ -141,7 +157,11 @@ impl StopFlag {
     /// Register SIGTERM, SIGINT and SIGHUP.
     pub fn install() -> StopFlag {
         let flag = Arc::new(AtomicBool::new(false));
-        for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT, signal_hook::consts::SIGHUP] {
+        for sig in [
+            signal_hook::consts::SIGTERM,
+            signal_hook::consts::SIGINT,
+            signal_hook::consts::SIGHUP,
+        ] {
             let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
         }
         StopFlag(flag)
@@ -161,7 +181,11 @@ pub struct Heartbeat {
 impl Heartbeat {
     pub fn new(bus: &Bus) -> Result<Heartbeat, BusError> {
         let sender = bus.heartbeat(bus.role())?.sender()?;
-        Ok(Heartbeat { sender, role: bus.role(), seq: 0 })
+        Ok(Heartbeat {
+            sender,
+            role: bus.role(),
+            seq: 0,
+        })
     }
     pub fn beat(&mut self, life: u32, step: u64) {
         self.seq += 1;
@@ -179,10 +203,19 @@ impl Heartbeat {
 }
 
 /// Wait until each role in `roles` has published a READY (or later) heartbeat.
-pub fn wait_for_peers(bus: &Bus, roles: &[Role], timeout: Duration, stop: &StopFlag) -> Result<(), BusError> {
+pub fn wait_for_peers(
+    bus: &Bus,
+    roles: &[Role],
+    timeout: Duration,
+    stop: &StopFlag,
+) -> Result<(), BusError> {
     let receivers = roles
         .iter()
-        .map(|r| bus.heartbeat(*r).and_then(|t| t.receiver(4)).map(|rx| (*r, rx)))
+        .map(|r| {
+            bus.heartbeat(*r)
+                .and_then(|t| t.receiver(4))
+                .map(|rx| (*r, rx))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let deadline = clock::now_ns() + timeout.as_nanos() as u64;
     let mut ready = vec![false; roles.len()];
@@ -195,11 +228,17 @@ pub fn wait_for_peers(bus: &Bus, roles: &[Role], timeout: Duration, stop: &StopF
             }
         }
         if stop.stopped() {
-            return Err(BusError("stopped by a signal while waiting for peers".into()));
+            return Err(BusError(
+                "stopped by a signal while waiting for peers".into(),
+            ));
         }
         if clock::now_ns() > deadline {
-            let missing: Vec<&str> =
-                roles.iter().zip(&ready).filter(|(_, r)| !**r).map(|(role, _)| role.name()).collect();
+            let missing: Vec<&str> = roles
+                .iter()
+                .zip(&ready)
+                .filter(|(_, r)| !**r)
+                .map(|(role, _)| role.name())
+                .collect();
             return Err(BusError(format!(
                 "peers not ready after {:.1} s: {} (run id {})",
                 timeout.as_secs_f64(),
@@ -220,7 +259,9 @@ pub fn fail(process: &str, msg: impl std::fmt::Display) -> std::process::ExitCod
 
 /// Before the first sample: announce READY every few milliseconds (a heartbeat subscriber that
 /// joins later sees it), and wait for the first sample on `rx`.
-pub fn announce_ready_until_first<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+pub fn announce_ready_until_first<
+    T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static,
+>(
     rx: &crate::Receiver<T>,
     heartbeat: &mut Heartbeat,
     wait: WaitStrategy,
@@ -230,14 +271,21 @@ pub fn announce_ready_until_first<T: Copy + core::fmt::Debug + iceoryx2::prelude
     let deadline = clock::now_ns() + startup_timeout.as_nanos() as u64;
     loop {
         heartbeat.beat(life::READY, 0);
-        if let Some(first) = rx.recv_timeout(Duration::from_millis(5), wait).map_err(|e| e.to_string())? {
+        if let Some(first) = rx
+            .recv_timeout(Duration::from_millis(5), wait)
+            .map_err(|e| e.to_string())?
+        {
             return Ok(first);
         }
         if stop.stopped() {
             return Err("stopped by a signal before the run started".into());
         }
         if clock::now_ns() > deadline {
-            return Err(format!("no data on {} within {:.0} s of start", rx.name(), startup_timeout.as_secs_f64()));
+            return Err(format!(
+                "no data on {} within {:.0} s of start",
+                rx.name(),
+                startup_timeout.as_secs_f64()
+            ));
         }
     }
 }

@@ -24,7 +24,11 @@ pub fn failsafe(p: &Params, pose: &Pose, t_since: f64) -> (f64, f64) {
     if h1.min(h2) <= GROUND_TOL {
         return (0.0, 0.0);
     }
-    let zd_des = if t_since < FAILSAFE_HOLD { 0.0 } else { -FAILSAFE_DESCENT };
+    let zd_des = if t_since < FAILSAFE_HOLD {
+        0.0
+    } else {
+        -FAILSAFE_DESCENT
+    };
     let t_z = p.m * (p.g + K_V * (zd_des - pose.zd));
     let u_m = p.clamp_thrust(t_z / pose.phi.cos().max(0.2));
     let u_f = attitude_flap(p, u_m, 0.0, pose, (0.0, 0.0), K_PHI, K_PHID);
@@ -38,23 +42,51 @@ mod tests {
     #[test]
     fn level_hover_at_weight() {
         let p = Params::default();
-        let (u_m, u_f) = failsafe(&p, &Pose { z: 1.0, ..Pose::default() }, 0.0);
+        let (u_m, u_f) = failsafe(
+            &p,
+            &Pose {
+                z: 1.0,
+                ..Pose::default()
+            },
+            0.0,
+        );
         assert!((u_m - p.weight()).abs() < 1e-12 && u_f == 0.0);
     }
 
     #[test]
     fn levels_a_tilted_vehicle_and_descends_later() {
         let p = Params::default();
-        let pose = Pose { z: 1.0, phi: 0.2, ..Pose::default() };
+        let pose = Pose {
+            z: 1.0,
+            phi: 0.2,
+            ..Pose::default()
+        };
         let (_, u_f) = failsafe(&p, &pose, 0.0);
         assert!(u_f > 0.0, "φ > 0 needs φ̈ < 0, i.e. u_F > 0");
-        let (u_m, _) = failsafe(&p, &Pose { z: 1.0, ..Pose::default() }, 2.0);
+        let (u_m, _) = failsafe(
+            &p,
+            &Pose {
+                z: 1.0,
+                ..Pose::default()
+            },
+            2.0,
+        );
         assert!(u_m < p.weight());
     }
 
     #[test]
     fn off_on_the_ground() {
         let p = Params::default();
-        assert_eq!(failsafe(&p, &Pose { z: 0.16, ..Pose::default() }, 5.0), (0.0, 0.0));
+        assert_eq!(
+            failsafe(
+                &p,
+                &Pose {
+                    z: 0.16,
+                    ..Pose::default()
+                },
+                5.0
+            ),
+            (0.0, 0.0)
+        );
     }
 }

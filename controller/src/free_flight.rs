@@ -20,12 +20,22 @@ pub struct FfGains {
 
 /// Attitude feed-forward from flatness: (φ̇_r, φ̈_r), or zero if g + z̈_r ≤ 0.
 pub fn attitude_feedforward(p: &Params, r: &Reference) -> (f64, f64) {
-    flat_reference(p, &r.x, &r.z).map(|f| (f.phid, f.phidd)).unwrap_or((0.0, 0.0))
+    flat_reference(p, &r.x, &r.z)
+        .map(|f| (f.phid, f.phidd))
+        .unwrap_or((0.0, 0.0))
 }
 
 /// Attitude loop through the flap, J φ̈ = −k_τ u_M u_F of (1):
 /// u_F = −J [φ̈_ff + k_φ (φ_des − φ) + k_φ̇ (φ̇_ff − φ̇)]/(k_τ u_M); 0 without thrust (Property 2).
-pub fn attitude_flap(p: &Params, u_m: f64, phi_des: f64, pose: &Pose, ff: (f64, f64), k_phi: f64, k_phid: f64) -> f64 {
+pub fn attitude_flap(
+    p: &Params,
+    u_m: f64,
+    phi_des: f64,
+    pose: &Pose,
+    ff: (f64, f64),
+    k_phi: f64,
+    k_phid: f64,
+) -> f64 {
     if u_m <= 1e-6 {
         return 0.0;
     }
@@ -45,7 +55,13 @@ pub fn desired_force(p: &Params, a_x: f64, a_z: f64) -> (f64, f64) {
 
 /// The W3 free-flight law. `flap_thrust` is the actual thrust the flap force scales with when the
 /// motor has dynamics (None: the command itself).
-pub fn track(p: &Params, pose: &Pose, r: &Reference, k: &FfGains, flap_thrust: Option<f64>) -> RawCommand {
+pub fn track(
+    p: &Params,
+    pose: &Pose,
+    r: &Reference,
+    k: &FfGains,
+    flap_thrust: Option<f64>,
+) -> RawCommand {
     let err_x = pose.x - r.x[0];
     let err_z = pose.z - r.z[0];
     let a_x = r.x[2] - k.kp * err_x + k.kd * (r.x[1] - pose.xd);
@@ -56,14 +72,24 @@ pub fn track(p: &Params, pose: &Pose, r: &Reference, k: &FfGains, flap_thrust: O
     let flap_u_m = flap_thrust.unwrap_or_else(|| p.clamp_thrust(u_m));
     let ff = attitude_feedforward(p, r);
     let u_f = attitude_flap(p, flap_u_m, phi_des, pose, ff, k.k_phi, k.k_phid);
-    RawCommand { u_m, u_f, err: [err_x, err_z, 0.0, 0.0], ..RawCommand::default() }
+    RawCommand {
+        u_m,
+        u_f,
+        err: [err_x, err_z, 0.0, 0.0],
+        ..RawCommand::default()
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const W3: FfGains = FfGains { kp: 4.0, kd: 4.0, k_phi: 100.0, k_phid: 20.0 };
+    const W3: FfGains = FfGains {
+        kp: 4.0,
+        kd: 4.0,
+        k_phi: 100.0,
+        k_phid: 20.0,
+    };
 
     #[test]
     fn zero_error_gives_flatness_inputs() {
@@ -74,7 +100,14 @@ mod tests {
             ..Reference::default()
         };
         let f = flat_reference(&p, &r.x, &r.z).unwrap();
-        let pose = Pose { x: r.x[0], z: r.z[0], phi: f.phi, xd: r.x[1], zd: r.z[1], phid: f.phid };
+        let pose = Pose {
+            x: r.x[0],
+            z: r.z[0],
+            phi: f.phi,
+            xd: r.x[1],
+            zd: r.z[1],
+            phid: f.phid,
+        };
         let c = track(&p, &pose, &r, &W3, None);
         assert!((c.u_m - f.u_m).abs() < 1e-12);
         assert!((c.u_f - f.u_f).abs() < 1e-12);
@@ -83,8 +116,14 @@ mod tests {
     #[test]
     fn hover_holds_weight() {
         let p = Params::default();
-        let r = Reference { z: [1.0, 0.0, 0.0, 0.0, 0.0], ..Reference::default() };
-        let pose = Pose { z: 1.0, ..Pose::default() };
+        let r = Reference {
+            z: [1.0, 0.0, 0.0, 0.0, 0.0],
+            ..Reference::default()
+        };
+        let pose = Pose {
+            z: 1.0,
+            ..Pose::default()
+        };
         let c = track(&p, &pose, &r, &W3, None);
         assert!((c.u_m - p.weight()).abs() < 1e-12 && c.u_f == 0.0);
     }
@@ -92,8 +131,15 @@ mod tests {
     #[test]
     fn position_error_tilts_towards_the_reference() {
         let p = Params::default();
-        let r = Reference { x: [0.5, 0.0, 0.0, 0.0, 0.0], z: [1.0, 0.0, 0.0, 0.0, 0.0], ..Reference::default() };
-        let pose = Pose { z: 1.0, ..Pose::default() };
+        let r = Reference {
+            x: [0.5, 0.0, 0.0, 0.0, 0.0],
+            z: [1.0, 0.0, 0.0, 0.0, 0.0],
+            ..Reference::default()
+        };
+        let pose = Pose {
+            z: 1.0,
+            ..Pose::default()
+        };
         let c = track(&p, &pose, &r, &W3, None);
         // φ_des > 0 (towards +x) needs φ̈ > 0, i.e. u_F < 0 (J φ̈ = −k_τ u_M u_F).
         assert!(c.u_f < 0.0);

@@ -59,18 +59,31 @@ pub struct LandState {
 /// z_P1 = z − l sin(φ+γ), z_P2 = z − l sin(γ−φ).
 pub fn foot_heights(p: &Params, pose: &Pose) -> (f64, f64) {
     let f = p.foot_geom();
-    (pose.z - f.l * (pose.phi + f.gamma).sin(), pose.z - f.l * (f.gamma - pose.phi).sin())
+    (
+        pose.z - f.l * (pose.phi + f.gamma).sin(),
+        pose.z - f.l * (f.gamma - pose.phi).sin(),
+    )
 }
 
 /// The landing law for one step.
-pub fn land(p: &Params, state: &PlantOutput, decision: &Decision, cfg: &LandCfg, st: &mut LandState, flap_thrust: Option<f64>) -> RawCommand {
+pub fn land(
+    p: &Params,
+    state: &PlantOutput,
+    decision: &Decision,
+    cfg: &LandCfg,
+    st: &mut LandState,
+    flap_thrust: Option<f64>,
+) -> RawCommand {
     if matches!(decision.est_mode, PlantMode::ToL | PlantMode::L) {
         st.touched_down = true;
     }
     let pose = &state.pose;
     let err_x = pose.x - decision.reference.x[0];
     if st.touched_down {
-        return RawCommand { err: [err_x, 0.0, 0.0, 0.0], ..RawCommand::default() };
+        return RawCommand {
+            err: [err_x, 0.0, 0.0, 0.0],
+            ..RawCommand::default()
+        };
     }
     let (h1, h2) = foot_heights(p, pose);
     let height = h1.min(h2);
@@ -80,11 +93,28 @@ pub fn land(p: &Params, state: &PlantOutput, decision: &Decision, cfg: &LandCfg,
     }
     let a_x = -cfg.k_x * err_x - cfg.k_xd * pose.xd;
     let (t_x, t_z) = desired_force(p, a_x, a_z);
-    let phi_des = if height < cfg.h_tilt { cfg.phi_land } else { t_x.atan2(t_z) };
+    let phi_des = if height < cfg.h_tilt {
+        cfg.phi_land
+    } else {
+        t_x.atan2(t_z)
+    };
     let u_m = t_z / pose.phi.cos(); // vertical priority
     let flap_u_m = flap_thrust.unwrap_or_else(|| p.clamp_thrust(u_m));
-    let u_f = attitude_flap(p, flap_u_m, phi_des, pose, (0.0, 0.0), cfg.k_phi, cfg.k_phid);
-    RawCommand { u_m, u_f, err: [err_x, 0.0, 0.0, 0.0], ..RawCommand::default() }
+    let u_f = attitude_flap(
+        p,
+        flap_u_m,
+        phi_des,
+        pose,
+        (0.0, 0.0),
+        cfg.k_phi,
+        cfg.k_phid,
+    );
+    RawCommand {
+        u_m,
+        u_f,
+        err: [err_x, 0.0, 0.0, 0.0],
+        ..RawCommand::default()
+    }
 }
 
 #[cfg(test)]
@@ -94,14 +124,27 @@ mod tests {
     #[test]
     fn foot_heights_level_are_equal() {
         let p = Params::default();
-        let (a, b) = foot_heights(&p, &Pose { z: 0.16, ..Pose::default() });
+        let (a, b) = foot_heights(
+            &p,
+            &Pose {
+                z: 0.16,
+                ..Pose::default()
+            },
+        );
         assert!(a.abs() < 1e-12 && b.abs() < 1e-12);
     }
 
     #[test]
     fn low_and_tilted_positive_puts_p1_lower() {
         let p = Params::default();
-        let (a, b) = foot_heights(&p, &Pose { z: 0.2, phi: 0.03, ..Pose::default() });
+        let (a, b) = foot_heights(
+            &p,
+            &Pose {
+                z: 0.2,
+                phi: 0.03,
+                ..Pose::default()
+            },
+        );
         assert!(a < b);
     }
 
@@ -109,8 +152,17 @@ mod tests {
     fn touchdown_latches_inputs_off() {
         let p = Params::default();
         let mut st = LandState::default();
-        let state = PlantOutput { pose: Pose { z: 0.5, ..Pose::default() }, ..PlantOutput::default() };
-        let mut d = Decision { est_mode: PlantMode::FF, ..Decision::default() };
+        let state = PlantOutput {
+            pose: Pose {
+                z: 0.5,
+                ..Pose::default()
+            },
+            ..PlantOutput::default()
+        };
+        let mut d = Decision {
+            est_mode: PlantMode::FF,
+            ..Decision::default()
+        };
         let c = land(&p, &state, &d, &LandCfg::default(), &mut st, None);
         assert!(c.u_m > 0.0);
         d.est_mode = PlantMode::ToL;

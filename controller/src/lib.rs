@@ -37,7 +37,11 @@ pub struct RawCommand {
 
 impl RawCommand {
     pub fn inputs(u_m: f64, u_f: f64) -> RawCommand {
-        RawCommand { u_m, u_f, ..RawCommand::default() }
+        RawCommand {
+            u_m,
+            u_f,
+            ..RawCommand::default()
+        }
     }
 }
 
@@ -92,7 +96,11 @@ impl Controller {
         let cfg = self.law_cfg(decision);
         let raw = self.evaluate(state, decision, cfg.as_ref(), h);
         let adaptive = decision.law == Law::Adaptive;
-        self.saturate(raw, decision.law, if adaptive { self.lambda_hat } else { 0.0 })
+        self.saturate(
+            raw,
+            decision.law,
+            if adaptive { self.lambda_hat } else { 0.0 },
+        )
     }
 
     /// Re-initialises the phase-relative state (φ*, λ̂(0), landing latch) at a phase change.
@@ -100,9 +108,13 @@ impl Controller {
         if self.phase.map(|p| p.index) == Some(decision.phase) {
             return;
         }
-        self.phase = Some(PhaseStart { index: decision.phase, phi: state.pose.phi });
+        self.phase = Some(PhaseStart {
+            index: decision.phase,
+            phi: state.pose.phi,
+        });
         self.landing = land::LandState::default();
-        if let Some(LawCfg::Adaptive { lambda_hat0, .. }) = self.phases.get(decision.phase as usize) {
+        if let Some(LawCfg::Adaptive { lambda_hat0, .. }) = self.phases.get(decision.phase as usize)
+        {
             self.lambda_hat = *lambda_hat0;
         }
     }
@@ -115,7 +127,13 @@ impl Controller {
         }
     }
 
-    fn evaluate(&mut self, state: &PlantOutput, decision: &Decision, cfg: Option<&LawCfg>, h: f64) -> RawCommand {
+    fn evaluate(
+        &mut self,
+        state: &PlantOutput,
+        decision: &Decision,
+        cfg: Option<&LawCfg>,
+        h: f64,
+    ) -> RawCommand {
         let p = &self.params;
         let phi_star = self.phase.map(|s| s.phi).unwrap_or(state.pose.phi);
         let t_phase = state.t - decision.phase_t0;
@@ -124,30 +142,84 @@ impl Controller {
             self.failsafe_t0 = None;
         }
         match (decision.law, cfg) {
-            (Law::NaiveRamp, Some(LawCfg::NaiveRamp { rate, max, u_f })) => takeoff::naive_ramp(*rate, *max, *u_f, t_phase),
-            (Law::ThrustStep, Some(LawCfg::ThrustStep { u_c, kappa, u_f })) => {
-                takeoff::thrust_step(u_c.unwrap_or_else(|| takeoff::u_m_star(p, *kappa, phi_star)), *u_f)
+            (Law::NaiveRamp, Some(LawCfg::NaiveRamp { rate, max, u_f })) => {
+                takeoff::naive_ramp(*rate, *max, *u_f, t_phase)
             }
-            (Law::HybridTakeoff, Some(LawCfg::HybridTakeoff { kappa, release_flap, .. })) => match decision.est_mode {
+            (Law::ThrustStep, Some(LawCfg::ThrustStep { u_c, kappa, u_f })) => {
+                takeoff::thrust_step(
+                    u_c.unwrap_or_else(|| takeoff::u_m_star(p, *kappa, phi_star)),
+                    *u_f,
+                )
+            }
+            (
+                Law::HybridTakeoff,
+                Some(LawCfg::HybridTakeoff {
+                    kappa,
+                    release_flap,
+                    ..
+                }),
+            ) => match decision.est_mode {
                 PlantMode::FF => takeoff::climb_out(p, *kappa, phi_star, &state.pose, flap_thrust),
-                _ if *release_flap => takeoff::hybrid_releasing(p, *kappa, phi_star, state.pose.phi, state.u_m),
+                _ if *release_flap => {
+                    takeoff::hybrid_releasing(p, *kappa, phi_star, state.pose.phi, state.u_m)
+                }
                 _ => takeoff::hybrid(p, *kappa, phi_star),
             },
-            (Law::FreeFlight, Some(LawCfg::FreeFlight { kp, kd, k_phi, k_phid, .. })) => {
-                let gains = free_flight::FfGains { kp: *kp, kd: *kd, k_phi: *k_phi, k_phid: *k_phid };
+            (
+                Law::FreeFlight,
+                Some(LawCfg::FreeFlight {
+                    kp,
+                    kd,
+                    k_phi,
+                    k_phid,
+                    ..
+                }),
+            ) => {
+                let gains = free_flight::FfGains {
+                    kp: *kp,
+                    kd: *kd,
+                    k_phi: *k_phi,
+                    k_phid: *k_phid,
+                };
                 free_flight::track(p, &state.pose, &decision.reference, &gains, flap_thrust)
             }
-            (Law::Wall, Some(cfg @ LawCfg::Wall { .. })) => {
-                wall::tracking(&self.wall, p, state, &decision.reference, &wall::gains(cfg), flap_thrust)
-            }
+            (Law::Wall, Some(cfg @ LawCfg::Wall { .. })) => wall::tracking(
+                &self.wall,
+                p,
+                state,
+                &decision.reference,
+                &wall::gains(cfg),
+                flap_thrust,
+            ),
             (Law::Adaptive, Some(LawCfg::Adaptive { k1, k2, gamma, .. })) => {
-                let a = wall::AdaptiveCfg { k1: *k1, k2: *k2, gamma: *gamma };
-                let (raw, rate) = wall::adaptive(&self.wall, state, &decision.reference, &a, self.lambda_hat, flap_thrust);
+                let a = wall::AdaptiveCfg {
+                    k1: *k1,
+                    k2: *k2,
+                    gamma: *gamma,
+                };
+                let (raw, rate) = wall::adaptive(
+                    &self.wall,
+                    state,
+                    &decision.reference,
+                    &a,
+                    self.lambda_hat,
+                    flap_thrust,
+                );
                 self.lambda_hat += h * rate; // (23), explicit Euler over the held step
                 raw
             }
-            (Law::Land, Some(LawCfg::Land { descent_speed, phi_land })) => {
-                let cfg = land::LandCfg { descent_speed: *descent_speed, phi_land: *phi_land, ..land::LandCfg::default() };
+            (
+                Law::Land,
+                Some(LawCfg::Land {
+                    descent_speed,
+                    phi_land,
+                }),
+            ) => {
+                let cfg = land::LandCfg {
+                    descent_speed: *descent_speed,
+                    phi_land: *phi_land,
+                    ..land::LandCfg::default()
+                };
                 land::land(p, state, decision, &cfg, &mut self.landing, flap_thrust)
             }
             (Law::Failsafe, _) => {
@@ -164,7 +236,9 @@ impl Controller {
     fn flap_thrust(&self, state: &PlantOutput) -> Option<f64> {
         match self.motor {
             MotorModel::Instant => None,
-            MotorModel::FirstOrder { .. } => (state.u_m > 0.1 * self.params.weight()).then_some(state.u_m),
+            MotorModel::FirstOrder { .. } => {
+                (state.u_m > 0.1 * self.params.weight()).then_some(state.u_m)
+            }
         }
     }
 

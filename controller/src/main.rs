@@ -10,7 +10,10 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 #[derive(Parser)]
-#[command(name = "dfav-controller", about = "dfav controller process (continuous control laws)")]
+#[command(
+    name = "dfav-controller",
+    about = "dfav controller process (continuous control laws)"
+)]
 struct Cli {
     #[command(flatten)]
     common: ProcessArgs,
@@ -31,12 +34,27 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let h = 1.0 / args.rate.unwrap_or(scenario.sim.rate);
     let mut laws = Controller::new(&scenario)?;
     let bus = Bus::join(&args.run_id, Role::Controller).map_err(|e| e.to_string())?;
-    let states = bus.state().and_then(|t| t.receiver(16)).map_err(|e| e.to_string())?;
-    let modes = bus.mode().and_then(|t| t.receiver(16)).map_err(|e| e.to_string())?;
-    let commands = bus.command().and_then(|t| t.sender()).map_err(|e| e.to_string())?;
+    let states = bus
+        .state()
+        .and_then(|t| t.receiver(16))
+        .map_err(|e| e.to_string())?;
+    let modes = bus
+        .mode()
+        .and_then(|t| t.receiver(16))
+        .map_err(|e| e.to_string())?;
+    let commands = bus
+        .command()
+        .and_then(|t| t.sender())
+        .map_err(|e| e.to_string())?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
     let mut state: Option<StateMsg> = None;
-    let mut first = Some(announce_ready_until_first(&modes, &mut heartbeat, args.wait, &stop, STARTUP)?);
+    let mut first = Some(announce_ready_until_first(
+        &modes,
+        &mut heartbeat,
+        args.wait,
+        &stop,
+        STARTUP,
+    )?);
 
     loop {
         let next = match first.take() {
@@ -68,11 +86,20 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
             }
         }
         let Some(current) = state.filter(|s| s.header.seq == mode.header.seq) else {
-            eprintln!("dfav-controller: State {} missing for Mode {}", mode.header.seq, mode.header.seq);
+            eprintln!(
+                "dfav-controller: State {} missing for Mode {}",
+                mode.header.seq, mode.header.seq
+            );
             continue;
         };
         let actuation = laws.compute(&current.output(), &mode.decision(), h);
-        let command = CommandMsg::from_actuation(mode.header.seq, &mode, received, clock::now_ns(), &actuation);
+        let command = CommandMsg::from_actuation(
+            mode.header.seq,
+            &mode,
+            received,
+            clock::now_ns(),
+            &actuation,
+        );
         commands.send(&command).map_err(|e| e.to_string())?;
         if current.is_terminal() {
             heartbeat.beat(life::DONE, current.header.seq);

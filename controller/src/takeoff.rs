@@ -28,7 +28,13 @@ pub fn hybrid(p: &Params, kappa: f64, phi_star: f64) -> RawCommand {
 }
 
 /// Hybrid take-off with the flap released near lift-off: u_F = 0 once u_M ≥ 0.98 u_to(φ, −ū_F).
-pub fn hybrid_releasing(p: &Params, kappa: f64, phi_star: f64, phi: f64, u_m_actual: f64) -> RawCommand {
+pub fn hybrid_releasing(
+    p: &Params,
+    kappa: f64,
+    phi_star: f64,
+    phi: f64,
+    u_m_actual: f64,
+) -> RawCommand {
     let mut c = hybrid(p, kappa, phi_star);
     if u_m_actual >= 0.98 * u_to(p, phi, optimal_takeoff_flap(p)) {
         c.u_f = 0.0;
@@ -45,10 +51,24 @@ const CLIMB_OUT_K_PHID: f64 = 20.0;
 /// vehicle up in FF (J φ̈ = −k_τ u_M u_F > 0), and leveling at once would swing the upper foot down
 /// onto the ground; with u_M* > u_to(φ*) the vehicle climbs away at φ* until the next phase starts.
 ///
-pub fn climb_out(p: &Params, kappa: f64, phi_star: f64, pose: &Pose, flap_thrust: Option<f64>) -> RawCommand {
+pub fn climb_out(
+    p: &Params,
+    kappa: f64,
+    phi_star: f64,
+    pose: &Pose,
+    flap_thrust: Option<f64>,
+) -> RawCommand {
     let u_m = u_m_star(p, kappa, phi_star);
     let flap_u_m = flap_thrust.unwrap_or(u_m);
-    let u_f = attitude_flap(p, flap_u_m, phi_star, pose, (0.0, 0.0), CLIMB_OUT_K_PHI, CLIMB_OUT_K_PHID);
+    let u_f = attitude_flap(
+        p,
+        flap_u_m,
+        phi_star,
+        pose,
+        (0.0, 0.0),
+        CLIMB_OUT_K_PHI,
+        CLIMB_OUT_K_PHID,
+    );
     RawCommand::inputs(u_m, u_f)
 }
 

@@ -18,7 +18,18 @@ pub struct AdaptiveCfg {
 /// Gains of a `wall` law configuration (the paper's k = 1 for anything else).
 pub fn gains(cfg: &LawCfg) -> WallGains {
     match *cfg {
-        LawCfg::Wall { kp_theta, kd_theta, kp_beta, kd_beta, .. } => WallGains { kp_theta, kd_theta, kp_beta, kd_beta },
+        LawCfg::Wall {
+            kp_theta,
+            kd_theta,
+            kp_beta,
+            kd_beta,
+            ..
+        } => WallGains {
+            kp_theta,
+            kd_theta,
+            kp_beta,
+            kd_beta,
+        },
         _ => WallGains::PAPER,
     }
 }
@@ -27,16 +38,31 @@ pub fn gains(cfg: &LawCfg) -> WallGains {
 pub fn wall_state(w: &WallModel, pose: &Pose) -> WallState {
     let (_, beta) = w.contact.contact_point(pose);
     let (_, betad) = w.contact.contact_velocity(pose);
-    WallState { beta, betad, theta: w.geom.theta(pose.phi), thetad: pose.phid }
+    WallState {
+        beta,
+        betad,
+        theta: w.geom.theta(pose.phi),
+        thetad: pose.phid,
+    }
 }
 
 /// The wall part of a reference sample.
 pub fn wall_ref(r: &Reference) -> WallRef {
-    WallRef { theta: r.theta, beta: r.beta }
+    WallRef {
+        theta: r.theta,
+        beta: r.beta,
+    }
 }
 
 /// Tracking law (17) with the known friction λ_V.
-pub fn tracking(w: &WallModel, p: &Params, state: &PlantOutput, r: &Reference, k: &WallGains, flap_thrust: Option<f64>) -> RawCommand {
+pub fn tracking(
+    w: &WallModel,
+    p: &Params,
+    state: &PlantOutput,
+    r: &Reference,
+    k: &WallGains,
+    flap_thrust: Option<f64>,
+) -> RawCommand {
     let s = wall_state(w, &state.pose);
     let r = wall_ref(r);
     let v = w.tracking(&s, &r, k, p.lambda_V);
@@ -61,19 +87,44 @@ pub fn adaptive(
 
 /// (F₁, F₂) → (u_M, u_F). A singular allocation (φ = |γ_F|) is flagged and answered with hover
 /// thrust and no flap; a non-positive thrust with no thrust at all.
-fn allocate(w: &WallModel, pose: &Pose, s: &WallState, r: &WallRef, v: Virtual, flap_thrust: Option<f64>) -> RawCommand {
+fn allocate(
+    w: &WallModel,
+    pose: &Pose,
+    s: &WallState,
+    r: &WallRef,
+    v: Virtual,
+    flap_thrust: Option<f64>,
+) -> RawCommand {
     let err = [0.0, 0.0, s.theta - r.theta[0], s.beta - r.beta[0]];
-    let base = RawCommand { f1: v.f1, f2: v.f2, err, ..RawCommand::default() };
+    let base = RawCommand {
+        f1: v.f1,
+        f2: v.f2,
+        err,
+        ..RawCommand::default()
+    };
     match w.allocate(pose.phi, s.theta, v) {
         Ok(a) => {
             let u_f = match flap_thrust {
                 Some(u) => a.flap_force / (w.k_f * u),
                 None => a.u_f,
             };
-            RawCommand { u_m: a.u_m, u_f, ..base }
+            RawCommand {
+                u_m: a.u_m,
+                u_f,
+                ..base
+            }
         }
-        Err(AllocError::Singular { .. }) => RawCommand { u_m: w.m * w.g, u_f: 0.0, sat: sat::SINGULAR, ..base },
-        Err(AllocError::NoThrust { u_m }) => RawCommand { u_m, u_f: 0.0, ..base },
+        Err(AllocError::Singular { .. }) => RawCommand {
+            u_m: w.m * w.g,
+            u_f: 0.0,
+            sat: sat::SINGULAR,
+            ..base
+        },
+        Err(AllocError::NoThrust { u_m }) => RawCommand {
+            u_m,
+            u_f: 0.0,
+            ..base
+        },
     }
 }
 
@@ -86,10 +137,22 @@ mod tests {
         let p = Params::default();
         let w = WallModel::new(&p, 0.0);
         let theta = w.geom.gamma + 0.07;
-        let ws = model::dynamics::WallCoords { beta: 0.99, theta, betad: 0.05, thetad: 0.0 };
+        let ws = model::dynamics::WallCoords {
+            beta: 0.99,
+            theta,
+            betad: 0.05,
+            thetad: 0.0,
+        };
         let pose = w.contact.wall_pose(&ws, 0.0);
-        let state = PlantOutput { pose, ..PlantOutput::default() };
-        let r = Reference { theta: [w.geom.gamma + 0.05, 0.0, 0.0], beta: [1.0, 0.05, 0.0], ..Reference::default() };
+        let state = PlantOutput {
+            pose,
+            ..PlantOutput::default()
+        };
+        let r = Reference {
+            theta: [w.geom.gamma + 0.05, 0.0, 0.0],
+            beta: [1.0, 0.05, 0.0],
+            ..Reference::default()
+        };
         let c = tracking(&w, &p, &state, &r, &WallGains::PAPER, None);
         assert!(c.u_m > 0.0 && c.u_m < p.u_M_max);
         assert!(c.u_f.abs() < p.u_F_max);

@@ -56,7 +56,13 @@ pub fn flat_reference(p: &Params, x: &Derivs, z: &Derivs) -> Result<FlatReferenc
     let (phi, phid, phidd) = thrust_angle([x[2], x[3], x[4]], [g_plus_zdd, z[3], z[4]]);
     let u_m = p.m * g_plus_zdd / phi.cos();
     let u_f = -p.J * phidd * phi.cos() / (p.k_tau() * p.m * g_plus_zdd);
-    Ok(FlatReference { phi, phid, phidd, u_m, u_f })
+    Ok(FlatReference {
+        phi,
+        phid,
+        phidd,
+        u_m,
+        u_f,
+    })
 }
 
 #[cfg(test)]
@@ -67,9 +73,21 @@ mod tests {
     fn output(t: f64) -> (Derivs, Derivs) {
         let (a, w, b, v) = (0.3, 1.7, 0.2, 2.3);
         let (s, c) = (w * t).sin_cos();
-        let x = [a * s, a * w * c, -a * w * w * s, -a * w.powi(3) * c, a * w.powi(4) * s];
+        let x = [
+            a * s,
+            a * w * c,
+            -a * w * w * s,
+            -a * w.powi(3) * c,
+            a * w.powi(4) * s,
+        ];
         let (s2, c2) = (v * t).sin_cos();
-        let z = [1.0 + b * (1.0 - c2), b * v * s2, b * v * v * c2, -b * v.powi(3) * s2, -b * v.powi(4) * c2];
+        let z = [
+            1.0 + b * (1.0 - c2),
+            b * v * s2,
+            b * v * v * c2,
+            -b * v.powi(3) * s2,
+            -b * v.powi(4) * c2,
+        ];
         (x, z)
     }
 

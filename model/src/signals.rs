@@ -51,7 +51,10 @@ impl PlantMode {
         PlantMode::ALL.get(v as usize).copied()
     }
     pub fn parse(s: &str) -> Option<PlantMode> {
-        PlantMode::ALL.iter().copied().find(|m| m.name().eq_ignore_ascii_case(s))
+        PlantMode::ALL
+            .iter()
+            .copied()
+            .find(|m| m.name().eq_ignore_ascii_case(s))
     }
 }
 

@@ -61,11 +61,21 @@ pub struct WallGains {
 
 impl WallGains {
     /// The paper's (17): all gains 1.
-    pub const PAPER: WallGains = WallGains { kp_theta: 1.0, kd_theta: 1.0, kp_beta: 1.0, kd_beta: 1.0 };
+    pub const PAPER: WallGains = WallGains {
+        kp_theta: 1.0,
+        kd_theta: 1.0,
+        kp_beta: 1.0,
+        kd_beta: 1.0,
+    };
 
     /// Gains that make (17) the adaptive law (22): k_p = k² + k + 1, k_d = k + 1.
     pub fn adaptive(k1: f64, k2: f64) -> WallGains {
-        WallGains { kp_theta: k1 * k1 + k1 + 1.0, kd_theta: k1 + 1.0, kp_beta: k2 * k2 + k2 + 1.0, kd_beta: k2 + 1.0 }
+        WallGains {
+            kp_theta: k1 * k1 + k1 + 1.0,
+            kd_theta: k1 + 1.0,
+            kp_beta: k2 * k2 + k2 + 1.0,
+            kd_beta: k2 + 1.0,
+        }
     }
 }
 
@@ -114,7 +124,14 @@ impl WallModel {
     /// The bumper P1' model of `p` with contact inertia `j_c` (0 for P, J for C).
     pub fn new(p: &Params, j_c: f64) -> WallModel {
         let contact = ContactModel::new(p, p.bumper_geom(), j_c);
-        WallModel { m: p.m, g: p.g, k_f: p.k_F, j_c, geom: contact.geom, contact }
+        WallModel {
+            m: p.m,
+            g: p.g,
+            k_f: p.k_F,
+            j_c,
+            geom: contact.geom,
+            contact,
+        }
     }
 
     /// ρ = J_c/(m l²).
@@ -135,7 +152,8 @@ impl WallModel {
         let (den, rho, l, m) = (self.den(s.theta), self.rho(), self.geom.l, self.m);
         let w2 = s.thetad * s.thetad;
         let d_theta = -sin * cos * w2 / den + lambda * s.betad * cos / (m * l * den);
-        let d_beta = -self.g + (1.0 + rho) * l * sin * w2 / den - (1.0 + rho) * lambda * s.betad / (m * den);
+        let d_beta =
+            -self.g + (1.0 + rho) * l * sin * w2 / den - (1.0 + rho) * lambda * s.betad / (m * den);
         (d_theta, d_beta)
     }
 
@@ -158,16 +176,27 @@ impl WallModel {
         let (m, l) = (self.m, self.geom.l);
         let det = m * m * l * l * self.den(theta);
         let c = m * l * theta.cos();
-        Virtual { f1: (m * q_theta - c * q_beta) / det, f2: ((m * l * l + self.j_c) * q_beta - c * q_theta) / det }
+        Virtual {
+            f1: (m * q_theta - c * q_beta) / det,
+            f2: ((m * l * l + self.j_c) * q_beta - c * q_theta) / det,
+        }
     }
 
     /// Nominal virtual inputs along the reference, with friction `lambda` (corrected: (θ̇^r)²):
     /// F₁^r = θ̈^r + cosθ^r (θ̇^r)²/sinθ^r − λ β̇^r cosθ^r/(m l sin²θ^r) (ρ = 0; (s²+ρ) in general),
     /// F₂^r = β̈^r + g − l (θ̇^r)²/sinθ^r + λ β̇^r/(m sin²θ^r).
     pub fn nominal(&self, r: &WallRef, lambda: f64) -> Virtual {
-        let at_ref = WallState { beta: r.beta[0], betad: r.beta[1], theta: r.theta[0], thetad: r.theta[1] };
+        let at_ref = WallState {
+            beta: r.beta[0],
+            betad: r.beta[1],
+            theta: r.theta[0],
+            thetad: r.theta[1],
+        };
         let (d_theta, d_beta) = self.drift(&at_ref, lambda);
-        Virtual { f1: r.theta[2] - d_theta, f2: r.beta[2] - d_beta }
+        Virtual {
+            f1: r.theta[2] - d_theta,
+            f2: r.beta[2] - d_beta,
+        }
     }
 
     /// Tracking law (17) for any gains: exact linearisation, so that
@@ -183,7 +212,14 @@ impl WallModel {
 
     /// Adaptive law (22), corrected reading: (17) with the estimate λ̂ and the gains
     /// k_p = k² + k + 1, k_d = k + 1.
-    pub fn adaptive(&self, s: &WallState, r: &WallRef, k1: f64, k2: f64, lambda_hat: f64) -> Virtual {
+    pub fn adaptive(
+        &self,
+        s: &WallState,
+        r: &WallRef,
+        k1: f64,
+        k2: f64,
+        lambda_hat: f64,
+    ) -> Virtual {
         self.tracking(s, r, &WallGains::adaptive(k1, k2), lambda_hat)
     }
 
@@ -194,7 +230,9 @@ impl WallModel {
         let (den, m, l) = (self.den(s.theta), self.m, self.geom.l);
         let regressor_theta = s.betad * s.theta.cos() / (m * l * den);
         let regressor_beta = (1.0 + self.rho()) * s.betad / (m * den);
-        gamma * ((e.thetad + k1 * e.theta) * regressor_theta - (e.betad + k2 * e.beta) * regressor_beta)
+        gamma
+            * ((e.thetad + k1 * e.theta) * regressor_theta
+                - (e.betad + k2 * e.beta) * regressor_beta)
     }
 
     /// Determinant of the allocation matrix [cos φ, −sin φ; l cos γ, d_l sin γ_F]:
@@ -222,7 +260,11 @@ impl WallModel {
         if u_m <= 0.0 {
             return Err(AllocError::NoThrust { u_m });
         }
-        Ok(Allocation { u_m, u_f: flap_force / (self.k_f * u_m), flap_force })
+        Ok(Allocation {
+            u_m,
+            u_f: flap_force / (self.k_f * u_m),
+            flap_force,
+        })
     }
 
     /// ā₁ of (16) at attitude φ (θ = φ + γ): [`equilibria::a1`].
@@ -300,7 +342,14 @@ impl WallModel {
     /// With ρ = 0 and unit gains these are the paper's conditions:
     /// (19) cot(θ^r−M)(M+|θ̇^r|)² − λ(β̇^r−N)cos(θ^r+M)/(m l sin²(θ^r+M)) + θ̈^r + 2M < 0,
     /// (20) g − l(M+|θ̇^r|)²/sin(θ^r−M) + λ(β̇^r−N)/(m sin²(θ^r+M)) + β̈^r − 2N > 0.
-    pub fn prop2(&self, r: &WallRef, k: &WallGains, lambda: f64, m_radius: f64, n_radius: f64) -> Prop2 {
+    pub fn prop2(
+        &self,
+        r: &WallRef,
+        k: &WallGains,
+        lambda: f64,
+        m_radius: f64,
+        n_radius: f64,
+    ) -> Prop2 {
         let g = &self.geom;
         let theta_r = r.theta[0];
         let theta_spread = m_radius / k.kp_theta.sqrt();
@@ -310,12 +359,20 @@ impl WallModel {
         let slide_low = r.beta[1] - n_radius;
         let (rho, l, m) = (self.rho(), g.l, self.m);
         let friction_theta = lambda * slide_low * hi.cos() / (m * l * self.den(hi));
-        let lhs_19 =
-            self.max_cot_like(lo, hi) * rate_bound - friction_theta + r.theta[2] + (k.kp_theta.sqrt() + k.kd_theta) * m_radius;
+        let lhs_19 = self.max_cot_like(lo, hi) * rate_bound - friction_theta
+            + r.theta[2]
+            + (k.kp_theta.sqrt() + k.kd_theta) * m_radius;
         let friction_beta = (1.0 + rho) * lambda * slide_low / (m * self.den(hi));
-        let lhs_20 = self.g - (1.0 + rho) * l * self.max_inv_sin_like(lo, hi) * rate_bound + friction_beta + r.beta[2]
+        let lhs_20 = self.g - (1.0 + rho) * l * self.max_inv_sin_like(lo, hi) * rate_bound
+            + friction_beta
+            + r.beta[2]
             - (k.kp_beta.sqrt() + k.kd_beta) * n_radius;
-        Prop2 { margin_18, lhs_19, lhs_20, friction_bound_valid: slide_low >= 0.0 }
+        Prop2 {
+            margin_18,
+            lhs_19,
+            lhs_20,
+            friction_bound_valid: slide_low >= 0.0,
+        }
     }
 }
 
@@ -329,16 +386,30 @@ mod tests {
 
     /// θ^r = γ' + 0.05, β^r = 1 + 0.05 t (W1).
     fn w1_ref(m: &WallModel, t: f64) -> WallRef {
-        WallRef { theta: [m.geom.gamma + 0.05, 0.0, 0.0], beta: [1.0 + 0.05 * t, 0.05, 0.0] }
+        WallRef {
+            theta: [m.geom.gamma + 0.05, 0.0, 0.0],
+            beta: [1.0 + 0.05 * t, 0.05, 0.0],
+        }
     }
 
     fn some_state(m: &WallModel) -> WallState {
-        WallState { beta: 0.99, betad: 0.07, theta: m.geom.gamma + 0.07, thetad: -0.3 }
+        WallState {
+            beta: 0.99,
+            betad: 0.07,
+            theta: m.geom.gamma + 0.07,
+            thetad: -0.3,
+        }
     }
 
     /// (7) solved for the accelerations: M(θ) [β̈; θ̈] = [F_β − m g + m l sinθ θ̇²; F_θ − m g l cosθ]
     /// (Lagrange equations (7a), (7b) with J_c).
-    fn accelerations_from_7(m: &WallModel, s: &WallState, q_beta: f64, q_theta: f64, lambda: f64) -> (f64, f64) {
+    fn accelerations_from_7(
+        m: &WallModel,
+        s: &WallState,
+        q_beta: f64,
+        q_theta: f64,
+        lambda: f64,
+    ) -> (f64, f64) {
         let (l, mm, jc) = (m.geom.l, m.m, m.j_c);
         let f_beta = q_beta - lambda * s.betad;
         let r1 = f_beta - mm * m.g + mm * l * s.theta.sin() * s.thetad.powi(2);
@@ -375,14 +446,24 @@ mod tests {
 
     #[test]
     fn tracking_linearises_exactly() {
-        let k = WallGains { kp_theta: 25.0, kd_theta: 10.0, kp_beta: 4.0, kd_beta: 4.0 };
+        let k = WallGains {
+            kp_theta: 25.0,
+            kd_theta: 10.0,
+            kp_beta: 4.0,
+            kd_beta: 4.0,
+        };
         for j_c in [0.0, 6.0e-3] {
             let m = model(j_c);
             let s = some_state(&m);
-            let r = WallRef { theta: [m.geom.gamma + 0.05, 0.1, -0.2], beta: [1.0, 0.05, 0.3] };
+            let r = WallRef {
+                theta: [m.geom.gamma + 0.05, 0.1, -0.2],
+                beta: [1.0, 0.05, 0.3],
+            };
             let (tdd, bdd) = m.accelerations(&s, m.tracking(&s, &r, &k, 1.5), 1.5);
             let e = WallErrors::new(&s, &r);
-            assert!((tdd - r.theta[2] + k.kp_theta * e.theta + k.kd_theta * e.thetad).abs() < 1e-10);
+            assert!(
+                (tdd - r.theta[2] + k.kp_theta * e.theta + k.kd_theta * e.thetad).abs() < 1e-10
+            );
             assert!((bdd - r.beta[2] + k.kp_beta * e.beta + k.kd_beta * e.betad).abs() < 1e-10);
         }
     }
@@ -419,7 +500,9 @@ mod tests {
                 + s2 * (ebdd + k2 * e.betad)
                 + (k2 * k2 + 1.0) * e.beta * e.betad
                 - (lam - lam_hat) * lam_hat_d / gam;
-            let expected = -s1 * s1 - k1 * (k1 * k1 + 1.0) * e.theta.powi(2) - s2 * s2
+            let expected = -s1 * s1
+                - k1 * (k1 * k1 + 1.0) * e.theta.powi(2)
+                - s2 * s2
                 - k2 * (k2 * k2 + 1.0) * e.beta.powi(2);
             assert!((vdot - expected).abs() < 1e-9, "{vdot} {expected}");
         }
@@ -437,7 +520,12 @@ mod tests {
             let (qb, qt) = m.generalised_forces(theta, v);
             let f = p.k_F * a.u_m * a.u_f;
             assert!((a.u_m * phi.cos() - f * phi.sin() - qb).abs() < 1e-10);
-            assert!((m.geom.l * m.geom.gamma.cos() * a.u_m + m.geom.d_l * m.geom.gamma_F.sin() * f - qt).abs() < 1e-10);
+            assert!(
+                (m.geom.l * m.geom.gamma.cos() * a.u_m + m.geom.d_l * m.geom.gamma_F.sin() * f
+                    - qt)
+                    .abs()
+                    < 1e-10
+            );
             let f_x = a.u_m * phi.sin() + f * phi.cos(); // (1)
             assert!((m.wall_force(phi, v) - f_x).abs() < 1e-10, "(16) vs (1)");
         }
@@ -447,9 +535,12 @@ mod tests {
     fn allocation_singular_at_abs_gamma_f() {
         let m = model(0.0);
         let phi = -m.geom.gamma_F;
-        let e = m.allocate(phi, m.geom.gamma + phi, Virtual { f1: -8.0, f2: 11.0 }).unwrap_err();
+        let e = m
+            .allocate(phi, m.geom.gamma + phi, Virtual { f1: -8.0, f2: 11.0 })
+            .unwrap_err();
         assert!(matches!(e, AllocError::Singular { .. }));
-        let det = m.geom.l * m.geom.gamma.cos() * (0.1 + m.geom.gamma_F).sin() / m.geom.gamma_F.cos();
+        let det =
+            m.geom.l * m.geom.gamma.cos() * (0.1 + m.geom.gamma_F).sin() / m.geom.gamma_F.cos();
         assert!((m.allocation_det(0.1) - det).abs() < 1e-14);
     }
 
@@ -458,7 +549,8 @@ mod tests {
         let m = model(0.0);
         for phi in [0.01_f64, 0.05, 0.2] {
             let theta = m.geom.gamma + phi;
-            let direct = theta.cos() * m.geom.gamma_F.cos() - m.geom.gamma.cos() * (phi + m.geom.gamma_F).cos();
+            let direct = theta.cos() * m.geom.gamma_F.cos()
+                - m.geom.gamma.cos() * (phi + m.geom.gamma_F).cos();
             assert!((m.a2(phi) - direct).abs() < 1e-14);
         }
     }

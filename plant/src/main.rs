@@ -4,7 +4,6 @@
 
 mod pacing;
 
-
 use bus::process::{fail, Heartbeat, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, StateMsg};
 use clap::Parser;
@@ -15,7 +14,10 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 #[derive(Parser)]
-#[command(name = "dfav-plant", about = "dfav plant process (hybrid vehicle physics)")]
+#[command(
+    name = "dfav-plant",
+    about = "dfav plant process (hybrid vehicle physics)"
+)]
 struct Cli {
     #[command(flatten)]
     common: ProcessArgs,
@@ -53,7 +55,10 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut vehicle = HybridPlant::new(config, setup::initial_state(&scenario)?)?;
 
     let bus = Bus::join(&args.run_id, Role::Plant).map_err(|e| e.to_string())?;
-    let states = bus.state().and_then(|t| t.sender()).map_err(|e| e.to_string())?;
+    let states = bus
+        .state()
+        .and_then(|t| t.sender())
+        .map_err(|e| e.to_string())?;
     let mut commands = CommandSource::new(&bus, args, &scenario)?;
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
@@ -69,7 +74,15 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     loop {
         let output = vehicle.output();
         left_initial_mode |= output.mode != initial_mode;
-        let end = EndReason::check(&config, &output, k, steps, left_initial_mode, commands.mission_done(), stop.stopped());
+        let end = EndReason::check(
+            &config,
+            &output,
+            k,
+            steps,
+            left_initial_mode,
+            commands.mission_done(),
+            stop.stopped(),
+        );
         let mut msg = StateMsg::from_output(k, clock.publish_stamp(), &output);
         commands.annotate(&mut msg, &clock);
         if end.is_some() {

@@ -2,7 +2,9 @@
 //! wait or realtime deadline with zero-order hold), reader flow control and the end of a run.
 
 use bus::process::{ProcessArgs, StopFlag, TimingMode};
-use bus::{clock, life, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming, WaitStrategy};
+use bus::{
+    clock, life, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming, WaitStrategy,
+};
 use model::signals::{flags, PlantMode, PlantOutput};
 use plant::PlantConfig;
 use scenario::Scenario;
@@ -19,7 +21,12 @@ pub struct StepClock {
 impl StepClock {
     pub fn start(mode: TimingMode, rate: f64) -> StepClock {
         let h_ns = (1e9 / rate).round() as u64;
-        StepClock { mode, t0_ns: clock::now_ns() + 2 * h_ns, h_ns, last_wake_jitter_ns: -1 }
+        StepClock {
+            mode,
+            t0_ns: clock::now_ns() + 2 * h_ns,
+            h_ns,
+            last_wake_jitter_ns: -1,
+        }
     }
 
     /// Absolute deadline of step k.
@@ -62,8 +69,15 @@ pub struct CommandSource {
 }
 
 impl CommandSource {
-    pub fn new(bus: &Bus, args: &ProcessArgs, scenario: &Scenario) -> Result<CommandSource, String> {
-        let rx = bus.command().and_then(|t| t.receiver(16)).map_err(|e| e.to_string())?;
+    pub fn new(
+        bus: &Bus,
+        args: &ProcessArgs,
+        scenario: &Scenario,
+    ) -> Result<CommandSource, String> {
+        let rx = bus
+            .command()
+            .and_then(|t| t.receiver(16))
+            .map_err(|e| e.to_string())?;
         Ok(CommandSource {
             rx,
             mode: args.mode,
@@ -169,7 +183,10 @@ fn chain_timing(cmd: &CommandMsg, received_ns: u64) -> StepTiming {
 fn check_peers(bus: &Bus, k: u64) -> Result<(), String> {
     for role in [Role::Controller, Role::Supervisor] {
         if !bus.peer_alive(role) {
-            return Err(format!("the {} is gone: no Command {k} and its node is not alive", role.name()));
+            return Err(format!(
+                "the {} is gone: no Command {k} and its node is not alive",
+                role.name()
+            ));
         }
     }
     Ok(())
@@ -189,10 +206,18 @@ impl FlowControl {
     pub fn new(bus: &Bus, roles: &[Role], mode: TimingMode) -> Result<FlowControl, String> {
         let readers = roles
             .iter()
-            .map(|r| bus.heartbeat(*r).and_then(|t| t.receiver(16)).map(|rx| (*r, rx, 0, true)))
+            .map(|r| {
+                bus.heartbeat(*r)
+                    .and_then(|t| t.receiver(16))
+                    .map(|rx| (*r, rx, 0, true))
+            })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| e.to_string())?;
-        Ok(FlowControl { readers, enabled: mode == TimingMode::Lockstep, run_id: bus.run_id().to_string() })
+        Ok(FlowControl {
+            readers,
+            enabled: mode == TimingMode::Lockstep,
+            run_id: bus.run_id().to_string(),
+        })
     }
 
     pub fn wait_for_readers(&mut self, k: u64, stop: &StopFlag) -> Result<(), String> {

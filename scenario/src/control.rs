@@ -15,7 +15,9 @@ pub struct SupervisorCfg {
 
 impl Default for SupervisorCfg {
     fn default() -> Self {
-        SupervisorCfg { watchdog_periods: 3 }
+        SupervisorCfg {
+            watchdog_periods: 3,
+        }
     }
 }
 
@@ -244,9 +246,21 @@ impl LawCfg {
     pub fn default_for(law: Law) -> Option<LawCfg> {
         Some(match law {
             Law::Off => LawCfg::Off {},
-            Law::NaiveRamp => LawCfg::NaiveRamp { rate: d_ramp_rate(), max: d_ramp_max(), u_f: 0.0 },
-            Law::ThrustStep => LawCfg::ThrustStep { u_c: None, kappa: d_kappa(), u_f: 0.0 },
-            Law::HybridTakeoff => LawCfg::HybridTakeoff { kappa: d_kappa(), eps_phi: d_eps_phi(), release_flap: false },
+            Law::NaiveRamp => LawCfg::NaiveRamp {
+                rate: d_ramp_rate(),
+                max: d_ramp_max(),
+                u_f: 0.0,
+            },
+            Law::ThrustStep => LawCfg::ThrustStep {
+                u_c: None,
+                kappa: d_kappa(),
+                u_f: 0.0,
+            },
+            Law::HybridTakeoff => LawCfg::HybridTakeoff {
+                kappa: d_kappa(),
+                eps_phi: d_eps_phi(),
+                release_flap: false,
+            },
             Law::FreeFlight => LawCfg::FreeFlight {
                 reference: FfReference::default(),
                 kp: d_four(),
@@ -272,7 +286,10 @@ impl LawCfg {
                 speed: d_speed(),
                 beta0: None,
             },
-            Law::Land => LawCfg::Land { descent_speed: d_descent(), phi_land: d_phi_land() },
+            Law::Land => LawCfg::Land {
+                descent_speed: d_descent(),
+                phi_land: d_phi_land(),
+            },
             Law::Failsafe => return None,
         })
     }

@@ -73,7 +73,11 @@ pub struct Sim {
 
 impl Default for Sim {
     fn default() -> Self {
-        Sim { rate: 1000.0, substeps: 10, end_on: vec!["Fault".into(), "SING".into()] }
+        Sim {
+            rate: 1000.0,
+            substeps: 10,
+            end_on: vec!["Fault".into(), "SING".into()],
+        }
     }
 }
 
@@ -113,8 +117,14 @@ impl Default for Vehicle {
             k_F: p.k_F,
             u_F_max: p.u_F_max,
             u_M_max: p.u_M_max,
-            foot: Point { lateral: p.foot.lateral, below: p.foot.below },
-            bumper: Point { lateral: p.bumper.lateral, below: p.bumper.below },
+            foot: Point {
+                lateral: p.foot.lateral,
+                below: p.foot.below,
+            },
+            bumper: Point {
+                lateral: p.bumper.lateral,
+                below: p.bumper.below,
+            },
             lambda_V: p.lambda_V,
             lambda_H: p.lambda_H,
         }
@@ -131,8 +141,14 @@ impl Vehicle {
             k_F: self.k_F,
             u_F_max: self.u_F_max,
             u_M_max: self.u_M_max,
-            foot: ContactPoint { lateral: self.foot.lateral, below: self.foot.below },
-            bumper: ContactPoint { lateral: self.bumper.lateral, below: self.bumper.below },
+            foot: ContactPoint {
+                lateral: self.foot.lateral,
+                below: self.foot.below,
+            },
+            bumper: ContactPoint {
+                lateral: self.bumper.lateral,
+                below: self.bumper.below,
+            },
             lambda_V: self.lambda_V,
             lambda_H: self.lambda_H,
         }
@@ -160,7 +176,12 @@ pub enum MotorKind {
 impl Default for Motor {
     /// The nominal motor.
     fn default() -> Self {
-        Motor { model: MotorKind::FirstOrder, tau_up: 0.06, slew_up: 80.0, tau_down: 0.06 }
+        Motor {
+            model: MotorKind::FirstOrder,
+            tau_up: 0.06,
+            slew_up: 80.0,
+            tau_down: 0.06,
+        }
     }
 }
 
@@ -308,7 +329,10 @@ impl fmt::Display for ScenarioError {
 impl std::error::Error for ScenarioError {}
 
 fn err(origin: &str, message: impl Into<String>) -> ScenarioError {
-    ScenarioError { origin: origin.to_string(), message: message.into() }
+    ScenarioError {
+        origin: origin.to_string(),
+        message: message.into(),
+    }
 }
 
 /// One line of a toml error: "line L, column C: message".
@@ -318,7 +342,12 @@ fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
         Some(span) => {
             let before = &text[..span.start.min(text.len())];
             let line = before.matches('\n').count() + 1;
-            let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+            let col = before
+                .rsplit('\n')
+                .next()
+                .map(|l| l.chars().count())
+                .unwrap_or(0)
+                + 1;
             format!("line {line}, column {col}: {msg}")
         }
         None => msg,
@@ -328,19 +357,15 @@ fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
 impl Scenario {
     /// Parse a scenario from TOML text; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
-        let value: toml::Table = toml::from_str(text).map_err(|e| err(origin, toml_error_line(text, &e)))?;
-        let scenario: Scenario = toml::Value::Table(value)
-            .try_into()
-            .map_err(|e: toml::de::Error| err(origin, e.message().trim().replace('\n', " ")))?;
-        // Re-parse for a precise location of schema errors (unknown keys, wrong types).
-        let _: Scenario = toml::from_str(text).map_err(|e| err(origin, toml_error_line(text, &e)))?;
-        Ok(scenario)
+        // Parsing straight into the schema keeps the span of syntax and schema errors alike.
+        toml::from_str(text).map_err(|e| err(origin, toml_error_line(text, &e)))
     }
 
     /// Load a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| err(&origin, format!("cannot read scenario file: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(&origin, format!("cannot read scenario file: {e}")))?;
         Scenario::from_toml(&text, &origin)
     }
 
@@ -363,10 +388,14 @@ impl Scenario {
                 return Err(err(&origin, "empty path"));
             }
             let value = parse_value(raw.trim());
-            let mut tree = toml::Value::try_from(&current).map_err(|e| err(&origin, e.to_string()))?;
+            let mut tree =
+                toml::Value::try_from(&current).map_err(|e| err(&origin, e.to_string()))?;
             set_path(&mut tree, path, value).map_err(|m| err(&origin, m))?;
             current = tree.try_into().map_err(|e: toml::de::Error| {
-                err(&origin, format!("{path}: {}", e.message().trim().replace('\n', " ")))
+                err(
+                    &origin,
+                    format!("{path}: {}", e.message().trim().replace('\n', " ")),
+                )
             })?;
         }
         Ok(current)
@@ -417,23 +446,35 @@ fn set_path(tree: &mut toml::Value, path: &str, value: toml::Value) -> Result<()
                     t.insert(part.to_string(), value);
                     return Ok(());
                 }
-                t.get_mut(*part).ok_or_else(|| format!("unknown field `{walked}`"))?
+                t.get_mut(*part)
+                    .ok_or_else(|| format!("unknown field `{walked}`"))?
             }
             toml::Value::Array(a) => {
-                let idx: usize = part
-                    .parse()
-                    .map_err(|_| format!("`{}` is a list: expected an index, got `{part}`", parts[..i].join(".")))?;
+                let idx: usize = part.parse().map_err(|_| {
+                    format!(
+                        "`{}` is a list: expected an index, got `{part}`",
+                        parts[..i].join(".")
+                    )
+                })?;
                 let len = a.len();
-                let slot = a
-                    .get_mut(idx)
-                    .ok_or_else(|| format!("`{}` has {len} entries, index {idx} is out of range", parts[..i].join(".")))?;
+                let slot = a.get_mut(idx).ok_or_else(|| {
+                    format!(
+                        "`{}` has {len} entries, index {idx} is out of range",
+                        parts[..i].join(".")
+                    )
+                })?;
                 if last {
                     *slot = value;
                     return Ok(());
                 }
                 slot
             }
-            _ => return Err(format!("`{}` is a value, not a table", parts[..i].join("."))),
+            _ => {
+                return Err(format!(
+                    "`{}` is a value, not a table",
+                    parts[..i].join(".")
+                ))
+            }
         };
     }
     Ok(())
@@ -444,8 +485,21 @@ fn known_optional_key(path: &str) -> bool {
     let leaf = path.rsplit('.').next().unwrap_or(path);
     matches!(
         leaf,
-        "wall_x" | "foot_height" | "time" | "mode" | "hold" | "x_ge" | "z_ge" | "z_le" | "rise" | "x0" | "z0"
-            | "x_accel" | "z_accel" | "u_c" | "beta0"
+        "wall_x"
+            | "foot_height"
+            | "time"
+            | "mode"
+            | "hold"
+            | "x_ge"
+            | "z_ge"
+            | "z_le"
+            | "rise"
+            | "x0"
+            | "z0"
+            | "x_accel"
+            | "z_accel"
+            | "u_c"
+            | "beta0"
     )
 }
 
@@ -470,7 +524,9 @@ mod tests {
     #[test]
     fn set_overrides_nested_and_rejects_unknown() {
         let s = Scenario::default();
-        let s2 = s.with_overrides(&["vehicle.foot.lateral=0.2".into(), "model.plant=P".into()]).unwrap();
+        let s2 = s
+            .with_overrides(&["vehicle.foot.lateral=0.2".into(), "model.plant=P".into()])
+            .unwrap();
         assert_eq!(s2.vehicle.foot.lateral, 0.2);
         assert_eq!(s2.model.plant, VariantName::P);
         let e = s.with_overrides(&["vehicle.mass=1".into()]).unwrap_err();

@@ -99,6 +99,9 @@ pub struct Prop2Check {
     pub lhs_19: f64,
     pub lhs_20: f64,
     pub friction_bound_valid: bool,
+    /// Prop. 2 is stated for the tracking law (17). For the adaptive law (22)-(23) it is reported
+    /// for information only (with the equivalent gains and the true λ_V) and not enforced.
+    pub enforced: bool,
 }
 
 /// One failed check: what, the value, what it must satisfy, and by how much it misses.
@@ -112,7 +115,11 @@ pub struct Violation {
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} = {:.6} violates {} (by {:.6})", self.check, self.value, self.required, self.by)
+        write!(
+            f,
+            "{} = {:.6} violates {} (by {:.6})",
+            self.check, self.value, self.required, self.by
+        )
     }
 }
 
@@ -123,17 +130,32 @@ struct Violations(Vec<Violation>);
 impl Violations {
     fn need_positive(&mut self, check: &str, value: f64) {
         if value <= 0.0 || value.is_nan() {
-            self.0.push(Violation { check: check.into(), value, required: "> 0".into(), by: -value });
+            self.0.push(Violation {
+                check: check.into(),
+                value,
+                required: "> 0".into(),
+                by: -value,
+            });
         }
     }
     fn need_negative(&mut self, check: &str, value: f64) {
         if value >= 0.0 || value.is_nan() {
-            self.0.push(Violation { check: check.into(), value, required: "< 0".into(), by: value });
+            self.0.push(Violation {
+                check: check.into(),
+                value,
+                required: "< 0".into(),
+                by: value,
+            });
         }
     }
     fn need_at_most(&mut self, check: &str, value: f64, limit: f64) {
         if value > limit || value.is_nan() {
-            self.0.push(Violation { check: check.into(), value, required: format!("<= {limit}"), by: value - limit });
+            self.0.push(Violation {
+                check: check.into(),
+                value,
+                required: format!("<= {limit}"),
+                by: value - limit,
+            });
         }
     }
 }
@@ -184,7 +206,10 @@ fn takeoff_check(s: &Scenario, p: &Params, v: &mut Violations) -> TakeoffCheck {
                 out.u_m_star = Some(u_star);
                 out.eps_phi = Some(eps_phi);
                 out.abort_threshold = Some(out.phid_limit - eps_phi);
-                v.need_positive("hybrid take-off: u_M* − u_to(φ*, −ū_F)", u_star - out.u_to_opt);
+                v.need_positive(
+                    "hybrid take-off: u_M* − u_to(φ*, −ū_F)",
+                    u_star - out.u_to_opt,
+                );
                 v.need_positive("hybrid take-off: ε_φ", eps_phi);
             }
             LawCfg::ThrustStep { u_c, kappa, .. } if out.u_m_star.is_none() => {
@@ -203,29 +228,86 @@ fn property1_check(p: &Params, v: &mut Violations) -> Property1Check {
         bumper_margin: prop1_margin(p, &p.bumper_geom()),
     };
     v.need_positive("Property 1: 1 − k_F ū_F", 1.0 - out.k_f_u_f);
-    v.need_positive("Prop. 1: l cos γ − k_F d_l |sin γ_F| ū_F (foot)", out.foot_margin);
+    v.need_positive(
+        "Prop. 1: l cos γ − k_F d_l |sin γ_F| ū_F (foot)",
+        out.foot_margin,
+    );
     out
 }
 
-/// The first wall-type phase: (index, φ^r, speed, β₀, gains).
-fn first_wall_phase(s: &Scenario) -> Option<(usize, f64, f64, Option<f64>, WallGains)> {
-    s.phases.iter().enumerate().find_map(|(i, ph)| match ph.law {
-        LawCfg::Wall { kp_theta, kd_theta, kp_beta, kd_beta, phi_r, speed, beta0 } => {
-            Some((i, phi_r, speed, beta0, WallGains { kp_theta, kd_theta, kp_beta, kd_beta }))
-        }
-        LawCfg::Adaptive { k1, k2, phi_r, speed, beta0, .. } => Some((i, phi_r, speed, beta0, WallGains::adaptive(k1, k2))),
-        _ => None,
-    })
+/// The first wall-type phase.
+struct WallPhase {
+    index: usize,
+    phi_r: f64,
+    speed: f64,
+    beta0: Option<f64>,
+    gains: WallGains,
+    tracking_law: bool,
+}
+
+fn first_wall_phase(s: &Scenario) -> Option<WallPhase> {
+    s.phases
+        .iter()
+        .enumerate()
+        .find_map(|(index, ph)| match ph.law {
+            LawCfg::Wall {
+                kp_theta,
+                kd_theta,
+                kp_beta,
+                kd_beta,
+                phi_r,
+                speed,
+                beta0,
+            } => Some(WallPhase {
+                index,
+                phi_r,
+                speed,
+                beta0,
+                gains: WallGains {
+                    kp_theta,
+                    kd_theta,
+                    kp_beta,
+                    kd_beta,
+                },
+                tracking_law: true,
+            }),
+            LawCfg::Adaptive {
+                k1,
+                k2,
+                phi_r,
+                speed,
+                beta0,
+                ..
+            } => Some(WallPhase {
+                index,
+                phi_r,
+                speed,
+                beta0,
+                gains: WallGains::adaptive(k1, k2),
+                tracking_law: false,
+            }),
+            _ => None,
+        })
 }
 
 fn wall_check(s: &Scenario, p: &Params, j_c: f64, v: &mut Violations) -> Option<WallCheck> {
-    let (phase, phi_r, speed, beta0, gains) = first_wall_phase(s)?;
+    let WallPhase {
+        index: phase,
+        phi_r,
+        speed,
+        beta0,
+        gains,
+        tracking_law,
+    } = first_wall_phase(s)?;
     let w = WallModel::new(p, j_c);
     let eq = wall_equilibrium(p, &w.geom, phi_r);
     let theta_r = w.geom.gamma + phi_r;
     let starts_in_ss = phase == 0 && s.initial.mode.eq_ignore_ascii_case("SS");
     let beta_r0 = beta0.unwrap_or(if starts_in_ss { s.initial.beta } else { 0.0 });
-    let r = WallRef { theta: [theta_r, 0.0, 0.0], beta: [beta_r0, speed, 0.0] };
+    let r = WallRef {
+        theta: [theta_r, 0.0, 0.0],
+        beta: [beta_r0, speed, 0.0],
+    };
     let nominal = w.nominal(&r, p.lambda_V);
     let (m, n, radii_from) = if starts_in_ss {
         let i = &s.initial;
@@ -257,6 +339,7 @@ fn wall_check(s: &Scenario, p: &Params, j_c: f64, v: &mut Violations) -> Option<
             lhs_19: c.lhs_19,
             lhs_20: c.lhs_20,
             friction_bound_valid: c.friction_bound_valid,
+            enforced: tracking_law,
         },
     };
     wall_violations(&out, p, v);
@@ -272,10 +355,16 @@ fn wall_violations(w: &WallCheck, p: &Params, v: &mut Violations) {
     v.need_negative("F₁^r", w.f1_r);
     v.need_positive("F₂^r", w.f2_r);
     let c = &w.prop2;
+    if !c.enforced {
+        return;
+    }
     v.need_positive("Prop. 2 (18) margin", c.margin_18);
     v.need_negative("Prop. 2 (19) lhs", c.lhs_19);
     v.need_positive("Prop. 2 (20) lhs", c.lhs_20);
     if !c.friction_bound_valid {
-        v.need_positive("Prop. 2: β̇^r − N (friction bounds need β̇^r ≥ N)", w.speed - c.n);
+        v.need_positive(
+            "Prop. 2: β̇^r − N (friction bounds need β̇^r ≥ N)",
+            w.speed - c.n,
+        );
     }
 }

@@ -2,6 +2,8 @@
 //! foot on the ground (guard 2 used ∨, which overlaps guard 1):
 //! 1) L ⇔ P1 ∈ C_h ∧ P2 ∈ C_h ∧ F_Z < 0;  2) ToL ⇔ (P1 ∈ C_h ⊕ P2 ∈ C_h) ∧ F_Z < 0;
 //! 3) SS ⇔ P1' ∈ C_v ∧ (F_X > 0, or N > 0 with guard = "N");  4) FF otherwise.
+//!
+//! With guard = "N" the ground guard is likewise the reaction N_g > 0 instead of F_Z < 0.
 //! Contacts are decided from the reported pose and the scenario's geometry.
 
 use model::params::{ContactGeom, Guard, Params};
@@ -37,9 +39,18 @@ pub struct Contacts {
 pub fn points(w: &World, pose: &Pose) -> [(f64, f64); 3] {
     let f = &w.foot;
     let b = &w.bumper;
-    let p1 = (pose.x + f.l * (pose.phi + f.gamma).cos(), pose.z - f.l * (pose.phi + f.gamma).sin());
-    let p2 = (pose.x - f.l * (f.gamma - pose.phi).cos(), pose.z - f.l * (f.gamma - pose.phi).sin());
-    let bumper = (pose.x + b.l * (pose.phi + b.gamma).cos(), pose.z - b.l * (pose.phi + b.gamma).sin());
+    let p1 = (
+        pose.x + f.l * (pose.phi + f.gamma).cos(),
+        pose.z - f.l * (pose.phi + f.gamma).sin(),
+    );
+    let p2 = (
+        pose.x - f.l * (f.gamma - pose.phi).cos(),
+        pose.z - f.l * (f.gamma - pose.phi).sin(),
+    );
+    let bumper = (
+        pose.x + b.l * (pose.phi + b.gamma).cos(),
+        pose.z - b.l * (pose.phi + b.gamma).sin(),
+    );
     [p1, p2, bumper]
 }
 
@@ -47,17 +58,32 @@ impl World {
     /// Position of P2 when the vehicle rests with P1 at (alpha, 0) and attitude φ > 0 (the bump top).
     pub fn bump_under_p2(foot: &ContactGeom, alpha: f64, phi: f64) -> (f64, f64) {
         let theta = phi + foot.gamma;
-        let pose = Pose { x: alpha - foot.l * theta.cos(), z: foot.l * theta.sin(), phi, ..Pose::default() };
-        let p2 = (pose.x - foot.l * (foot.gamma - phi).cos(), pose.z - foot.l * (foot.gamma - phi).sin());
-        p2
+        let pose = Pose {
+            x: alpha - foot.l * theta.cos(),
+            z: foot.l * theta.sin(),
+            phi,
+            ..Pose::default()
+        };
+        (
+            pose.x - foot.l * (foot.gamma - phi).cos(),
+            pose.z - foot.l * (foot.gamma - phi).sin(),
+        )
     }
 
     pub fn new(p: &Params, wall_x: Option<f64>, bump: Option<(f64, f64)>, guard: Guard) -> World {
-        World { foot: p.foot_geom(), bumper: p.bumper_geom(), wall_x, bump, guard }
+        World {
+            foot: p.foot_geom(),
+            bumper: p.bumper_geom(),
+            wall_x,
+            bump,
+            guard,
+        }
     }
 
     fn on_bump(&self, pt: (f64, f64)) -> bool {
-        self.bump.is_some_and(|(bx, bz)| (pt.0 - bx).abs() <= BUMP_HALF_WIDTH && pt.1 <= bz + CONTACT_TOL)
+        self.bump.is_some_and(|(bx, bz)| {
+            (pt.0 - bx).abs() <= BUMP_HALF_WIDTH && pt.1 <= bz + CONTACT_TOL
+        })
     }
 
     /// Which contacts the pose shows.
@@ -78,9 +104,17 @@ impl World {
         }
     }
 
+    /// The active ground guard: pressed onto the ground if F_Z < 0 (paper) or N_g > 0 (reaction).
+    pub fn pressed_on_ground(&self, s: &PlantOutput) -> bool {
+        match self.guard {
+            Guard::Paper => s.f_z < 0.0,
+            Guard::Reaction => s.n_ground > 0.0,
+        }
+    }
+
     /// Guards 1)-4) (continuous modes only; Fault, SEP and SING are the supervisor's latches).
     pub fn estimate(&self, s: &PlantOutput, c: &Contacts) -> PlantMode {
-        let pressed = s.f_z < 0.0;
+        let pressed = self.pressed_on_ground(s);
         if c.p1_ground && c.p2_ground && pressed {
             PlantMode::L
         } else if (c.p1_ground ^ c.p2_ground) && pressed {
@@ -100,7 +134,12 @@ mod tests {
     fn world() -> World {
         let p = Params::default();
         let foot = p.foot_geom();
-        World::new(&p, Some(0.0), Some(World::bump_under_p2(&foot, 0.0, 0.25)), Guard::Paper)
+        World::new(
+            &p,
+            Some(0.0),
+            Some(World::bump_under_p2(&foot, 0.0, 0.25)),
+            Guard::Paper,
+        )
     }
 
     #[test]
@@ -108,13 +147,25 @@ mod tests {
         let w = world();
         let f = w.foot;
         let theta = 0.25 + f.gamma;
-        let pose = Pose { x: -f.l * theta.cos(), z: f.l * theta.sin(), phi: 0.25, ..Pose::default() };
-        let s = PlantOutput { pose, f_z: -7.8, ..PlantOutput::default() };
+        let pose = Pose {
+            x: -f.l * theta.cos(),
+            z: f.l * theta.sin(),
+            phi: 0.25,
+            ..Pose::default()
+        };
+        let s = PlantOutput {
+            pose,
+            f_z: -7.8,
+            ..PlantOutput::default()
+        };
         let c = w.contacts(&pose);
         assert!(c.p1_ground && c.p2_ground);
         assert_eq!(w.estimate(&s, &c), PlantMode::L);
         let (_, bz) = w.bump.unwrap();
-        assert!((bz - 0.0693).abs() < 1e-3, "MODEL.md: 6.9 cm bump, got {bz}");
+        assert!(
+            (bz - 0.0693).abs() < 1e-3,
+            "MODEL.md: 6.9 cm bump, got {bz}"
+        );
     }
 
     #[test]
@@ -122,10 +173,19 @@ mod tests {
         let w = world();
         let f = w.foot;
         let theta = 0.4 + f.gamma;
-        let pose = Pose { x: -f.l * theta.cos(), z: f.l * theta.sin(), phi: 0.4, ..Pose::default() };
+        let pose = Pose {
+            x: -f.l * theta.cos(),
+            z: f.l * theta.sin(),
+            phi: 0.4,
+            ..Pose::default()
+        };
         let c = w.contacts(&pose);
         assert!(c.p1_ground && !c.p2_ground);
-        let mut s = PlantOutput { pose, f_z: -1.0, ..PlantOutput::default() };
+        let mut s = PlantOutput {
+            pose,
+            f_z: -1.0,
+            ..PlantOutput::default()
+        };
         assert_eq!(w.estimate(&s, &c), PlantMode::ToL);
         s.f_z = 0.0;
         assert_eq!(w.estimate(&s, &c), PlantMode::FF);

@@ -121,14 +121,23 @@ impl Supervisor {
     pub fn new(scenario: &Scenario) -> Result<Self, String> {
         let params = scenario.params();
         params.validate().map_err(|e| e.to_string())?;
-        let triggers = scenario.phases.iter().map(parse_trigger).collect::<Result<Vec<_>, _>>()?;
+        let triggers = scenario
+            .phases
+            .iter()
+            .map(parse_trigger)
+            .collect::<Result<Vec<_>, _>>()?;
         let variant = scenario.model.controller.variant();
         let foot = ContactModel::foot(&params, variant);
         let bump = initial_bump(scenario, &foot.geom);
         Ok(Supervisor {
             foot,
             bumper: params.bumper_geom(),
-            world: World::new(&params, scenario.world.wall_x, bump, scenario.model.guard.guard()),
+            world: World::new(
+                &params,
+                scenario.world.wall_x,
+                bump,
+                scenario.model.guard.guard(),
+            ),
             phases: scenario.phases.clone(),
             triggers,
             phase: 0,
@@ -186,8 +195,17 @@ impl Supervisor {
     fn begin_phase(&mut self, index: usize, state: &PlantOutput) {
         self.phase = index;
         let bumper_z = state.pose.z - self.bumper.l * (state.pose.phi + self.bumper.gamma).sin();
-        self.start = Some(PhaseStart { t: state.t, pose: state.pose, bumper_z });
-        self.push(state.t, SupervisorEventKind::PhaseStart { index: index as u32 });
+        self.start = Some(PhaseStart {
+            t: state.t,
+            pose: state.pose,
+            bumper_z,
+        });
+        self.push(
+            state.t,
+            SupervisorEventKind::PhaseStart {
+                index: index as u32,
+            },
+        );
     }
 
     fn phase_law(&self) -> Option<&LawCfg> {
@@ -198,7 +216,8 @@ impl Supervisor {
     fn check_safety(&mut self, s: &PlantOutput, c: &Contacts, est: PlantMode) {
         let (phi, phid) = (s.pose.phi, s.pose.phid);
         let on_ground = c.p1_ground || c.p2_ground;
-        if !self.latches.fault && on_ground && phi.abs() >= self.foot.geom.limit_angle() - ANGLE_TOL {
+        if !self.latches.fault && on_ground && phi.abs() >= self.foot.geom.limit_angle() - ANGLE_TOL
+        {
             self.latches.fault = true;
             self.push(s.t, SupervisorEventKind::Fault);
         }
@@ -207,7 +226,14 @@ impl Supervisor {
             let grounded = matches!(est, PlantMode::L | PlantMode::ToL);
             if !self.latches.abort && grounded && self.in_unsafe_domain(phi, phid, eps) {
                 self.latches.abort = true;
-                self.push(s.t, SupervisorEventKind::Abort { phi, phid, u_m: s.u_m });
+                self.push(
+                    s.t,
+                    SupervisorEventKind::Abort {
+                        phi,
+                        phid,
+                        u_m: s.u_m,
+                    },
+                );
             }
         }
         let in_ss = est == PlantMode::SS || (c.bumper_wall && self.est == Some(PlantMode::SS));
@@ -233,7 +259,13 @@ impl Supervisor {
     }
 
     /// Contact (first SS after FF) and separation (SS left, or a contact whose guard already fails).
-    fn track_wall_contact(&mut self, s: &PlantOutput, c: &Contacts, prev: Option<PlantMode>, est: PlantMode) -> bool {
+    fn track_wall_contact(
+        &mut self,
+        s: &PlantOutput,
+        c: &Contacts,
+        prev: Option<PlantMode>,
+        est: PlantMode,
+    ) -> bool {
         let was_ss = prev == Some(PlantMode::SS);
         let new_touch = c.bumper_wall && !self.bumper_was_on_wall;
         self.bumper_was_on_wall = c.bumper_wall;
@@ -279,7 +311,9 @@ impl Supervisor {
     }
 
     fn trigger_fired(&self, s: &PlantOutput, est: PlantMode) -> bool {
-        let Some(trig) = self.triggers.get(self.phase) else { return false };
+        let Some(trig) = self.triggers.get(self.phase) else {
+            return false;
+        };
         let start = self.start.unwrap_or_default();
         let r = &trig.raw;
         let t_phase = s.t - start.t;
@@ -340,10 +374,30 @@ impl Supervisor {
             Some(LawCfg::FreeFlight { reference, .. }) => {
                 reference::ff_reference(reference, (start.pose.x, start.pose.z), tp)
             }
-            Some(LawCfg::Wall { phi_r, speed, beta0, .. }) | Some(LawCfg::Adaptive { phi_r, speed, beta0, .. }) => {
-                let (theta, beta) =
-                    reference::wall_reference(gamma, *phi_r, beta0.unwrap_or(start.bumper_z), *speed, tp);
-                Reference { theta, beta, ..hold }
+            Some(LawCfg::Wall {
+                phi_r,
+                speed,
+                beta0,
+                ..
+            })
+            | Some(LawCfg::Adaptive {
+                phi_r,
+                speed,
+                beta0,
+                ..
+            }) => {
+                let (theta, beta) = reference::wall_reference(
+                    gamma,
+                    *phi_r,
+                    beta0.unwrap_or(start.bumper_z),
+                    *speed,
+                    tp,
+                );
+                Reference {
+                    theta,
+                    beta,
+                    ..hold
+                }
             }
             _ => hold,
         }
@@ -352,13 +406,18 @@ impl Supervisor {
 
 fn parse_trigger(p: &Phase) -> Result<ParsedTrigger, String> {
     let mode = match &p.until.mode {
-        Some(name) => Some(
-            PlantMode::parse(name)
-                .ok_or_else(|| format!("phase `{}`: until.mode `{name}` is not a mode (L, ToL, FF, SS)", p.name))?,
-        ),
+        Some(name) => Some(PlantMode::parse(name).ok_or_else(|| {
+            format!(
+                "phase `{}`: until.mode `{name}` is not a mode (L, ToL, FF, SS)",
+                p.name
+            )
+        })?),
         None => None,
     };
-    Ok(ParsedTrigger { raw: p.until.clone(), mode })
+    Ok(ParsedTrigger {
+        raw: p.until.clone(),
+        mode,
+    })
 }
 
 /// A tilted landed start (mode L, φ ≠ 0) rests the upper foot on a bump: its top position.

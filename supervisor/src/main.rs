@@ -1,7 +1,9 @@
 //! dfav-supervisor: the discrete part. Each step: wait for State k, run the hybrid automaton,
 //! publish Mode k (estimated mode, active law, reference sample, flags).
 
-use bus::process::{announce_ready_until_first, fail, Heartbeat, ProcessArgs, StopFlag, TimingMode};
+use bus::process::{
+    announce_ready_until_first, fail, Heartbeat, ProcessArgs, StopFlag, TimingMode,
+};
 use bus::{clock, life, Bus, BusError, ModeMsg, Role};
 use clap::Parser;
 use scenario::Scenario;
@@ -10,7 +12,10 @@ use std::time::Duration;
 use supervisor::Supervisor;
 
 #[derive(Parser)]
-#[command(name = "dfav-supervisor", about = "dfav hybrid-mode supervisor process")]
+#[command(
+    name = "dfav-supervisor",
+    about = "dfav hybrid-mode supervisor process"
+)]
 struct Cli {
     #[command(flatten)]
     common: ProcessArgs,
@@ -30,16 +35,30 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let mut automaton = Supervisor::new(&scenario)?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
-    let states = bus.state().and_then(|t| t.receiver(16)).map_err(|e| e.to_string())?;
-    let modes = bus.mode().and_then(|t| t.sender()).map_err(|e| e.to_string())?;
+    let states = bus
+        .state()
+        .and_then(|t| t.receiver(16))
+        .map_err(|e| e.to_string())?;
+    let modes = bus
+        .mode()
+        .and_then(|t| t.sender())
+        .map_err(|e| e.to_string())?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
     let silence = silence_limit(args, &scenario);
-    let mut first = Some(announce_ready_until_first(&states, &mut heartbeat, args.wait, &stop, STARTUP)?);
+    let mut first = Some(announce_ready_until_first(
+        &states,
+        &mut heartbeat,
+        args.wait,
+        &stop,
+        STARTUP,
+    )?);
 
     loop {
         let next = match first.take() {
             Some(s) => Some(s),
-            None => states.recv_timeout(silence, args.wait).map_err(|e| e.to_string())?,
+            None => states
+                .recv_timeout(silence, args.wait)
+                .map_err(|e| e.to_string())?,
         };
         let Some(state) = next else {
             if stop.stopped() {
@@ -52,11 +71,20 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
         };
         let received = clock::now_ns();
         if let Err(why) = state.validate() {
-            eprintln!("dfav-supervisor: rejected State {}: {why}", state.header.seq);
+            eprintln!(
+                "dfav-supervisor: rejected State {}: {why}",
+                state.header.seq
+            );
             continue;
         }
         let decision = automaton.step(&state.output());
-        let mode = ModeMsg::from_decision(state.header.seq, state.header.stamp_ns, received, clock::now_ns(), &decision);
+        let mode = ModeMsg::from_decision(
+            state.header.seq,
+            state.header.stamp_ns,
+            received,
+            clock::now_ns(),
+            &decision,
+        );
         modes.send(&mode).map_err(|e: BusError| e.to_string())?;
         if state.is_terminal() {
             heartbeat.beat(life::DONE, state.header.seq);

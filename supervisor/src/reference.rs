@@ -39,7 +39,11 @@ fn septic_integrals(tau: f64) -> (f64, f64) {
 pub fn move_sample(m: &Move, t: f64) -> [f64; 5] {
     let dur = m.t1 - m.t0;
     if dur <= 0.0 {
-        return if t >= m.t0 { [m.delta, 0.0, 0.0, 0.0, 0.0] } else { [0.0; 5] };
+        return if t >= m.t0 {
+            [m.delta, 0.0, 0.0, 0.0, 0.0]
+        } else {
+            [0.0; 5]
+        };
     }
     let s = septic((t - m.t0) / dur);
     let mut out = [0.0; 5];
@@ -58,14 +62,24 @@ pub fn accel_step_sample(a: &AccelStep, t: f64) -> [f64; 5] {
     }
     if dur <= 0.0 {
         let since = t - a.t0;
-        return [0.5 * a.accel * since * since, a.accel * since, a.accel, 0.0, 0.0];
+        return [
+            0.5 * a.accel * since * since,
+            a.accel * since,
+            a.accel,
+            0.0,
+            0.0,
+        ];
     }
     let tau = (t - a.t0) / dur;
     let s = septic(tau);
     let (s1, s2) = septic_integrals(tau);
     let over = (tau - 1.0).max(0.0); // time past the step, in units of dur
     let (s1_1, s2_1) = septic_integrals(1.0);
-    let (i1, i2) = if tau <= 1.0 { (s1, s2) } else { (s1_1 + over, s2_1 + s1_1 * over + 0.5 * over * over) };
+    let (i1, i2) = if tau <= 1.0 {
+        (s1, s2)
+    } else {
+        (s1_1 + over, s2_1 + s1_1 * over + 0.5 * over * over)
+    };
     [
         a.accel * dur * dur * i2,
         a.accel * dur * i1,
@@ -106,7 +120,13 @@ pub fn ff_reference(cfg: &FfReference, start: (f64, f64), t: f64) -> Reference {
 }
 
 /// Wall reference: θ^r = γ' + φ_r (constant), β^r = β₀ + v t.
-pub fn wall_reference(gamma: f64, phi_r: f64, beta0: f64, speed: f64, t: f64) -> ([f64; 3], [f64; 3]) {
+pub fn wall_reference(
+    gamma: f64,
+    phi_r: f64,
+    beta0: f64,
+    speed: f64,
+    t: f64,
+) -> ([f64; 3], [f64; 3]) {
     ([gamma + phi_r, 0.0, 0.0], [beta0 + speed * t, speed, 0.0])
 }
 
@@ -120,7 +140,10 @@ mod tests {
         for k in 0..4 {
             let fd = (b[k] - a[k]) / (2.0 * h);
             let v = f(t)[k + 1];
-            assert!((fd - v).abs() < 1e-4 * (1.0 + v.abs()), "k={k} t={t}: {fd} vs {v}");
+            assert!(
+                (fd - v).abs() < 1e-4 * (1.0 + v.abs()),
+                "k={k} t={t}: {fd} vs {v}"
+            );
         }
     }
 
@@ -134,7 +157,11 @@ mod tests {
 
     #[test]
     fn move_derivatives_are_consistent() {
-        let m = Move { t0: 0.0, t1: 3.0, delta: 0.5 };
+        let m = Move {
+            t0: 0.0,
+            t1: 3.0,
+            delta: 0.5,
+        };
         for t in [0.3, 1.1, 1.5, 2.7] {
             fd_check(|t| move_sample(&m, t), t);
         }
@@ -143,7 +170,11 @@ mod tests {
 
     #[test]
     fn accel_step_derivatives_are_consistent() {
-        let a = AccelStep { t0: 4.0, t1: 4.3, accel: 0.392609 };
+        let a = AccelStep {
+            t0: 4.0,
+            t1: 4.3,
+            accel: 0.392609,
+        };
         for t in [4.05, 4.15, 4.29, 4.5, 6.0] {
             fd_check(|t| accel_step_sample(&a, t), t);
         }
@@ -157,8 +188,16 @@ mod tests {
         let cfg = FfReference {
             x0: Some(-0.658584),
             z0: Some(1.0),
-            x_moves: vec![Move { t0: 0.0, t1: 3.0, delta: 0.5 }],
-            x_accel: Some(AccelStep { t0: 4.0, t1: 4.3, accel: 0.392609 }),
+            x_moves: vec![Move {
+                t0: 0.0,
+                t1: 3.0,
+                delta: 0.5,
+            }],
+            x_accel: Some(AccelStep {
+                t0: 4.0,
+                t1: 4.3,
+                accel: 0.392609,
+            }),
             ..FfReference::default()
         };
         let r = ff_reference(&cfg, (0.0, 0.0), 3.5);

@@ -41,7 +41,13 @@ pub fn run_ok(out: &Path, args: &[&str]) -> Value {
 }
 
 pub fn run(out: &Path, args: &[&str]) -> Output {
-    dfav().arg("run").args(args).arg("--out").arg(out).output().expect("dfav runs")
+    dfav()
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("dfav runs")
 }
 
 pub fn report(out: &Path) -> Value {
@@ -51,21 +57,38 @@ pub fn report(out: &Path) -> Value {
 
 /// Plant mode names of report.modes, in order.
 pub fn mode_sequence(report: &Value) -> Vec<String> {
-    report["modes"].as_array().unwrap().iter().map(|m| m["mode"].as_str().unwrap().to_string()).collect()
+    report["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["mode"].as_str().unwrap().to_string())
+        .collect()
 }
 
 /// The trace as rows of named columns.
 pub fn trace(out: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv written");
     let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
-    let rows = lines.map(|l| l.split(',').map(str::to_string).collect()).collect();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
     (header, rows)
 }
 
 pub fn column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
-    let i = header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
-    rows.iter().map(|r| r[i].parse::<f64>().unwrap_or(f64::NAN)).collect()
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    rows.iter()
+        .map(|r| r[i].parse::<f64>().unwrap_or(f64::NAN))
+        .collect()
 }
 
 /// The real Rerun CLI from the project's venv (scripts/setup-venv.sh), if installed.

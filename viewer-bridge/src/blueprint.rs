@@ -3,13 +3,16 @@
 
 use crate::content::{paths, SIM_TIME};
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView, Tabs, TextDocumentView, TextLogView,
-    TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView, Tabs,
+    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::{RecordingStream, RecordingStreamResult};
 
 fn plot(name: &str, paths: &[&str]) -> ContainerLike {
-    TimeSeriesView::new(name).with_origin("/").with_contents(paths.iter().map(|p| format!("+ /{p}"))).into()
+    TimeSeriesView::new(name)
+        .with_origin("/")
+        .with_contents(paths.iter().map(|p| format!("+ /{p}")))
+        .into()
 }
 
 fn column(name: &str, views: Vec<ContainerLike>) -> ContainerLike {
@@ -21,16 +24,25 @@ pub fn layout() -> Blueprint {
     let scene = Spatial2DView::new("scene").with_origin("/scene");
     let events = TextLogView::new("events").with_origin("/events");
     let legend = TextDocumentView::new("legend").with_origin(format!("/{}", paths::LEGEND));
-    let left = Vertical::new([scene.into(), Tabs::new([events.into(), legend.into()]).into()])
-        .with_row_shares([3.0, 1.0]);
+    let left = Vertical::new([
+        scene.into(),
+        Tabs::new([events.into(), legend.into()]).into(),
+    ])
+    .with_row_shares([3.0, 1.0]);
     let plots = Tabs::new([
         column(
             "states",
             vec![
                 plot("position x, z", &["plots/states/position"]),
                 plot("attitude phi, theta", &["plots/states/attitude"]),
-                plot("velocities", &["plots/states/velocity", "plots/states/rates"]),
-                plot("contact alpha, beta", &["plots/states/contact", "plots/states/contact_rates"]),
+                plot(
+                    "velocities",
+                    &["plots/states/velocity", "plots/states/rates"],
+                ),
+                plot(
+                    "contact alpha, beta",
+                    &["plots/states/contact", "plots/states/contact_rates"],
+                ),
             ],
         ),
         column(
@@ -55,13 +67,20 @@ pub fn layout() -> Blueprint {
                 plot("wall errors", &["plots/tracking/wall"]),
             ],
         ),
-        column("adaptive", vec![plot("lambda_hat vs lambda_V", &["plots/adaptive/lambda"])]),
+        column(
+            "adaptive",
+            vec![plot("lambda_hat vs lambda_V", &["plots/adaptive/lambda"])],
+        ),
         column(
             "timing",
             vec![
                 plot(
                     "per-hop latency [us]",
-                    &["plots/timing/hop_state_us", "plots/timing/hop_mode_us", "plots/timing/hop_command_us"],
+                    &[
+                        "plots/timing/hop_state_us",
+                        "plots/timing/hop_mode_us",
+                        "plots/timing/hop_command_us",
+                    ],
                 ),
                 plot("closed loop [us]", &["plots/timing/loop_us"]),
                 plot("deadline misses", &[paths::DEADLINE_MISSES]),
@@ -73,7 +92,13 @@ pub fn layout() -> Blueprint {
                         "plots/timing/plant_compute_us",
                     ],
                 ),
-                plot("jitter [us]", &["plots/timing/wake_jitter_us", "plots/timing/period_jitter_us"]),
+                plot(
+                    "jitter [us]",
+                    &[
+                        "plots/timing/wake_jitter_us",
+                        "plots/timing/period_jitter_us",
+                    ],
+                ),
             ],
         ),
     ]);
@@ -83,5 +108,11 @@ pub fn layout() -> Blueprint {
 
 /// Send the layout on `rec`, active and default for the application.
 pub fn send(rec: &RecordingStream) -> RecordingStreamResult<()> {
-    layout().send(rec, BlueprintActivation { make_active: true, make_default: true })
+    layout().send(
+        rec,
+        BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        },
+    )
 }

@@ -6,8 +6,8 @@ use bus::state_flags;
 use model::signals::{flags, EventKind, Law, PlantMode};
 use rerun::components::{Color, Radius, TextLogLevel};
 use rerun::{
-    Arrows2D, LineStrips2D, Points2D, RecordingStream, RecordingStreamResult, Scalars, SeriesLines, SeriesPoints,
-    TextDocument, TextLog, TimeColumn,
+    Arrows2D, LineStrips2D, Points2D, RecordingStream, RecordingStreamResult, Scalars, SeriesLines,
+    SeriesPoints, TextDocument, TextLog, TimeColumn,
 };
 use std::collections::VecDeque;
 
@@ -68,29 +68,121 @@ fn one(v: Option<f64>) -> Option<[f64; 3]> {
 /// Every per-step time series. Series whose getter returns None for a step have no row there
 /// (a Command that never came, a latency the plant did not measure).
 pub const SERIES: &[Series] = &[
-    Series { path: "plots/states/position", names: &["x [m]", "z [m]"], get: |r, _| Some([r.state.pose[0], r.state.pose[1], 0.0]) },
-    Series { path: "plots/states/attitude", names: &["phi [rad]", "theta [rad]"], get: |r, _| Some([r.state.pose[2], r.state.theta, 0.0]) },
-    Series { path: "plots/states/velocity", names: &["xd [m/s]", "zd [m/s]"], get: |r, _| Some([r.state.pose[3], r.state.pose[4], 0.0]) },
-    Series { path: "plots/states/rates", names: &["phid [rad/s]", "thetad [rad/s]"], get: |r, _| Some([r.state.pose[5], r.state.thetad, 0.0]) },
-    Series { path: "plots/states/contact", names: &["alpha [m]", "beta [m]"], get: |r, _| Some([r.state.alpha, r.state.beta, 0.0]) },
-    Series { path: "plots/states/contact_rates", names: &["alphad [m/s]", "betad [m/s]"], get: |r, _| Some([r.state.alphad, r.state.betad, 0.0]) },
-    Series { path: "plots/inputs/thrust", names: &["u_c commanded [N]", "u_M actual [N]"], get: |r, _| Some([r.state.u_m_cmd, r.state.u_m, 0.0]) },
-    Series { path: "plots/inputs/flap", names: &["u_F"], get: |r, _| Some([r.state.u_f, 0.0, 0.0]) },
-    Series { path: "plots/inputs/virtual", names: &["F1", "F2"], get: |r, _| r.command.map(|c| [c.f1, c.f2, 0.0]) },
-    Series { path: "plots/forces/guards", names: &["F_X [N]", "F_Z [N]", "0"], get: |r, _| Some([r.state.f_x, r.state.f_z, 0.0]) },
-    Series { path: "plots/forces/reactions", names: &["N wall [N]", "N_g ground [N]", "0"], get: |r, _| Some([r.state.n_wall, r.state.n_ground, 0.0]) },
-    Series { path: "plots/tracking/position", names: &["x - x_r [m]", "z - z_r [m]", "0"], get: |r, _| r.command.map(|c| [c.err[0], c.err[1], 0.0]) },
-    Series { path: "plots/tracking/wall", names: &["theta - theta_r [rad]", "beta - beta_r [m]", "0"], get: |r, _| r.command.map(|c| [c.err[2], c.err[3], 0.0]) },
-    Series { path: "plots/adaptive/lambda", names: &["lambda_hat [N s/m]", "lambda_V true [N s/m]"], get: |r, c| r.command.map(|m| [m.lambda_hat, c.lambda_v, 0.0]) },
-    Series { path: "plots/timing/hop_state_us", names: &["State hop [us]"], get: |r, _| one(us(r.state.timing.hop_state_ns)) },
-    Series { path: "plots/timing/hop_mode_us", names: &["Mode hop [us]"], get: |r, _| one(us(r.state.timing.hop_mode_ns)) },
-    Series { path: "plots/timing/hop_command_us", names: &["Command hop [us]"], get: |r, _| one(us(r.state.timing.hop_command_ns)) },
-    Series { path: "plots/timing/loop_us", names: &["closed loop [us]"], get: |r, _| one(us(r.state.timing.loop_ns)) },
-    Series { path: "plots/timing/supervisor_compute_us", names: &["supervisor compute [us]"], get: |r, _| one(us(r.state.timing.supervisor_compute_ns)) },
-    Series { path: "plots/timing/controller_compute_us", names: &["controller compute [us]"], get: |r, _| one(us(r.state.timing.controller_compute_ns)) },
-    Series { path: "plots/timing/plant_compute_us", names: &["plant compute [us]"], get: |r, _| one(us(r.state.timing.plant_compute_ns)) },
-    Series { path: "plots/timing/wake_jitter_us", names: &["wake-up - deadline [us]"], get: |r, _| one(us(r.state.timing.wake_jitter_ns)) },
-    Series { path: "plots/timing/period_jitter_us", names: &["State period - h [us]"], get: |r, c| one(r.period_ns.map(|p| p as f64 * 1e-3 - c.h * 1e6)) },
+    Series {
+        path: "plots/states/position",
+        names: &["x [m]", "z [m]"],
+        get: |r, _| Some([r.state.pose[0], r.state.pose[1], 0.0]),
+    },
+    Series {
+        path: "plots/states/attitude",
+        names: &["phi [rad]", "theta [rad]"],
+        get: |r, _| Some([r.state.pose[2], r.state.theta, 0.0]),
+    },
+    Series {
+        path: "plots/states/velocity",
+        names: &["xd [m/s]", "zd [m/s]"],
+        get: |r, _| Some([r.state.pose[3], r.state.pose[4], 0.0]),
+    },
+    Series {
+        path: "plots/states/rates",
+        names: &["phid [rad/s]", "thetad [rad/s]"],
+        get: |r, _| Some([r.state.pose[5], r.state.thetad, 0.0]),
+    },
+    Series {
+        path: "plots/states/contact",
+        names: &["alpha [m]", "beta [m]"],
+        get: |r, _| Some([r.state.alpha, r.state.beta, 0.0]),
+    },
+    Series {
+        path: "plots/states/contact_rates",
+        names: &["alphad [m/s]", "betad [m/s]"],
+        get: |r, _| Some([r.state.alphad, r.state.betad, 0.0]),
+    },
+    Series {
+        path: "plots/inputs/thrust",
+        names: &["u_c commanded [N]", "u_M actual [N]"],
+        get: |r, _| Some([r.state.u_m_cmd, r.state.u_m, 0.0]),
+    },
+    Series {
+        path: "plots/inputs/flap",
+        names: &["u_F"],
+        get: |r, _| Some([r.state.u_f, 0.0, 0.0]),
+    },
+    Series {
+        path: "plots/inputs/virtual",
+        names: &["F1", "F2"],
+        get: |r, _| r.command.map(|c| [c.f1, c.f2, 0.0]),
+    },
+    Series {
+        path: "plots/forces/guards",
+        names: &["F_X [N]", "F_Z [N]", "0"],
+        get: |r, _| Some([r.state.f_x, r.state.f_z, 0.0]),
+    },
+    Series {
+        path: "plots/forces/reactions",
+        names: &["N wall [N]", "N_g ground [N]", "0"],
+        get: |r, _| Some([r.state.n_wall, r.state.n_ground, 0.0]),
+    },
+    Series {
+        path: "plots/tracking/position",
+        names: &["x - x_r [m]", "z - z_r [m]", "0"],
+        get: |r, _| r.command.map(|c| [c.err[0], c.err[1], 0.0]),
+    },
+    Series {
+        path: "plots/tracking/wall",
+        names: &["theta - theta_r [rad]", "beta - beta_r [m]", "0"],
+        get: |r, _| r.command.map(|c| [c.err[2], c.err[3], 0.0]),
+    },
+    Series {
+        path: "plots/adaptive/lambda",
+        names: &["lambda_hat [N s/m]", "lambda_V true [N s/m]"],
+        get: |r, c| r.command.map(|m| [m.lambda_hat, c.lambda_v, 0.0]),
+    },
+    Series {
+        path: "plots/timing/hop_state_us",
+        names: &["State hop [us]"],
+        get: |r, _| one(us(r.state.timing.hop_state_ns)),
+    },
+    Series {
+        path: "plots/timing/hop_mode_us",
+        names: &["Mode hop [us]"],
+        get: |r, _| one(us(r.state.timing.hop_mode_ns)),
+    },
+    Series {
+        path: "plots/timing/hop_command_us",
+        names: &["Command hop [us]"],
+        get: |r, _| one(us(r.state.timing.hop_command_ns)),
+    },
+    Series {
+        path: "plots/timing/loop_us",
+        names: &["closed loop [us]"],
+        get: |r, _| one(us(r.state.timing.loop_ns)),
+    },
+    Series {
+        path: "plots/timing/supervisor_compute_us",
+        names: &["supervisor compute [us]"],
+        get: |r, _| one(us(r.state.timing.supervisor_compute_ns)),
+    },
+    Series {
+        path: "plots/timing/controller_compute_us",
+        names: &["controller compute [us]"],
+        get: |r, _| one(us(r.state.timing.controller_compute_ns)),
+    },
+    Series {
+        path: "plots/timing/plant_compute_us",
+        names: &["plant compute [us]"],
+        get: |r, _| one(us(r.state.timing.plant_compute_ns)),
+    },
+    Series {
+        path: "plots/timing/wake_jitter_us",
+        names: &["wake-up - deadline [us]"],
+        get: |r, _| one(us(r.state.timing.wake_jitter_ns)),
+    },
+    Series {
+        path: "plots/timing/period_jitter_us",
+        names: &["State period - h [us]"],
+        get: |r, c| one(r.period_ns.map(|p| p as f64 * 1e-3 - c.h * 1e6)),
+    },
 ];
 
 const PALETTE: [Color; 3] = [
@@ -146,10 +238,15 @@ pub fn log_static(rec: &RecordingStream, ctx: &Context) -> RecordingStreamResult
                 .with_radii([Radius::new_ui_points(3.0)]),
         )?;
     }
-    rec.log_static(paths::BODY, &LineStrips2D::update_fields().with_radii([Radius::new_scene_units(0.005)]))?;
+    rec.log_static(
+        paths::BODY,
+        &LineStrips2D::update_fields().with_radii([Radius::new_scene_units(0.005)]),
+    )?;
     rec.log_static(
         paths::COM,
-        &Points2D::update_fields().with_radii([Radius::new_scene_units(0.012)]).with_show_labels(true),
+        &Points2D::update_fields()
+            .with_radii([Radius::new_scene_units(0.012)])
+            .with_show_labels(true),
     )?;
     rec.log_static(
         paths::FEET,
@@ -177,7 +274,9 @@ pub fn log_static(rec: &RecordingStream, ctx: &Context) -> RecordingStreamResult
     ] {
         rec.log_static(
             path,
-            &Arrows2D::update_fields().with_colors([color]).with_radii([Radius::new_scene_units(0.004)]),
+            &Arrows2D::update_fields()
+                .with_colors([color])
+                .with_radii([Radius::new_scene_units(0.004)]),
         )?;
     }
     rec.log_static(
@@ -189,7 +288,9 @@ pub fn log_static(rec: &RecordingStream, ctx: &Context) -> RecordingStreamResult
     for s in SERIES {
         rec.log_static(
             s.path,
-            &SeriesLines::new().with_names(s.names.iter().copied()).with_colors(PALETTE.iter().take(s.names.len()).copied()),
+            &SeriesLines::new()
+                .with_names(s.names.iter().copied())
+                .with_colors(PALETTE.iter().take(s.names.len()).copied()),
         )?;
     }
     rec.log_static(
@@ -286,10 +387,14 @@ pub fn log_batch(
         }
     }
     log_deadline_misses(rec, mem, batch)
-
 }
 
-fn log_series(rec: &RecordingStream, ctx: &Context, batch: &[StepRecord], all: &[TimeColumn]) -> RecordingStreamResult<()> {
+fn log_series(
+    rec: &RecordingStream,
+    ctx: &Context,
+    batch: &[StepRecord],
+    all: &[TimeColumn],
+) -> RecordingStreamResult<()> {
     let mut rows: Vec<&StepRecord> = Vec::with_capacity(batch.len());
     let mut values: Vec<f64> = Vec::with_capacity(batch.len() * 3);
     for s in SERIES {
@@ -305,9 +410,17 @@ fn log_series(rec: &RecordingStream, ctx: &Context, batch: &[StepRecord], all: &
         if rows.is_empty() {
             continue;
         }
-        let index = if rows.len() == batch.len() { all.to_vec() } else { times(rows.iter().copied()) };
+        let index = if rows.len() == batch.len() {
+            all.to_vec()
+        } else {
+            times(rows.iter().copied())
+        };
         let n = rows.len();
-        rec.send_columns(s.path, index, Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(width, n))?)?;
+        rec.send_columns(
+            s.path,
+            index,
+            Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(width, n))?,
+        )?;
     }
     Ok(())
 }
@@ -326,7 +439,13 @@ fn arrows(
             vectors.push(v);
         }
     }
-    rec.send_columns(path, all.to_vec(), Arrows2D::from_vectors(vectors).with_origins(origins).columns(lengths)?)
+    rec.send_columns(
+        path,
+        all.to_vec(),
+        Arrows2D::from_vectors(vectors)
+            .with_origins(origins)
+            .columns(lengths)?,
+    )
 }
 
 fn log_scene(
@@ -350,10 +469,12 @@ fn log_scene(
     rec.send_columns(
         paths::BODY,
         all.to_vec(),
-        LineStrips2D::new(strips).with_colors(colors).columns(std::iter::repeat_n(N_STRIPS, n))?,
+        LineStrips2D::new(strips)
+            .with_colors(colors)
+            .columns(std::iter::repeat_n(N_STRIPS, n))?,
     )?;
 
-    let labels = batch.iter().map(|r| label(r));
+    let labels = batch.iter().map(label);
     rec.send_columns(
         paths::COM,
         all.to_vec(),
@@ -375,13 +496,27 @@ fn log_scene(
     rec.send_columns(
         paths::CONTACTS,
         all.to_vec(),
-        Points2D::new(drawings.iter().flat_map(|d| d.contacts.iter().copied()))
-            .columns(drawings.iter().map(|d| d.contacts.len()).collect::<Vec<_>>())?,
+        Points2D::new(drawings.iter().flat_map(|d| d.contacts.iter().copied())).columns(
+            drawings
+                .iter()
+                .map(|d| d.contacts.len())
+                .collect::<Vec<_>>(),
+        )?,
     )?;
     arrows(rec, paths::THRUST, all, drawings.iter().map(|d| d.thrust))?;
     arrows(rec, paths::FLAP, all, drawings.iter().map(|d| d.flap))?;
-    arrows(rec, paths::WALL_REACTION, all, drawings.iter().map(|d| d.wall))?;
-    arrows(rec, paths::GROUND_REACTION, all, drawings.iter().map(|d| d.ground))?;
+    arrows(
+        rec,
+        paths::WALL_REACTION,
+        all,
+        drawings.iter().map(|d| d.wall),
+    )?;
+    arrows(
+        rec,
+        paths::GROUND_REACTION,
+        all,
+        drawings.iter().map(|d| d.ground),
+    )?;
 
     // Trail: CoM sampled every TRAIL_SAMPLE_S, a row every TRAIL_ROW_S with the last TRAIL_LEN samples.
     let mut trail_rows: Vec<&StepRecord> = vec![];
@@ -416,7 +551,11 @@ fn label(r: &StepRecord) -> String {
     let plant = mode_name(r.state.mode);
     match r.mode {
         Some(m) if m.est_mode != r.state.mode => {
-            format!("{plant} (est. {}) | {}", mode_name(m.est_mode), law_name(m.law))
+            format!(
+                "{plant} (est. {}) | {}",
+                mode_name(m.est_mode),
+                law_name(m.law)
+            )
         }
         Some(m) => format!("{plant} | {}", law_name(m.law)),
         None => plant.to_string(),
@@ -450,10 +589,26 @@ const SUPERVISOR_FLAGS: [(u32, &str, &str); 7] = [
 ];
 
 const PLANT_FLAGS: [(u32, &str, &str); 4] = [
-    (state_flags::TERMINAL, "terminal state: the run ends", TextLogLevel::INFO),
-    (state_flags::COMMAND_HELD, "command held (late command)", TextLogLevel::DEBUG),
-    (state_flags::FAILSAFE, "plant failsafe law active", TextLogLevel::WARN),
-    (state_flags::SUPERVISOR_LOST, "supervisor lost: plant safe default", TextLogLevel::WARN),
+    (
+        state_flags::TERMINAL,
+        "terminal state: the run ends",
+        TextLogLevel::INFO,
+    ),
+    (
+        state_flags::COMMAND_HELD,
+        "command held (late command)",
+        TextLogLevel::DEBUG,
+    ),
+    (
+        state_flags::FAILSAFE,
+        "plant failsafe law active",
+        TextLogLevel::WARN,
+    ),
+    (
+        state_flags::SUPERVISOR_LOST,
+        "supervisor lost: plant safe default",
+        TextLogLevel::WARN,
+    ),
 ];
 
 fn phase_name(ctx: &Context, phase: u32) -> String {
@@ -468,18 +623,37 @@ fn text(rec: &RecordingStream, path: &str, msg: String, level: &str) -> Recordin
 }
 
 /// Text log entries for what changed between `prev` and `r` (or the initial state when `prev` is None).
-fn log_events(rec: &RecordingStream, ctx: &Context, mem: &Memory, r: &StepRecord) -> RecordingStreamResult<()> {
+fn log_events(
+    rec: &RecordingStream,
+    ctx: &Context,
+    mem: &Memory,
+    r: &StepRecord,
+) -> RecordingStreamResult<()> {
     let s = &r.state;
     let k = r.seq();
     for e in s.events.iter().take(s.n_events as usize) {
-        let Some(kind) = EventKind::from_u32(e.kind) else { continue };
+        let Some(kind) = EventKind::from_u32(e.kind) else {
+            continue;
+        };
         set_time(rec, k, e.t);
-        let msg = format!("{} at t = {:.4} s (x = {:.3}, z = {:.3}, phi = {:.3})", kind.name(), e.t, e.pose[0], e.pose[1], e.pose[2]);
+        let msg = format!(
+            "{} at t = {:.4} s (x = {:.3}, z = {:.3}, phi = {:.3})",
+            kind.name(),
+            e.t,
+            e.pose[0],
+            e.pose[1],
+            e.pose[2]
+        );
         text(rec, paths::EVENTS_PLANT, msg, event_level(kind))?;
     }
     set_time(rec, k, s.t);
     match mem.prev_state.map(|p| p.mode) {
-        None => text(rec, paths::EVENTS_PLANT, format!("plant mode {} at start", mode_name(s.mode)), TextLogLevel::INFO)?,
+        None => text(
+            rec,
+            paths::EVENTS_PLANT,
+            format!("plant mode {} at start", mode_name(s.mode)),
+            TextLogLevel::INFO,
+        )?,
         Some(pm) if pm != s.mode => {
             let msg = format!("plant mode {} -> {}", mode_name(pm), mode_name(s.mode));
             text(rec, paths::EVENTS_PLANT, msg, mode_level(s.mode))?
@@ -508,7 +682,11 @@ fn log_events(rec: &RecordingStream, ctx: &Context, mem: &Memory, r: &StepRecord
         )?,
         Some(p) => {
             if p.est_mode != m.est_mode {
-                let msg = format!("estimated mode {} -> {}", mode_name(p.est_mode), mode_name(m.est_mode));
+                let msg = format!(
+                    "estimated mode {} -> {}",
+                    mode_name(p.est_mode),
+                    mode_name(m.est_mode)
+                );
                 text(rec, paths::EVENTS_SUPERVISOR, msg, mode_level(m.est_mode))?;
             }
             if p.law != m.law {
@@ -516,7 +694,11 @@ fn log_events(rec: &RecordingStream, ctx: &Context, mem: &Memory, r: &StepRecord
                 text(rec, paths::EVENTS_SUPERVISOR, msg, TextLogLevel::INFO)?;
             }
             if p.phase != m.phase {
-                let msg = format!("phase {} -> {}", phase_name(ctx, p.phase), phase_name(ctx, m.phase));
+                let msg = format!(
+                    "phase {} -> {}",
+                    phase_name(ctx, p.phase),
+                    phase_name(ctx, m.phase)
+                );
                 text(rec, paths::EVENTS_SUPERVISOR, msg, TextLogLevel::INFO)?;
             }
         }
@@ -530,7 +712,11 @@ fn log_events(rec: &RecordingStream, ctx: &Context, mem: &Memory, r: &StepRecord
     Ok(())
 }
 
-fn log_deadline_misses(rec: &RecordingStream, mem: &mut Memory, batch: &[StepRecord]) -> RecordingStreamResult<()> {
+fn log_deadline_misses(
+    rec: &RecordingStream,
+    mem: &mut Memory,
+    batch: &[StepRecord],
+) -> RecordingStreamResult<()> {
     let mut rows = vec![];
     for r in batch {
         let m = r.state.deadline_misses;
@@ -543,7 +729,10 @@ fn log_deadline_misses(rec: &RecordingStream, mem: &mut Memory, batch: &[StepRec
         return Ok(());
     }
     let n = rows.len();
-    let values: Vec<f64> = rows.iter().map(|r| r.state.deadline_misses as f64).collect();
+    let values: Vec<f64> = rows
+        .iter()
+        .map(|r| r.state.deadline_misses as f64)
+        .collect();
     rec.send_columns(
         paths::DEADLINE_MISSES,
         times(rows.into_iter()),

@@ -65,13 +65,21 @@ impl Vehicle {
         let duct_r = 0.8 * p.foot.lateral.min(p.bumper.lateral);
         let duct_bottom = -0.5 * p.foot.below.max(p.bumper.below);
         let duct_top = 0.4 * p.foot.below.max(p.bumper.below);
-        Vehicle { p, duct_r, duct_bottom, duct_top }
+        Vehicle {
+            p,
+            duct_r,
+            duct_bottom,
+            duct_top,
+        }
     }
 
     /// Lateral/axial body coordinates -> world (x, z), for pose (x, z, phi).
     fn world(pose: &[f64; 6], lateral: f64, axial: f64) -> (f64, f64) {
         let (s, c) = pose[2].sin_cos();
-        (pose[0] + lateral * c + axial * s, pose[1] - lateral * s + axial * c)
+        (
+            pose[0] + lateral * c + axial * s,
+            pose[1] - lateral * s + axial * c,
+        )
     }
 
     fn at(pose: &[f64; 6], lateral: f64, axial: f64) -> P2 {
@@ -88,7 +96,11 @@ impl Vehicle {
         let (fl, fb) = (p.foot.lateral, p.foot.below);
         let (bl, bb) = (p.bumper.lateral, p.bumper.below);
         // Flap vane hanging at P_F, deflected with u_F (full deflection drawn as 30 degrees).
-        let defl = if p.u_F_max > 0.0 { (s.u_f / p.u_F_max).clamp(-1.0, 1.0) * 0.52 } else { 0.0 };
+        let defl = if p.u_F_max > 0.0 {
+            (s.u_f / p.u_F_max).clamp(-1.0, 1.0) * 0.52
+        } else {
+            0.0
+        };
         let vane = 0.03;
         let strips = [
             ([at(-r, bot), at(-r, top)], Part::Body),
@@ -96,7 +108,13 @@ impl Vehicle {
             ([at(-r, rotor), at(r, rotor)], Part::Body),
             ([at(0.0, top + 0.02), at(0.0, bot)], Part::Body),
             ([at(0.0, bot), at(0.0, -p.d)], Part::Flap),
-            ([at(0.0, -p.d), at(vane * defl.sin(), -p.d - vane * defl.cos())], Part::Flap),
+            (
+                [
+                    at(0.0, -p.d),
+                    at(vane * defl.sin(), -p.d - vane * defl.cos()),
+                ],
+                Part::Flap,
+            ),
             ([at(r, bot), at(fl, -fb)], Part::Leg),
             ([at(-r, bot), at(-fl, -fb)], Part::Leg),
             ([at(r, -bb), at(bl, -bb)], Part::Bumper),
@@ -106,7 +124,11 @@ impl Vehicle {
         let flap_point = at(0.0, -p.d);
         let com = scene(pose[0], pose[1]);
         let mode = PlantMode::from_u32(s.mode).unwrap_or(PlantMode::Fault);
-        let pivot = if s.pivot == Foot::P2 as u32 { feet[1] } else { feet[0] };
+        let pivot = if s.pivot == Foot::P2 as u32 {
+            feet[1]
+        } else {
+            feet[0]
+        };
 
         let mut contacts = vec![];
         match mode {
@@ -131,9 +153,24 @@ impl Vehicle {
         let f_flap = p.k_F * s.u_m * s.u_f;
         let flap = arrow(flap_point, f_flap * cs, -f_flap * sn, FLAP_SCALE);
         let wall = arrow(bumper, -s.n_wall, 0.0, FORCE_SCALE);
-        let ground_at = if mode == PlantMode::L { [(feet[0][0] + feet[1][0]) / 2.0, 0.0] } else { pivot };
+        let ground_at = if mode == PlantMode::L {
+            [(feet[0][0] + feet[1][0]) / 2.0, 0.0]
+        } else {
+            pivot
+        };
         let ground = arrow(ground_at, 0.0, s.n_ground, FORCE_SCALE);
-        Drawing { strips, com, feet, bumper, flap_point, contacts, thrust, flap, wall, ground }
+        Drawing {
+            strips,
+            com,
+            feet,
+            bumper,
+            flap_point,
+            contacts,
+            thrust,
+            flap,
+            wall,
+            ground,
+        }
     }
 }
 
@@ -145,12 +182,20 @@ mod tests {
     fn feet_follow_model_md_formulas() {
         let p = Params::default();
         let v = Vehicle::new(p);
-        let mut s = StateMsg::default();
-        s.pose = [0.3, 0.5, 0.2, 0.0, 0.0, 0.0];
+        let s = StateMsg {
+            pose: [0.3, 0.5, 0.2, 0.0, 0.0, 0.0],
+            ..StateMsg::default()
+        };
         let d = v.draw(&s);
         let g = p.foot_geom();
-        let (x1, z1) = (0.3 + g.l * (0.2 + g.gamma).cos(), 0.5 - g.l * (0.2 + g.gamma).sin());
-        let (x2, z2) = (0.3 - g.l * (g.gamma - 0.2).cos(), 0.5 - g.l * (g.gamma - 0.2).sin());
+        let (x1, z1) = (
+            0.3 + g.l * (0.2 + g.gamma).cos(),
+            0.5 - g.l * (0.2 + g.gamma).sin(),
+        );
+        let (x2, z2) = (
+            0.3 - g.l * (g.gamma - 0.2).cos(),
+            0.5 - g.l * (g.gamma - 0.2).sin(),
+        );
         assert!((d.feet[0][0] as f64 - x1).abs() < 1e-6 && (d.feet[0][1] as f64 + z1).abs() < 1e-6);
         assert!((d.feet[1][0] as f64 - x2).abs() < 1e-6 && (d.feet[1][1] as f64 + z2).abs() < 1e-6);
         // P_F = (x - d sin phi, z - d cos phi).
@@ -161,9 +206,11 @@ mod tests {
     #[test]
     fn wall_reaction_points_away_from_the_wall() {
         let v = Vehicle::new(Params::default());
-        let mut s = StateMsg::default();
-        s.mode = PlantMode::SS as u32;
-        s.n_wall = 2.0;
+        let s = StateMsg {
+            mode: PlantMode::SS as u32,
+            n_wall: 2.0,
+            ..StateMsg::default()
+        };
         let d = v.draw(&s);
         assert_eq!(d.contacts, vec![d.bumper]);
         let (_, vec) = d.wall.unwrap();

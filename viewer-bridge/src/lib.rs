@@ -67,8 +67,12 @@ pub struct Fanout {
 pub struct Summary {
     /// Steps dropped in the primary stream's channel (the file when saving, else the live stream).
     pub bridge_drops: u64,
-    /// Samples missing from the State, Mode and Command sequences (lost on the bus).
+    /// States missing from the State sequence (lost on the bus: the plant publishes every step).
     pub bus_gaps: u64,
+    /// Steps missing from the Mode and Command sequences (lost on the bus, or never published:
+    /// a realtime supervisor or controller that skips stale steps).
+    pub mode_gaps: u64,
+    pub command_gaps: u64,
     /// Steps logged to the primary stream.
     pub steps_logged: u64,
     /// Steps dropped for the live stream (when it is not the primary one).
@@ -86,6 +90,8 @@ impl Summary {
             "bus_gaps": self.bus_gaps,
             "steps_logged": self.steps_logged,
             "cpu_s": (self.cpu_s * 1e3).round() / 1e3,
+            "mode_gaps": self.mode_gaps,
+            "command_gaps": self.command_gaps,
             "live_drops": self.live_drops,
             "live_steps_logged": self.live_steps_logged,
             "end": self.end,
@@ -111,7 +117,13 @@ impl Fanout {
                 flush_timeout: Duration::from_secs(30),
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);
-            outlets.push(Outlet { tx, logger: Logger::spawn(rec, rx, ctx.clone(), cfg), every: 1, dropped: 0, primary: true });
+            outlets.push(Outlet {
+                tx,
+                logger: Logger::spawn(rec, rx, ctx.clone(), cfg),
+                every: 1,
+                dropped: 0,
+                primary: true,
+            });
         }
         if let Some(url) = args.live_url() {
             let rec = sinks::open_live(args, &url, &name).map_err(StartError)?;
@@ -124,10 +136,18 @@ impl Fanout {
             let (tx, rx) = crossbeam_channel::bounded(capacity);
             let primary = outlets.is_empty();
             let logger = Logger::spawn(rec, rx, ctx.clone(), cfg);
-            outlets.push(Outlet { tx, logger, every: args.live_every, dropped: 0, primary });
+            outlets.push(Outlet {
+                tx,
+                logger,
+                every: args.live_every,
+                dropped: 0,
+                primary,
+            });
         }
         if outlets.is_empty() {
-            return Err(StartError("nothing to do: give --save FILE, --connect [URL] or --spawn".into()));
+            return Err(StartError(
+                "nothing to do: give --save FILE, --connect [URL] or --spawn".into(),
+            ));
         }
         Ok(Fanout { outlets })
     }
@@ -136,7 +156,10 @@ impl Fanout {
     /// bridge's heartbeat reports it so that a lockstep plant never outruns the file (the plant's
     /// flow control; the bus side itself never waits). `Some(None)`: saving, nothing taken yet.
     pub fn file_progress(&self) -> Option<Option<u64>> {
-        self.outlets.iter().find(|o| o.every == 1 && o.logger.name() == "file").map(|o| o.logger.consumed())
+        self.outlets
+            .iter()
+            .find(|o| o.every == 1 && o.logger.name() == "file")
+            .map(|o| o.logger.consumed())
     }
 
     /// Hand records to the Rerun threads without ever waiting: a full channel drops (and counts).
@@ -148,7 +171,9 @@ impl Fanout {
                 }
                 match o.tx.try_send(*r) {
                     Ok(()) => {}
-                    Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => o.dropped += 1,
+                    Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                        o.dropped += 1
+                    }
                 }
             }
         }
@@ -163,10 +188,12 @@ impl Fanout {
         }
         for (logger, dropped, primary) in waiting {
             let name = logger.name();
-            let stats = logger.finish(Duration::from_secs(40)).unwrap_or_else(|| LoggerStats {
-                last_error: Some(format!("{name}: the Rerun thread did not finish in time")),
-                ..LoggerStats::default()
-            });
+            let stats = logger
+                .finish(Duration::from_secs(40))
+                .unwrap_or_else(|| LoggerStats {
+                    last_error: Some(format!("{name}: the Rerun thread did not finish in time")),
+                    ..LoggerStats::default()
+                });
             if primary {
                 summary.bridge_drops = dropped;
                 summary.steps_logged = stats.steps_logged;
@@ -174,8 +201,14 @@ impl Fanout {
                 summary.live_drops = dropped;
                 summary.live_steps_logged = stats.steps_logged;
             }
-            summary.errors.extend(stats.last_error.map(|e| format!("{name}: {e}")));
-            summary.errors.extend(stats.flush_failed.map(|e| format!("{name}: final flush: {e}")));
+            summary
+                .errors
+                .extend(stats.last_error.map(|e| format!("{name}: {e}")));
+            summary.errors.extend(
+                stats
+                    .flush_failed
+                    .map(|e| format!("{name}: final flush: {e}")),
+            );
         }
     }
 }
@@ -196,7 +229,8 @@ pub fn cpu_seconds() -> f64 {
 pub fn stop_flag() -> Result<Arc<AtomicBool>, StartError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| StartError(format!("signal handler: {e}")))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| StartError(format!("signal handler: {e}")))?;
     }
     Ok(stop)
 }

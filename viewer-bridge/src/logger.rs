@@ -44,7 +44,12 @@ pub struct Logger {
 pub const NONE_CONSUMED: u64 = u64::MAX;
 
 impl Logger {
-    pub fn spawn(rec: RecordingStream, rx: Receiver<StepRecord>, ctx: Arc<Context>, cfg: LoggerCfg) -> Logger {
+    pub fn spawn(
+        rec: RecordingStream,
+        rx: Receiver<StepRecord>,
+        ctx: Arc<Context>,
+        cfg: LoggerCfg,
+    ) -> Logger {
         let (done_tx, done) = crossbeam_channel::bounded(1);
         let consumed = Arc::new(AtomicU64::new(NONE_CONSUMED));
         let mark = consumed.clone();
@@ -56,7 +61,11 @@ impl Logger {
                 let _ = done_tx.send(stats);
             })
             .expect("spawn a logger thread");
-        Logger { done, name: cfg.name, consumed }
+        Logger {
+            done,
+            name: cfg.name,
+            consumed,
+        }
     }
 
     /// Sequence number of the last record taken from the channel (None before the first).
@@ -76,7 +85,13 @@ impl Logger {
     }
 }
 
-fn run(rec: &RecordingStream, rx: &Receiver<StepRecord>, ctx: &Context, cfg: LoggerCfg, mark: &AtomicU64) -> LoggerStats {
+fn run(
+    rec: &RecordingStream,
+    rx: &Receiver<StepRecord>,
+    ctx: &Context,
+    cfg: LoggerCfg,
+    mark: &AtomicU64,
+) -> LoggerStats {
     let mut stats = LoggerStats::default();
     let note = |stats: &mut LoggerStats, r: rerun::RecordingStreamResult<()>| {
         if let Err(e) = r {
@@ -93,7 +108,11 @@ fn run(rec: &RecordingStream, rx: &Receiver<StepRecord>, ctx: &Context, cfg: Log
     let mut batch: Vec<StepRecord> = Vec::with_capacity(cfg.batch);
     let mut first_at = Instant::now();
     loop {
-        let wait = if batch.is_empty() { Duration::from_millis(500) } else { cfg.max_latency.saturating_sub(first_at.elapsed()) };
+        let wait = if batch.is_empty() {
+            Duration::from_millis(500)
+        } else {
+            cfg.max_latency.saturating_sub(first_at.elapsed())
+        };
         let closed = match rx.recv_timeout(wait) {
             Ok(r) => {
                 if batch.is_empty() {
@@ -115,7 +134,8 @@ fn run(rec: &RecordingStream, rx: &Receiver<StepRecord>, ctx: &Context, cfg: Log
             Err(RecvTimeoutError::Timeout) => false,
             Err(RecvTimeoutError::Disconnected) => true,
         };
-        let due = batch.len() >= cfg.batch || (!batch.is_empty() && first_at.elapsed() >= cfg.max_latency);
+        let due = batch.len() >= cfg.batch
+            || (!batch.is_empty() && first_at.elapsed() >= cfg.max_latency);
         if due || (closed && !batch.is_empty()) {
             note(&mut stats, content::log_batch(rec, ctx, &mut mem, &batch));
             stats.steps_logged += batch.len() as u64;

@@ -8,21 +8,24 @@ use viewer_bridge::reader::BusReader;
 use viewer_bridge::{context, cpu_seconds, stop_flag, Fanout, StartError, Summary};
 
 fn start(args: &Args) -> Result<(BusReader, Fanout), StartError> {
-    let scenario = scenario::Scenario::load(&args.scenario).map_err(|e| StartError(e.to_string()))?;
+    let scenario =
+        scenario::Scenario::load(&args.scenario).map_err(|e| StartError(e.to_string()))?;
     let fanout = Fanout::open(args, context(&args.run_id, &scenario))?;
-    let reader = BusReader::join(&args.run_id, args.plant_timeout).map_err(|e| StartError(e.to_string()))?;
+    let reader =
+        BusReader::join(&args.run_id, args.plant_timeout).map_err(|e| StartError(e.to_string()))?;
     Ok((reader, fanout))
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let (stop, (mut reader, mut fanout)) = match stop_flag().and_then(|stop| Ok((stop, start(&args)?))) {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("dfav-viewer-bridge: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let (stop, (mut reader, mut fanout)) =
+        match stop_flag().and_then(|stop| Ok((stop, start(&args)?))) {
+            Ok(v) => v,
+            Err(e) => {
+                eprintln!("dfav-viewer-bridge: {e}");
+                return ExitCode::from(2);
+            }
+        };
     reader.heartbeat(life::READY);
 
     let mut records = Vec::with_capacity(bus::SUBSCRIBER_BUFFER);
@@ -48,7 +51,9 @@ fn main() -> ExitCode {
     }
 
     fanout.finish(&mut summary);
-    summary.bus_gaps = reader.pairing.bus_gaps();
+    summary.bus_gaps = reader.pairing.states.gaps;
+    summary.mode_gaps = reader.pairing.modes.gaps;
+    summary.command_gaps = reader.pairing.commands.gaps;
     summary.cpu_s = cpu_seconds();
     reader.heartbeat(life::DONE);
     println!("{}", summary.json());

@@ -143,7 +143,12 @@ impl Pairing {
         }
     }
 
-    fn record(&mut self, state: StateMsg, mode: Option<ModeMsg>, command: Option<CommandMsg>) -> StepRecord {
+    fn record(
+        &mut self,
+        state: StateMsg,
+        mode: Option<ModeMsg>,
+        command: Option<CommandMsg>,
+    ) -> StepRecord {
         let k = state.header.seq;
         let period_ns = match self.prev_stamp {
             Some((pk, ps)) if pk + 1 == k => Some(state.header.stamp_ns as i64 - ps as i64),
@@ -158,7 +163,13 @@ impl Pairing {
         if sup.is_some() {
             self.prev_sup = sup;
         }
-        StepRecord { state, mode, command, period_ns, notable: changed || state.n_events > 0 || state.is_terminal() }
+        StepRecord {
+            state,
+            mode,
+            command,
+            period_ns,
+            notable: changed || state.n_events > 0 || state.is_terminal(),
+        }
     }
 }
 
@@ -168,13 +179,22 @@ mod tests {
     use bus::Header;
 
     fn state(k: u64) -> StateMsg {
-        StateMsg { header: Header::new(k, 1000 * k), ..StateMsg::default() }
+        StateMsg {
+            header: Header::new(k, 1000 * k),
+            ..StateMsg::default()
+        }
     }
     fn mode(k: u64) -> ModeMsg {
-        ModeMsg { header: Header::new(k, 0), ..ModeMsg::default() }
+        ModeMsg {
+            header: Header::new(k, 0),
+            ..ModeMsg::default()
+        }
     }
     fn command(k: u64) -> CommandMsg {
-        CommandMsg { header: Header::new(k, 0), ..CommandMsg::default() }
+        CommandMsg {
+            header: Header::new(k, 0),
+            ..CommandMsg::default()
+        }
     }
 
     #[test]
@@ -188,7 +208,10 @@ mod tests {
             p.push_command(command(k));
             p.emit(&mut out, false);
         }
-        assert_eq!(out.iter().map(|r| r.seq()).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4]);
+        assert_eq!(
+            out.iter().map(|r| r.seq()).collect::<Vec<_>>(),
+            vec![0, 1, 2, 3, 4]
+        );
         assert!(out.iter().all(|r| r.mode.is_some() && r.command.is_some()));
         assert_eq!(out[1].period_ns, Some(1000));
         assert!(out[0].notable && !out[1].notable);
@@ -207,7 +230,10 @@ mod tests {
             }
             p.emit(&mut out, false);
         }
-        assert_eq!(out.iter().map(|r| r.seq()).collect::<Vec<_>>(), vec![0, 1, 2, 5, 6, 7, 8]);
+        assert_eq!(
+            out.iter().map(|r| r.seq()).collect::<Vec<_>>(),
+            vec![0, 1, 2, 5, 6, 7, 8]
+        );
         assert!(out[1].mode.is_none());
         assert_eq!(p.states.gaps, 2);
         assert_eq!(p.modes.gaps, 1 + 2);
@@ -242,6 +268,9 @@ mod tests {
             p.push_command(command(k));
             p.emit(&mut out, false);
         }
-        assert_eq!(out.iter().map(|r| r.notable).collect::<Vec<_>>(), vec![true, false, true, false]);
+        assert_eq!(
+            out.iter().map(|r| r.notable).collect::<Vec<_>>(),
+            vec![true, false, true, false]
+        );
     }
 }

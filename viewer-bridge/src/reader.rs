@@ -3,7 +3,10 @@
 //! overwrites the oldest samples of a full subscriber buffer (counted as sequence gaps).
 
 use crate::pairing::{Pairing, StepRecord};
-use bus::{clock, life, Bus, BusError, CommandMsg, Header, HeartbeatMsg, ModeMsg, Receiver, Role, Sender, StateMsg, WaitStrategy};
+use bus::{
+    clock, life, Bus, BusError, CommandMsg, Header, HeartbeatMsg, ModeMsg, Receiver, Role, Sender,
+    StateMsg, WaitStrategy,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Subscriber buffer of each topic: the bridge may lag this many steps before it loses samples.
@@ -133,7 +136,11 @@ impl BusReader {
 
     /// Wait (at most 50 ms) for news from the bus and append the step records that are ready to
     /// `out`. Returns Some(end) when the run is over; `out` then holds everything still pending.
-    pub fn poll(&mut self, out: &mut Vec<StepRecord>, stop: &AtomicBool) -> Result<Option<End>, BusError> {
+    pub fn poll(
+        &mut self,
+        out: &mut Vec<StepRecord>,
+        stop: &AtomicBool,
+    ) -> Result<Option<End>, BusError> {
         let end = self.wait_and_drain(stop)?;
         self.pairing.emit(out, end.is_some());
         Ok(end)
@@ -149,8 +156,14 @@ impl BusReader {
         };
         self.gated = self.progress < read;
         let now = clock::now_ns();
-        if self.progress >= self.reported + HEARTBEAT_STEPS || now.saturating_sub(self.last_heartbeat_ns) >= HEARTBEAT_NS {
-            self.heartbeat(if self.plant_seen { life::RUNNING } else { life::READY });
+        if self.progress >= self.reported + HEARTBEAT_STEPS
+            || now.saturating_sub(self.last_heartbeat_ns) >= HEARTBEAT_NS
+        {
+            self.heartbeat(if self.plant_seen {
+                life::RUNNING
+            } else {
+                life::READY
+            });
         }
     }
 
@@ -161,9 +174,18 @@ impl BusReader {
         }
         let mut got_state = false;
         let wait = if self.gated { GATED_WAIT_NS } else { WAIT_NS };
-        if let Some(s) = self.states.recv_until(clock::now_ns() + wait, WaitStrategy::Event)? {
-            self.take_state(s);
-            got_state = true;
+        match self
+            .states
+            .recv_until(clock::now_ns() + wait, WaitStrategy::Event)
+        {
+            Ok(Some(s)) => {
+                self.take_state(s);
+                got_state = true;
+            }
+            Ok(None) => {}
+            // A signal interrupted the wait: not a bus failure (the stop flag says what to do).
+            Err(e) if e.0.contains("Interrupt") => {}
+            Err(e) => return Err(e),
         }
         got_state |= self.drain()?;
         let now = clock::now_ns();

@@ -24,7 +24,11 @@ fn builder(run_id: &str, name: &str, recording_id: String) -> RecordingStreamBui
 pub fn open_file(path: &Path, run_id: &str, name: &str) -> Result<RecordingStream, String> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
-            return Err(format!("--save {}: directory {} does not exist", path.display(), dir.display()));
+            return Err(format!(
+                "--save {}: directory {} does not exist",
+                path.display(),
+                dir.display()
+            ));
         }
     }
     builder(run_id, name, run_id.to_string())
@@ -39,7 +43,10 @@ pub fn find_on_path(name: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
     std::env::split_paths(&path)
         .map(|dir| dir.join(name))
-        .find(|p| p.metadata().is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0))
+        .find(|p| {
+            p.metadata()
+                .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+        })
 }
 
 fn port_of(url: &str) -> Option<u16> {
@@ -50,7 +57,10 @@ fn port_of(url: &str) -> Option<u16> {
 
 /// The live stream: to `--connect URL`, or to a viewer started with `--spawn`.
 pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, String> {
-    let config = ChunkBatcherConfig { max_bytes_in_flight: LIVE_MAX_BYTES_IN_FLIGHT, ..ChunkBatcherConfig::LOW_LATENCY };
+    let config = ChunkBatcherConfig {
+        max_bytes_in_flight: LIVE_MAX_BYTES_IN_FLIGHT,
+        ..ChunkBatcherConfig::LOW_LATENCY
+    };
     let b = builder(&args.run_id, name, format!("{}-live", args.run_id)).batcher_config(config);
     if args.spawn {
         let Some(exe) = find_on_path("rerun") else {
@@ -67,7 +77,8 @@ pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, 
         };
         b.spawn_opts(&opts).map_err(|e| format!("--spawn: {e}"))
     } else {
-        b.connect_grpc_opts(url.to_string()).map_err(|e| format!("--connect {url}: {e}"))
+        b.connect_grpc_opts(url.to_string())
+            .map_err(|e| format!("--connect {url}: {e}"))
     }
 }
 
@@ -75,8 +86,14 @@ pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, 
 mod tests {
     #[test]
     fn port_from_url() {
-        assert_eq!(super::port_of("rerun+http://127.0.0.1:9876/proxy"), Some(9876));
-        assert_eq!(super::port_of("rerun+http://localhost:1234/proxy"), Some(1234));
+        assert_eq!(
+            super::port_of("rerun+http://127.0.0.1:9876/proxy"),
+            Some(9876)
+        );
+        assert_eq!(
+            super::port_of("rerun+http://localhost:1234/proxy"),
+            Some(1234)
+        );
         assert_eq!(super::port_of("nonsense"), None);
     }
 }

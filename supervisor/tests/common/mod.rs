@@ -49,13 +49,17 @@ impl Run {
     }
     /// Samples with t in [from, to].
     pub fn window(&self, from: f64, to: f64) -> impl Iterator<Item = &Sample> {
-        self.samples.iter().filter(move |s| s.out.t >= from - 1e-12 && s.out.t <= to + 1e-12)
+        self.samples
+            .iter()
+            .filter(move |s| s.out.t >= from - 1e-12 && s.out.t <= to + 1e-12)
     }
 }
 
 /// The scenario file `scenarios/<name>.toml` of the workspace, with `--set` overrides.
 pub fn load(name: &str, sets: &[&str]) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(format!("{name}.toml"));
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(format!("{name}.toml"));
     let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     s.with_overrides(&sets).unwrap_or_else(|e| panic!("{e}"))
@@ -78,12 +82,12 @@ pub fn run(s: &Scenario) -> Run {
     for _ in 0..s.steps() {
         let out = plant.output();
         record_plant(&mut run, &out);
-        if plant.finished() {
-            break;
-        }
         let dec = sup.step(&out);
         let act = ctl.compute(&out, &dec, h);
         run.samples.push(Sample { out, dec, act });
+        if plant.finished() {
+            break;
+        }
         if dec.flags & flags::MISSION_DONE != 0 {
             run.mission_done = true;
             break;

@@ -1,0 +1,215 @@
+//! Every MODEL.md scenario through the real processes in lockstep: golden numbers of MODEL.md
+//! section 7 within the "digital (ZOH) control at 1 kHz" tolerance classes of section 8, and
+//! exact mode sequences.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+
+/// MODEL.md section 8, digital (ZOH) control at 1 kHz.
+const T: f64 = 5e-3;
+const S: f64 = 5e-2;
+const E: f64 = 3e-3;
+const F: f64 = 5e-2;
+
+fn run_scenario(test: &str, file: &str, extra: &[&str]) -> Value {
+    let out = out_dir(test);
+    let mut args = vec![scenario(file)];
+    args.extend(
+        ["--mode", "lockstep", "--no-bridge"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    run_ok(&out, &args)
+}
+
+fn fig(r: &Value, name: &str) -> f64 {
+    r["figures"][name]
+        .as_f64()
+        .unwrap_or_else(|| panic!("figure {name} missing: {}", r["figures"]))
+}
+
+fn close(r: &Value, name: &str, golden: f64, tol: f64) {
+    let v = fig(r, name);
+    assert!(
+        (v - golden).abs() <= tol,
+        "{name}: {v} vs golden {golden} (tol {tol}), diff {}",
+        v - golden
+    );
+}
+
+fn modes(r: &Value) -> Vec<String> {
+    mode_sequence(r)
+}
+
+fn variant(v: &str) -> [String; 2] {
+    [
+        format!("--set=model.plant={v}"),
+        format!("--set=model.controller={v}"),
+    ]
+}
+
+#[test]
+fn to1_naive_overturns_p_and_c() {
+    for (v, t_over, phid) in [("P", 1.627267, 4.112520), ("C", 1.652491, 3.855184)] {
+        let [a, b] = variant(v);
+        let r = run_scenario(&format!("to1_naive_{v}"), "to1-naive.toml", &[&a, &b]);
+        assert_eq!(modes(&r), ["L", "ToL", "Fault"], "{v}");
+        close(&r, "t_turn", 1.191858, T);
+        close(&r, "t_overturn", t_over, T);
+        close(&r, "phid_at_overturn", phid, S);
+    }
+}
+
+#[test]
+fn to1_step_overturns_p_and_c() {
+    for (v, t_over) in [("P", 1.074713), ("C", 1.097832)] {
+        let [a, b] = variant(v);
+        let r = run_scenario(&format!("to1_step_{v}"), "to1-step.toml", &[&a, &b]);
+        assert_eq!(modes(&r), ["L", "ToL", "Fault"], "{v}");
+        close(&r, "t_overturn", t_over, T);
+    }
+}
+
+#[test]
+fn to1_hybrid_aborts_and_lands_p_and_c() {
+    let cases = [
+        (
+            "P", 0.951725, 1.378222, 0.327501, 1.041296, 7.613796, 0.501096,
+        ),
+        (
+            "C", 0.955490, 1.339586, 0.318671, 0.900602, 7.643924, 0.453618,
+        ),
+    ];
+    for (v, t_abort, t_land, phi_a, phid_a, um_a, phi_max) in cases {
+        let [a, b] = variant(v);
+        let r = run_scenario(&format!("to1_hybrid_{v}"), "to1-hybrid.toml", &[&a, &b]);
+        assert_eq!(modes(&r), ["L", "ToL", "L"], "{v}");
+        assert!(
+            r["events"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|e| e["kind"] == "abort"),
+            "{v}: no abort event"
+        );
+        close(&r, "t_turn", 0.710425, T);
+        close(&r, "t_abort", t_abort, T);
+        close(&r, "t_landed", t_land, T);
+        close(&r, "phi_at_abort", phi_a, S);
+        close(&r, "phid_at_abort", phid_a, S);
+        close(&r, "u_M_at_abort", um_a, S);
+        close(&r, "phi_max", phi_max, S);
+    }
+}
+
+#[test]
+fn to2_hybrid_lifts_off() {
+    let r = run_scenario("to2_hybrid", "to2-hybrid.toml", &[]);
+    assert_eq!(modes(&r), ["L", "ToL", "FF"]);
+    assert!(
+        fig(&r, "t_liftoff") < 1.0,
+        "lift-off within a fraction of a second"
+    );
+}
+
+#[test]
+fn d1_drop_lands() {
+    let r = run_scenario("d1", "d1.toml", &[]);
+    assert_eq!(modes(&r), ["FF", "ToL", "L"]);
+}
+
+#[test]
+fn w1_paper_tracks_the_wall_reference() {
+    let [a, b] = variant("P");
+    let r = run_scenario(
+        "w1_p",
+        "w1.toml",
+        &[&a, &b, "--set=report.marks=[5.0, 10.0]"],
+    );
+    assert_eq!(modes(&r), ["SS"]);
+    close(&r, "beta_end", 1.7499936, S);
+    close(&r, "theta_end", 0.2411972, S);
+    close(&r, "u_M_end", 7.954200, S);
+    close(&r, "e_theta_at_5", -1.49181e-3, E);
+    close(&r, "e_beta_at_5", 7.45906e-4, E);
+    close(&r, "max_abs_e_theta_after_10", 8.6668e-5, E);
+    close(&r, "min_F_X", 0.773677, F);
+    close(&r, "min_N", 0.773591, F);
+    close(&r, "max_abs_u_F", 0.207754, S);
+}
+
+#[test]
+fn w2_adaptive_estimate_converges_and_paper_gains_fail() {
+    let r = run_scenario("w2", "w2.toml", &[]);
+    assert_eq!(modes(&r), ["SS"]);
+    let lambda = fig(&r, "lambda_hat_final");
+    assert!(
+        (lambda - 1.5).abs() < 0.015,
+        "lambda_hat {lambda} not within 1 % of 1.5"
+    );
+    let r = run_scenario("w2_paper_gains", "w2-paper-gains.toml", &[]);
+    assert_eq!(modes(&r), ["SS", "SING"]);
+}
+
+#[test]
+fn w3_corrected_stays_on_the_wall() {
+    let r = run_scenario("w3_c", "w3.toml", &["--set=report.contact_marks=[3.0]"]);
+    assert_eq!(modes(&r), ["FF", "SS"]);
+    close(&r, "t_impact", 4.340462, T);
+    close(&r, "phi_at_impact", 0.0437669, S);
+    close(&r, "xd_at_impact", 0.0843934, S);
+    close(&r, "thetad_plus", 0.330154, S);
+    close(&r, "betad_plus", -0.0513896, S);
+    close(&r, "min_F_X", 0.691373, F);
+    close(&r, "max_phi_in_SS", 0.0698207, S);
+    close(&r, "max_abs_u_F_in_SS", 0.180787, S);
+    close(&r, "ff_max_abs_x_err_before_contact", 3.1139e-3, E);
+    close(&r, "max_abs_e_beta_after_contact_plus_3", 7.533e-4, E);
+    close(&r, "beta_end", 1.346156, S);
+}
+
+/// W3-P bounces off. With digital (ZOH) control the free-flight command is held until the next
+/// control instant after the hit, and it presses on the wall (F_X > 0), so the plant reports SS
+/// for the rest of the impact step; the wall law's first command then gives F_X < 0 (MODEL.md:
+/// F_X+ = -0.44 N) and the vehicle separates at the next step.
+#[test]
+fn w3_paper_bounces_off() {
+    let [a, b] = variant("P");
+    let r = run_scenario("w3_p", "w3.toml", &[&a, &b]);
+    let m = modes(&r);
+    assert_eq!(m.first().map(String::as_str), Some("FF"));
+    assert_eq!(m.last().map(String::as_str), Some("SEP"), "{m:?}");
+    assert!(m.len() <= 3, "{m:?}");
+    close(&r, "t_impact", 4.340462, T);
+    close(&r, "t_separation", 4.340462, T);
+    assert!(
+        fig(&r, "F_X_plus_after_command") < 0.0,
+        "the wall law's first command pulls away"
+    );
+}
+
+#[test]
+fn mission_visits_every_mode_in_order_and_lands() {
+    let out = out_dir("mission");
+    let r = run_ok(&out, &["--mode", "lockstep"]);
+    let seq = modes(&r);
+    let wanted = ["L", "ToL", "FF", "SS", "FF", "ToL", "L"];
+    let mut it = seq.iter();
+    for w in wanted {
+        assert!(
+            it.any(|m| m == w),
+            "mission modes {seq:?} do not visit {wanted:?} in order"
+        );
+    }
+    assert_eq!(
+        seq.last().map(String::as_str),
+        Some("L"),
+        "mission must end landed: {seq:?}"
+    );
+    assert_eq!(r["exit_reason"], "mission done");
+    assert!(out.join("recording.rrd").exists());
+}
