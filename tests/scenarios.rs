@@ -213,3 +213,46 @@ fn mission_visits_every_mode_in_order_and_lands() {
     assert_eq!(r["exit_reason"], "mission done");
     assert!(out.join("recording.rrd").exists());
 }
+
+#[test]
+fn check_reports_derived_quantities_and_prop2() {
+    let o = dfav().args(["check", &scenario("w1.toml"), "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let w = &c["wall"];
+    let near = |v: &Value, golden: f64, tol: f64| {
+        let v = v.as_f64().unwrap();
+        assert!((v - golden).abs() <= tol, "{v} vs {golden}");
+    };
+    near(&w["u_m_hat"], 7.8697, 1e-4);
+    near(&w["u_f_hat"], 0.08638, 1e-5);
+    near(&w["f_x_hat"], 0.63095, 1e-5);
+    near(&w["prop2"]["lhs_19"], -6.84, 5e-3);
+    near(&w["prop2"]["lhs_20"], 10.91, 5e-3);
+    assert!(w["f1_r"].as_f64().unwrap() < 0.0 && w["f2_r"].as_f64().unwrap() > 0.0);
+    let o = dfav().args(["check", &scenario("to1-hybrid.toml"), "--json"]).output().unwrap();
+    let c: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let t = &c["takeoff"];
+    near(&t["u_tn"], 5.3850, 1e-4);
+    near(&t["u_to"], 8.0998, 1e-4);
+    near(&t["u_tn_opt"], 5.6834, 1e-4);
+    near(&t["u_to_opt"], 7.8541, 1e-4);
+    near(&t["u_m_star"], 10.2104, 1e-4);
+    near(&t["phi_limit"], 0.718830, 1e-6);
+}
+
+/// Sliding down makes F1^r > 0: `dfav run` refuses it, names the condition and the margin, and
+/// runs it with --force.
+#[test]
+fn run_refuses_a_wall_reference_violating_f1r_unless_forced() {
+    let out = out_dir("refuse_f1r");
+    let o = run(&out, &[&scenario("w1.toml"), "--set", "phase.0.law.speed=-0.05", "--duration", "0.5", "--no-bridge"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("F₁^r") && err.contains("--force"), "{err}");
+    let r = run_ok(
+        &out,
+        &[&scenario("w1.toml"), "--set", "phase.0.law.speed=-0.05", "--duration", "0.5", "--no-bridge", "--force"],
+    );
+    assert_eq!(r["completed"], true);
+}
