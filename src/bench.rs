@@ -1,22 +1,29 @@
 //! `dfav bench`: the transport floor, the full closed loop and lockstep throughput, side by side,
-//! with cyclictest's OS wake-up jitter when it is installed.
+//! with cyclictest's OS wake-up jitter at the same rate, peak RSS per process and whether each
+//! real-time option (pinning, SCHED_FIFO, mlockall) took effect.
 //!
 //! The floor is a chain with the same hops between the same number of processes as a run
 //! (source -> relay -> relay -> source, i.e. plant -> supervisor -> controller -> plant), the same
-//! payload types and wait strategy, paced at the same rate on absolute deadlines, with no physics.
+//! payload types, wait strategy, placement and real-time options, paced at the same rate on
+//! absolute deadlines, with no physics. Every figure is the median of `--repeat` runs, and each
+//! floor run is done right before the loop run it is compared with.
 
-use crate::stats::TimingStats;
-use bus::process::TimingMode;
+use crate::stats::{median, TimingStats};
+use bus::process::{pin_to_cpu, set_fifo, OptionOutcome, TimingMode};
 use bus::{clock, Bus, CommandMsg, ModeMsg, Role, StateMsg, WaitStrategy};
 use clap::Args;
-use serde_json::{json, Value};
+use serde_json::{json, Map, Value};
+use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::PathBuf;
-use std::process::{Command, ExitCode, Stdio};
-use std::time::Duration;
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 #[derive(Args, Clone, Debug)]
 pub struct BenchArgs {
-    /// Seconds per realtime measurement.
+    /// Seconds per realtime measurement (the 1 kHz target is stated for 60 s).
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
     /// Rates of the realtime closed loop (Hz).
@@ -29,10 +36,28 @@ pub struct BenchArgs {
         default_value = "event,spin-then-wait:50,busy-poll"
     )]
     pub waits: Vec<String>,
-    /// Steps of the lockstep throughput run.
+    /// Steps of each lockstep throughput run.
     #[arg(long, default_value_t = 20_000)]
     pub lockstep_steps: u64,
-    /// Write the table as JSON to this file.
+    /// Repeat each measurement this many times; the table shows medians.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// CPU placement: `auto` (per wait strategy, see README "Performance"), `none`, or a fixed
+    /// `plant=0,supervisor=1,controller=1` for every strategy.
+    #[arg(long, default_value = "auto")]
+    pub placement: String,
+    /// SCHED_FIFO priority of the loop processes and of cyclictest (0: none). Not applied to
+    /// busy-poll, whose pollers would starve the launcher's recorder.
+    #[arg(long, default_value_t = 80)]
+    pub fifo: i32,
+    /// Do not lock memory (mlockall) in the loop processes and cyclictest.
+    #[arg(long)]
+    pub no_mlock: bool,
+    /// Seconds of the memory run (realtime 1 kHz, event, with the viewer-bridge saving a
+    /// recording); 0 skips it. Default: --duration.
+    #[arg(long)]
+    pub memory_duration: Option<f64>,
+    /// Write the whole table as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -47,23 +72,67 @@ pub struct ChainArgs {
     pub role: String,
     #[arg(long, value_parser = WaitStrategy::parse, default_value = "event")]
     pub wait: WaitStrategy,
+    /// Pacing rate (Hz) of the source; ignored with --lockstep.
     #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
     #[arg(long, default_value_t = 10000)]
     pub steps: u64,
+    /// Unpaced: the source sends State k+1 as soon as Command k arrives.
+    #[arg(long)]
+    pub lockstep: bool,
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    #[arg(long)]
+    pub mlock: bool,
+}
+
+fn outcome_json(o: &OptionOutcome) -> Value {
+    json!({"option": o.option, "applied": o.applied, "detail": o.detail})
+}
+
+/// Apply the chain node's real-time options with the same functions the dfav processes use.
+fn apply_chain_options(a: &ChainArgs) -> Vec<Value> {
+    let mut out = vec![];
+    let mk = |option: String, r: Result<String, String>| {
+        let (applied, detail) = match r {
+            Ok(d) => (true, d),
+            Err(d) => (false, d),
+        };
+        outcome_json(&OptionOutcome {
+            option,
+            applied,
+            detail,
+        })
+    };
+    if let Some(cpu) = a.cpu {
+        out.push(mk(format!("cpu={cpu}"), pin_to_cpu(cpu)));
+    }
+    if let Some(p) = a.fifo {
+        out.push(mk(format!("fifo={p}"), set_fifo(p)));
+    }
+    if a.mlock {
+        let r = nix::sys::mman::mlockall(
+            nix::sys::mman::MlockAllFlags::MCL_CURRENT | nix::sys::mman::MlockAllFlags::MCL_FUTURE,
+        )
+        .map(|_| String::new())
+        .map_err(|e| e.to_string());
+        out.push(mk("mlockall".into(), r));
+    }
+    out
 }
 
 pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
     let e = |e: bus::BusError| e.to_string();
+    let options = apply_chain_options(&a);
+    let silence = Duration::from_secs(5);
     match a.role.as_str() {
         "relay-state" => {
             let bus = Bus::join(&a.run_id, Role::Supervisor).map_err(e)?;
             let rx = bus.state().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.mode().and_then(|t| t.sender()).map_err(e)?;
-            loop {
-                let Some(s) = rx.recv_timeout(Duration::from_secs(5), a.wait).map_err(e)? else {
-                    return Ok(ExitCode::SUCCESS);
-                };
+            while let Some(s) = rx.recv_timeout(silence, a.wait).map_err(e)? {
                 let recv = clock::now_ns();
                 let m = ModeMsg {
                     header: bus::Header::new(s.header.seq, clock::now_ns()),
@@ -73,18 +142,17 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
                 };
                 tx.send(&m).map_err(e)?;
                 if s.is_terminal() {
-                    return Ok(ExitCode::SUCCESS);
+                    break;
                 }
             }
+            println!("{}", json!({"role": a.role, "options": options}));
+            Ok(ExitCode::SUCCESS)
         }
         "relay-mode" => {
             let bus = Bus::join(&a.run_id, Role::Controller).map_err(e)?;
             let rx = bus.mode().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.command().and_then(|t| t.sender()).map_err(e)?;
-            loop {
-                let Some(m) = rx.recv_timeout(Duration::from_secs(5), a.wait).map_err(e)? else {
-                    return Ok(ExitCode::SUCCESS);
-                };
+            while let Some(m) = rx.recv_timeout(silence, a.wait).map_err(e)? {
                 let recv = clock::now_ns();
                 let c = CommandMsg::from_actuation(
                     m.header.seq,
@@ -94,186 +162,512 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
                     &Default::default(),
                 );
                 tx.send(&c).map_err(e)?;
-            }
-        }
-        "source" => {
-            let bus = Bus::join(&a.run_id, Role::Plant).map_err(e)?;
-            let tx = bus.state().and_then(|t| t.sender()).map_err(e)?;
-            let rx = bus.command().and_then(|t| t.receiver(16)).map_err(e)?;
-            let states = bus.state().map_err(e)?;
-            let commands = bus.command().map_err(e)?;
-            let t_wait = clock::now_ns() + 10_000_000_000;
-            while (states.number_of_subscribers() < 1 || commands.number_of_publishers() < 1)
-                && clock::now_ns() < t_wait
-            {
-                std::thread::sleep(Duration::from_millis(1));
-            }
-            std::thread::sleep(Duration::from_millis(50));
-            tx.update_connections();
-            let h_ns = (1e9 / a.rate) as u64;
-            let t0 = clock::now_ns() + 2 * h_ns;
-            let mut stats = TimingStats::new();
-            let mut misses = 0u64;
-            for k in 0..a.steps {
-                let deadline = t0 + k * h_ns;
-                clock::sleep_until(deadline);
-                let woke = clock::now_ns();
-                let mut s = StateMsg {
-                    header: bus::Header::new(k, clock::now_ns()),
-                    ..Default::default()
-                };
-                if k + 1 == a.steps {
-                    s.flags |= bus::state_flags::TERMINAL;
+                if m.header.seq + 1 >= a.steps {
+                    break;
                 }
-                tx.send(&s).map_err(e)?;
-                let mut timing = bus::StepTiming {
-                    wake_jitter_ns: woke as i64 - deadline as i64,
-                    ..Default::default()
-                };
-                loop {
-                    match rx.recv_until(deadline + h_ns, a.wait).map_err(e)? {
-                        Some(c) if c.header.seq == k => {
-                            let now = clock::now_ns();
-                            timing.loop_ns = (now - s.header.stamp_ns) as i64;
-                            timing.hop_state_ns = c.state_recv_ns as i64 - c.state_stamp_ns as i64;
-                            timing.hop_mode_ns = c.mode_recv_ns as i64 - c.mode_stamp_ns as i64;
-                            timing.hop_command_ns = (now - c.header.stamp_ns) as i64;
-                            break;
-                        }
-                        Some(_) => continue,
-                        None => {
-                            misses += 1;
-                            break;
-                        }
-                    }
-                }
-                stats.record(&timing);
             }
-            let p: serde_json::Map<String, Value> = stats
-                .percentiles()
-                .into_iter()
-                .map(|(k, v)| {
-                    (
-                        k.to_string(),
-                        serde_json::to_value(v).unwrap_or(Value::Null),
-                    )
-                })
-                .collect();
-            println!("{}", json!({"latency_us": p, "deadline_misses": misses}));
+            println!("{}", json!({"role": a.role, "options": options}));
             Ok(ExitCode::SUCCESS)
         }
+        "source" => chain_source(&a, options),
         other => Err(format!("unknown chain role `{other}`")),
     }
 }
 
-fn raw_chain(wait: &str, rate: f64, duration: f64) -> Result<Value, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let run_id = format!(
-        "bench{}-{}",
-        std::process::id(),
-        clock::now_ns() % 1_000_000
+fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> {
+    let e = |e: bus::BusError| e.to_string();
+    let bus = Bus::join(&a.run_id, Role::Plant).map_err(e)?;
+    let tx = bus.state().and_then(|t| t.sender()).map_err(e)?;
+    let rx = bus.command().and_then(|t| t.receiver(16)).map_err(e)?;
+    let states = bus.state().map_err(e)?;
+    let commands = bus.command().map_err(e)?;
+    let t_wait = clock::now_ns() + 10_000_000_000;
+    while (states.number_of_subscribers() < 1 || commands.number_of_publishers() < 1)
+        && clock::now_ns() < t_wait
+    {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    tx.update_connections();
+    let h_ns = (1e9 / a.rate) as u64;
+    let t0 = clock::now_ns() + 2 * h_ns;
+    let mut stats = TimingStats::new();
+    let mut misses = 0u64;
+    let mut received = 0u64;
+    let started = clock::now_ns();
+    for k in 0..a.steps {
+        let deadline = t0 + k * h_ns;
+        let mut timing = bus::StepTiming::default();
+        if !a.lockstep {
+            clock::sleep_until(deadline);
+            timing.wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;
+        }
+        let mut s = StateMsg {
+            header: bus::Header::new(k, clock::now_ns()),
+            ..Default::default()
+        };
+        if k + 1 == a.steps {
+            s.flags |= bus::state_flags::TERMINAL;
+        }
+        tx.send(&s).map_err(e)?;
+        loop {
+            let got = if a.lockstep {
+                rx.recv_timeout(Duration::from_secs(1), a.wait)
+            } else {
+                rx.recv_until(deadline + h_ns, a.wait)
+            }
+            .map_err(e)?;
+            match got {
+                Some(c) if c.header.seq == k => {
+                    let now = clock::now_ns();
+                    received += 1;
+                    timing.loop_ns = (now - s.header.stamp_ns) as i64;
+                    timing.hop_state_ns = c.state_recv_ns as i64 - c.state_stamp_ns as i64;
+                    timing.hop_mode_ns = c.mode_recv_ns as i64 - c.mode_stamp_ns as i64;
+                    timing.hop_command_ns = (now - c.header.stamp_ns) as i64;
+                    break;
+                }
+                Some(_) => continue,
+                None => {
+                    misses += 1;
+                    break;
+                }
+            }
+        }
+        stats.record(&timing);
+    }
+    let elapsed_s = (clock::now_ns() - started) as f64 / 1e9;
+    let p: Map<String, Value> = stats
+        .percentiles()
+        .into_iter()
+        .map(|(k, v)| {
+            (
+                k.to_string(),
+                serde_json::to_value(v).unwrap_or(Value::Null),
+            )
+        })
+        .collect();
+    println!(
+        "{}",
+        json!({
+            "role": "source", "options": options, "latency_us": p, "deadline_misses": misses,
+            "received": received, "steps": a.steps,
+            "steps_per_second": if elapsed_s > 0.0 { a.steps as f64 / elapsed_s } else { 0.0 },
+        })
     );
-    let steps = ((duration * rate) as u64).max(100).to_string();
-    let common = |role: &str| -> Vec<String> {
-        [
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Where each process runs and which real-time options it gets, for one wait strategy.
+#[derive(Clone, Debug)]
+struct Setup {
+    wait: String,
+    /// (plant, supervisor, controller) cores.
+    cpus: Option<[usize; 3]>,
+    fifo: Option<i32>,
+    mlock: bool,
+    /// Why an option asked for was not used with this strategy.
+    skipped: Vec<String>,
+}
+
+impl Setup {
+    /// The setup of `wait` at `rate` Hz.
+    fn new(a: &BenchArgs, wait: &str, rate: f64) -> Result<Setup, String> {
+        let strategy = WaitStrategy::parse(wait)?;
+        let busy = strategy == WaitStrategy::BusyPoll;
+        // Share of a core the three processes spend spinning per period.
+        let spin_share = match strategy {
+            WaitStrategy::SpinThenWait(d) => 3.0 * d.as_secs_f64() * rate,
+            _ => 0.0,
+        };
+        let cpus = match a.placement.as_str() {
+            "none" => None,
+            // Event wake-ups on one core are a context switch, across cores an IPI through the
+            // hypervisor (DESIGN.md section 7): keep the chain on core 1, the launcher (and its
+            // recorder thread) on core 0. Busy-poll: the plant polls alone on core 0; the
+            // supervisor and controller share core 1, where the poll loop yields the core.
+            "auto" => Some(if busy { [0, 1, 1] } else { [1, 1, 1] }),
+            fixed => {
+                let get = |role: &str| {
+                    fixed
+                        .split(',')
+                        .filter_map(|kv| kv.split_once('='))
+                        .find(|(k, _)| *k == role)
+                        .and_then(|(_, v)| v.parse::<usize>().ok())
+                        .ok_or_else(|| format!("--placement `{fixed}`: no core for {role}"))
+                };
+                Some([get("plant")?, get("supervisor")?, get("controller")?])
+            }
+        };
+        let mut skipped = vec![];
+        let fifo = if a.fifo <= 0 {
+            None
+        } else if busy {
+            skipped.push(format!(
+                "fifo={}: not used with busy-poll (SCHED_FIFO pollers would starve the launcher's recorder)",
+                a.fifo
+            ));
+            None
+        } else {
+            if spin_share > 0.5 {
+                skipped.push(format!(
+                    "fifo={}: not used with {wait} at {rate} Hz (the spinning would keep core 1 over {:.0} % busy with SCHED_FIFO: RT throttling, sched_rt_runtime_us, would stall the loop)",
+                    a.fifo,
+                    100.0 * spin_share.min(1.0)
+                ));
+                None
+            } else {
+                Some(a.fifo)
+            }
+        };
+        Ok(Setup {
+            wait: wait.to_string(),
+            cpus,
+            fifo,
+            mlock: !a.no_mlock,
+            skipped,
+        })
+    }
+
+    fn pin_arg(&self) -> Option<String> {
+        self.cpus
+            .map(|[p, s, c]| format!("plant={p},supervisor={s},controller={c}"))
+    }
+
+    fn describe(&self) -> String {
+        let mut v = vec![self.pin_arg().unwrap_or_else(|| "unpinned".into())];
+        if let Some(p) = self.fifo {
+            v.push(format!("fifo {p}"));
+        }
+        if self.mlock {
+            v.push("mlock".into());
+        }
+        v.join(", ")
+    }
+
+    fn chain_args(&self, role_index: usize) -> Vec<String> {
+        let mut v = vec![];
+        if let Some(cpus) = self.cpus {
+            v.extend(["--cpu".into(), cpus[role_index].to_string()]);
+        }
+        if let Some(p) = self.fifo {
+            v.extend(["--fifo".into(), p.to_string()]);
+        }
+        if self.mlock {
+            v.push("--mlock".into());
+        }
+        v
+    }
+
+    fn run_args(&self) -> Vec<String> {
+        let mut v = vec![];
+        if let Some(pin) = self.pin_arg() {
+            v.extend(["--pin".into(), pin]);
+        }
+        if let Some(p) = self.fifo {
+            v.push("--process-arg=--fifo".into());
+            v.push(format!("--process-arg={p}"));
+        }
+        if self.mlock {
+            v.push("--process-arg=--mlock".into());
+        }
+        v
+    }
+}
+
+fn unique_id(tag: &str) -> String {
+    format!(
+        "bench{tag}{}-{}",
+        std::process::id(),
+        clock::now_ns() % 1_000_000_000
+    )
+}
+
+fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Value, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let run_id = unique_id("chain");
+    let common = |role: &str, index: usize| -> Vec<String> {
+        let mut v: Vec<String> = [
             "chain-node",
             "--run-id",
             &run_id,
             "--role",
             role,
             "--wait",
-            wait,
+            &setup.wait,
             "--rate",
             &rate.to_string(),
             "--steps",
-            &steps,
+            &steps.to_string(),
         ]
         .iter()
         .map(|s| s.to_string())
-        .collect()
+        .collect();
+        if lockstep {
+            v.push("--lockstep".into());
+        }
+        v.extend(setup.chain_args(index));
+        v
     };
-    let mut relays = vec![];
-    for role in ["relay-state", "relay-mode"] {
+    let mut relays: Vec<Child> = vec![];
+    for (role, index) in [("relay-state", 1), ("relay-mode", 2)] {
         relays.push(
             Command::new(&exe)
-                .args(common(role))
-                .stdout(Stdio::null())
+                .args(common(role, index))
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
                 .spawn()
                 .map_err(|e| e.to_string())?,
         );
     }
     let out = Command::new(&exe)
-        .args(common("source"))
+        .args(common("source", 0))
         .output()
         .map_err(|e| e.to_string())?;
+    let mut relay_outcomes = vec![];
     for mut r in relays {
+        let t0 = Instant::now();
+        while r.try_wait().ok().flatten().is_none() && t0.elapsed() < Duration::from_secs(3) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
         let _ = r.kill();
         let _ = r.wait();
+        let mut text = String::new();
+        if let Some(mut so) = r.stdout.take() {
+            let _ = so.read_to_string(&mut text);
+        }
+        if let Some(v) = text
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str::<Value>(l).ok())
+        {
+            relay_outcomes.push(v);
+        }
     }
     bus::cleanup_all_dead_nodes();
     let text = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(text.trim()).map_err(|_| {
-        format!(
-            "raw chain ({wait}) failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    })
+    let mut v: Value = text
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str::<Value>(l).ok())
+        .ok_or_else(|| {
+            format!(
+                "raw chain ({}) failed: {}",
+                setup.wait,
+                String::from_utf8_lossy(&out.stderr).trim()
+            )
+        })?;
+    v["relays"] = Value::Array(relay_outcomes);
+    Ok(v)
 }
 
-fn full_loop(mode: TimingMode, wait: &str, rate: f64, duration: f64) -> Result<Value, String> {
+/// What the bench saw of one process of a run in /proc while it ran.
+#[derive(Clone, Debug, Default)]
+struct ProcSeen {
+    name: String,
+    vm_hwm_kb: u64,
+    vm_lck_kb: u64,
+    cpus_allowed: String,
+    policy: u32,
+    rt_priority: u32,
+}
+
+impl ProcSeen {
+    fn json(&self) -> Value {
+        json!({
+            "name": self.name, "peak_rss_mb": self.vm_hwm_kb as f64 / 1024.0,
+            "locked_mb": self.vm_lck_kb as f64 / 1024.0, "cpus_allowed": self.cpus_allowed,
+            "policy": match self.policy { 0 => "SCHED_OTHER".to_string(), 1 => "SCHED_FIFO".into(),
+                2 => "SCHED_RR".into(), p => format!("policy {p}") },
+            "rt_priority": self.rt_priority,
+        })
+    }
+}
+
+fn proc_name(comm: &str) -> String {
+    match comm {
+        "dfav-plant" => "plant".into(),
+        "dfav-superviso" | "dfav-supervisor" => "supervisor".into(),
+        "dfav-controlle" | "dfav-controller" => "controller".into(),
+        c if c.starts_with("dfav-viewer") => "viewer-bridge".into(),
+        "dfav" => "launcher".into(),
+        c => c.to_string(),
+    }
+}
+
+/// One /proc sample of `pid`: (ppid, ProcSeen) while it is alive.
+fn sample_proc(pid: u32) -> Option<(u32, ProcSeen)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let open = stat.find('(')?;
+    let close = stat.rfind(')')?;
+    let comm = &stat[open + 1..close];
+    let fields: Vec<&str> = stat[close + 1..].split_whitespace().collect();
+    // Field 3 of proc(5) is fields[0].
+    let ppid = fields.get(1)?.parse().ok()?;
+    let rt_priority = fields.get(37).and_then(|v| v.parse().ok()).unwrap_or(0);
+    let policy = fields.get(38).and_then(|v| v.parse().ok()).unwrap_or(0);
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kb = |key: &str| {
+        status
+            .lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<u64>().ok())
+            .unwrap_or(0)
+    };
+    let cpus = status
+        .lines()
+        .find(|l| l.starts_with("Cpus_allowed_list:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .unwrap_or("")
+        .to_string();
+    Some((
+        ppid,
+        ProcSeen {
+            name: proc_name(comm),
+            vm_hwm_kb: kb("VmHWM:"),
+            vm_lck_kb: kb("VmLck:"),
+            cpus_allowed: cpus,
+            policy,
+            rt_priority,
+        },
+    ))
+}
+
+/// Sample the launcher `root` and its children every 50 ms until `done`: peak RSS (VmHWM, a
+/// high-water mark, so the last sample before exit is the peak up to 50 ms), and the scheduling
+/// policy, affinity and locked memory each process ended up with.
+fn sampler(root: u32, done: Arc<AtomicBool>) -> Arc<Mutex<BTreeMap<u32, ProcSeen>>> {
+    let seen = Arc::new(Mutex::new(BTreeMap::new()));
+    let out = Arc::clone(&seen);
+    std::thread::spawn(move || {
+        while !done.load(Ordering::Relaxed) {
+            let mut pids = vec![root];
+            if let Ok(dir) = std::fs::read_dir("/proc") {
+                for entry in dir.flatten() {
+                    if let Some(pid) = entry.file_name().to_str().and_then(|s| s.parse().ok()) {
+                        pids.push(pid);
+                    }
+                }
+            }
+            for pid in pids {
+                if let Some((ppid, p)) = sample_proc(pid) {
+                    if pid == root || ppid == root {
+                        let mut m = out.lock().unwrap_or_else(|e| e.into_inner());
+                        let e = m.entry(pid).or_insert_with(ProcSeen::default);
+                        let hwm = e.vm_hwm_kb.max(p.vm_hwm_kb);
+                        *e = ProcSeen {
+                            vm_hwm_kb: hwm,
+                            ..p
+                        };
+                    }
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    });
+    seen
+}
+
+struct LoopRun {
+    report: Value,
+    procs: Vec<ProcSeen>,
+}
+
+fn full_loop(
+    setup: &Setup,
+    mode: TimingMode,
+    rate: f64,
+    duration: f64,
+    bridge: bool,
+) -> Result<LoopRun, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let out = std::env::temp_dir().join(format!(
-        "dfav-bench-{}-{}",
-        std::process::id(),
-        clock::now_ns() % 1_000_000
-    ));
+    let out = std::env::temp_dir().join(unique_id("-run"));
     let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios")
         .join("hover-step.toml");
     let mut cmd = Command::new(&exe);
-    cmd.args(["run"])
-        .arg(&scenario)
-        .args([
-            "--no-bridge",
-            "--mode",
-            mode.name(),
-            "--wait",
-            wait,
-            "--rate",
-            &rate.to_string(),
-            "--duration",
-            &duration.to_string(),
-            "--out",
-        ])
-        .arg(&out);
-    let o = cmd.output().map_err(|e| e.to_string())?;
+    cmd.args(["run"]).arg(&scenario);
+    if !bridge {
+        cmd.arg("--no-bridge");
+    }
+    cmd.args([
+        "--mode",
+        mode.name(),
+        "--wait",
+        &setup.wait,
+        "--rate",
+        &rate.to_string(),
+        "--duration",
+        &duration.to_string(),
+        "--json",
+        "--out",
+    ])
+    .arg(&out)
+    .args(setup.run_args())
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped());
+    let mut child = cmd.spawn().map_err(|e| e.to_string())?;
+    let done = Arc::new(AtomicBool::new(false));
+    let seen = sampler(child.id(), Arc::clone(&done));
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = e.read_to_string(&mut stderr);
+    }
+    let _ = child.wait();
+    done.store(true, Ordering::Relaxed);
     let text = std::fs::read_to_string(out.join("report.json"))
-        .map_err(|e| format!("full loop: {e}: {}", String::from_utf8_lossy(&o.stderr)))?;
+        .map_err(|e| format!("full loop: {e}: {}", stderr.trim()))?;
     let _ = std::fs::remove_dir_all(&out);
-    serde_json::from_str(&text).map_err(|e| e.to_string())
+    let report: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let procs = seen
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .values()
+        .cloned()
+        .collect();
+    Ok(LoopRun { report, procs })
 }
 
-fn cyclictest(rate: f64, duration: f64) -> Option<Value> {
-    let interval_us = (1e6 / rate).round() as u64;
-    let loops = (duration * rate) as u64;
-    let o = Command::new("cyclictest")
-        .args(["-m", "-p80", "-q", "-D"])
-        .arg(format!("{}", duration.ceil() as u64))
+/// cyclictest at `interval_us` for `duration` s, with the loop's policy, memory lock and core.
+fn cyclictest(
+    interval_us: u64,
+    duration: f64,
+    fifo: i32,
+    mlock: bool,
+    cpu: Option<usize>,
+) -> Value {
+    let loops = ((duration * 1e6 / interval_us as f64) as u64).max(100);
+    let mut cmd = Command::new("cyclictest");
+    cmd.args(["-q", "-h", "20000"])
         .arg(format!("-i{interval_us}"))
         .arg(format!("-l{loops}"))
-        .args(["-h", "20000"])
-        .output()
-        .ok()?;
+        .arg(format!("-p{}", fifo.max(0)));
+    if mlock {
+        cmd.arg("-m");
+    }
+    if let Some(c) = cpu {
+        cmd.arg(format!("-a{c}"));
+    }
+    let o = match cmd.output() {
+        Ok(o) => o,
+        Err(e) => {
+            return json!({"available": false, "error": format!("cyclictest: {e} (scripts/install-bench-tools.sh installs it)")})
+        }
+    };
     if !o.status.success() {
-        return Some(json!({"error": String::from_utf8_lossy(&o.stderr).trim()}));
+        return json!({"available": false, "error": String::from_utf8_lossy(&o.stderr).trim()});
     }
     // Histogram lines: "bucket_us count"; summary lines start with '#'.
     let text = String::from_utf8_lossy(&o.stdout);
-    let mut hist = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000, 3).ok()?;
-    let mut over = 0u64;
+    let Ok(mut hist) = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000, 3) else {
+        return json!({"available": false, "error": "histogram"});
+    };
+    let mut overflows = 0u64;
+    let mut over_period = 0u64;
     for line in text.lines() {
         if let Some(rest) = line.strip_prefix("# Histogram Overflows:") {
-            over = rest
+            overflows = rest
                 .split_whitespace()
                 .filter_map(|v| v.parse::<u64>().ok())
                 .sum();
@@ -288,16 +682,25 @@ fn cyclictest(rate: f64, duration: f64) -> Option<Value> {
         ) {
             if c > 0 {
                 let _ = hist.record_n(b.max(1) * 1000, c);
+                if b > interval_us {
+                    over_period += c;
+                }
             }
         }
     }
+    let count = hist.len() + overflows;
     let q = |p: f64| hist.value_at_quantile(p) as f64 / 1000.0;
-    Some(
-        json!({"count": hist.len(), "p50_us": q(0.5), "p99_us": q(0.99), "p99_9_us": q(0.999), "max_us": hist.max() as f64 / 1000.0, "overflows_over_20ms": over}),
-    )
+    json!({
+        "available": true, "interval_us": interval_us, "count": count,
+        "p50_us": q(0.5), "p99_us": q(0.99), "p99_9_us": q(0.999), "max_us": hist.max() as f64 / 1000.0,
+        "overflows_over_20ms": overflows, "over_one_period": over_period + overflows,
+        "fraction_over_one_period": if count > 0 { (over_period + overflows) as f64 / count as f64 } else { f64::NAN },
+        "policy": if fifo > 0 { format!("SCHED_FIFO {fifo}") } else { "SCHED_OTHER".into() },
+        "mlock": mlock, "cpu": cpu,
+    })
 }
 
-fn p(v: &Value, path: &[&str]) -> f64 {
+fn num(v: &Value, path: &[&str]) -> f64 {
     let mut cur = v;
     for k in path {
         cur = &cur[*k];
@@ -305,63 +708,480 @@ fn p(v: &Value, path: &[&str]) -> f64 {
     cur.as_f64().unwrap_or(f64::NAN)
 }
 
+fn med(values: &[f64]) -> f64 {
+    median(values).unwrap_or(f64::NAN)
+}
+
+/// JSON cannot hold NaN: such figures become null.
+fn finite(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+#[derive(Default)]
+struct Peaks(BTreeMap<String, (f64, String)>);
+
+impl Peaks {
+    fn add(&mut self, procs: &[ProcSeen], context: &str) {
+        for p in procs {
+            let mb = p.vm_hwm_kb as f64 / 1024.0;
+            let e = self
+                .0
+                .entry(p.name.clone())
+                .or_insert((0.0, context.to_string()));
+            if mb > e.0 {
+                *e = (mb, context.to_string());
+            }
+        }
+    }
+}
+
+/// Did pinning, SCHED_FIFO and mlockall take effect in the loop processes (seen in /proc), and
+/// why not (the chain nodes apply the same options with the same functions and report errors)?
+fn option_report(setup: &Setup, procs: &[ProcSeen], chain: &Value) -> Vec<Value> {
+    let loop_procs: Vec<&ProcSeen> = procs
+        .iter()
+        .filter(|p| ["plant", "supervisor", "controller"].contains(&p.name.as_str()))
+        .collect();
+    let mut reasons: Vec<Value> = chain["options"].as_array().cloned().unwrap_or_default();
+    for r in chain["relays"].as_array().into_iter().flatten() {
+        reasons.extend(r["options"].as_array().cloned().unwrap_or_default());
+    }
+    let why_not = |prefix: &str| -> String {
+        reasons
+            .iter()
+            .filter(|o| {
+                o["option"].as_str().unwrap_or("").starts_with(prefix) && o["applied"] == false
+            })
+            .filter_map(|o| o["detail"].as_str().map(str::to_string))
+            .next()
+            .unwrap_or_default()
+    };
+    let mut out = vec![];
+    let verdict = |asked: String, ok: bool, seen: String, prefix: &str| {
+        json!({"option": asked, "took_effect": ok, "seen": seen,
+               "why_not": if ok { String::new() } else { why_not(prefix) }})
+    };
+    if let Some(cpus) = setup.cpus {
+        let roles = ["plant", "supervisor", "controller"];
+        let ok = roles.iter().zip(cpus).all(|(r, c)| {
+            loop_procs
+                .iter()
+                .any(|p| p.name == *r && p.cpus_allowed == c.to_string())
+        });
+        let seen = loop_procs
+            .iter()
+            .map(|p| format!("{}:{}", p.name, p.cpus_allowed))
+            .collect::<Vec<_>>()
+            .join(" ");
+        out.push(verdict(
+            setup.pin_arg().unwrap_or_default(),
+            ok,
+            seen,
+            "cpu=",
+        ));
+    }
+    if let Some(prio) = setup.fifo {
+        let ok = !loop_procs.is_empty()
+            && loop_procs
+                .iter()
+                .all(|p| p.policy == 1 && p.rt_priority == prio as u32);
+        let seen = loop_procs
+            .iter()
+            .map(|p| format!("{}:{}/{}", p.name, p.policy, p.rt_priority))
+            .collect::<Vec<_>>()
+            .join(" ");
+        out.push(verdict(
+            format!("SCHED_FIFO {prio}"),
+            ok,
+            format!("policy/prio {seen}"),
+            "fifo=",
+        ));
+    }
+    if setup.mlock {
+        let ok = !loop_procs.is_empty() && loop_procs.iter().all(|p| p.vm_lck_kb > 0);
+        let seen = loop_procs
+            .iter()
+            .map(|p| format!("{}:{:.1}MB", p.name, p.vm_lck_kb as f64 / 1024.0))
+            .collect::<Vec<_>>()
+            .join(" ");
+        out.push(verdict(
+            "mlockall".into(),
+            ok,
+            format!("locked {seen}"),
+            "mlockall",
+        ));
+    }
+    for s in &setup.skipped {
+        out.push(json!({"option": s, "took_effect": false, "seen": "", "why_not": "skipped by the bench"}));
+    }
+    out
+}
+
 pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
-    let mut rows = vec![];
+    let repeat = a.repeat.max(1);
+    let setups_at = |rate: f64| {
+        a.waits
+            .iter()
+            .map(|w| Setup::new(&a, w, rate))
+            .collect::<Result<Vec<_>, _>>()
+    };
+    let lockstep_setups = setups_at(1000.0)?;
     println!(
-        "dfav bench: {} s per realtime measurement (release build recommended)",
+        "dfav bench: {} s per realtime measurement, median of {repeat}; release build recommended",
         a.duration
     );
+    let mut peaks = Peaks::default();
+    let mut rows = vec![];
+    let mut cyclic = Map::new();
+    let mut options = Map::new();
     for &rate in &a.rates {
-        let cyc = cyclictest(rate, a.duration.min(30.0));
-        for wait in &a.waits {
-            WaitStrategy::parse(wait)?;
-            let floor = raw_chain(wait, rate, a.duration)?;
-            let full = full_loop(TimingMode::Realtime, wait, rate, a.duration)?;
-            let floor_p99 = p(&floor, &["latency_us", "closed_loop", "p99_us"]);
-            let loop_p99 = p(&full, &["timing", "latency_us", "closed_loop", "p99_us"]);
-            let jitter_p99 = p(&full, &["timing", "latency_us", "period_jitter", "p99_us"]);
-            let cyc_p99 = cyc.as_ref().map(|c| p(c, &["p99_us"])).unwrap_or(f64::NAN);
+        let setups = setups_at(rate)?;
+        let interval_us = (1e6 / rate).round() as u64;
+        // cyclictest right before the loop, on the plant's core, with the loop's policy.
+        let cyc_cpu = setups.first().and_then(|s| s.cpus.map(|c| c[0]));
+        let cyc = cyclictest(interval_us, a.duration, a.fifo.max(0), !a.no_mlock, cyc_cpu);
+        let cyc_p99 = num(&cyc, &["p99_us"]);
+        let cyc_frac = num(&cyc, &["fraction_over_one_period"]);
+        cyclic.insert(format!("{rate}"), cyc.clone());
+        let steps = ((a.duration * rate) as u64).max(100);
+        for setup in &setups {
+            let mut f50 = vec![];
+            let mut f99 = vec![];
+            let mut fmiss = vec![];
+            let mut l50 = vec![];
+            let mut l99 = vec![];
+            let mut l999 = vec![];
+            let mut j99 = vec![];
+            let mut lmiss = vec![];
+            let mut lsteps = vec![];
+            let mut hops: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+            let mut last = None;
+            for _ in 0..repeat {
+                let floor = raw_chain(setup, rate, steps, false)?;
+                let run = full_loop(setup, TimingMode::Realtime, rate, a.duration, false)?;
+                let r = &run.report;
+                f50.push(num(&floor, &["latency_us", "closed_loop", "p50_us"]));
+                f99.push(num(&floor, &["latency_us", "closed_loop", "p99_us"]));
+                fmiss.push(num(&floor, &["deadline_misses"]));
+                let lat = |q: &str, p: &str| num(r, &["timing", "latency_us", q, p]);
+                l50.push(lat("closed_loop", "p50_us"));
+                l99.push(lat("closed_loop", "p99_us"));
+                l999.push(lat("closed_loop", "p99_9_us"));
+                j99.push(lat("period_jitter", "p99_us"));
+                lmiss.push(num(r, &["timing", "deadline_misses"]));
+                lsteps.push(num(r, &["steps"]));
+                for q in [
+                    "hop_state_to_supervisor",
+                    "hop_mode_to_controller",
+                    "hop_command_to_plant",
+                    "plant_compute",
+                    "supervisor_compute",
+                    "controller_compute",
+                ] {
+                    hops.entry(q).or_default().push(lat(q, "p50_us"));
+                }
+                peaks.add(&run.procs, &format!("realtime {rate} Hz {}", setup.wait));
+                last = Some((floor, run));
+            }
+            if let Some((floor, run)) = &last {
+                options.insert(
+                    format!("{} at {rate} Hz", setup.wait),
+                    Value::Array(option_report(setup, &run.procs, floor)),
+                );
+            }
+            let (floor99, loop99, jit99) = (med(&f99), med(&l99), med(&j99));
+            let misses = med(&lmiss);
+            let n = med(&lsteps);
+            let expected_cyc_misses = cyc_frac * n;
             let row = json!({
-                "rate_hz": rate, "wait": wait,
-                "floor": floor, "loop_closed_p50_us": p(&full, &["timing", "latency_us", "closed_loop", "p50_us"]),
-                "loop_closed_p99_us": loop_p99, "loop_closed_p99_9_us": p(&full, &["timing", "latency_us", "closed_loop", "p99_9_us"]),
-                "loop_closed_max_us": p(&full, &["timing", "latency_us", "closed_loop", "max_us"]),
-                "floor_closed_p50_us": p(&floor, &["latency_us", "closed_loop", "p50_us"]),
-                "floor_closed_p99_us": floor_p99,
-                "period_jitter_p99_us": jitter_p99,
-                "deadline_misses": full["timing"]["deadline_misses"], "steps": full["steps"],
-                "floor_deadline_misses": floor["deadline_misses"],
-                "cyclictest": cyc,
-                "ratio_loop_over_floor_p99": loop_p99 / floor_p99,
-                "ratio_jitter_over_cyclictest_p99": jitter_p99 / cyc_p99,
+                "rate_hz": rate, "wait": setup.wait, "setup": setup.describe(), "repeats": repeat,
+                "floor_closed_p50_us": finite(med(&f50)), "floor_closed_p99_us": finite(floor99),
+                "floor_deadline_misses": finite(med(&fmiss)),
+                "loop_closed_p50_us": finite(med(&l50)), "loop_closed_p99_us": finite(loop99),
+                "loop_closed_p99_9_us": finite(med(&l999)),
+                "loop_hop_p50_us": hops.iter().map(|(k, v)| (k.to_string(), finite(med(v)))).collect::<Map<_, _>>(),
+                "period_jitter_p99_us": finite(jit99),
+                "deadline_misses": finite(misses), "steps": finite(n),
+                "cyclictest_p99_us": finite(cyc_p99),
+                "cyclictest_expected_misses": finite(expected_cyc_misses),
+                "ratio_loop_over_floor_p99": finite(loop99 / floor99),
+                "ratio_jitter_over_cyclictest_p99": finite(jit99 / cyc_p99),
+                "runs": {"floor_p99_us": f99, "loop_p99_us": l99, "jitter_p99_us": j99, "misses": lmiss},
             });
-            println!(
-                "  {rate:>6} Hz {wait:<18} loop p50/p99 {:>8.1}/{:>8.1} us  floor p50/p99 {:>8.1}/{:>8.1} us  loop/floor {:>5.2}  jitter p99 {:>8.1} us  cyclictest p99 {:>8.1} us  misses {} (floor {})",
-                row["loop_closed_p50_us"].as_f64().unwrap_or(f64::NAN), loop_p99,
-                row["floor_closed_p50_us"].as_f64().unwrap_or(f64::NAN), floor_p99,
-                loop_p99 / floor_p99, jitter_p99, cyc_p99, row["deadline_misses"], row["floor_deadline_misses"]
-            );
             rows.push(row);
         }
     }
+    // Lockstep: the raw chain unpaced, and the full loop as fast as the chain allows.
     let mut lockstep = vec![];
-    for wait in &a.waits {
-        let duration = a.lockstep_steps as f64 / 1000.0;
-        let r = full_loop(TimingMode::Lockstep, wait, 1000.0, duration)?;
-        let sps = r["steps_per_second"].as_f64().unwrap_or(0.0);
-        println!(
-            "  lockstep {wait:<18} {sps:>10.0} steps/s ({} steps)",
-            r["steps"]
-        );
-        lockstep.push(json!({"wait": wait, "steps_per_second": sps, "steps": r["steps"]}));
+    for setup in &lockstep_setups {
+        let mut floor_sps = vec![];
+        let mut loop_sps = vec![];
+        let mut loop_marginal = vec![];
+        for _ in 0..repeat {
+            let floor = raw_chain(setup, 1000.0, a.lockstep_steps, true)?;
+            floor_sps.push(num(&floor, &["steps_per_second"]));
+            // Startup (processes, bus, peers) is in the wall time: a short run measures it, and
+            // the marginal rate (steps difference over wall-time difference) removes it.
+            let small = full_loop(setup, TimingMode::Lockstep, 1000.0, 0.05, false)?;
+            let duration = a.lockstep_steps as f64 / 1000.0;
+            let big = full_loop(setup, TimingMode::Lockstep, 1000.0, duration, false)?;
+            peaks.add(&big.procs, &format!("lockstep {}", setup.wait));
+            loop_sps.push(num(&big.report, &["steps_per_second"]));
+            let ds = num(&big.report, &["steps"]) - num(&small.report, &["steps"]);
+            let dt = num(&big.report, &["wall_time_s"]) - num(&small.report, &["wall_time_s"]);
+            loop_marginal.push(if dt > 0.0 { ds / dt } else { f64::NAN });
+        }
+        lockstep.push(json!({
+            "wait": setup.wait, "setup": setup.describe(), "steps": a.lockstep_steps,
+            "floor_steps_per_second": finite(med(&floor_sps)),
+            "loop_steps_per_second": finite(med(&loop_marginal)),
+            "loop_steps_per_second_with_startup": finite(med(&loop_sps)),
+            "runs": {"floor": floor_sps, "loop": loop_marginal},
+        }));
     }
-    let table = json!({"realtime": rows, "lockstep": lockstep});
+    // Memory: a realtime 1 kHz run with the viewer-bridge saving its recording.
+    let memory_duration = a.memory_duration.unwrap_or(a.duration);
+    let mut memory = Value::Null;
+    if memory_duration > 0.0 {
+        let setup = Setup::new(&a, "event", 1000.0)?;
+        let run = full_loop(&setup, TimingMode::Realtime, 1000.0, memory_duration, true)?;
+        peaks.add(&run.procs, &format!("memory run {memory_duration} s"));
+        memory = json!({
+            "duration_s": memory_duration, "rate_hz": 1000.0, "wait": "event",
+            "processes": run.procs.iter().map(ProcSeen::json).collect::<Vec<_>>(),
+            "bridge_drops": run.report["bridge_drops"],
+        });
+    }
+    let rss: Vec<Value> = peaks
+        .0
+        .iter()
+        .map(|(name, (mb, ctx))| {
+            let limit = match name.as_str() {
+                "viewer-bridge" => 300.0,
+                "launcher" => f64::NAN,
+                _ => 30.0,
+            };
+            json!({"process": name, "peak_rss_mb": mb, "during": ctx, "limit_mb": finite(limit),
+                   "met": if limit.is_finite() { Value::Bool(*mb <= limit) } else { Value::Null }})
+        })
+        .collect();
+    let targets = evaluate_targets(&a, &rows, &lockstep, &rss, memory_duration);
+    let table = json!({
+        "config": {"duration_s": a.duration, "rates_hz": a.rates, "waits": a.waits, "repeat": repeat,
+                   "lockstep_steps": a.lockstep_steps, "placement": a.placement, "fifo": a.fifo,
+                   "mlock": !a.no_mlock, "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
+                   "kernel": std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim()},
+        "cyclictest": cyclic,
+        "realtime": rows,
+        "lockstep": lockstep,
+        "options": options,
+        "peak_rss": rss,
+        "memory_run": memory,
+        "targets": targets,
+    });
+    print_table(&table);
     if let Some(path) = &a.json {
         std::fs::write(
             path,
-            serde_json::to_string_pretty(&table).unwrap_or_default(),
+            serde_json::to_string_pretty(&table).unwrap_or_default() + "\n",
         )
         .map_err(|e| format!("{}: {e}", path.display()))?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn evaluate_targets(
+    a: &BenchArgs,
+    rows: &[Value],
+    lockstep: &[Value],
+    rss: &[Value],
+    memory_duration: f64,
+) -> Vec<Value> {
+    let mut t = vec![];
+    let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    for r in rows {
+        let ratio = f(r, "ratio_loop_over_floor_p99");
+        t.push(json!({
+            "target": format!("closed-loop p99 <= 1.3 x raw chain p99 ({} Hz, {})", r["rate_hz"], r["wait"].as_str().unwrap_or("")),
+            "value": finite(ratio), "limit": 1.3, "met": ratio <= 1.3,
+        }));
+    }
+    let best = lockstep
+        .iter()
+        .max_by(|x, y| f(x, "loop_steps_per_second").total_cmp(&f(y, "loop_steps_per_second")))
+        .cloned()
+        .unwrap_or(Value::Null);
+    let event = lockstep
+        .iter()
+        .find(|l| l["wait"] == "event")
+        .map(|l| f(l, "loop_steps_per_second"))
+        .unwrap_or(f64::NAN);
+    let best_sps = f(&best, "loop_steps_per_second");
+    t.push(json!({
+        "target": format!("lockstep >= 20000 steps/s with the best strategy ({}; event: {:.0})", best["wait"].as_str().unwrap_or("?"), event),
+        "value": finite(best_sps), "limit": 20000.0, "met": best_sps >= 20000.0,
+    }));
+    let short = if a.duration < 60.0 {
+        format!(" [measured over {} s, the target is for 60 s]", a.duration)
+    } else {
+        String::new()
+    };
+    for r in rows.iter().filter(|r| f(r, "rate_hz") == 1000.0) {
+        let ratio = f(r, "ratio_jitter_over_cyclictest_p99");
+        t.push(json!({
+            "target": format!("1 kHz period-jitter p99 <= 1.2 x cyclictest p99 ({}){short}", r["wait"].as_str().unwrap_or("")),
+            "value": finite(ratio), "limit": 1.2, "met": ratio <= 1.2,
+        }));
+        let misses = f(r, "deadline_misses");
+        let allowed = f(r, "cyclictest_expected_misses").ceil();
+        t.push(json!({
+            "target": format!("1 kHz deadline misses <= cyclictest's wake-ups over 1 ms, scaled to the steps ({}){short}", r["wait"].as_str().unwrap_or("")),
+            "value": finite(misses), "limit": finite(allowed), "met": misses <= allowed,
+        }));
+    }
+    for r in rows.iter().filter(|r| f(r, "rate_hz") == 10000.0) {
+        t.push(json!({
+            "target": format!("10 kHz sustained, misses reported ({})", r["wait"].as_str().unwrap_or("")),
+            "value": r["deadline_misses"], "limit": finite(f(r, "cyclictest_expected_misses").ceil()),
+            "met": Value::Null,
+        }));
+    }
+    for p in rss.iter().filter(|p| p["limit_mb"].is_number()) {
+        let bridge_short = p["process"] == "viewer-bridge" && memory_duration < 60.0;
+        t.push(json!({
+            "target": format!("peak RSS of {} <= {} MB{}", p["process"].as_str().unwrap_or(""), p["limit_mb"],
+                if bridge_short { format!(" [memory run {memory_duration} s, the target is for 60 s]") } else { String::new() }),
+            "value": p["peak_rss_mb"], "limit": p["limit_mb"], "met": p["met"],
+        }));
+    }
+    t
+}
+
+fn fmt(v: &Value, digits: usize) -> String {
+    match v.as_f64() {
+        Some(x) => format!("{x:.digits$}"),
+        None => "-".into(),
+    }
+}
+
+fn print_table(t: &Value) {
+    println!();
+    println!("cyclictest (same rate, right before the loop):");
+    for (rate, c) in t["cyclictest"].as_object().into_iter().flatten() {
+        if c["available"] == true {
+            println!(
+                "  {rate:>6} Hz  {}  p50 {} us  p99 {} us  p99.9 {} us  max {} us  over one period {} of {}",
+                c["policy"].as_str().unwrap_or(""),
+                fmt(&c["p50_us"], 0),
+                fmt(&c["p99_us"], 0),
+                fmt(&c["p99_9_us"], 0),
+                fmt(&c["max_us"], 0),
+                c["over_one_period"],
+                c["count"]
+            );
+        } else {
+            println!(
+                "  {rate:>6} Hz  not available: {}",
+                c["error"].as_str().unwrap_or("")
+            );
+        }
+    }
+    println!();
+    println!("realtime closed loop vs raw iceoryx2 chain (3 hops, 3 processes), medians, us:");
+    println!(
+        "  {:>6} {:<18} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>13}",
+        "rate",
+        "wait",
+        "floor p50",
+        "floor p99",
+        "loop p50",
+        "loop p99",
+        "l/f p99",
+        "jitter99",
+        "cyclic99",
+        "j/c p99",
+        "misses l/f/c"
+    );
+    for r in t["realtime"].as_array().into_iter().flatten() {
+        println!(
+            "  {:>6} {:<18} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>13}",
+            fmt(&r["rate_hz"], 0),
+            r["wait"].as_str().unwrap_or(""),
+            fmt(&r["floor_closed_p50_us"], 1),
+            fmt(&r["floor_closed_p99_us"], 1),
+            fmt(&r["loop_closed_p50_us"], 1),
+            fmt(&r["loop_closed_p99_us"], 1),
+            fmt(&r["ratio_loop_over_floor_p99"], 2),
+            fmt(&r["period_jitter_p99_us"], 1),
+            fmt(&r["cyclictest_p99_us"], 1),
+            fmt(&r["ratio_jitter_over_cyclictest_p99"], 2),
+            format!(
+                "{}/{}/{}",
+                fmt(&r["deadline_misses"], 0),
+                fmt(&r["floor_deadline_misses"], 0),
+                fmt(&r["cyclictest_expected_misses"], 0)
+            ),
+        );
+    }
+    println!("  (misses l/f/c: loop, raw chain, cyclictest's wake-ups later than one period scaled to the loop's steps)");
+    println!();
+    println!("lockstep throughput, steps/s (medians):");
+    for l in t["lockstep"].as_array().into_iter().flatten() {
+        println!(
+            "  {:<18} raw chain {:>8}  full loop {:>8}  (with startup {:>6})  [{}]",
+            l["wait"].as_str().unwrap_or(""),
+            fmt(&l["floor_steps_per_second"], 0),
+            fmt(&l["loop_steps_per_second"], 0),
+            fmt(&l["loop_steps_per_second_with_startup"], 0),
+            l["setup"].as_str().unwrap_or("")
+        );
+    }
+    println!();
+    println!("real-time options (seen in /proc of the loop processes):");
+    for (wait, list) in t["options"].as_object().into_iter().flatten() {
+        for o in list.as_array().into_iter().flatten() {
+            let ok = o["took_effect"] == true;
+            println!(
+                "  {:<28} {:<36} {}{}",
+                wait,
+                o["option"].as_str().unwrap_or(""),
+                if ok { "took effect" } else { "NOT in effect" },
+                if ok {
+                    String::new()
+                } else {
+                    format!(": {}", o["why_not"].as_str().unwrap_or(""))
+                }
+            );
+        }
+    }
+    println!();
+    println!("peak RSS (VmHWM):");
+    for p in t["peak_rss"].as_array().into_iter().flatten() {
+        println!(
+            "  {:<14} {:>7} MB  (limit {} MB, during {})",
+            p["process"].as_str().unwrap_or(""),
+            fmt(&p["peak_rss_mb"], 1),
+            fmt(&p["limit_mb"], 0),
+            p["during"].as_str().unwrap_or("")
+        );
+    }
+    println!();
+    println!("targets:");
+    for g in t["targets"].as_array().into_iter().flatten() {
+        let verdict = match g["met"].as_bool() {
+            Some(true) => "met    ",
+            Some(false) => "NOT met",
+            None => "report ",
+        };
+        println!(
+            "  {verdict} {}: {} (limit {})",
+            g["target"].as_str().unwrap_or(""),
+            fmt(&g["value"], 2),
+            fmt(&g["limit"], 2)
+        );
+    }
 }

@@ -10,6 +10,9 @@ pub struct Process {
     pub child: Child,
     pub log: PathBuf,
     pub status: Option<ExitStatus>,
+    /// Binary and arguments, to start it again (`--restart-on-failure`).
+    pub binary: String,
+    pub args: Vec<String>,
 }
 
 /// Directory of the dfav binaries: beside the running `dfav` executable.
@@ -35,7 +38,11 @@ pub fn spawn(
             path.display()
         ));
     }
-    let out = std::fs::File::create(log).map_err(|e| format!("{}: {e}", log.display()))?;
+    let out = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+        .map_err(|e| format!("{}: {e}", log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
     let child = Command::new(&path)
         .args(args)
@@ -49,6 +56,8 @@ pub fn spawn(
         child,
         log: log.to_path_buf(),
         status: None,
+        binary: binary.to_string(),
+        args: args.to_vec(),
     })
 }
 
@@ -76,7 +85,12 @@ impl Process {
             .map(str::to_string)
     }
 
-    fn signal(&self, sig: nix::sys::signal::Signal) {
+    /// Start the same binary again with `args` (its log is appended to).
+    pub fn respawn(&self, args: &[String]) -> Result<Process, String> {
+        spawn(self.name, &self.binary, args, &self.log)
+    }
+
+    pub fn signal(&self, sig: nix::sys::signal::Signal) {
         let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(self.child.id() as i32), sig);
     }
 }

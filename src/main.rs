@@ -3,10 +3,12 @@
 
 mod bench;
 mod children;
+mod inject;
 mod record;
 mod report;
 mod run;
 mod stats;
+mod watch;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -58,6 +58,128 @@ pub struct Recording {
     pub rejected_commands: u64,
     pub held_steps: u64,
     pub figures: crate::report::Figures,
+    pub hygiene: Hygiene,
+}
+
+/// One stretch of steps over which the plant applied its failsafe.
+#[derive(Serialize, Clone, Debug)]
+pub struct FailsafeSpan {
+    /// First and last step k whose inputs were the failsafe's (State k+1 carries the flag).
+    pub from_step: u64,
+    pub to_step: u64,
+    pub t_from: f64,
+    pub causes: Vec<&'static str>,
+    /// Seq of the last Command the recorder saw before `from_step` (None: none).
+    pub last_command_before: Option<u64>,
+    /// Steps between the first step without a command and the failsafe.
+    pub detection_delay_steps: Option<u64>,
+    /// CLOCK_MONOTONIC stamp of the first State carrying the flag.
+    pub flagged_stamp_ns: u64,
+}
+
+/// Input hygiene and losses, counted from what the chain reports in its messages, plus the
+/// recorder's own validation of every message it receives.
+#[derive(Serialize, Clone, Debug, Default)]
+pub struct Hygiene {
+    /// Commands the plant rejected (non-finite, out of range, or flagged rejected upstream).
+    pub plant_rejected_commands: u64,
+    /// States the supervisor rejected (Mode flagged STATE_REJECTED).
+    pub supervisor_rejected_states: u64,
+    /// Modes or States the controller rejected (Command flagged MODE_REJECTED).
+    pub controller_rejected_inputs: u64,
+    /// Messages lost on the way and replaced by the last one (states: as the supervisor saw
+    /// it; a lost State also leaves no trace row: recorder_gaps).
+    pub states_lost: u64,
+    pub modes_lost: u64,
+    pub commands_lost: u64,
+    /// Messages that failed validation at the recorder (state, mode, command).
+    pub recorder_invalid: [u64; 3],
+    pub failsafe_steps: u64,
+    pub failsafe_spans: Vec<FailsafeSpan>,
+    #[serde(skip)]
+    last_command_seq: Option<u64>,
+    #[serde(skip)]
+    command_before_prev_row: Option<u64>,
+    #[serde(skip)]
+    prev_t: f64,
+}
+
+impl Hygiene {
+    /// A Mode as it arrives (counted even when its State was lost: it has no row).
+    fn on_mode(&mut self, m: &ModeMsg) {
+        use bus::chain_flags as cf;
+        self.recorder_invalid[1] += u64::from(m.validate().is_err());
+        self.supervisor_rejected_states += u64::from(m.flags & cf::STATE_REJECTED != 0);
+        self.states_lost += u64::from(m.flags & cf::STATE_LOST != 0);
+    }
+
+    /// A Command as it arrives. Its flags include the Mode's (forwarded).
+    fn on_command(&mut self, c: &CommandMsg) {
+        use bus::chain_flags as cf;
+        let invalid = c.validate(f64::INFINITY, f64::INFINITY).is_err();
+        self.recorder_invalid[2] += u64::from(invalid);
+        self.controller_rejected_inputs += u64::from(c.flags & cf::MODE_REJECTED != 0);
+        self.modes_lost += u64::from(c.flags & cf::MODE_LOST != 0);
+    }
+
+    /// Absorb row k (State k, Mode k, Command k), in order.
+    fn absorb(&mut self, s: &StateMsg, cmd: Option<&CommandMsg>) {
+        use bus::state_flags as sf;
+        let k = s.header.seq;
+        self.plant_rejected_commands = s.rejected_commands;
+        self.commands_lost += u64::from(s.flags & sf::COMMAND_LOST != 0);
+        if s.flags & sf::FAILSAFE != 0 && k > 0 {
+            self.failsafe_step(s, k - 1);
+        }
+        self.command_before_prev_row = self.last_command_seq;
+        self.prev_t = s.t;
+        if cmd.is_some() {
+            self.last_command_seq = Some(k);
+        }
+    }
+
+    /// The failsafe flew over step `step` (flag in State step+1).
+    fn failsafe_step(&mut self, s: &StateMsg, step: u64) {
+        self.failsafe_steps += 1;
+        let causes = failsafe_causes(s.flags);
+        if let Some(span) = self
+            .failsafe_spans
+            .last_mut()
+            .filter(|sp| sp.to_step + 1 == step)
+        {
+            span.to_step = step;
+            for c in causes {
+                if !span.causes.contains(&c) {
+                    span.causes.push(c);
+                }
+            }
+            return;
+        }
+        let before = self.command_before_prev_row;
+        self.failsafe_spans.push(FailsafeSpan {
+            from_step: step,
+            to_step: step,
+            t_from: self.prev_t,
+            causes,
+            last_command_before: before,
+            detection_delay_steps: Some(step.saturating_sub(before.map_or(0, |b| b + 1))),
+            flagged_stamp_ns: s.header.stamp_ns,
+        });
+    }
+}
+
+fn failsafe_causes(flags: u32) -> Vec<&'static str> {
+    use bus::state_flags as sf;
+    [
+        (sf::CONTROLLER_LOST, "controller dead"),
+        (sf::SUPERVISOR_LOST, "supervisor dead"),
+        (sf::PEER_SILENT, "no command for 3 periods"),
+        (sf::INPUT_REJECTED, "command rejected"),
+    ]
+    .into_iter()
+    .filter(|(f, _)| flags & f != 0)
+    .map(|(_, name)| name)
+    .collect()
 }
 
 /// Shared progress of the recorder (read by the launcher's monitor loop).
@@ -88,6 +210,9 @@ pub struct Recorder {
     phase_names: Vec<String>,
     bus: Bus,
 }
+
+/// How often the trace is flushed to disk (rows are written whole: the file never ends inside one).
+const FLUSH_EVERY_NS: u64 = 200_000_000;
 
 pub const TRACE_HEADER: &str = "t,seq,mode,est_mode,law,phase,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,\
 u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags";
@@ -147,6 +272,7 @@ impl Recorder {
                 rejected_commands: 0,
                 held_steps: 0,
                 figures,
+                hygiene: Hygiene::default(),
             },
             phase_names,
             bus,
@@ -157,7 +283,13 @@ impl Recorder {
     pub fn run(mut self, progress: Arc<Progress>) -> Recording {
         let mut terminal_at: Option<u64> = None;
         let mut last_beat = 0;
+        let mut last_flush = clock::now_ns();
         loop {
+            // trace.csv on disk lags at most this much (a killed launcher loses no more).
+            if clock::now_ns() - last_flush > FLUSH_EVERY_NS {
+                let _ = self.trace.flush();
+                last_flush = clock::now_ns();
+            }
             let wait = if self.last_state_seq.is_none() { 5 } else { 20 };
             let got_state = self
                 .states
@@ -212,6 +344,7 @@ impl Recorder {
             self.on_state(s);
         }
         while let Ok(Some(m)) = self.modes.try_recv() {
+            self.rec.hygiene.on_mode(&m);
             match self.pending.get_mut(&m.header.seq) {
                 Some(row) => row.mode = Some(m),
                 None => {
@@ -220,6 +353,7 @@ impl Recorder {
             }
         }
         while let Ok(Some(c)) = self.commands.try_recv() {
+            self.rec.hygiene.on_command(&c);
             match self.pending.get_mut(&c.header.seq) {
                 Some(row) => row.command = Some(c),
                 None => {
@@ -235,6 +369,7 @@ impl Recorder {
 
     fn on_state(&mut self, s: StateMsg) {
         let k = s.header.seq;
+        self.rec.hygiene.recorder_invalid[0] += u64::from(s.validate().is_err());
         if let Some(prev) = self.last_state_seq {
             if k <= prev {
                 return;
@@ -267,7 +402,10 @@ impl Recorder {
             }
             let row = self.pending.remove(&k).expect("key exists");
             self.absorb(&row);
-            let _ = write_row(&mut self.trace, &row);
+            // One write per row: the buffer only ever holds whole rows when it spills to disk.
+            let mut line = Vec::with_capacity(512);
+            let _ = write_row(&mut line, &row);
+            let _ = self.trace.write_all(&line);
         }
         self.orphans_mode
             .retain(|k, _| *k >= before.min(u64::MAX - 1));
@@ -341,6 +479,7 @@ impl Recorder {
         }
         rec.figures
             .absorb(s, row.mode.as_ref(), row.command.as_ref());
+        rec.hygiene.absorb(s, row.command.as_ref());
         rec.final_state = Some(*s);
         if row.command.is_some() {
             rec.final_command = row.command;

@@ -210,3 +210,74 @@ pub fn timing_json(rec: &Recording) -> Value {
     }
     Value::Object(map)
 }
+
+/// report.json "reliability": what failed, when it was detected (by the launcher, and by the
+/// plant in steps), which failsafe flew, the faults injected, and input hygiene counters.
+pub fn reliability_json(
+    args: &crate::run::RunArgs,
+    watch: &crate::watch::Watch,
+    rec: &Recording,
+) -> Value {
+    let h = &rec.hygiene;
+    let failures: Vec<Value> = watch
+        .failures
+        .iter()
+        .map(|f| {
+            let mut v = f.to_json();
+            let span = plant_detection(h, f.detected_step, f.process);
+            v["detected_by_plant"] = span.map_or(Value::Null, |sp| {
+                let ms = f
+                    .injected_ns
+                    .map(|k| sp.flagged_stamp_ns.saturating_sub(k) as f64 / 1e6);
+                json!({
+                    "failsafe_from_step": sp.from_step,
+                    "last_command_before": sp.last_command_before,
+                    "delay_steps": sp.detection_delay_steps,
+                    "ms_after_kill": ms,
+                    "causes": sp.causes,
+                })
+            });
+            v
+        })
+        .collect();
+    json!({
+        "failures": failures,
+        "injections": args.inject.iter().map(|f| {
+            watch.planned.iter().find(|p| p.fault == *f).map(|p| p.to_json())
+                .unwrap_or_else(|| json!({"spec": f.spec(), "applied": "by the publishing process"}))
+        }).collect::<Vec<_>>(),
+        "restart_on_failure": args.restart_on_failure,
+        "failsafe": {
+            "law": "controller::failsafe in the plant: inputs off with a foot on the ground; in flight level attitude at hover thrust for 1 s, then descend at 0.3 m/s",
+            "steps": h.failsafe_steps,
+            "spans": h.failsafe_spans,
+        },
+        "input_hygiene": {
+            "plant_rejected_commands": h.plant_rejected_commands,
+            "supervisor_rejected_states": h.supervisor_rejected_states,
+            "controller_rejected_inputs": h.controller_rejected_inputs,
+            "states_lost": h.states_lost,
+            "modes_lost": h.modes_lost,
+            "commands_lost": h.commands_lost,
+            "recorder_invalid": { "state": h.recorder_invalid[0], "mode": h.recorder_invalid[1], "command": h.recorder_invalid[2] },
+        },
+    })
+}
+
+/// The failsafe span that answered a failure of `process` noticed by the launcher at `step`:
+/// the last one that started before the launcher noticed (plus the flow-control window).
+fn plant_detection<'a>(
+    h: &'a crate::record::Hygiene,
+    step: u64,
+    process: &str,
+) -> Option<&'a crate::record::FailsafeSpan> {
+    let cause = match process {
+        "controller" => "controller dead",
+        "supervisor" => "supervisor dead",
+        _ => return None,
+    };
+    h.failsafe_spans
+        .iter()
+        .filter(|sp| sp.causes.contains(&cause))
+        .min_by_key(|sp| sp.from_step.abs_diff(step))
+}

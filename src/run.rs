@@ -1,8 +1,10 @@
 //! `dfav run` and `dfav check`.
 
 use crate::children::{self, Process};
+use crate::inject::Fault;
 use crate::record::{Progress, Recorder, Recording};
 use crate::report::{self, Figures};
+use crate::watch::{End, Watch};
 use bus::process::TimingMode;
 use bus::WaitStrategy;
 use clap::Args;
@@ -75,6 +77,22 @@ pub struct RunArgs {
     /// Print the report as JSON on stdout at the end instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Fault injection (repeatable): kill:PROCESS@T, stall:PROCESS@T:MS, corrupt-command@T,
+    /// drop:SERVICE:N (see README, "Failures and failsafes").
+    #[arg(long = "inject", value_name = "FAULT", value_parser = Fault::parse)]
+    pub inject: Vec<Fault>,
+    /// Restart this process if it dies (only `controller`); it rejoins at the current step.
+    #[arg(long, value_name = "PROCESS", value_parser = parse_restartable)]
+    pub restart_on_failure: Vec<String>,
+}
+
+fn parse_restartable(s: &str) -> Result<String, String> {
+    match s {
+        "controller" => Ok(s.to_string()),
+        other => Err(format!(
+            "`{other}` cannot be restarted (only the controller is stateless enough to rejoin mid-run)"
+        )),
+    }
 }
 
 #[derive(Args, Clone, Debug)]
@@ -89,10 +107,13 @@ pub struct CheckArgs {
 /// Load, override and validate a scenario.
 pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), String> {
     let (base, origin) = match &args.scenario {
-        Some(path) => (
-            Scenario::load(path).map_err(|e| e.to_string())?,
-            path.display().to_string(),
-        ),
+        Some(path) => {
+            refuse_empty_file(path)?;
+            (
+                Scenario::load(path).map_err(|e| e.to_string())?,
+                path.display().to_string(),
+            )
+        }
         None => (
             Scenario::from_toml(DEFAULT_SCENARIO, "built-in mission").map_err(|e| e.to_string())?,
             "built-in mission".to_string(),
@@ -107,6 +128,24 @@ pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), Strin
     }
     validate_run_settings(&s).map_err(|e| format!("{origin}: {e}"))?;
     Ok((s, origin))
+}
+
+/// An empty scenario file (nothing but blanks and comments) is a mistake, most likely a file cut
+/// short: refuse it rather than run every default silently.
+fn refuse_empty_file(path: &Path) -> Result<(), String> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(()); // Scenario::load says why.
+    };
+    let empty = text
+        .lines()
+        .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'));
+    if empty {
+        return Err(format!(
+            "{}: the scenario file is empty (set at least `name`; the defaults are in MODEL.md section 4)",
+            path.display()
+        ));
+    }
+    Ok(())
 }
 
 fn validate_run_settings(s: &Scenario) -> Result<(), String> {
@@ -243,6 +282,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     refuse_bad_wall_reference(&s, args.force)?;
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&s));
     std::fs::create_dir_all(out.join("logs")).map_err(|e| format!("{}: {e}", out.display()))?;
+    remove_old_logs(&out.join("logs"));
     let scenario_file = out.join("scenario.toml");
     std::fs::write(&scenario_file, s.to_toml())
         .map_err(|e| format!("{}: {e}", scenario_file.display()))?;
@@ -279,6 +319,15 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     })
 }
 
+/// Logs are appended to (a restarted process continues its log): start each run with none.
+fn remove_old_logs(dir: &Path) {
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        if entry.path().extension().is_some_and(|e| e == "log") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 fn refuse_bad_wall_reference(s: &Scenario, force: bool) -> Result<(), String> {
     let report = supervisor::check(s);
     let (refused, other): (Vec<_>, Vec<_>) = report
@@ -312,6 +361,8 @@ struct Outcome {
     failure: Option<String>,
     bridge_summary: Option<Value>,
     exit_reason: String,
+    /// Failures, injections and the plant's failsafe (report.json "reliability").
+    reliability: Value,
 }
 
 fn process_args(args: &RunArgs, launch: &Launch, role: &str) -> Vec<String> {
@@ -341,15 +392,63 @@ fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
 }
 
 fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, String> {
+    let progress = Arc::new(Progress::default());
+    let recorder_thread = start_recorder(s, launch, &progress)?;
+    let (procs, started) = start_processes(args, launch);
+    let stop = bus::process::StopFlag::install();
+    let mut watch = Watch::new(
+        procs,
+        &args.inject,
+        args.restart_on_failure.clone(),
+        Arc::clone(&progress),
+        s.sim.rate,
+    );
+    let tty = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut fatal = started.err();
+    if fatal.is_none() {
+        fatal = match watch.run(&stop, progress_printer(tty, s.duration)) {
+            End::Plant => None,
+            End::Fatal(why) => Some(why),
+            End::Interrupted => Some(
+                "interrupted by a signal: processes stopped, outputs written so far kept".into(),
+            ),
+        };
+    }
+    if tty {
+        eprint!("\r{:40}\r", "");
+    }
+    watch.resume_stalled();
+    let grace = if fatal.is_some() {
+        Duration::from_millis(0)
+    } else {
+        Duration::from_secs(10)
+    };
+    if fatal.is_some() {
+        // Give the bridge a chance to flush what it has before it is stopped.
+        signal_bridge(&watch.procs);
+    }
+    children::end_all(&mut watch.procs, grace);
+    progress.stop.store(true, Ordering::Relaxed);
+    let recording = recorder_thread
+        .join()
+        .map_err(|_| "the recorder thread panicked".to_string())?
+        .ok_or("the recorder could not start")?;
+    Ok(outcome(args, &watch, fatal, recording))
+}
+
+/// The recorder runs in a thread of the launcher. iceoryx2 ports are not Send: it is built
+/// inside its thread, which reports back once it has joined the bus (so the plant finds it).
+fn start_recorder(
+    s: &Scenario,
+    launch: &Launch,
+    progress: &Arc<Progress>,
+) -> Result<std::thread::JoinHandle<Option<Recording>>, String> {
     let phase_names = s.phases.iter().map(|p| p.name.clone()).collect();
     let figures = Figures::new(s);
-    let progress = Arc::new(Progress::default());
-    // iceoryx2 ports are not Send: the recorder is built inside its thread, which reports back
-    // once it has joined the bus (so the plant finds it ready).
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-    let recorder_thread = {
-        let p = Arc::clone(&progress);
-        let (run_id, trace) = (launch.run_id.clone(), launch.out.join("trace.csv"));
+    let p = Arc::clone(progress);
+    let (run_id, trace) = (launch.run_id.clone(), launch.out.join("trace.csv"));
+    let thread =
         std::thread::spawn(
             move || match Recorder::new(&run_id, &trace, phase_names, figures) {
                 Ok(recorder) => {
@@ -361,11 +460,15 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
                     None
                 }
             },
-        )
-    };
+        );
     ready_rx
         .recv()
         .map_err(|_| "the recorder thread died".to_string())??;
+    Ok(thread)
+}
+
+/// Start supervisor, controller, bridge and plant (the plant last: it waits for the others).
+fn start_processes(args: &RunArgs, launch: &Launch) -> (Vec<Process>, Result<(), String>) {
     let logs = launch.out.join("logs");
     let mut procs: Vec<Process> = vec![];
     let mut start = |name: &'static str, bin: &str, extra: Vec<String>| -> Result<(), String> {
@@ -377,6 +480,7 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
             process_args(args, launch, name)
         };
         a.extend(extra);
+        a.extend(injection_args(args, name));
         procs.push(children::spawn(
             name,
             bin,
@@ -399,96 +503,49 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
             expect.push("viewer-bridge");
             flow.push("viewer-bridge");
         }
-        start(
-            "plant",
-            "dfav-plant",
-            vec![
-                "--expect".into(),
-                expect.join(","),
-                "--flow-control".into(),
-                flow.join(","),
-            ],
-        )
-    })();
-    let stop = bus::process::StopFlag::install();
-    let mut failure = started.err();
-    let t_end = s.duration;
-    let mut last_progress = Instant::now();
-    let tty = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let mut completed_at: Option<Instant> = None;
-    while failure.is_none() {
-        if progress.terminal.load(Ordering::Relaxed) && completed_at.is_none() {
-            completed_at = Some(Instant::now());
+        let mut plant = vec![
+            "--expect".into(),
+            expect.join(","),
+            "--flow-control".into(),
+            flow.join(","),
+        ];
+        if args.restart_on_failure.iter().any(|r| r == "controller") {
+            plant.push("--await-restart".into());
         }
-        for p in procs.iter_mut() {
-            if let Some(status) = p.poll() {
-                let clean = status.success();
-                if !clean
-                    || (p.name == "plant"
-                        && !progress.terminal.load(Ordering::Relaxed)
-                        && completed_at.is_none())
-                {
-                    if p.name == "viewer-bridge" && clean {
-                        continue;
-                    }
-                    let why = p
-                        .last_log_line("error")
-                        .map(|l| format!(": {l}"))
-                        .unwrap_or_default();
-                    failure = Some(format!(
-                        "{} (pid {}) {}{why}",
-                        p.name,
-                        p.pid(),
-                        children::describe(&status)
-                    ));
-                    break;
-                }
+        start("plant", "dfav-plant", plant)
+    })();
+    (procs, started)
+}
+
+/// The flags a process gets for the faults injected in it (drop at its publisher, corrupt).
+fn injection_args(args: &RunArgs, name: &str) -> Vec<String> {
+    let mut v = vec![];
+    for fault in &args.inject {
+        if let Some((publisher, every)) = fault.drop_publisher() {
+            if publisher == name {
+                v.extend(["--drop-every".into(), every.to_string()]);
             }
         }
-        let plant_done = procs
-            .iter_mut()
-            .find(|p| p.name == "plant")
-            .is_some_and(|p| p.poll().is_some());
-        let core_done = procs
-            .iter_mut()
-            .filter(|p| p.name != "viewer-bridge")
-            .all(|p| p.poll().is_some());
-        if core_done
-            || (plant_done && completed_at.is_some_and(|t| t.elapsed() > Duration::from_secs(3)))
-        {
-            break;
+        if let (Fault::CorruptCommand { at }, "controller") = (fault, name) {
+            v.extend(["--corrupt-command-at".into(), at.to_string()]);
         }
-        if stop.stopped() {
-            failure = Some(
-                "interrupted by a signal: processes stopped, outputs written so far kept".into(),
-            );
-            break;
-        }
-        if last_progress.elapsed() > Duration::from_secs(1) && tty {
-            let t = progress.t_us.load(Ordering::Relaxed) as f64 / 1e6;
+    }
+    v
+}
+
+fn progress_printer(tty: bool, t_end: f64) -> impl FnMut(f64) {
+    let mut last = Instant::now();
+    move |t| {
+        if tty && last.elapsed() > Duration::from_secs(1) {
             eprint!("\rdfav: t = {t:7.3} / {t_end:.3} s");
-            last_progress = Instant::now();
+            last = Instant::now();
         }
-        std::thread::sleep(Duration::from_millis(5));
     }
-    if tty {
-        eprint!("\r{:40}\r", "");
-    }
-    let grace = if failure.is_some() {
-        Duration::from_millis(0)
-    } else {
-        Duration::from_secs(10)
-    };
-    if failure.is_some() {
-        // Give the bridge a chance to flush what it has before it is stopped.
-        signal_bridge(&procs);
-    }
-    children::end_all(&mut procs, grace);
-    progress.stop.store(true, Ordering::Relaxed);
-    let recording = recorder_thread
-        .join()
-        .map_err(|_| "the recorder thread panicked".to_string())?
-        .ok_or("the recorder could not start")?;
+}
+
+/// What the report needs from the processes, the failures and the recorder.
+fn outcome(args: &RunArgs, watch: &Watch, fatal: Option<String>, recording: Recording) -> Outcome {
+    let procs = &watch.procs;
     let bridge_summary = procs
         .iter()
         .find(|p| p.name == "viewer-bridge")
@@ -508,22 +565,32 @@ fn execute(args: &RunArgs, s: &Scenario, launch: &Launch) -> Result<Outcome, Str
             })
         })
         .collect();
-    let exit_reason = match &failure {
-        Some(f) => format!("failed: {f}"),
-        None => procs
-            .iter()
-            .find(|p| p.name == "plant")
-            .and_then(|p| p.last_log_line("run ended:"))
-            .and_then(|l| l.split("run ended: ").nth(1).map(str::to_string))
-            .unwrap_or_else(|| "completed".into()),
+    let unrecovered: Vec<String> = watch
+        .failures
+        .iter()
+        .filter(|f| f.counts() && !f.fatal)
+        .map(|f| f.describe())
+        .collect();
+    let failure = fatal.or_else(|| (!unrecovered.is_empty()).then(|| unrecovered.join("; ")));
+    let plant_end = procs
+        .iter()
+        .find(|p| p.name == "plant")
+        .and_then(|p| p.last_log_line("run ended:"))
+        .and_then(|l| l.split("run ended: ").nth(1).map(str::to_string));
+    let exit_reason = match (&plant_end, &failure) {
+        (Some(end), _) => end.clone(),
+        (None, Some(f)) => format!("failed: {f}"),
+        (None, None) => "completed".into(),
     };
-    Ok(Outcome {
+    let reliability = crate::report::reliability_json(args, watch, &recording);
+    Outcome {
         recording,
         processes,
         failure,
         bridge_summary,
         exit_reason,
-    })
+        reliability,
+    }
 }
 
 fn signal_bridge(procs: &[Process]) {
@@ -597,10 +664,28 @@ fn build_report(
             "rejected_commands": rec.rejected_commands,
             "recorder_gaps": rec.gaps,
         },
-        "bridge": o.bridge_summary.clone().unwrap_or(Value::Null),
+        "bridge": bridge_json(o),
+        "reliability": o.reliability,
         "bridge_drops": o.bridge_summary.as_ref().and_then(|b| b.get("bridge_drops")).cloned().unwrap_or(Value::Null),
         "processes": o.processes,
     })
+}
+
+/// The bridge's own summary, or what became of it if it died.
+fn bridge_json(o: &Outcome) -> Value {
+    let died = o.reliability["failures"]
+        .as_array()
+        .and_then(|fs| fs.iter().find(|f| f["process"] == "viewer-bridge"));
+    match (died, &o.bridge_summary) {
+        (Some(f), _) => json!({
+            "died": true,
+            "status": f["status"],
+            "at_step": f["detected_by_launcher"]["recorder_step"],
+            "recording": "kept as written up to the bridge's death (the run went on without it)",
+        }),
+        (None, Some(summary)) => summary.clone(),
+        (None, None) => Value::Null,
+    }
 }
 
 fn write_outputs(out: &Path, report: &Value, rec: &Recording) -> Result<(), String> {

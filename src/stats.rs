@@ -132,3 +132,48 @@ impl TimingStats {
         out
     }
 }
+
+/// Median of the finite values (the mean of the middle two for an even count); None if none.
+pub fn median(values: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_even_and_non_finite() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&[f64::NAN, 5.0]), Some(5.0));
+        assert_eq!(median(&[f64::NAN]), None);
+    }
+
+    #[test]
+    fn percentiles_skip_unmeasured_values() {
+        let mut s = TimingStats::new();
+        for i in 1..=100 {
+            s.record(&bus::StepTiming {
+                loop_ns: i * 1000,
+                ..Default::default()
+            });
+        }
+        let p = s.percentiles();
+        let closed = &p.iter().find(|(n, _)| *n == "closed_loop").unwrap().1;
+        assert_eq!(closed.count, 100);
+        assert!((closed.p50_us - 50.0).abs() < 0.1);
+        let jitter = &p.iter().find(|(n, _)| *n == "period_jitter").unwrap().1;
+        assert_eq!(jitter.count, 0);
+    }
+}

@@ -216,7 +216,10 @@ fn mission_visits_every_mode_in_order_and_lands() {
 
 #[test]
 fn check_reports_derived_quantities_and_prop2() {
-    let o = dfav().args(["check", &scenario("w1.toml"), "--json"]).output().unwrap();
+    let o = dfav()
+        .args(["check", &scenario("w1.toml"), "--json"])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let c: Value = serde_json::from_slice(&o.stdout).unwrap();
     let w = &c["wall"];
@@ -230,7 +233,10 @@ fn check_reports_derived_quantities_and_prop2() {
     near(&w["prop2"]["lhs_19"], -6.84, 5e-3);
     near(&w["prop2"]["lhs_20"], 10.91, 5e-3);
     assert!(w["f1_r"].as_f64().unwrap() < 0.0 && w["f2_r"].as_f64().unwrap() > 0.0);
-    let o = dfav().args(["check", &scenario("to1-hybrid.toml"), "--json"]).output().unwrap();
+    let o = dfav()
+        .args(["check", &scenario("to1-hybrid.toml"), "--json"])
+        .output()
+        .unwrap();
     let c: Value = serde_json::from_slice(&o.stdout).unwrap();
     let t = &c["takeoff"];
     near(&t["u_tn"], 5.3850, 1e-4);
@@ -246,13 +252,31 @@ fn check_reports_derived_quantities_and_prop2() {
 #[test]
 fn run_refuses_a_wall_reference_violating_f1r_unless_forced() {
     let out = out_dir("refuse_f1r");
-    let o = run(&out, &[&scenario("w1.toml"), "--set", "phase.0.law.speed=-0.05", "--duration", "0.5", "--no-bridge"]);
+    let o = run(
+        &out,
+        &[
+            &scenario("w1.toml"),
+            "--set",
+            "phase.0.law.speed=-0.05",
+            "--duration",
+            "0.5",
+            "--no-bridge",
+        ],
+    );
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("F₁^r") && err.contains("--force"), "{err}");
     let r = run_ok(
         &out,
-        &[&scenario("w1.toml"), "--set", "phase.0.law.speed=-0.05", "--duration", "0.5", "--no-bridge", "--force"],
+        &[
+            &scenario("w1.toml"),
+            "--set",
+            "phase.0.law.speed=-0.05",
+            "--duration",
+            "0.5",
+            "--no-bridge",
+            "--force",
+        ],
     );
     assert_eq!(r["completed"], true);
 }

@@ -15,26 +15,54 @@ fn python_subscriber_reads_state_from_its_published_layout() {
     let out = out_dir("third_party");
     let run_id = format!("py{}", std::process::id());
     let mut run = dfav()
-        .args(["run", &scenario("hover-step.toml"), "--mode", "realtime", "--duration", "8", "--no-bridge"])
+        .args([
+            "run",
+            &scenario("hover-step.toml"),
+            "--mode",
+            "realtime",
+            "--duration",
+            "8",
+            "--no-bridge",
+        ])
         .args(["--run-id", &run_id, "--out"])
         .arg(&out)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let reader = Command::new(&python).arg(repo().join("tools").join("read_state.py")).args([&run_id, "50"]).output().unwrap();
+    let reader = Command::new(&python)
+        .arg(repo().join("tools").join("read_state.py"))
+        .args([&run_id, "50"])
+        .output()
+        .unwrap();
     let _ = run.wait();
     let text = String::from_utf8_lossy(&reader.stdout);
-    assert!(reader.status.success(), "reader failed: {text}{}", String::from_utf8_lossy(&reader.stderr));
-    let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(
+        reader.status.success(),
+        "reader failed: {text}{}",
+        String::from_utf8_lossy(&reader.stderr)
+    );
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     assert_eq!(rows.len(), 50);
     for pair in rows.windows(2) {
-        assert!(pair[1]["seq"].as_u64() > pair[0]["seq"].as_u64(), "sequence increases");
-        assert!(pair[1]["t"].as_f64() > pair[0]["t"].as_f64(), "time increases");
+        assert!(
+            pair[1]["seq"].as_u64() > pair[0]["seq"].as_u64(),
+            "sequence increases"
+        );
+        assert!(
+            pair[1]["t"].as_f64() > pair[0]["t"].as_f64(),
+            "time increases"
+        );
     }
     for r in &rows {
         assert_eq!(r["protocol"], 1);
         assert_eq!(r["mode"], "FF");
-        assert!((r["z"].as_f64().unwrap() - 1.0).abs() < 0.05, "hovering at 1 m: {r}");
+        assert!(
+            (r["z"].as_f64().unwrap() - 1.0).abs() < 0.05,
+            "hovering at 1 m: {r}"
+        );
     }
 }

@@ -3,6 +3,14 @@
 use nix::sys::time::TimeSpec;
 use nix::time::{clock_gettime, clock_nanosleep, ClockId, ClockNanosleepFlags};
 
+/// Ask for 1 ns timer slack for the calling thread (PR_SET_TIMERSLACK). A SCHED_OTHER thread's
+/// default slack is 50 us: the kernel may fire its sleeps and timeouts that much late, on top of
+/// the wake-up latency (SCHED_FIFO threads have none). `Bus::join` calls this, so every thread
+/// that joins the bus paces and times out precisely. Returns whether the kernel accepted it.
+pub fn precise_timers() -> bool {
+    nix::sys::prctl::set_timerslack(1).is_ok()
+}
+
 /// CLOCK_MONOTONIC in nanoseconds.
 pub fn now_ns() -> u64 {
     let ts = clock_gettime(ClockId::CLOCK_MONOTONIC).expect("CLOCK_MONOTONIC is always available");

@@ -21,6 +21,9 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeValue, AttributeVerifier};
+use iceoryx2_bb_posix::file_descriptor_set::{
+    FileDescriptorSet, FileDescriptorSetWaitError, FileEvent,
+};
 use std::fmt;
 
 /// A bus error: what failed, on which service, and why, on one line.
@@ -138,6 +141,7 @@ impl Bus {
     pub fn join(run_id: &str, role: Role) -> Result<Bus, BusError> {
         validate_run_id(run_id)?;
         quiet_iceoryx2_logs();
+        clock::precise_timers();
         let name = NodeName::new(&format!("dfav/{run_id}/{}", role.name()))
             .map_err(|e| bus_err(format!("node name: {e:?}")))?;
         let node = NodeBuilder::new()
@@ -347,9 +351,19 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
                 self.name
             ))
         })?;
+        let fd_set = FileDescriptorSet::new();
+        let guard = fd_set.add(&listener).map_err(|e| {
+            bus_err(format!(
+                "service {}/ev: cannot watch the listener: {e:?}",
+                self.name
+            ))
+        })?;
+        // The set keeps the descriptor attached for the receiver's lifetime.
+        core::mem::forget(guard);
         Ok(Receiver {
             subscriber,
             listener,
+            fd_set,
             name: self.name.clone(),
         })
     }
@@ -410,11 +424,30 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
 }
 
 /// Receiving side.
+///
+/// How each wait strategy waits (see also README "Performance"):
+/// - `Event`: `select(2)` on the listener's socket with the exact remaining time (hrtimer
+///   precision; iceoryx2's own `Listener::timed_wait` uses `SO_RCVTIMEO`, which the kernel counts
+///   in jiffies: on a 250 Hz kernel a 50 us timeout returned 8 ms late). After a wake-up the
+///   listener is drained once; a sample taken without waiting leaves its notification pending,
+///   which costs one spurious wake-up later instead of a drain per sample.
+/// - `BusyPoll`: polls the subscriber and never touches the listener, so its notification stays
+///   pending and the publisher's `notify` is an atomic compare-exchange, not a syscall. After
+///   [`POLL_PURE_SPIN_NS`] of spinning every further poll yields the core (`sched_yield`), so two
+///   pollers that share a core alternate instead of each burning a whole time slice (the 8 ms
+///   round trips of DESIGN.md section 7). Still: at most one busy-poller per core.
+/// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`.
 pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
+    /// The listener's socket, attached once (the guard is forgotten, so the set keeps it; the set
+    /// and the listener live and die together in this struct).
+    fd_set: FileDescriptorSet,
     name: String,
 }
+
+/// A poller spins this long before it starts yielding the core between polls.
+pub const POLL_PURE_SPIN_NS: u64 = 5_000;
 
 impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
     pub fn name(&self) -> &str {
@@ -444,36 +477,18 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
 
     /// Wait for the next sample until `deadline_ns` (CLOCK_MONOTONIC). `None`: the deadline passed.
     pub fn recv_until(&self, deadline_ns: u64, wait: WaitStrategy) -> Result<Option<T>, BusError> {
-        if let WaitStrategy::SpinThenWait(spin) = wait {
-            let spin_end = (clock::now_ns() + spin.as_nanos() as u64).min(deadline_ns);
-            loop {
-                if let Some(v) = self.try_recv()? {
-                    return Ok(Some(v));
-                }
-                if clock::now_ns() >= spin_end {
-                    break;
-                }
-                core::hint::spin_loop();
-            }
-        }
-        loop {
-            if let Some(v) = self.try_recv()? {
-                self.drain_events();
-                return Ok(Some(v));
-            }
-            let now = clock::now_ns();
-            if now >= deadline_ns {
-                return Ok(None);
-            }
-            match wait {
-                WaitStrategy::BusyPoll => core::hint::spin_loop(),
-                WaitStrategy::Event | WaitStrategy::SpinThenWait(_) => {
-                    let timeout = Duration::from_nanos(deadline_ns - now);
-                    self.listener.timed_wait(|_| {}, timeout).map_err(|e| {
-                        bus_err(format!("service {}/ev: wait failed: {e:?}", self.name))
-                    })?;
+        match wait {
+            WaitStrategy::BusyPoll => self.poll_until(deadline_ns),
+            WaitStrategy::SpinThenWait(spin) => {
+                let spin_end = clock::now_ns()
+                    .saturating_add(spin.as_nanos() as u64)
+                    .min(deadline_ns);
+                match self.poll_until(spin_end)? {
+                    Some(v) => Ok(Some(v)),
+                    None => self.block_until(deadline_ns),
                 }
             }
+            WaitStrategy::Event => self.block_until(deadline_ns),
         }
     }
 
@@ -489,8 +504,53 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         )
     }
 
-    fn drain_events(&self) {
-        let _ = self.listener.try_wait(|_| {});
+    fn poll_until(&self, end_ns: u64) -> Result<Option<T>, BusError> {
+        let yield_from = clock::now_ns().saturating_add(POLL_PURE_SPIN_NS);
+        loop {
+            if let Some(v) = self.try_recv()? {
+                return Ok(Some(v));
+            }
+            let now = clock::now_ns();
+            if now >= end_ns {
+                return Ok(None);
+            }
+            if now >= yield_from {
+                std::thread::yield_now();
+            } else {
+                core::hint::spin_loop();
+            }
+        }
+    }
+
+    fn block_until(&self, deadline_ns: u64) -> Result<Option<T>, BusError> {
+        loop {
+            if let Some(v) = self.try_recv()? {
+                return Ok(Some(v));
+            }
+            let now = clock::now_ns();
+            if now >= deadline_ns {
+                return Ok(None);
+            }
+            let mut woke = false;
+            match self.fd_set.timed_wait(
+                Duration::from_nanos(deadline_ns - now),
+                FileEvent::Read,
+                |_| woke = true,
+            ) {
+                Ok(_) | Err(FileDescriptorSetWaitError::Interrupt) => {}
+                Err(e) => {
+                    return Err(bus_err(format!(
+                        "service {}/ev: wait failed: {e:?}",
+                        self.name
+                    )))
+                }
+            }
+            if woke {
+                self.listener.try_wait(|_| {}).map_err(|e| {
+                    bus_err(format!("service {}/ev: drain failed: {e:?}", self.name))
+                })?;
+            }
+        }
     }
 }
 

@@ -56,8 +56,32 @@ pub mod state_flags {
     pub const COMMAND_HELD: u32 = 1 << 1;
     /// The plant applies its own failsafe law (controller lost or its command rejected).
     pub const FAILSAFE: u32 = 1 << 2;
-    /// The supervisor is lost: the plant applies its safe default.
+    /// The supervisor is lost (its node is dead): the plant applies its safe default.
     pub const SUPERVISOR_LOST: u32 = 1 << 3;
+    /// The controller is lost (its node is dead).
+    pub const CONTROLLER_LOST: u32 = 1 << 4;
+    /// No command for 3 periods while both peers are alive (realtime), or 3 lost in a row.
+    pub const PEER_SILENT: u32 = 1 << 5;
+    /// Command k was rejected (non-finite, out of range) or flagged rejected upstream.
+    pub const INPUT_REJECTED: u32 = 1 << 6;
+    /// Command k was lost (the controller reported it sent, it never arrived): last one held.
+    pub const COMMAND_LOST: u32 = 1 << 7;
+}
+
+/// Flags a receiver adds to the message it publishes downstream (Mode.flags, Command.flags;
+/// the Command forwards the Mode's), above the supervisor's own flags (model::signals::flags).
+pub mod chain_flags {
+    /// The supervisor rejected State k (non-finite or unknown mode): the decision is held and
+    /// the plant applies its failsafe for this step.
+    pub const STATE_REJECTED: u32 = 1 << 16;
+    /// The controller rejected Mode k or State k: zero inputs, the plant applies its failsafe.
+    pub const MODE_REJECTED: u32 = 1 << 17;
+    /// State k was lost on the way to the supervisor or the controller: the last one was used.
+    pub const STATE_LOST: u32 = 1 << 18;
+    /// Mode k was lost on the way to the controller: the last decision was used.
+    pub const MODE_LOST: u32 = 1 << 19;
+    /// Either rejection: the plant must not apply the command.
+    pub const REJECTED: u32 = STATE_REJECTED | MODE_REJECTED;
 }
 
 /// Timing of the step that produced a State, measured by the plant from the Command's stamps.

@@ -1,6 +1,6 @@
 //! What every dfav process shares: its command line, timing mode, lifecycle and signals.
 
-use crate::{clock, messages::*, Bus, BusError, Sender, WaitStrategy};
+use crate::{clock, messages::*, Bus, BusError, Receiver, Sender, WaitStrategy};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -56,9 +56,14 @@ pub struct ProcessArgs {
     /// Exit when the launching process dies (set by `dfav run`).
     #[arg(long)]
     pub die_with_parent: bool,
-    /// A peer silent for this long (ms) in lockstep is checked for liveness.
-    #[arg(long, default_value_t = 200)]
+    /// A wait for a peer longer than this (ms) checks the peer's liveness (iceoryx2 node state)
+    /// and its heartbeat: a dead peer is detected within one such slice.
+    #[arg(long, default_value_t = 2)]
     pub lockstep_timeout_ms: u64,
+    /// Fault injection: drop every N-th message this process publishes on its main service
+    /// (plant: state, supervisor: mode, controller: command). 0: never.
+    #[arg(long, default_value_t = 0)]
+    pub drop_every: u64,
 }
 
 /// The outcome of setting a real-time option: applied, or why not.
@@ -187,6 +192,9 @@ impl Heartbeat {
             seq: 0,
         })
     }
+    /// Publish `life` and the last step this process handled (without a wake-up: heartbeat
+    /// readers poll). The chain processes beat once per step, after publishing that step's
+    /// message, so a reader that sees step k without the message knows the message was lost.
     pub fn beat(&mut self, life: u32, step: u64) {
         self.seq += 1;
         let msg = HeartbeatMsg {
@@ -197,8 +205,108 @@ impl Heartbeat {
             _pad: 0,
             step,
         };
-        self.sender.update_connections();
-        let _ = self.sender.send(&msg);
+        let _ = self.sender.send_silent(&msg);
+    }
+}
+
+/// What one process knows of a peer: its heartbeat (life, pid, last step) and its iceoryx2 node.
+pub struct PeerWatch {
+    rx: Receiver<HeartbeatMsg>,
+    role: Role,
+    run_id: String,
+    /// Last step the peer reported as handled (None before its first RUNNING beat).
+    pub step: Option<u64>,
+    /// Pid of the peer's latest READY beat (a new pid: the peer was restarted).
+    pub pid: u32,
+}
+
+impl PeerWatch {
+    pub fn new(bus: &Bus, role: Role) -> Result<PeerWatch, BusError> {
+        Ok(PeerWatch {
+            rx: bus.heartbeat(role)?.receiver(64)?,
+            role,
+            run_id: bus.run_id().to_string(),
+            step: None,
+            pid: 0,
+        })
+    }
+
+    pub fn role(&self) -> Role {
+        self.role
+    }
+
+    /// Read the beats received so far. Returns true when a new process of this role announced
+    /// READY (it joined or rejoined the run).
+    pub fn poll(&mut self) -> bool {
+        let mut joined = false;
+        while let Ok(Some(hb)) = self.rx.try_recv() {
+            if hb.life == life::READY && hb.pid != self.pid {
+                joined = true;
+                self.pid = hb.pid;
+                self.step = None;
+            }
+            if hb.life == life::DONE {
+                self.pid = hb.pid;
+            }
+            if hb.life == life::RUNNING {
+                self.pid = hb.pid;
+                self.step = Some(self.step.map_or(hb.step, |s| s.max(hb.step)));
+            }
+        }
+        joined
+    }
+
+    /// Has the peer reported step `k` as handled (its message for k was published or lost)?
+    pub fn handled(&self, k: u64) -> bool {
+        self.step.is_some_and(|s| s >= k)
+    }
+
+    /// Is the peer alive? Once its heartbeat named its pid: that process exists and is not a
+    /// zombie (microseconds; a killed process is dead at once). Before: its iceoryx2 node is
+    /// alive (`peer_alive`, milliseconds: it lists every node of the machine).
+    pub fn alive(&self) -> bool {
+        if self.pid != 0 {
+            process_alive(self.pid)
+        } else {
+            crate::peer_alive(&self.run_id, self.role)
+        }
+    }
+}
+
+/// Does process `pid` exist and is it not a zombie (dead, not yet reaped)?
+pub fn process_alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // "pid (comm) S ...": the state follows the last ')'.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.trim_start().chars().next())
+            .is_some_and(|state| !matches!(state, 'Z' | 'X' | 'x')),
+        Err(_) => false,
+    }
+}
+
+/// Fault injection at the publisher: drops every N-th message (counted from 1).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Dropper {
+    every: u64,
+    count: u64,
+    pub dropped: u64,
+}
+
+impl Dropper {
+    pub fn new(every: u64) -> Dropper {
+        Dropper {
+            every,
+            ..Dropper::default()
+        }
+    }
+
+    /// Call once per message: true if this one is to be dropped.
+    pub fn drop_this(&mut self) -> bool {
+        self.count += 1;
+        let drop = self.every > 0 && self.count.is_multiple_of(self.every);
+        self.dropped += u64::from(drop);
+        drop
     }
 }
 

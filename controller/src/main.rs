@@ -1,10 +1,19 @@
 //! dfav-controller: the continuous control laws. Each step: wait for Mode k, read State k,
-//! compute (u_M, u_F) for the law the supervisor selected, publish Command k.
+//! compute (u_M, u_F) for the law the supervisor selected, publish Command k. It can start
+//! mid-run (a restart): it waits for the next Mode and continues from there. A Mode or State
+//! that fails validation is never computed on: Command k is zero and flagged MODE_REJECTED, which
+//! sends the plant to its failsafe for that step.
 
-use bus::process::{announce_ready_until_first, fail, Heartbeat, ProcessArgs, StopFlag};
-use bus::{clock, life, Bus, CommandMsg, Role, StateMsg};
+use bus::process::{
+    announce_ready_until_first, fail, Dropper, Heartbeat, PeerWatch, ProcessArgs, StopFlag,
+    TimingMode,
+};
+use bus::{
+    chain_flags, clock, life, Bus, BusError, CommandMsg, ModeMsg, Receiver, Role, Sender, StateMsg,
+};
 use clap::Parser;
 use controller::Controller;
+use model::signals::Law;
 use scenario::Scenario;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -17,95 +26,196 @@ use std::time::Duration;
 struct Cli {
     #[command(flatten)]
     common: ProcessArgs,
+    /// Fault injection: publish one Command with a NaN thrust at the first step with t >= T.
+    #[arg(long, value_name = "T")]
+    corrupt_command_at: Option<f64>,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(&cli.common) {
+    match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail("dfav-controller", e),
     }
 }
 
-fn run(args: &ProcessArgs) -> Result<(), String> {
+fn run(cli: &Cli) -> Result<(), String> {
+    let args = &cli.common;
     args.apply_process_options();
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
-    let h = 1.0 / args.rate.unwrap_or(scenario.sim.rate);
-    let mut laws = Controller::new(&scenario)?;
     let bus = Bus::join(&args.run_id, Role::Controller).map_err(|e| e.to_string())?;
-    let states = bus
-        .state()
-        .and_then(|t| t.receiver(16))
-        .map_err(|e| e.to_string())?;
-    let modes = bus
-        .mode()
-        .and_then(|t| t.receiver(16))
-        .map_err(|e| e.to_string())?;
-    let commands = bus
-        .command()
-        .and_then(|t| t.sender())
-        .map_err(|e| e.to_string())?;
-    let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
-    let mut state: Option<StateMsg> = None;
+    let mut node = ControllerNode::new(&bus, cli, &scenario)?;
+    // Started mid-run (a restart): the first Mode that arrives is the step we rejoin at.
     let mut first = Some(announce_ready_until_first(
-        &modes,
-        &mut heartbeat,
+        &node.modes,
+        &mut node.heartbeat,
         args.wait,
         &stop,
         STARTUP,
     )?);
+    let slice = Duration::from_millis(args.lockstep_timeout_ms.max(1));
 
     loop {
         let next = match first.take() {
             Some(m) => Some(m),
-            None => modes
-                .recv_timeout(Duration::from_millis(args.lockstep_timeout_ms), args.wait)
+            None => node
+                .modes
+                .recv_timeout(slice, args.wait)
                 .map_err(|e| e.to_string())?,
         };
-        let Some(mode) = next else {
-            if stop.stopped() {
-                return Err("stopped by a signal".into());
-            }
-            if !bus.peer_alive(Role::Supervisor) && !bus.peer_alive(Role::Plant) {
-                return Err("the supervisor and the plant are gone".into());
-            }
-            heartbeat.beat(life::RUNNING, state.map(|s| s.header.seq).unwrap_or(0));
-            continue;
+        let done = match next {
+            Some(mode) => node.on_mode(&mode)?,
+            None if stop.stopped() => return Err("stopped by a signal".into()),
+            None => node.on_silence(args.mode)?,
         };
-        let received = clock::now_ns();
-        if let Err(why) = mode.validate() {
-            eprintln!("dfav-controller: rejected Mode {}: {why}", mode.header.seq);
-            continue;
-        }
-        // State k was published before Mode k: it is already in our buffer.
-        while state.is_none_or(|s| s.header.seq < mode.header.seq) {
-            match states.try_recv().map_err(|e| e.to_string())? {
-                Some(s) => state = Some(s),
-                None => break,
-            }
-        }
-        let Some(current) = state.filter(|s| s.header.seq == mode.header.seq) else {
-            eprintln!(
-                "dfav-controller: State {} missing for Mode {}",
-                mode.header.seq, mode.header.seq
-            );
-            continue;
-        };
-        let actuation = laws.compute(&current.output(), &mode.decision(), h);
-        let command = CommandMsg::from_actuation(
-            mode.header.seq,
-            &mode,
-            received,
-            clock::now_ns(),
-            &actuation,
-        );
-        commands.send(&command).map_err(|e| e.to_string())?;
-        if current.is_terminal() {
-            heartbeat.beat(life::DONE, current.header.seq);
+        if done {
             return Ok(());
         }
     }
+}
+
+/// The controller's ports and what it holds between steps.
+struct ControllerNode {
+    laws: Controller,
+    h: f64,
+    states: Receiver<StateMsg>,
+    modes: Receiver<ModeMsg>,
+    commands: Sender<CommandMsg>,
+    heartbeat: Heartbeat,
+    supervisor: PeerWatch,
+    plant: PeerWatch,
+    drop: Dropper,
+    corrupt_at: Option<f64>,
+    /// Latest State and Mode used (held when one is lost).
+    state: Option<StateMsg>,
+    mode: Option<ModeMsg>,
+}
+
+impl ControllerNode {
+    fn new(bus: &Bus, cli: &Cli, scenario: &Scenario) -> Result<Self, String> {
+        let e = |e: BusError| e.to_string();
+        Ok(ControllerNode {
+            laws: Controller::new(scenario)?,
+            h: 1.0 / cli.common.rate.unwrap_or(scenario.sim.rate),
+            states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
+            modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,
+            commands: bus.command().and_then(|t| t.sender()).map_err(e)?,
+            heartbeat: Heartbeat::new(bus).map_err(e)?,
+            supervisor: PeerWatch::new(bus, Role::Supervisor).map_err(e)?,
+            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+            drop: Dropper::new(cli.common.drop_every),
+            corrupt_at: cli.corrupt_command_at,
+            state: None,
+            mode: None,
+        })
+    }
+
+    /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
+    fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
+        let received = clock::now_ns();
+        let k = mode.header.seq;
+        let mut command = match self.inputs_for(mode) {
+            Ok((state, extra)) => {
+                let actuation = self.laws.compute(&state.output(), &mode.decision(), self.h);
+                let mut c =
+                    CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &actuation);
+                c.flags |= extra;
+                self.corrupt_if_due(&mut c, state.t);
+                c
+            }
+            Err(why) => {
+                eprintln!("dfav-controller: step {k}: {why}; zero inputs, flagged for the plant's failsafe");
+                rejected_command(k, mode, received)
+            }
+        };
+        command.header.stamp_ns = clock::now_ns();
+        let terminal = self
+            .state
+            .is_some_and(|s| s.header.seq == k && s.is_terminal());
+        if terminal || !self.drop.drop_this() {
+            self.commands.send(&command).map_err(|e| e.to_string())?;
+        }
+        self.heartbeat.beat(life::RUNNING, k);
+        if terminal {
+            self.heartbeat.beat(life::DONE, k);
+        }
+        Ok(terminal)
+    }
+
+    /// The State and the flags to compute Command k with: Mode k and State k both valid; a
+    /// missing State k (lost) is replaced by the last one.
+    fn inputs_for(&mut self, mode: &ModeMsg) -> Result<(StateMsg, u32), String> {
+        let k = mode.header.seq;
+        mode.validate()
+            .map_err(|why| format!("rejected Mode {k}: {why}"))?;
+        self.mode = Some(*mode);
+        // State k was published before Mode k: it is already in our buffer, or it was lost.
+        while self.state.is_none_or(|s| s.header.seq < k) {
+            match self.states.try_recv().map_err(|e| e.to_string())? {
+                Some(s) => self.state = Some(s),
+                None => break,
+            }
+        }
+        let state = self
+            .state
+            .ok_or_else(|| format!("State {k} missing and none held"))?;
+        state
+            .validate()
+            .map_err(|why| format!("rejected State {}: {why}", state.header.seq))?;
+        let extra = if state.header.seq == k {
+            0
+        } else {
+            chain_flags::STATE_LOST
+        };
+        Ok((state, extra))
+    }
+
+    /// No Mode for a while. In lockstep, a Mode the supervisor reports published but that never
+    /// arrived was lost: Command k is computed with the last decision.
+    fn on_silence(&mut self, mode: TimingMode) -> Result<bool, String> {
+        self.supervisor.poll();
+        let expected = self.mode.map_or(0, |m| m.header.seq + 1);
+        if mode == TimingMode::Lockstep && self.mode.is_some() && self.supervisor.handled(expected)
+        {
+            if let Some(m) = self.modes.try_recv().map_err(|e| e.to_string())? {
+                return self.on_mode(&m);
+            }
+            eprintln!("dfav-controller: Mode {expected} lost; last decision held");
+            let mut held = self.mode.expect("checked above");
+            held.header.seq = expected;
+            held.flags |= chain_flags::MODE_LOST;
+            return self.on_mode(&held);
+        }
+        if !self.plant.alive() {
+            eprintln!("dfav-controller: the plant is gone: nothing left to control");
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// Fault injection: one Command with a NaN thrust at the first step with t >= T.
+    fn corrupt_if_due(&mut self, c: &mut CommandMsg, t: f64) {
+        if self.corrupt_at.is_some_and(|at| t >= at - 0.5 * self.h) {
+            eprintln!(
+                "dfav-controller: injecting a corrupt Command {} (u_M = NaN) at t = {t:.4}",
+                c.header.seq
+            );
+            c.u_m_cmd = f64::NAN;
+            self.corrupt_at = None;
+        }
+    }
+}
+
+/// Zero inputs, flagged so that the plant applies its failsafe instead.
+fn rejected_command(k: u64, mode: &ModeMsg, received: u64) -> CommandMsg {
+    let off = model::signals::Actuation {
+        law: Law::Failsafe,
+        ..Default::default()
+    };
+    let mut c = CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &off);
+    c.flags |= chain_flags::MODE_REJECTED;
+    c
 }
 
 /// How long the chain may take to deliver Mode 0 after this process started.

@@ -1,13 +1,16 @@
 //! dfav-plant: the physics. Each step k: publish State k, wait for Command k (lockstep) or until
 //! the deadline t0 + (k+1) h (realtime, holding the last command if Command k is late), integrate
-//! the hybrid vehicle over [t_k, t_k + h] with the command held, repeat.
+//! the hybrid vehicle over [t_k, t_k + h] with the command held, repeat. A dead, silent or
+//! garbled controller or supervisor switches the inputs to the failsafe law (see `commands`).
 
+mod commands;
 mod pacing;
 
-use bus::process::{fail, Heartbeat, ProcessArgs, StopFlag};
+use bus::process::{fail, Dropper, Heartbeat, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, StateMsg};
 use clap::Parser;
-use pacing::{CommandSource, EndReason, FlowControl, StepClock};
+use commands::CommandSource;
+use pacing::{EndReason, FlowControl, RunState, StepClock};
 use plant::{setup, HybridPlant};
 use scenario::Scenario;
 use std::process::ExitCode;
@@ -30,6 +33,10 @@ struct Cli {
     /// Horizon in seconds (default: the scenario's duration).
     #[arg(long)]
     duration: Option<f64>,
+    /// A dead controller will be restarted (`dfav run --restart-on-failure controller`):
+    /// lockstep waits for it to rejoin, and the failsafe does not end the run on landing.
+    #[arg(long)]
+    await_restart: bool,
 }
 
 fn main() -> ExitCode {
@@ -59,7 +66,8 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         .state()
         .and_then(|t| t.sender())
         .map_err(|e| e.to_string())?;
-    let mut commands = CommandSource::new(&bus, args, &scenario)?;
+    let mut commands = CommandSource::new(&bus, args, &scenario, cli.await_restart)?;
+    let mut drop = Dropper::new(args.drop_every);
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
     heartbeat.beat(life::READY, 0);
@@ -74,27 +82,30 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     loop {
         let output = vehicle.output();
         left_initial_mode |= output.mode != initial_mode;
-        let end = EndReason::check(
-            &config,
-            &output,
-            k,
+        let run = RunState {
             steps,
             left_initial_mode,
-            commands.mission_done(),
-            stop.stopped(),
-        );
+            mission_done: commands.mission_done(),
+            failsafe_for_good: commands.failsafe_for_good(),
+            stopped: stop.stopped(),
+        };
+        let end = EndReason::check(&config, &output, k, &run);
         let mut msg = StateMsg::from_output(k, clock.publish_stamp(), &output);
         commands.annotate(&mut msg, &clock);
         if end.is_some() {
             msg.flags |= state_flags::TERMINAL;
         }
         flow.wait_for_readers(k, &stop)?;
-        states.send(&msg).map_err(|e| e.to_string())?;
+        // The terminal state is never dropped: every reader must learn that the run ended.
+        if end.is_some() || !drop.drop_this() {
+            states.send(&msg).map_err(|e| e.to_string())?;
+        }
         if let Some(reason) = end {
             heartbeat.beat(life::DONE, k);
             return Ok(reason);
         }
-        let (u_c, u_f) = commands.next(k, &mut clock, &bus)?;
+        heartbeat.beat(life::RUNNING, k);
+        let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
         let integrate_start = bus::clock::now_ns();
         vehicle.step(u_c, u_f, h);
         commands.record_compute(bus::clock::now_ns() - integrate_start);

@@ -1,11 +1,15 @@
 //! dfav-supervisor: the discrete part. Each step: wait for State k, run the hybrid automaton,
-//! publish Mode k (estimated mode, active law, reference sample, flags).
+//! publish Mode k (estimated mode, active law, reference sample, flags). A State that fails
+//! validation is never fed to the automaton: Mode k holds the last decision and is flagged
+//! STATE_REJECTED, which sends the plant to its failsafe for that step.
 
 use bus::process::{
-    announce_ready_until_first, fail, Heartbeat, ProcessArgs, StopFlag, TimingMode,
+    announce_ready_until_first, fail, Dropper, Heartbeat, PeerWatch, ProcessArgs, StopFlag,
+    TimingMode,
 };
-use bus::{clock, life, Bus, BusError, ModeMsg, Role};
+use bus::{chain_flags, clock, life, Bus, BusError, ModeMsg, Receiver, Role, Sender, StateMsg};
 use clap::Parser;
+use model::signals::{Decision, Law};
 use scenario::Scenario;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -33,21 +37,12 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     args.apply_process_options();
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
-    let mut automaton = Supervisor::new(&scenario)?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
-    let states = bus
-        .state()
-        .and_then(|t| t.receiver(16))
-        .map_err(|e| e.to_string())?;
-    let modes = bus
-        .mode()
-        .and_then(|t| t.sender())
-        .map_err(|e| e.to_string())?;
-    let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+    let mut node = SupervisorNode::new(&bus, args, Supervisor::new(&scenario)?)?;
     let silence = silence_limit(args, &scenario);
     let mut first = Some(announce_ready_until_first(
-        &states,
-        &mut heartbeat,
+        &node.states,
+        &mut node.heartbeat,
         args.wait,
         &stop,
         STARTUP,
@@ -56,7 +51,8 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     loop {
         let next = match first.take() {
             Some(s) => Some(s),
-            None => states
+            None => node
+                .states
                 .recv_timeout(silence, args.wait)
                 .map_err(|e| e.to_string())?,
         };
@@ -64,32 +60,117 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
             if stop.stopped() {
                 return Err("stopped by a signal".into());
             }
-            if !bus.peer_alive(Role::Plant) {
-                return Err("the plant is gone (no State and its node is not alive)".into());
-            }
+            node.on_silence(args.mode)?;
             continue;
         };
-        let received = clock::now_ns();
-        if let Err(why) = state.validate() {
-            eprintln!(
-                "dfav-supervisor: rejected State {}: {why}",
-                state.header.seq
-            );
-            continue;
+        if node.on_state(&state)? {
+            return Ok(());
         }
-        let decision = automaton.step(&state.output());
+    }
+}
+
+/// The supervisor's ports and what it holds between steps.
+struct SupervisorNode {
+    automaton: Supervisor,
+    states: Receiver<StateMsg>,
+    modes: Sender<ModeMsg>,
+    heartbeat: Heartbeat,
+    plant: PeerWatch,
+    drop: Dropper,
+    /// Last State k handled and the decision taken (held when a State is rejected or lost).
+    last_seq: Option<u64>,
+    held: Decision,
+    rejected_states: u64,
+}
+
+impl SupervisorNode {
+    fn new(bus: &Bus, args: &ProcessArgs, automaton: Supervisor) -> Result<Self, String> {
+        let e = |e: BusError| e.to_string();
+        Ok(SupervisorNode {
+            automaton,
+            states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
+            modes: bus.mode().and_then(|t| t.sender()).map_err(e)?,
+            heartbeat: Heartbeat::new(bus).map_err(e)?,
+            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+            drop: Dropper::new(args.drop_every),
+            last_seq: None,
+            held: Decision {
+                law: Law::Failsafe,
+                ..Decision::default()
+            },
+            rejected_states: 0,
+        })
+    }
+
+    /// State k: decide and publish Mode k. Returns true once the terminal state is handled.
+    fn on_state(&mut self, state: &StateMsg) -> Result<bool, String> {
+        let received = clock::now_ns();
+        let k = state.header.seq;
+        let decision = match state.validate() {
+            Ok(()) => {
+                self.held = self.automaton.step(&state.output());
+                self.held
+            }
+            Err(why) => {
+                self.rejected_states += 1;
+                eprintln!(
+                    "dfav-supervisor: rejected State {k}: {why}; decision held, plant to failsafe"
+                );
+                flagged(&self.held, chain_flags::STATE_REJECTED)
+            }
+        };
         let mode = ModeMsg::from_decision(
-            state.header.seq,
+            k,
             state.header.stamp_ns,
             received,
             clock::now_ns(),
             &decision,
         );
-        modes.send(&mode).map_err(|e: BusError| e.to_string())?;
+        self.publish(&mode, state.is_terminal())?;
         if state.is_terminal() {
-            heartbeat.beat(life::DONE, state.header.seq);
-            return Ok(());
+            self.heartbeat.beat(life::DONE, k);
+            return Ok(true);
         }
+        Ok(false)
+    }
+
+    /// No State for a while: a dead plant ends this process; in lockstep, a State the plant
+    /// reports published but that never arrived was lost: Mode k is the held decision.
+    fn on_silence(&mut self, mode: TimingMode) -> Result<(), String> {
+        self.plant.poll();
+        let expected = self.last_seq.map_or(0, |k| k + 1);
+        if mode == TimingMode::Lockstep && self.plant.handled(expected) {
+            if let Some(state) = self.states.try_recv().map_err(|e| e.to_string())? {
+                self.on_state(&state)?;
+                return Ok(());
+            }
+            eprintln!("dfav-supervisor: State {expected} lost; decision held");
+            let decision = flagged(&self.held, chain_flags::STATE_LOST);
+            let mode = ModeMsg::from_decision(expected, 0, 0, clock::now_ns(), &decision);
+            return self.publish(&mode, false);
+        }
+        if !self.plant.alive() {
+            return Err("the plant is gone (no State and its node is not alive)".into());
+        }
+        Ok(())
+    }
+
+    /// Publish Mode k (unless the drop injection takes it; never the terminal one), then beat.
+    fn publish(&mut self, mode: &ModeMsg, terminal: bool) -> Result<(), String> {
+        let k = mode.header.seq;
+        if terminal || !self.drop.drop_this() {
+            self.modes.send(mode).map_err(|e| e.to_string())?;
+        }
+        self.last_seq = Some(k);
+        self.heartbeat.beat(life::RUNNING, k);
+        Ok(())
+    }
+}
+
+fn flagged(d: &Decision, flag: u32) -> Decision {
+    Decision {
+        flags: d.flags | flag,
+        ..*d
     }
 }
 

@@ -1,0 +1,355 @@
+//! Where the plant's inputs come from each step: Command k, the last command held (late or lost,
+//! at most two steps in a row), or the plant's own failsafe law (`controller::failsafe`) when the
+//! controller or the supervisor is dead, silent for three periods, or its command is rejected.
+//!
+//! | situation                                   | inputs over step k           | State flags        |
+//! |---------------------------------------------|------------------------------|--------------------|
+//! | valid Command k                             | Command k                    | -                  |
+//! | Command k late (realtime) / lost (lockstep) | last command (zero-order)    | COMMAND_HELD/LOST  |
+//! | third late/lost in a row (watchdog_periods) | failsafe                     | FAILSAFE, PEER_SILENT |
+//! | Command k invalid or flagged rejected       | failsafe (this step)         | FAILSAFE, INPUT_REJECTED |
+//! | controller / supervisor node dead           | failsafe until a valid command | FAILSAFE, CONTROLLER_LOST / SUPERVISOR_LOST |
+//!
+//! Lockstep waits for an alive peer however slow it is (deterministic), in slices of
+//! `--lockstep-timeout-ms`; after each slice it checks the peers' nodes, so a dead peer is
+//! detected at the step it failed to serve.
+
+use crate::pacing::StepClock;
+use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
+use bus::{
+    chain_flags, clock, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming,
+    WaitStrategy,
+};
+use model::params::Params;
+use model::signals::{flags, Pose};
+use scenario::Scenario;
+use std::time::Duration;
+
+/// How long a lockstep plant waits for a restarted controller (`--await-restart`).
+const RESTART_WAIT: Duration = Duration::from_secs(10);
+
+/// What arrived for step k.
+enum Input {
+    Command(CommandMsg),
+    /// Realtime: the deadline passed without Command k.
+    Late,
+    /// Lockstep: the controller reported Command k sent, it never arrived.
+    Lost,
+    Rejected(&'static str),
+    PeerDead(Role),
+}
+
+/// The plant's failsafe law and since when it is engaged.
+struct Failsafe {
+    params: Params,
+    since: Option<f64>,
+    cause: u32,
+}
+
+impl Failsafe {
+    fn engage(&mut self, t: f64, cause: u32) {
+        self.since.get_or_insert(t);
+        self.cause |= cause;
+    }
+
+    fn release(&mut self) {
+        self.since = None;
+        self.cause = 0;
+    }
+
+    fn inputs(&self, pose: &Pose, t: f64) -> (f64, f64) {
+        let since = self.since.map_or(0.0, |t0| t - t0);
+        controller::failsafe::failsafe(&self.params, pose, since)
+    }
+}
+
+pub struct CommandSource {
+    rx: Receiver<CommandMsg>,
+    controller: PeerWatch,
+    supervisor: PeerWatch,
+    mode: TimingMode,
+    wait: WaitStrategy,
+    slice: Duration,
+    u_m_max: f64,
+    u_f_max: f64,
+    await_restart: bool,
+    /// Late or lost commands in a row after which the chain counts as silent (the scenario's
+    /// supervisor.watchdog_periods, default 3).
+    silent_after: u32,
+    failsafe: Failsafe,
+    /// A peer whose node was found dead (until a process of that role announces READY again).
+    dead: Option<Role>,
+    held: (f64, f64),
+    last_flags: u32,
+    applied_seq: u64,
+    timing: StepTiming,
+    step_flags: u32,
+    missed_in_row: u32,
+    compute_ns: i64,
+    deadline_misses: u64,
+    late_commands: u64,
+    rejected_commands: u64,
+}
+
+impl CommandSource {
+    pub fn new(
+        bus: &Bus,
+        args: &ProcessArgs,
+        scenario: &Scenario,
+        await_restart: bool,
+    ) -> Result<CommandSource, String> {
+        let rx = bus
+            .command()
+            .and_then(|t| t.receiver(16))
+            .map_err(|e| e.to_string())?;
+        let watch = |role| PeerWatch::new(bus, role).map_err(|e| e.to_string());
+        Ok(CommandSource {
+            rx,
+            controller: watch(Role::Controller)?,
+            supervisor: watch(Role::Supervisor)?,
+            mode: args.mode,
+            wait: args.wait,
+            slice: Duration::from_millis(args.lockstep_timeout_ms.max(1)),
+            u_m_max: scenario.vehicle.u_M_max,
+            u_f_max: scenario.vehicle.u_F_max,
+            await_restart,
+            silent_after: scenario.supervisor.watchdog_periods.max(1),
+            failsafe: Failsafe {
+                params: scenario.params(),
+                since: None,
+                cause: 0,
+            },
+            dead: None,
+            held: (scenario.initial.u_m, 0.0),
+            last_flags: 0,
+            applied_seq: u64::MAX,
+            timing: StepTiming::default(),
+            step_flags: 0,
+            missed_in_row: 0,
+            compute_ns: -1,
+            deadline_misses: 0,
+            late_commands: 0,
+            rejected_commands: 0,
+        })
+    }
+
+    /// Did the supervisor declare the mission done (forwarded in the last command)?
+    pub fn mission_done(&self) -> bool {
+        self.last_flags & flags::MISSION_DONE != 0
+    }
+
+    /// The failsafe flies because a peer is dead and no restart is awaited: once the vehicle is
+    /// down, the run ends.
+    pub fn failsafe_for_good(&self) -> bool {
+        self.dead.is_some() && self.failsafe.since.is_some() && !self.await_restart
+    }
+
+    /// The inputs to hold over step k, taken at pose `pose` and time `t` (for the failsafe).
+    pub fn next(
+        &mut self,
+        k: u64,
+        clock: &StepClock,
+        pose: &Pose,
+        t: f64,
+        stop: &StopFlag,
+    ) -> Result<(f64, f64), String> {
+        self.step_flags = 0;
+        self.timing = StepTiming::default();
+        self.watch_for_rejoin();
+        let input = match (self.mode, self.dead) {
+            (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
+            (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
+            (TimingMode::Realtime, _) => self.wait_realtime(k, clock)?,
+        };
+        Ok(self.apply(input, pose, t))
+    }
+
+    /// A process of a dead role announced READY: it rejoined; wait for its commands again.
+    fn watch_for_rejoin(&mut self) {
+        let controller_back = self.controller.poll();
+        let supervisor_back = self.supervisor.poll();
+        match self.dead {
+            Some(Role::Controller) if controller_back => self.dead = None,
+            Some(Role::Supervisor) if supervisor_back => self.dead = None,
+            _ => {}
+        }
+    }
+
+    fn wait_lockstep(&mut self, k: u64, stop: &StopFlag) -> Result<Input, String> {
+        loop {
+            if let Some(cmd) = self.rx.recv_timeout(self.slice, self.wait).map_err(s)? {
+                if let Some(input) = self.classify(cmd, k) {
+                    return Ok(input);
+                }
+                continue;
+            }
+            if stop.stopped() {
+                return Ok(Input::Late);
+            }
+            self.controller.poll();
+            if self.controller.handled(k) {
+                // Command k was published before the beat that reports it: it is lost.
+                return Ok(self.take_pending(k).unwrap_or(Input::Lost));
+            }
+            if let Some(role) = self.dead_peer() {
+                return Ok(self.take_pending(k).unwrap_or(Input::PeerDead(role)));
+            }
+        }
+    }
+
+    /// Lockstep with a dead peer: no waiting, except for a controller restart when asked to.
+    fn poll_while_dead(&mut self, k: u64, role: Role, stop: &StopFlag) -> Result<Input, String> {
+        if role == Role::Controller && self.await_restart {
+            let deadline = clock::now_ns() + RESTART_WAIT.as_nanos() as u64;
+            while !self.controller.poll() && clock::now_ns() < deadline && !stop.stopped() {
+                std::thread::sleep(Duration::from_micros(500));
+            }
+            if clock::now_ns() < deadline && !stop.stopped() {
+                self.dead = None;
+            }
+        }
+        Ok(self.take_pending(k).unwrap_or(Input::PeerDead(role)))
+    }
+
+    fn wait_realtime(&mut self, k: u64, clock: &StepClock) -> Result<Input, String> {
+        let deadline = clock.deadline(k + 1);
+        while let Some(cmd) = self.rx.recv_until(deadline, self.wait).map_err(s)? {
+            if let Some(input) = self.classify(cmd, k) {
+                return Ok(input);
+            }
+        }
+        self.deadline_misses += 1;
+        if let Some(role) = self.dead {
+            return Ok(Input::PeerDead(role));
+        }
+        Ok(match self.dead_peer() {
+            Some(role) => Input::PeerDead(role),
+            None => Input::Late,
+        })
+    }
+
+    /// Command k if it is already buffered (without waiting).
+    fn take_pending(&mut self, k: u64) -> Option<Input> {
+        while let Ok(Some(cmd)) = self.rx.try_recv() {
+            if let Some(input) = self.classify(cmd, k) {
+                return Some(input);
+            }
+        }
+        None
+    }
+
+    /// Command of step `k`: an input; of an earlier step: discarded (never applied out of order).
+    fn classify(&mut self, cmd: CommandMsg, k: u64) -> Option<Input> {
+        if cmd.header.seq < k {
+            self.late_commands += 1;
+            return None;
+        }
+        if cmd.header.seq > k {
+            return None;
+        }
+        let received = clock::now_ns();
+        self.timing = chain_timing(&cmd, received);
+        if let Err(why) = cmd.validate(self.u_m_max, self.u_f_max) {
+            return Some(Input::Rejected(why));
+        }
+        if cmd.flags & chain_flags::REJECTED != 0 {
+            return Some(Input::Rejected("an upstream process rejected its input"));
+        }
+        Some(Input::Command(cmd))
+    }
+
+    /// A dead controller or supervisor (iceoryx2 node state), remembered until it rejoins.
+    fn dead_peer(&mut self) -> Option<Role> {
+        for watch in [&self.controller, &self.supervisor] {
+            if !watch.alive() {
+                self.dead = Some(watch.role());
+                return self.dead;
+            }
+        }
+        None
+    }
+
+    /// Turn what arrived into the inputs of the step, with the failsafe where the table says.
+    fn apply(&mut self, input: Input, pose: &Pose, t: f64) -> (f64, f64) {
+        match input {
+            Input::Command(cmd) => {
+                self.failsafe.release();
+                self.missed_in_row = 0;
+                self.applied_seq = cmd.header.seq;
+                self.last_flags = cmd.flags;
+                self.held = (cmd.u_m_cmd, cmd.u_f);
+                return self.held;
+            }
+            Input::Late | Input::Lost => {
+                self.missed_in_row += 1;
+                self.step_flags |= if matches!(input, Input::Lost) {
+                    state_flags::COMMAND_LOST
+                } else {
+                    state_flags::COMMAND_HELD
+                };
+                if self.missed_in_row >= self.silent_after {
+                    self.failsafe.engage(t, state_flags::PEER_SILENT);
+                }
+            }
+            Input::Rejected(why) => {
+                self.rejected_commands += 1;
+                eprintln!("dfav-plant: rejected a command at t = {t:.4}: {why}; failsafe");
+                self.failsafe.engage(t, state_flags::INPUT_REJECTED);
+            }
+            Input::PeerDead(role) => {
+                let cause = match role {
+                    Role::Supervisor => state_flags::SUPERVISOR_LOST,
+                    _ => state_flags::CONTROLLER_LOST,
+                };
+                if self.failsafe.cause & cause == 0 {
+                    eprintln!(
+                        "dfav-plant: the {} is dead at t = {t:.4}: failsafe",
+                        role.name()
+                    );
+                }
+                self.failsafe.engage(t, cause);
+            }
+        }
+        if self.failsafe.since.is_some() {
+            self.step_flags |= state_flags::FAILSAFE | self.failsafe.cause;
+            return self.failsafe.inputs(pose, t);
+        }
+        self.held
+    }
+
+    /// Integration time of the last step (ns).
+    pub fn record_compute(&mut self, ns: u64) {
+        self.compute_ns = ns as i64;
+    }
+
+    /// Fill the timing, flags and counters of the step that produced `msg`.
+    pub fn annotate(&self, msg: &mut StateMsg, clock: &StepClock) {
+        msg.applied_command_seq = self.applied_seq;
+        msg.timing = self.timing;
+        msg.timing.wake_jitter_ns = clock.last_wake_jitter_ns();
+        msg.timing.plant_compute_ns = self.compute_ns;
+        msg.deadline_misses = self.deadline_misses;
+        msg.late_commands = self.late_commands;
+        msg.rejected_commands = self.rejected_commands;
+        msg.flags |= self.step_flags;
+    }
+}
+
+fn s(e: bus::BusError) -> String {
+    e.to_string()
+}
+
+/// Per-hop latencies from the stamps a Command carries.
+fn chain_timing(cmd: &CommandMsg, received_ns: u64) -> StepTiming {
+    let d = |a: u64, b: u64| if b >= a && a > 0 { (b - a) as i64 } else { -1 };
+    StepTiming {
+        hop_state_ns: d(cmd.state_stamp_ns, cmd.state_recv_ns),
+        supervisor_compute_ns: d(cmd.state_recv_ns, cmd.mode_stamp_ns),
+        hop_mode_ns: d(cmd.mode_stamp_ns, cmd.mode_recv_ns),
+        controller_compute_ns: d(cmd.mode_recv_ns, cmd.header.stamp_ns),
+        hop_command_ns: d(cmd.header.stamp_ns, received_ns),
+        loop_ns: d(cmd.state_stamp_ns, received_ns),
+        wake_jitter_ns: -1,
+        plant_compute_ns: -1,
+    }
+}

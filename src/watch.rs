@@ -1,0 +1,337 @@
+//! The launcher's watch over a running run: every 5 ms it applies due fault injections, reaps
+//! children, decides what each death means, restarts a controller when asked to, and says when
+//! the run is over.
+//!
+//! | process that ends early | what the launcher does                                         |
+//! |-------------------------|----------------------------------------------------------------|
+//! | plant                   | the run ends: every other process is stopped, exit status 1    |
+//! | controller              | the run goes on (the plant flies its failsafe); restarted with `--restart-on-failure controller` (at most 3 times); exit status 1 unless restarted |
+//! | supervisor              | the run goes on (the plant flies its failsafe); exit status 1  |
+//! | viewer-bridge           | the run goes on; the recording so far is kept; exit status 0, noted in the report |
+//!
+//! A process that exits with status 0 (it handled the terminal state) or ends after the plant
+//! ended normally is the normal end of the run.
+
+use crate::children::{self, Process};
+use crate::inject::{Fault, Planned};
+use crate::record::Progress;
+use nix::sys::signal::Signal;
+use serde_json::{json, Value};
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Restarts allowed per process.
+const MAX_RESTARTS: u32 = 3;
+/// Poll period of the watch loop.
+const POLL: Duration = Duration::from_millis(5);
+/// How long the others may take to end after the plant ended.
+const END_GRACE: Duration = Duration::from_secs(3);
+
+/// A process that ended before the plant ended the run.
+pub struct Failure {
+    pub process: &'static str,
+    pub pid: u32,
+    pub status: String,
+    pub last_error: Option<String>,
+    /// Recorder step and sim time when the launcher noticed, and CLOCK_MONOTONIC ns.
+    pub detected_step: u64,
+    pub detected_t: f64,
+    pub detected_ns: u64,
+    /// The kill injected for it (CLOCK_MONOTONIC ns when sent), if any.
+    pub injected_ns: Option<u64>,
+    /// Pid of the restarted process.
+    pub restarted_pid: Option<u32>,
+    pub fatal: bool,
+}
+
+impl Failure {
+    pub fn describe(&self) -> String {
+        let why = self
+            .last_error
+            .as_ref()
+            .map(|l| format!(": {l}"))
+            .unwrap_or_default();
+        format!(
+            "{} (pid {}) {} at step {} (t = {:.3} s){why}",
+            self.process, self.pid, self.status, self.detected_step, self.detected_t
+        )
+    }
+
+    /// Does this failure make the run "not carried out" (exit status 1)?
+    pub fn counts(&self) -> bool {
+        self.fatal || (self.process != "viewer-bridge" && self.restarted_pid.is_none())
+    }
+
+    pub fn to_json(&self) -> Value {
+        let launcher_ms = self
+            .injected_ns
+            .map(|k| (self.detected_ns.saturating_sub(k)) as f64 / 1e6);
+        json!({
+            "process": self.process, "pid": self.pid, "status": self.status,
+            "last_error": self.last_error,
+            "detected_by_launcher": {
+                "recorder_step": self.detected_step, "sim_time_s": self.detected_t,
+                "monotonic_ns": self.detected_ns, "ms_after_kill": launcher_ms,
+            },
+            "handling": handling(self.process, self.fatal, self.restarted_pid.is_some()),
+            "restarted_pid": self.restarted_pid,
+        })
+    }
+}
+
+fn handling(process: &str, fatal: bool, restarted: bool) -> &'static str {
+    match process {
+        _ if fatal => "the run ended (the plant is the truth: nothing to go on with)",
+        "controller" if restarted => {
+            "plant failsafe until the restarted controller's first valid command"
+        }
+        "controller" | "supervisor" => {
+            "plant failsafe (controller::failsafe) to the end of the run"
+        }
+        _ => "the run went on without it; the recording so far is kept",
+    }
+}
+
+pub struct Watch {
+    pub procs: Vec<Process>,
+    pub planned: Vec<Planned>,
+    pub failures: Vec<Failure>,
+    progress: Arc<Progress>,
+    restart: Vec<String>,
+    restarts: std::collections::HashMap<&'static str, u32>,
+    plant_ended: Option<Instant>,
+    rate: f64,
+}
+
+/// How the watch ended.
+pub enum End {
+    /// The plant ended the run (the others ended or were given their grace).
+    Plant,
+    /// A fatal failure (the plant died, a process could not start).
+    Fatal(String),
+    /// The launcher got SIGINT/SIGTERM.
+    Interrupted,
+}
+
+impl Watch {
+    pub fn new(
+        procs: Vec<Process>,
+        faults: &[Fault],
+        restart: Vec<String>,
+        progress: Arc<Progress>,
+        rate: f64,
+    ) -> Watch {
+        let planned = faults
+            .iter()
+            .filter(|f| f.launcher_time().is_some())
+            .cloned()
+            .map(Planned::new)
+            .collect();
+        Watch {
+            procs,
+            planned,
+            failures: vec![],
+            progress,
+            restart,
+            restarts: Default::default(),
+            plant_ended: None,
+            rate,
+        }
+    }
+
+    /// Watch until the run is over.
+    pub fn run(&mut self, stop: &bus::process::StopFlag, mut tick: impl FnMut(f64)) -> End {
+        loop {
+            self.inject_due();
+            if let Some(end) = self.reap() {
+                return end;
+            }
+            if self.over() {
+                return End::Plant;
+            }
+            if stop.stopped() {
+                return End::Interrupted;
+            }
+            tick(self.sim_time());
+            std::thread::sleep(POLL);
+        }
+    }
+
+    fn sim_time(&self) -> f64 {
+        self.progress.t_us.load(Ordering::Relaxed) as f64 / 1e6
+    }
+
+    fn step(&self) -> u64 {
+        (self.sim_time() * self.rate).round() as u64
+    }
+
+    /// Kill or stall what is due at the recorder's progress; resume stalls whose time is up.
+    fn inject_due(&mut self) {
+        let (t, k, now) = (self.sim_time(), self.step(), bus::clock::now_ns());
+        for plan in self.planned.iter_mut() {
+            if let Some(resume) = plan.resume_at.filter(|r| now >= *r) {
+                let _ = resume;
+                signal_pid(plan.pid, Signal::SIGCONT);
+                plan.resume_at = None;
+            }
+            let Some((at, name)) = plan.fault.launcher_time() else {
+                continue;
+            };
+            if plan.applied.is_some() || t < at {
+                continue;
+            }
+            let Some(p) = self.procs.iter_mut().find(|p| p.name == name) else {
+                plan.note = Some(format!("{name} is not running in this run"));
+                plan.applied = Some((k, t, now));
+                continue;
+            };
+            if p.poll().is_some() {
+                plan.note = Some(format!("{name} had already ended"));
+            } else if let Fault::Stall { ms, .. } = plan.fault {
+                p.signal(Signal::SIGSTOP);
+                plan.resume_at = Some(now + ms * 1_000_000);
+            } else {
+                p.signal(Signal::SIGKILL);
+            }
+            plan.pid = Some(p.pid());
+            plan.applied = Some((k, t, bus::clock::now_ns()));
+        }
+    }
+
+    /// Reap children that ended; returns an end for a fatal one.
+    fn reap(&mut self) -> Option<End> {
+        // The plant first: when it ended, the others ending is a consequence, not a failure.
+        if let Some(end) = self.reap_plant() {
+            return Some(end);
+        }
+        let mut restart = vec![];
+        for i in 0..self.procs.len() {
+            let p = &mut self.procs[i];
+            if p.name == "plant" || p.status.is_some() || p.poll().is_none() {
+                continue;
+            }
+            // Exit status 0: it handled the terminal state (or found the plant gone).
+            if self.plant_ended.is_some() || p.status.is_some_and(|s| s.success()) {
+                continue;
+            }
+            let failure = self.failure_of(i, false);
+            eprintln!("dfav: warning: {}", failure.describe());
+            self.failures.push(failure);
+            restart.push(i);
+        }
+        for i in restart {
+            self.maybe_restart(i);
+        }
+        None
+    }
+
+    fn reap_plant(&mut self) -> Option<End> {
+        let i = self.procs.iter().position(|p| p.name == "plant")?;
+        if self.plant_ended.is_some() || self.procs[i].status.is_some() {
+            return None;
+        }
+        let status = self.procs[i].poll()?;
+        if status.success() {
+            self.plant_ended = Some(Instant::now());
+            return None;
+        }
+        let failure = self.failure_of(i, true);
+        let text = failure.describe();
+        self.failures.push(failure);
+        Some(End::Fatal(text))
+    }
+
+    fn failure_of(&self, i: usize, fatal: bool) -> Failure {
+        let p = &self.procs[i];
+        let injected_ns = self
+            .planned
+            .iter()
+            .filter(|pl| matches!(pl.fault, Fault::Kill { .. }) && pl.pid == Some(p.pid()))
+            .find_map(|pl| pl.applied.map(|a| a.2));
+        Failure {
+            process: p.name,
+            pid: p.pid(),
+            status: p
+                .status
+                .as_ref()
+                .map(children::describe)
+                .unwrap_or_default(),
+            last_error: p.last_log_line("error"),
+            detected_step: self.step(),
+            detected_t: self.sim_time(),
+            detected_ns: bus::clock::now_ns(),
+            injected_ns,
+            restarted_pid: None,
+            fatal,
+        }
+    }
+
+    /// `--restart-on-failure NAME`: start it again (it rejoins at the current step).
+    fn maybe_restart(&mut self, i: usize) {
+        let name = self.procs[i].name;
+        let n = self.restarts.entry(name).or_insert(0);
+        if !self.restart.iter().any(|r| r == name) || *n >= MAX_RESTARTS {
+            return;
+        }
+        *n += 1;
+        bus::cleanup_all_dead_nodes();
+        let args = restart_args(&self.procs[i].args);
+        match self.procs[i].respawn(&args) {
+            Ok(new) => {
+                eprintln!("dfav: restarted {name} (pid {})", new.pid());
+                if let Some(f) = self.failures.last_mut() {
+                    f.restarted_pid = Some(new.pid());
+                }
+                let old = std::mem::replace(&mut self.procs[i], new);
+                self.procs.push(old);
+            }
+            Err(e) => eprintln!("dfav: warning: could not restart {name}: {e}"),
+        }
+    }
+
+    /// The plant ended and the others ended too, or had their grace.
+    fn over(&mut self) -> bool {
+        let Some(t) = self.plant_ended else {
+            return false;
+        };
+        let others_done = self
+            .procs
+            .iter_mut()
+            .filter(|p| p.name != "viewer-bridge")
+            .all(|p| p.poll().is_some());
+        others_done || t.elapsed() > END_GRACE
+    }
+
+    /// Processes that are still stopped by a stall are resumed (so that they can end).
+    pub fn resume_stalled(&mut self) {
+        for plan in self.planned.iter_mut().filter(|p| p.resume_at.is_some()) {
+            signal_pid(plan.pid, Signal::SIGCONT);
+            plan.resume_at = None;
+        }
+    }
+}
+
+/// A restarted process gets the same arguments, without the one-shot fault injection.
+fn restart_args(args: &[String]) -> Vec<String> {
+    let mut out = vec![];
+    let mut skip = false;
+    for a in args {
+        if skip {
+            skip = false;
+            continue;
+        }
+        if a == "--corrupt-command-at" {
+            skip = true;
+            continue;
+        }
+        out.push(a.clone());
+    }
+    out
+}
+
+fn signal_pid(pid: Option<u32>, sig: Signal) {
+    if let Some(pid) = pid {
+        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), sig);
+    }
+}

@@ -1,0 +1,113 @@
+//! `dfav bench` runs end to end (tiny durations, no timing thresholds): its JSON has every figure
+//! the README's performance section names, and the ratios are finite numbers.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
+}
+
+#[test]
+fn bench_writes_every_field_with_finite_ratios() {
+    let out = out_dir("bench");
+    let json = out.join("bench.json");
+    let o = dfav()
+        .args([
+            "bench",
+            "--duration",
+            "0.3",
+            "--rates",
+            "1000",
+            "--waits",
+            "event,busy-poll",
+            "--repeat",
+            "1",
+            "--lockstep-steps",
+            "300",
+            "--memory-duration",
+            "0.3",
+            "--json",
+        ])
+        .arg(&json)
+        .output()
+        .expect("dfav bench runs");
+    assert!(
+        o.status.success(),
+        "dfav bench failed: {}\nstdout: {}\nstderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for heading in ["realtime closed loop", "lockstep throughput", "peak RSS", "targets:"] {
+        assert!(stdout.contains(heading), "table lacks `{heading}`:\n{stdout}");
+    }
+    let t: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "config",
+        "cyclictest",
+        "realtime",
+        "lockstep",
+        "options",
+        "peak_rss",
+        "memory_run",
+        "targets",
+    ] {
+        assert!(!t[key].is_null(), "bench JSON lacks `{key}`");
+    }
+    let cyclictest_ran = t["cyclictest"]["1000"]["available"] == true;
+    let rows = t["realtime"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "one row per wait strategy");
+    for r in rows {
+        for key in [
+            "floor_closed_p50_us",
+            "floor_closed_p99_us",
+            "loop_closed_p50_us",
+            "loop_closed_p99_us",
+            "period_jitter_p99_us",
+            "deadline_misses",
+            "floor_deadline_misses",
+            "steps",
+        ] {
+            assert!(num(r, key) >= 0.0, "{key} negative in {r}");
+        }
+        assert!(num(r, "ratio_loop_over_floor_p99").is_finite());
+        assert!(r["loop_hop_p50_us"].is_object());
+        if cyclictest_ran {
+            assert!(num(r, "cyclictest_p99_us") > 0.0);
+            assert!(num(r, "ratio_jitter_over_cyclictest_p99").is_finite());
+        }
+    }
+    for l in t["lockstep"].as_array().unwrap() {
+        assert!(num(l, "floor_steps_per_second") > 0.0, "{l}");
+        assert!(num(l, "loop_steps_per_second_with_startup") > 0.0, "{l}");
+    }
+    let names: Vec<&str> = t["peak_rss"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["process"].as_str().unwrap())
+        .collect();
+    for p in ["plant", "supervisor", "controller", "viewer-bridge"] {
+        assert!(names.contains(&p), "no peak RSS for {p}: {names:?}");
+    }
+    for p in t["peak_rss"].as_array().unwrap() {
+        assert!(num(p, "peak_rss_mb") > 0.0, "{p}");
+    }
+    let options = t["options"].as_object().unwrap();
+    assert!(
+        options.values().flat_map(|v| v.as_array().unwrap()).any(|o| o["option"]
+            .as_str()
+            .unwrap()
+            .starts_with("plant=")),
+        "pinning reported: {options:?}"
+    );
+    for g in t["targets"].as_array().unwrap() {
+        assert!(g["target"].is_string() && !g["met"].is_string(), "{g}");
+    }
+}
