@@ -507,6 +507,10 @@ fn sample_proc(pid: u32) -> Option<(u32, ProcSeen)> {
     let rt_priority = fields.get(37).and_then(|v| v.parse().ok()).unwrap_or(0);
     let policy = fields.get(38).and_then(|v| v.parse().ok()).unwrap_or(0);
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    if !status.contains("VmRSS:") {
+        // A zombie (exited, not yet reaped) has no memory lines: keep the last live sample.
+        return None;
+    }
     let kb = |key: &str| {
         status
             .lines()

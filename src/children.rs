@@ -72,6 +72,18 @@ impl Process {
         self.status
     }
 
+    /// The lines of the process's log that contain `needle` (e.g. its real-time option outcomes).
+    pub fn log_lines(&self, needle: &str) -> Vec<String> {
+        std::fs::read_to_string(&self.log)
+            .map(|t| {
+                t.lines()
+                    .filter(|l| l.contains(needle))
+                    .map(str::to_string)
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
     pub fn pid(&self) -> u32 {
         self.child.id()
     }

@@ -4,7 +4,7 @@
 
 use crate::stats::TimingStats;
 use bus::process::Heartbeat;
-use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg, WaitStrategy};
+use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
 use model::signals::{flags, EventKind, Law, PlantMode};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -290,10 +290,15 @@ impl Recorder {
                 let _ = self.trace.flush();
                 last_flush = clock::now_ns();
             }
-            let wait = if self.last_state_seq.is_none() { 5 } else { 20 };
-            let got_state = self
-                .states
-                .recv_timeout(Duration::from_millis(wait), WaitStrategy::Event);
+            // Poll (never wake on every State: a wake-up per step costs the chain a syscall and
+            // the recorder a context switch); the subscriber buffer covers far more than a sleep.
+            let got_state = match self.states.try_recv() {
+                Ok(None) => {
+                    std::thread::sleep(Duration::from_millis(1));
+                    self.states.try_recv()
+                }
+                other => other,
+            };
             if let Ok(Some(s)) = got_state {
                 self.on_state(s);
             } else if self.last_state_seq.is_none() {

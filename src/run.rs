@@ -562,6 +562,7 @@ fn outcome(args: &RunArgs, watch: &Watch, fatal: Option<String>, recording: Reco
                 "name": p.name, "pid": p.pid(),
                 "status": p.status.as_ref().map(children::describe).unwrap_or_else(|| "unknown".into()),
                 "log": p.log.display().to_string(),
+                "options": p.log_lines(": option "),
             })
         })
         .collect();
@@ -755,6 +756,27 @@ fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
         lat["max_us"].as_f64().unwrap_or(0.0),
         r["timing"]["deadline_misses"]
     );
+    let spans = r["reliability"]["failsafe"]["spans"]
+        .as_array()
+        .map(Vec::len)
+        .unwrap_or(0);
+    if spans > 0 {
+        let steps: u64 = r["reliability"]["failsafe"]["spans"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|s| {
+                        s["to_step"].as_u64().unwrap_or(0) + 1
+                            - s["from_step"].as_u64().unwrap_or(0)
+                    })
+                    .sum()
+            })
+            .unwrap_or(0);
+        println!(
+            "  failsafe: {spans} span(s), {steps} step(s) flown by the plant's failsafe (see report.json reliability; \
+             raise supervisor.watchdog_periods to tolerate longer scheduling gaps)"
+        );
+    }
     println!(
         "  outputs: {}/{{report.json, trace.csv, recording.rrd, latency_histogram.csv}}",
         out.display()

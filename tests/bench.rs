@@ -44,8 +44,16 @@ fn bench_writes_every_field_with_finite_ratios() {
         String::from_utf8_lossy(&o.stderr)
     );
     let stdout = String::from_utf8_lossy(&o.stdout);
-    for heading in ["realtime closed loop", "lockstep throughput", "peak RSS", "targets:"] {
-        assert!(stdout.contains(heading), "table lacks `{heading}`:\n{stdout}");
+    for heading in [
+        "realtime closed loop",
+        "lockstep throughput",
+        "peak RSS",
+        "targets:",
+    ] {
+        assert!(
+            stdout.contains(heading),
+            "table lacks `{heading}`:\n{stdout}"
+        );
     }
     let t: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     for key in [
@@ -101,10 +109,10 @@ fn bench_writes_every_field_with_finite_ratios() {
     }
     let options = t["options"].as_object().unwrap();
     assert!(
-        options.values().flat_map(|v| v.as_array().unwrap()).any(|o| o["option"]
-            .as_str()
-            .unwrap()
-            .starts_with("plant=")),
+        options
+            .values()
+            .flat_map(|v| v.as_array().unwrap())
+            .any(|o| o["option"].as_str().unwrap().starts_with("plant=")),
         "pinning reported: {options:?}"
     );
     for g in t["targets"].as_array().unwrap() {

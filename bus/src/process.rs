@@ -181,6 +181,7 @@ pub struct Heartbeat {
     sender: Sender<HeartbeatMsg>,
     role: Role,
     seq: u64,
+    pid: u32,
 }
 
 impl Heartbeat {
@@ -190,6 +191,7 @@ impl Heartbeat {
             sender,
             role: bus.role(),
             seq: 0,
+            pid: std::process::id(),
         })
     }
     /// Publish `life` and the last step this process handled (without a wake-up: heartbeat
@@ -200,7 +202,7 @@ impl Heartbeat {
         let msg = HeartbeatMsg {
             header: Header::new(self.seq, clock::now_ns()),
             role: self.role as u32,
-            pid: std::process::id(),
+            pid: self.pid,
             life,
             _pad: 0,
             step,
@@ -394,6 +396,20 @@ pub fn announce_ready_until_first<
                 rx.name(),
                 startup_timeout.as_secs_f64()
             ));
+        }
+    }
+}
+
+/// Print each real-time option's outcome on stderr (the launcher copies them into report.json).
+pub fn report_options(process: &str, outcomes: &[OptionOutcome]) {
+    for o in outcomes {
+        if o.applied {
+            eprintln!("{process}: option {}: applied", o.option);
+        } else {
+            eprintln!(
+                "{process}: warning: option {} not applied: {}",
+                o.option, o.detail
+            );
         }
     }
 }

@@ -41,7 +41,7 @@ fn main() -> ExitCode {
 
 fn run(cli: &Cli) -> Result<(), String> {
     let args = &cli.common;
-    args.apply_process_options();
+    bus::process::report_options("dfav-controller", &args.apply_process_options());
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Controller).map_err(|e| e.to_string())?;

@@ -52,7 +52,7 @@ fn main() -> ExitCode {
 
 fn run(cli: &Cli) -> Result<EndReason, String> {
     let args = &cli.common;
-    args.apply_process_options();
+    bus::process::report_options("dfav-plant", &args.apply_process_options());
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let rate = args.rate.unwrap_or(scenario.sim.rate);

@@ -34,7 +34,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &ProcessArgs) -> Result<(), String> {
-    args.apply_process_options();
+    bus::process::report_options("dfav-supervisor", &args.apply_process_options());
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;

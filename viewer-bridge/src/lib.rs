@@ -113,7 +113,7 @@ impl Fanout {
             let cfg = LoggerCfg {
                 name: "file",
                 batch: args.batch as usize,
-                max_latency: Duration::from_millis(1000),
+                max_latency: Duration::from_millis(200),
                 flush_timeout: Duration::from_secs(30),
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);

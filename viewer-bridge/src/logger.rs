@@ -138,6 +138,11 @@ fn run(
             || (!batch.is_empty() && first_at.elapsed() >= cfg.max_latency);
         if due || (closed && !batch.is_empty()) {
             note(&mut stats, content::log_batch(rec, ctx, &mut mem, &batch));
+            // Push the batch through to the sink now: a bridge killed later loses at most one batch.
+            if let Err(e) = rec.flush_async() {
+                stats.errors += 1;
+                stats.last_error = Some(e.to_string());
+            }
             stats.steps_logged += batch.len() as u64;
             stats.batches += 1;
             batch.clear();
