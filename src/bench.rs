@@ -329,9 +329,12 @@ impl Setup {
         })
     }
 
+    /// The launcher (and its recorder thread) goes to the core the plant does not use.
     fn pin_arg(&self) -> Option<String> {
-        self.cpus
-            .map(|[p, s, c]| format!("plant={p},supervisor={s},controller={c}"))
+        self.cpus.map(|[p, s, c]| {
+            let launcher = if p == 0 { 1 } else { 0 };
+            format!("plant={p},supervisor={s},controller={c},launcher={launcher}")
+        })
     }
 
     fn describe(&self) -> String {

@@ -68,7 +68,7 @@ pub struct RunArgs {
     /// Run id (default: derived from the scenario name, pid and time).
     #[arg(long)]
     pub run_id: Option<String>,
-    /// Pin processes to cores: "plant=0,supervisor=1,controller=1,bridge=1".
+    /// Pin processes to cores: "plant=0,supervisor=1,controller=1,viewer-bridge=1,launcher=1".
     #[arg(long)]
     pub pin: Option<String>,
     /// Extra arguments passed to every process (for example --fifo 80 or --mlock).
@@ -278,6 +278,12 @@ struct Launch {
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode, String> {
+    if let Some(cpu) = pinned_cpu(args.pin.as_deref(), "launcher") {
+        // The launcher and its recorder thread; children without their own --cpu inherit it.
+        if let Err(e) = bus::process::pin_to_cpu(cpu) {
+            eprintln!("dfav: warning: --pin launcher={cpu} not applied: {e}");
+        }
+    }
     let (s, origin) = resolve_scenario(&args.scenario)?;
     refuse_bad_wall_reference(&s, args.force)?;
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&s));
