@@ -186,22 +186,18 @@ fn bad_input_gives_one_line_errors() {
 fn killed_controller_ends_the_run_with_a_report_naming_it() {
     let out = out_dir("kill_controller");
     let run_id = format!("killtest{}", std::process::id());
-    let mut child = dfav()
-        .args([
-            "run",
+    let mut child = spawn_run(
+        &out,
+        &run_id,
+        &[
             &scenario("hover-step.toml"),
             "--mode",
             "realtime",
             "--duration",
             "20",
             "--no-bridge",
-        ])
-        .args(["--run-id", &run_id, "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+        ],
+    );
     // Wait until the run is stepping (trace rows appear), then kill -9 the controller.
     let t0 = Instant::now();
     let controller_pid = loop {

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 #[test]
 fn python_subscriber_reads_state_from_its_published_layout() {
@@ -14,22 +14,18 @@ fn python_subscriber_reads_state_from_its_published_layout() {
     }
     let out = out_dir("third_party");
     let run_id = format!("py{}", std::process::id());
-    let mut run = dfav()
-        .args([
-            "run",
+    let mut run = spawn_run(
+        &out,
+        &run_id,
+        &[
             &scenario("hover-step.toml"),
             "--mode",
             "realtime",
             "--duration",
             "8",
             "--no-bridge",
-        ])
-        .args(["--run-id", &run_id, "--out"])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+        ],
+    );
     let reader = Command::new(&python)
         .arg(repo().join("tools").join("read_state.py"))
         .args([&run_id, "50"])

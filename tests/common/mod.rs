@@ -117,3 +117,16 @@ pub fn processes_with(needle: &str) -> Vec<String> {
     }
     found
 }
+
+/// Start `dfav run ARGS --run-id ID --out DIR` in the background (output discarded).
+pub fn spawn_run(out: &Path, run_id: &str, args: &[&str]) -> std::process::Child {
+    dfav()
+        .arg("run")
+        .args(args)
+        .args(["--run-id", run_id, "--out"])
+        .arg(out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("dfav starts")
+}
