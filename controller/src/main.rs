@@ -87,6 +87,10 @@ struct ControllerNode {
     plant: PeerWatch,
     drop: Dropper,
     corrupt_at: Option<f64>,
+    /// How long a State may trail its Mode before it counts as lost (lockstep: long; realtime:
+    /// one period).
+    state_wait: Duration,
+    wait: bus::WaitStrategy,
     /// Latest State and Mode used (held when one is lost).
     state: Option<StateMsg>,
     mode: Option<ModeMsg>,
@@ -106,6 +110,13 @@ impl ControllerNode {
             plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
             drop: Dropper::new(cli.common.drop_every),
             corrupt_at: cli.corrupt_command_at,
+            state_wait: match cli.common.mode {
+                TimingMode::Lockstep => Duration::from_millis(500),
+                TimingMode::Realtime => {
+                    Duration::from_secs_f64(1.0 / cli.common.rate.unwrap_or(scenario.sim.rate))
+                }
+            },
+            wait: cli.common.wait,
             state: None,
             mode: None,
         })
@@ -150,9 +161,26 @@ impl ControllerNode {
         mode.validate()
             .map_err(|why| format!("rejected Mode {k}: {why}"))?;
         self.mode = Some(*mode);
-        // State k was published before Mode k: it is already in our buffer, or it was lost.
+        // State k was published before Mode k, but iceoryx2 delivers a sample to its subscribers
+        // one after the other: a plant preempted inside that send may have reached the supervisor
+        // and not yet us. So wait for it (briefly); only then count it lost.
+        let upstream_lost = mode.flags & chain_flags::STATE_LOST != 0;
+        let wait_ns = if upstream_lost {
+            0
+        } else {
+            self.state_wait.as_nanos() as u64
+        };
+        let give_up = clock::now_ns() + wait_ns;
         while self.state.is_none_or(|s| s.header.seq < k) {
-            match self.states.try_recv().map_err(|e| e.to_string())? {
+            let next = match self.states.try_recv().map_err(|e| e.to_string())? {
+                Some(s) => Some(s),
+                None if clock::now_ns() < give_up => self
+                    .states
+                    .recv_until(give_up, self.wait)
+                    .map_err(|e| e.to_string())?,
+                None => None,
+            };
+            match next {
                 Some(s) => self.state = Some(s),
                 None => break,
             }
