@@ -243,14 +243,7 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
         failure.contains("controller") && failure.contains("SIGKILL"),
         "{failure}"
     );
-    std::thread::sleep(Duration::from_millis(200));
-    assert!(
-        processes_with(&run_id).is_empty(),
-        "orphans: {:?}",
-        processes_with(&run_id)
-    );
-    let (alive, dead) = bus::nodes_of_run(&run_id);
-    assert_eq!((alive, dead), (0, 0), "iceoryx2 nodes left behind");
+    assert_left_nothing(&run_id);
     // A rerun right after works with no manual cleanup.
     let again = out_dir("kill_controller_rerun");
     run_ok(

@@ -32,19 +32,6 @@ fn run_with(test: &str, args: &[&str]) -> (Output, Value, std::path::PathBuf) {
     (o, r, out)
 }
 
-fn assert_left_nothing(id: &str) {
-    let t0 = Instant::now();
-    while !processes_with(id).is_empty() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        processes_with(id).is_empty(),
-        "orphans: {:?}",
-        processes_with(id)
-    );
-    assert_eq!(bus::nodes_of_run(id), (0, 0), "iceoryx2 nodes left behind");
-}
-
 fn spans(r: &Value) -> Vec<Value> {
     r["reliability"]["failsafe"]["spans"]
         .as_array()
@@ -290,15 +277,7 @@ fn trace_bytes_len(out: &Path) -> u64 {
 
 /// The launcher's own node (the recorder) dies with it: the next run cleans it.
 fn assert_left_nothing_but_the_recorder(id: &str) {
-    let t0 = Instant::now();
-    while !processes_with(id).is_empty() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        processes_with(id).is_empty(),
-        "orphans: {:?}",
-        processes_with(id)
-    );
+    assert_no_processes_of(id);
     assert_eq!(bus::nodes_of_run(id).0, 0, "alive nodes left");
 }
 

@@ -252,31 +252,19 @@ fn check_reports_derived_quantities_and_prop2() {
 #[test]
 fn run_refuses_a_wall_reference_violating_f1r_unless_forced() {
     let out = out_dir("refuse_f1r");
-    let o = run(
-        &out,
-        &[
-            &scenario("w1.toml"),
-            "--set",
-            "phase.0.law.speed=-0.05",
-            "--duration",
-            "0.5",
-            "--no-bridge",
-        ],
-    );
+    let w1 = scenario("w1.toml");
+    let sliding_down = [
+        &w1,
+        "--set",
+        "phase.0.law.speed=-0.05",
+        "--duration",
+        "0.5",
+        "--no-bridge",
+    ];
+    let o = run(&out, &sliding_down);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("F₁^r") && err.contains("--force"), "{err}");
-    let r = run_ok(
-        &out,
-        &[
-            &scenario("w1.toml"),
-            "--set",
-            "phase.0.law.speed=-0.05",
-            "--duration",
-            "0.5",
-            "--no-bridge",
-            "--force",
-        ],
-    );
+    let r = run_ok(&out, &[&sliding_down[..], &["--force"]].concat());
     assert_eq!(r["completed"], true);
 }

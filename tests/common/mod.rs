@@ -130,3 +130,26 @@ pub fn spawn_run(out: &Path, run_id: &str, args: &[&str]) -> std::process::Child
         .spawn()
         .expect("dfav starts")
 }
+
+/// Wait (up to 10 s) until no process mentions `run_id`, then assert there is none.
+pub fn assert_no_processes_of(run_id: &str) {
+    let t0 = std::time::Instant::now();
+    while !processes_with(run_id).is_empty() && t0.elapsed() < std::time::Duration::from_secs(10) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(
+        processes_with(run_id).is_empty(),
+        "orphans: {:?}",
+        processes_with(run_id)
+    );
+}
+
+/// No process and no iceoryx2 node (alive or dead) of the run is left.
+pub fn assert_left_nothing(run_id: &str) {
+    assert_no_processes_of(run_id);
+    assert_eq!(
+        bus::nodes_of_run(run_id),
+        (0, 0),
+        "iceoryx2 nodes left behind"
+    );
+}
