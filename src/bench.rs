@@ -53,6 +53,11 @@ pub struct BenchArgs {
     /// Do not lock memory (mlockall) in the loop processes and cyclictest.
     #[arg(long)]
     pub no_mlock: bool,
+    /// CPU idle PM QoS held during every realtime measurement (loop, raw chain and cyclictest
+    /// alike): `auto` = keep the cores the loop is pinned to out of halt, `off`, `all` (every
+    /// core, /dev/cpu_dma_latency 0: cyclictest's own default), or cores such as `1`.
+    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
+    pub pm_qos: crate::pmqos::PmQos,
     /// Seconds of the memory run (realtime 1 kHz, event, with the viewer-bridge saving a
     /// recording); 0 skips it. Default: --duration.
     #[arg(long)]
@@ -266,6 +271,8 @@ struct Setup {
     cpus: Option<[usize; 3]>,
     fifo: Option<i32>,
     mlock: bool,
+    /// Realtime: the cores kept out of halt (`dfav pm-qos-guard --cpus`: "1", "0,1" or "all").
+    pm_qos: Option<String>,
     /// Why an option asked for was not used with this strategy.
     skipped: Vec<String>,
 }
@@ -325,6 +332,7 @@ impl Setup {
             cpus,
             fifo,
             mlock: !a.no_mlock,
+            pm_qos: pm_qos_cores(&a.pm_qos, cpus),
             skipped,
         })
     }
@@ -344,6 +352,9 @@ impl Setup {
         }
         if self.mlock {
             v.push("mlock".into());
+        }
+        if let Some(c) = &self.pm_qos {
+            v.push(format!("pm-qos {c}"));
         }
         v.join(", ")
     }
@@ -374,7 +385,35 @@ impl Setup {
         if self.mlock {
             v.push("--process-arg=--mlock".into());
         }
+        v.push("--pm-qos".into());
+        v.push(self.pm_qos.clone().unwrap_or_else(|| "off".into()));
         v
+    }
+
+    /// Hold this setup's PM QoS (realtime measurements only).
+    fn hold_pm_qos(&self) -> Result<Option<crate::pmqos::Guard>, String> {
+        self.pm_qos
+            .as_deref()
+            .map(crate::pmqos::Guard::start)
+            .transpose()
+            .map_err(|e| format!("--pm-qos: {e}"))
+    }
+}
+
+/// `--pm-qos` of the bench as the guard's `--cpus` for one setup.
+fn pm_qos_cores(p: &crate::pmqos::PmQos, cpus: Option<[usize; 3]>) -> Option<String> {
+    use crate::pmqos::PmQos;
+    let list = |c: &[usize]| {
+        let mut c = c.to_vec();
+        c.sort_unstable();
+        c.dedup();
+        c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+    };
+    match p {
+        PmQos::Off => None,
+        PmQos::All => Some("all".into()),
+        PmQos::Cores(c) => Some(list(c)),
+        PmQos::Auto => cpus.map(|c| list(&c)),
     }
 }
 
@@ -389,6 +428,8 @@ fn unique_id(tag: &str) -> String {
 fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Value, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let run_id = unique_id("chain");
+    // Realtime: the same PM QoS as the loop's run holds (held here, as `dfav run` does).
+    let _pm_qos = if lockstep { None } else { setup.hold_pm_qos()? };
     let common = |role: &str, index: usize| -> Vec<String> {
         let mut v: Vec<String> = [
             "chain-node",
@@ -642,6 +683,7 @@ fn cyclictest(
     duration: f64,
     fifo: i32,
     mlock: bool,
+    pm_qos: Option<&str>,
     cpu: Option<usize>,
 ) -> Value {
     let loops = ((duration * 1e6 / interval_us as f64) as u64).max(100);
@@ -653,10 +695,30 @@ fn cyclictest(
     if mlock {
         cmd.arg("-m");
     }
+    // cyclictest holds /dev/cpu_dma_latency 0 unless told --laptop: give it the loop's PM QoS.
+    let guard = match pm_qos {
+        Some("all") => {
+            cmd.arg("--latency=0");
+            None
+        }
+        Some(cores) => {
+            cmd.arg("--laptop");
+            match crate::pmqos::Guard::start(cores) {
+                Ok(g) => Some(g),
+                Err(e) => return json!({"available": false, "error": format!("--pm-qos {cores}: {e}")}),
+            }
+        }
+        None => {
+            cmd.arg("--laptop");
+            None
+        }
+    };
     if let Some(c) = cpu {
         cmd.arg(format!("-a{c}"));
     }
-    let o = match cmd.output() {
+    let output = cmd.output();
+    drop(guard);
+    let o = match output {
         Ok(o) => o,
         Err(e) => {
             return json!({"available": false, "error": format!("cyclictest: {e} (scripts/install-bench-tools.sh installs it)")})
@@ -703,7 +765,7 @@ fn cyclictest(
         "overflows_over_20ms": overflows, "over_one_period": over_period + overflows,
         "fraction_over_one_period": if count > 0 { (over_period + overflows) as f64 / count as f64 } else { f64::NAN },
         "policy": if fifo > 0 { format!("SCHED_FIFO {fifo}") } else { "SCHED_OTHER".into() },
-        "mlock": mlock, "cpu": cpu,
+        "mlock": mlock, "cpu": cpu, "pm_qos": pm_qos,
     })
 }
 
@@ -748,7 +810,8 @@ impl Peaks {
 
 /// Did pinning, SCHED_FIFO and mlockall take effect in the loop processes (seen in /proc), and
 /// why not (the chain nodes apply the same options with the same functions and report errors)?
-fn option_report(setup: &Setup, procs: &[ProcSeen], chain: &Value) -> Vec<Value> {
+fn option_report(setup: &Setup, run: &LoopRun, chain: &Value) -> Vec<Value> {
+    let procs = &run.procs;
     let loop_procs: Vec<&ProcSeen> = procs
         .iter()
         .filter(|p| ["plant", "supervisor", "controller"].contains(&p.name.as_str()))
@@ -822,6 +885,12 @@ fn option_report(setup: &Setup, procs: &[ProcSeen], chain: &Value) -> Vec<Value>
             "mlockall",
         ));
     }
+    if let Some(cores) = &setup.pm_qos {
+        // The run's guard reads each value back after setting it (report.json timing.pm_qos).
+        let held = run.report["timing"]["pm_qos"].as_str().unwrap_or("");
+        out.push(json!({"option": format!("pm-qos {cores}"), "took_effect": !held.is_empty(),
+            "seen": held, "why_not": if held.is_empty() { "not held: see the run's warning (needs root for sysfs and /dev/cpu_dma_latency)" } else { "" }}));
+    }
     for s in &setup.skipped {
         out.push(json!({"option": s, "took_effect": false, "seen": "", "why_not": "skipped by the bench"}));
     }
@@ -850,7 +919,14 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
         let interval_us = (1e6 / rate).round() as u64;
         // cyclictest right before the loop, on the plant's core, with the loop's policy.
         let cyc_cpu = setups.first().and_then(|s| s.cpus.map(|c| c[0]));
-        let cyc = cyclictest(interval_us, a.duration, a.fifo.max(0), !a.no_mlock, cyc_cpu);
+        let cyc = cyclictest(
+            interval_us,
+            a.duration,
+            a.fifo.max(0),
+            !a.no_mlock,
+            setups.first().and_then(|s| s.pm_qos.as_deref()),
+            cyc_cpu,
+        );
         let cyc_p99 = num(&cyc, &["p99_us"]);
         let cyc_frac = num(&cyc, &["fraction_over_one_period"]);
         cyclic.insert(format!("{rate}"), cyc.clone());
@@ -897,7 +973,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
             if let Some((floor, run)) = &last {
                 options.insert(
                     format!("{} at {rate} Hz", setup.wait),
-                    Value::Array(option_report(setup, &run.procs, floor)),
+                    Value::Array(option_report(setup, run, floor)),
                 );
             }
             let (floor99, loop99, jit99) = (med(&f99), med(&l99), med(&j99));
@@ -980,7 +1056,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
     let table = json!({
         "config": {"duration_s": a.duration, "rates_hz": a.rates, "waits": a.waits, "repeat": repeat,
                    "lockstep_steps": a.lockstep_steps, "placement": a.placement, "fifo": a.fifo,
-                   "mlock": !a.no_mlock, "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
+                   "mlock": !a.no_mlock, "pm_qos": format!("{:?}", a.pm_qos), "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
                    "kernel": std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim()},
         "cyclictest": cyclic,
         "realtime": rows,
@@ -1081,8 +1157,12 @@ fn print_table(t: &Value) {
     for (rate, c) in t["cyclictest"].as_object().into_iter().flatten() {
         if c["available"] == true {
             println!(
-                "  {rate:>6} Hz  {}  p50 {} us  p99 {} us  p99.9 {} us  max {} us  over one period {} of {}",
+                "  {rate:>6} Hz  {}, {}  p50 {} us  p99 {} us  p99.9 {} us  max {} us  over one period {} of {}",
                 c["policy"].as_str().unwrap_or(""),
+                match c["pm_qos"].as_str() {
+                    Some(cores) => format!("pm-qos {cores}"),
+                    None => "pm-qos off".into(),
+                },
                 fmt(&c["p50_us"], 0),
                 fmt(&c["p99_us"], 0),
                 fmt(&c["p99_9_us"], 0),

@@ -4,6 +4,7 @@
 mod bench;
 mod children;
 mod inject;
+mod pmqos;
 mod record;
 mod report;
 mod run;
@@ -35,6 +36,9 @@ enum Command {
     /// (internal) One process of the benchmark's raw iceoryx2 chain.
     #[command(hide = true)]
     ChainNode(bench::ChainArgs),
+    /// (internal) Keep cores out of halt until stdin closes, then restore them.
+    #[command(hide = true)]
+    PmQosGuard(pmqos::GuardArgs),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +48,7 @@ fn main() -> ExitCode {
         Command::Check(args) => run::check(args),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),
+        Command::PmQosGuard(args) => pmqos::guard(args),
     };
     match result {
         Ok(code) => code,

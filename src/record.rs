@@ -57,6 +57,10 @@ pub struct Recording {
     pub late_commands: u64,
     pub rejected_commands: u64,
     pub held_steps: u64,
+    /// Realtime: steps that started more than one period after their deadline (the plant was
+    /// behind: a stall), and the separate stalls they make up (runs of consecutive late steps).
+    pub late_steps: u64,
+    pub stalls: u64,
     pub figures: crate::report::Figures,
     pub hygiene: Hygiene,
 }
@@ -202,12 +206,16 @@ pub struct Recorder {
     commands: Receiver<CommandMsg>,
     heartbeat: Heartbeat,
     trace: std::io::BufWriter<std::fs::File>,
+    /// timing.csv: the timing of every step, beside the trace (not deterministic, so not in it).
+    timing: std::io::BufWriter<std::fs::File>,
     pending: BTreeMap<u64, Row>,
     orphans_mode: BTreeMap<u64, ModeMsg>,
     orphans_cmd: BTreeMap<u64, CommandMsg>,
     last_state_seq: Option<u64>,
     rec: Recording,
     phase_names: Vec<String>,
+    period_ns: i64,
+    previous_late: bool,
     bus: Bus,
 }
 
@@ -217,11 +225,19 @@ const FLUSH_EVERY_NS: u64 = 200_000_000;
 pub const TRACE_HEADER: &str = "t,seq,mode,est_mode,law,phase,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,\
 u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags";
 
+/// timing.csv: one row per step k, µs (empty: not measured). `jitter` is the plant's wake-up for
+/// step k minus its deadline; the hops, computes and loop are those of Command k; `held`, `lost`
+/// and `failsafe` say what the plant applied over step k instead; `misses` counts so far.
+pub const TIMING_HEADER: &str = "seq,t,jitter_us,hop_state_us,supervisor_compute_us,hop_mode_us,\
+controller_compute_us,hop_command_us,loop_us,plant_compute_us,held,lost,failsafe,misses";
+
 impl Recorder {
     /// Join the run as the recorder and open trace.csv. Call before the processes start.
     pub fn new(
         run_id: &str,
         trace_path: &std::path::Path,
+        timing_path: &std::path::Path,
+        period_ns: u64,
         phase_names: Vec<String>,
         figures: crate::report::Figures,
     ) -> Result<Recorder, String> {
@@ -245,7 +261,12 @@ impl Recorder {
             .map_err(|e| format!("{}: {e}", trace_path.display()))?;
         let mut trace = std::io::BufWriter::with_capacity(1 << 20, file);
         writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
+        let file = std::fs::File::create(timing_path)
+            .map_err(|e| format!("{}: {e}", timing_path.display()))?;
+        let mut timing = std::io::BufWriter::with_capacity(1 << 18, file);
+        writeln!(timing, "{TIMING_HEADER}").map_err(|e| e.to_string())?;
         Ok(Recorder {
+            timing,
             states,
             modes,
             commands,
@@ -271,10 +292,14 @@ impl Recorder {
                 late_commands: 0,
                 rejected_commands: 0,
                 held_steps: 0,
+                late_steps: 0,
+                stalls: 0,
                 figures,
                 hygiene: Hygiene::default(),
             },
             phase_names,
+            period_ns: period_ns as i64,
+            previous_late: false,
             bus,
         })
     }
@@ -288,6 +313,7 @@ impl Recorder {
             // trace.csv on disk lags at most this much (a killed launcher loses no more).
             if clock::now_ns() - last_flush > FLUSH_EVERY_NS {
                 let _ = self.trace.flush();
+                let _ = self.timing.flush();
                 last_flush = clock::now_ns();
             }
             // Poll (never wake on every State: a wake-up per step costs the chain a syscall and
@@ -338,6 +364,7 @@ impl Recorder {
         self.drain();
         self.flush_rows(u64::MAX);
         let _ = self.trace.flush();
+        let _ = self.timing.flush();
         self.heartbeat
             .beat(life::DONE, self.last_state_seq.unwrap_or(0));
         let _ = &self.bus;
@@ -411,6 +438,10 @@ impl Recorder {
             let mut line = Vec::with_capacity(512);
             let _ = write_row(&mut line, &row);
             let _ = self.trace.write_all(&line);
+            line.clear();
+            let next = self.pending.get(&(k + 1)).map(|r| &r.state);
+            let _ = write_timing_row(&mut line, &row.state, next);
+            let _ = self.timing.write_all(&line);
         }
         self.orphans_mode
             .retain(|k, _| *k >= before.min(u64::MAX - 1));
@@ -439,6 +470,10 @@ impl Recorder {
         if s.header.seq > 0 {
             rec.timing.record(&s.timing);
         }
+        let late = s.timing.wake_jitter_ns > self.period_ns;
+        rec.late_steps += u64::from(late);
+        rec.stalls += u64::from(late && !self.previous_late);
+        self.previous_late = late;
         if s.flags & bus::state_flags::COMMAND_HELD != 0 {
             rec.held_steps += 1;
         }
@@ -490,6 +525,42 @@ impl Recorder {
             rec.final_command = row.command;
         }
     }
+}
+
+/// One timing.csv row. Row k holds the wake-up of step k (State k) and Command k's chain timing,
+/// which the plant reports in State k+1, so this is written when both are known.
+fn write_timing_row(w: &mut impl Write, s: &StateMsg, next: Option<&StateMsg>) -> std::io::Result<()> {
+    use bus::state_flags as sf;
+    let us = |ns: i64| {
+        if ns >= 0 {
+            format!("{:.3}", ns as f64 / 1e3)
+        } else {
+            String::new()
+        }
+    };
+    let t = &s.timing;
+    let unknown = bus::StepTiming::default();
+    let chain = next.map_or(&unknown, |n| &n.timing);
+    let flag = |f: u32| next.map_or(String::new(), |n| u8::from(n.flags & f != 0).to_string());
+    let misses = next.map_or(String::new(), |n| n.deadline_misses.to_string());
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.header.seq,
+        s.t,
+        us(t.wake_jitter_ns),
+        us(chain.hop_state_ns),
+        us(chain.supervisor_compute_ns),
+        us(chain.hop_mode_ns),
+        us(chain.controller_compute_ns),
+        us(chain.hop_command_ns),
+        us(chain.loop_ns),
+        us(chain.plant_compute_ns),
+        flag(sf::COMMAND_HELD),
+        flag(sf::COMMAND_LOST),
+        flag(sf::FAILSAFE),
+        misses,
+    )
 }
 
 fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventEntry {

@@ -71,6 +71,12 @@ pub struct RunArgs {
     /// Pin processes to cores: "plant=0,supervisor=1,controller=1,viewer-bridge=1,launcher=1".
     #[arg(long)]
     pub pin: Option<String>,
+    /// Realtime: keep cores out of halt during the run (CPU idle PM QoS), so a timer or an event
+    /// wakes them without a trip through the hypervisor: `auto` = the cores the plant,
+    /// supervisor and controller are pinned to (none if unpinned), `off`, `all` (every core,
+    /// /dev/cpu_dma_latency 0, as cyclictest does), or cores such as `1` (README "Performance").
+    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
+    pub pm_qos: crate::pmqos::PmQos,
     /// Extra arguments passed to every process (for example --fifo 80 or --mlock).
     #[arg(long = "process-arg", allow_hyphen_values = true)]
     pub process_args: Vec<String>,
@@ -312,8 +318,13 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
         scenario_file,
         bridge: !args.no_bridge,
     };
+    let pm_qos = hold_pm_qos(&args);
     let started = Instant::now();
-    let outcome = execute(&args, &s, &launch)?;
+    let outcome = execute(&args, &s, &launch);
+    let pm_qos_held = pm_qos.as_ref().map(|g| g.held.clone());
+    drop(pm_qos);
+    let mut outcome = outcome?;
+    outcome.pm_qos = pm_qos_held;
     let report = build_report(&args, &s, &origin, &launch, &outcome, started.elapsed());
     write_outputs(&out, &report, &outcome.recording)?;
     print_summary(&args, &report, &out);
@@ -369,6 +380,8 @@ struct Outcome {
     exit_reason: String,
     /// Failures, injections and the plant's failsafe (report.json "reliability").
     reliability: Value,
+    /// What `--pm-qos` held during the run.
+    pm_qos: Option<String>,
 }
 
 fn process_args(args: &RunArgs, launch: &Launch, role: &str) -> Vec<String> {
@@ -388,6 +401,38 @@ fn process_args(args: &RunArgs, launch: &Launch, role: &str) -> Vec<String> {
     }
     v.extend(args.process_args.iter().cloned());
     v
+}
+
+/// Realtime: hold `--pm-qos` for the run (a guard process restores it however the run ends).
+fn hold_pm_qos(args: &RunArgs) -> Option<crate::pmqos::Guard> {
+    use crate::pmqos::{Guard, PmQos};
+    if args.mode != TimingMode::Realtime {
+        return None;
+    }
+    let cpus = match &args.pm_qos {
+        PmQos::Off => return None,
+        PmQos::All => "all".to_string(),
+        PmQos::Cores(c) => c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(","),
+        PmQos::Auto => {
+            let mut c: Vec<usize> = ["plant", "supervisor", "controller"]
+                .iter()
+                .filter_map(|r| pinned_cpu(args.pin.as_deref(), r))
+                .collect();
+            c.sort_unstable();
+            c.dedup();
+            if c.is_empty() {
+                return None;
+            }
+            c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+        }
+    };
+    match Guard::start(&cpus) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            eprintln!("dfav: warning: --pm-qos {cpus} not applied: {e}");
+            None
+        }
+    }
 }
 
 fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
@@ -454,9 +499,11 @@ fn start_recorder(
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let p = Arc::clone(progress);
     let (run_id, trace) = (launch.run_id.clone(), launch.out.join("trace.csv"));
+    let timing = launch.out.join("timing.csv");
+    let period_ns = (1e9 / s.sim.rate).round() as u64;
     let thread =
         std::thread::spawn(
-            move || match Recorder::new(&run_id, &trace, phase_names, figures) {
+            move || match Recorder::new(&run_id, &trace, &timing, period_ns, phase_names, figures) {
                 Ok(recorder) => {
                     let _ = ready_tx.send(Ok(()));
                     Some(recorder.run(p))
@@ -597,6 +644,7 @@ fn outcome(args: &RunArgs, watch: &Watch, fatal: Option<String>, recording: Reco
         bridge_summary,
         exit_reason,
         reliability,
+        pm_qos: None,
     }
 }
 
@@ -667,9 +715,12 @@ fn build_report(
             "latency_us": report::timing_json(rec),
             "deadline_misses": rec.deadline_misses,
             "held_steps": rec.held_steps,
+            "late_steps": rec.late_steps,
+            "stalls": rec.stalls,
             "late_commands": rec.late_commands,
             "rejected_commands": rec.rejected_commands,
             "recorder_gaps": rec.gaps,
+            "pm_qos": o.pm_qos,
         },
         "bridge": bridge_json(o),
         "reliability": o.reliability,
@@ -755,12 +806,19 @@ fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
         }
     }
     println!(
-        "  closed loop latency: p50 {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us; deadline misses {}",
+        "  closed loop latency: p50 {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us; deadline misses {}{}",
         lat["p50_us"].as_f64().unwrap_or(0.0),
         lat["p99_us"].as_f64().unwrap_or(0.0),
         lat["p99_9_us"].as_f64().unwrap_or(0.0),
         lat["max_us"].as_f64().unwrap_or(0.0),
-        r["timing"]["deadline_misses"]
+        r["timing"]["deadline_misses"],
+        match r["timing"]["late_steps"].as_u64() {
+            Some(n) if n > 0 => format!(
+                "; {n} step(s) started over one period late, in {} stall(s) (caught up with real commands)",
+                r["timing"]["stalls"]
+            ),
+            _ => String::new(),
+        }
     );
     let spans = r["reliability"]["failsafe"]["spans"]
         .as_array()
@@ -784,7 +842,7 @@ fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
         );
     }
     println!(
-        "  outputs: {}/{{report.json, trace.csv, recording.rrd, latency_histogram.csv}}",
+        "  outputs: {}/{{report.json, trace.csv, timing.csv, recording.rrd, latency_histogram.csv}}",
         out.display()
     );
 }

@@ -53,6 +53,10 @@ pub struct ProcessArgs {
     /// Lock memory (mlockall).
     #[arg(long)]
     pub mlock: bool,
+    /// Hold a CPU wake-up latency limit (PM QoS, /dev/cpu_dma_latency) in microseconds while
+    /// this process lives; 0 keeps idle cores out of halt (as cyclictest does by default).
+    #[arg(long)]
+    pub cpu_dma_latency: Option<i32>,
     /// Exit when the launching process dies (set by `dfav run`).
     #[arg(long)]
     pub die_with_parent: bool,
@@ -106,8 +110,54 @@ impl ProcessArgs {
                 r.map(|_| String::new()).map_err(|e| e.to_string()),
             ));
         }
+        if let Some(us) = self.cpu_dma_latency {
+            out.push(outcome(
+                &format!("cpu-dma-latency={us}"),
+                hold_cpu_dma_latency(us),
+            ));
+        }
         out
     }
+}
+
+const CPU_DMA_LATENCY: &str = "/dev/cpu_dma_latency";
+
+/// The open PM QoS request of this process: the kernel keeps it while the file stays open.
+static PM_QOS_REQUEST: std::sync::Mutex<Option<std::fs::File>> = std::sync::Mutex::new(None);
+
+/// Ask the kernel to keep every CPU's wake-up latency at or under `us` microseconds (PM QoS,
+/// `/dev/cpu_dma_latency`) for as long as this process lives. With 0 an idle core polls instead of
+/// halting, so a timer or an event wakes it without the exit to the hypervisor that a halted vCPU
+/// costs (on this VM: cyclictest's p99 38 us with it, 92 us without; cyclictest holds 0 by
+/// default). Costs: idle cores spin. Returns the limit the kernel then applies (the minimum over
+/// every holder), or why the request was refused (it needs write access to the device, i.e. root).
+pub fn hold_cpu_dma_latency(us: i32) -> Result<String, String> {
+    use std::io::Write;
+    if us < 0 {
+        return Err(format!("{us} us: the latency limit must be >= 0"));
+    }
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(CPU_DMA_LATENCY)
+        .map_err(|e| format!("{CPU_DMA_LATENCY}: {e}"))?;
+    f.write_all(&us.to_ne_bytes())
+        .map_err(|e| format!("{CPU_DMA_LATENCY}: {e}"))?;
+    *PM_QOS_REQUEST.lock().unwrap_or_else(|e| e.into_inner()) = Some(f);
+    Ok(match current_cpu_dma_latency() {
+        Some(now) => format!("in force: {now} us"),
+        None => String::new(),
+    })
+}
+
+/// The CPU wake-up latency limit the kernel applies now (the minimum of all PM QoS requests), in
+/// microseconds; `None` when it cannot be read.
+pub fn current_cpu_dma_latency() -> Option<i32> {
+    use std::io::Read;
+    let mut b = [0u8; 4];
+    std::fs::File::open(CPU_DMA_LATENCY)
+        .and_then(|mut f| f.read_exact(&mut b))
+        .ok()?;
+    Some(i32::from_ne_bytes(b))
 }
 
 fn outcome(option: &str, r: Result<String, String>) -> OptionOutcome {
@@ -412,4 +462,70 @@ pub fn report_options(process: &str, outcomes: &[OptionOutcome]) {
             );
         }
     }
+}
+
+/// Keep `cpus` out of halt while the guard lives: each core's PM QoS resume-latency limit
+/// (`/sys/devices/system/cpu/cpuN/power/pm_qos_resume_latency_us`) is set to `n/a` (no wake-up
+/// latency tolerated: the idle loop polls) and restored when the guard is dropped.
+///
+/// Per core rather than `/dev/cpu_dma_latency` (which binds every core): on this 2-core VM
+/// keeping both vCPUs polling made the hypervisor deschedule them for about 8 ms several times a
+/// minute (cyclictest, 30 s runs: 5-14 wake-ups over 1 ms with the global limit, 0-1 with core 1
+/// alone), while the core the loop sleeps on polling gives the same p99 (43-57 us vs 92-149 us
+/// halting). The value survives the process, so hold it from a process that restores it however
+/// its parent ends (`dfav pm-qos-guard`).
+pub struct CoresAwake {
+    saved: Vec<(std::path::PathBuf, String)>,
+}
+
+fn resume_latency_path(cpu: usize) -> std::path::PathBuf {
+    std::path::PathBuf::from(format!(
+        "/sys/devices/system/cpu/cpu{cpu}/power/pm_qos_resume_latency_us"
+    ))
+}
+
+impl CoresAwake {
+    pub fn hold(cpus: &[usize]) -> Result<CoresAwake, String> {
+        let mut guard = CoresAwake { saved: vec![] };
+        for &cpu in cpus {
+            let path = resume_latency_path(cpu);
+            let old = std::fs::read_to_string(&path)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            std::fs::write(&path, "n/a").map_err(|e| format!("{}: {e}", path.display()))?;
+            guard.saved.push((path, old.trim().to_string()));
+        }
+        Ok(guard)
+    }
+
+    /// What each core was set to, e.g. `cpu1 n/a (was 0)`.
+    pub fn describe(&self) -> String {
+        self.saved
+            .iter()
+            .map(|(p, old)| {
+                let cpu = p
+                    .components()
+                    .nth(5)
+                    .map(|c| c.as_os_str().to_string_lossy().to_string())
+                    .unwrap_or_default();
+                let now = std::fs::read_to_string(p).unwrap_or_default();
+                format!("{cpu} {} (was {old})", now.trim())
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+impl Drop for CoresAwake {
+    fn drop(&mut self) {
+        for (path, old) in self.saved.iter().rev() {
+            let _ = std::fs::write(path, old);
+        }
+    }
+}
+
+/// The resume-latency limit of `cpu` now (`n/a`, `0` = none, or microseconds).
+pub fn core_resume_latency(cpu: usize) -> Option<String> {
+    std::fs::read_to_string(resume_latency_path(cpu))
+        .ok()
+        .map(|s| s.trim().to_string())
 }

@@ -212,7 +212,7 @@ impl CommandSource {
     }
 
     fn wait_realtime(&mut self, k: u64, clock: &StepClock) -> Result<Input, String> {
-        let deadline = clock.deadline(k + 1);
+        let deadline = clock.command_deadline(k);
         while let Some(cmd) = self.rx.recv_until(deadline, self.wait).map_err(s)? {
             if let Some(input) = self.classify(cmd, k) {
                 return Ok(input);

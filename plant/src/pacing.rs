@@ -13,6 +13,7 @@ pub struct StepClock {
     t0_ns: u64,
     h_ns: u64,
     last_wake_jitter_ns: i64,
+    last_publish_ns: u64,
 }
 
 impl StepClock {
@@ -23,6 +24,7 @@ impl StepClock {
             t0_ns: clock::now_ns() + 2 * h_ns,
             h_ns,
             last_wake_jitter_ns: -1,
+            last_publish_ns: 0,
         }
     }
 
@@ -35,8 +37,21 @@ impl StepClock {
         self.last_wake_jitter_ns
     }
 
-    pub fn publish_stamp(&self) -> u64 {
-        clock::now_ns()
+    /// The stamp of the State about to go out (remembered for `command_deadline`).
+    pub fn publish_stamp(&mut self) -> u64 {
+        self.last_publish_ns = clock::now_ns();
+        self.last_publish_ns
+    }
+
+    /// Until when the plant waits for Command k: the chain gets one period from State k's
+    /// publication, and at least until the deadline of step k+1. On time (State k out at t_k plus
+    /// the wake-up jitter) that is t_{k+1} plus the jitter. After a stall (the VM descheduled, a
+    /// wake-up several periods late) the plant catches up step by step with the controller's real
+    /// commands, each step as fast as the chain answers, instead of declaring every step it is
+    /// behind a miss and holding the last command through the stall.
+    pub fn command_deadline(&self, k: u64) -> u64 {
+        self.deadline(k + 1)
+            .max(self.last_publish_ns.saturating_add(self.h_ns))
     }
 
     /// Realtime: sleep until the deadline of step k (clock_nanosleep, TIMER_ABSTIME) and record

@@ -1,0 +1,112 @@
+//! CPU idle PM QoS for realtime runs and benchmarks: keep the cores the loop sleeps on out of
+//! halt (`bus::process::CoresAwake`), from a guard process that restores them however the
+//! launcher ends (a pipe's EOF reaches it even after a SIGKILL).
+
+use clap::Args;
+use std::io::{BufRead, Read, Write};
+use std::process::{Child, Command, Stdio};
+
+/// `--pm-qos`: which cores to keep out of halt.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PmQos {
+    /// The cores the plant, supervisor and controller are pinned to (none when unpinned).
+    Auto,
+    Off,
+    /// Every core: `/dev/cpu_dma_latency` 0, as cyclictest does by default.
+    All,
+    Cores(Vec<usize>),
+}
+
+pub fn parse_pm_qos(s: &str) -> Result<PmQos, String> {
+    match s {
+        "auto" => Ok(PmQos::Auto),
+        "off" | "none" => Ok(PmQos::Off),
+        "all" => Ok(PmQos::All),
+        list => list
+            .split(',')
+            .map(|c| c.trim().parse::<usize>())
+            .collect::<Result<Vec<_>, _>>()
+            .map(PmQos::Cores)
+            .map_err(|_| {
+                format!("`{list}`: expected auto, off, all or a list of cores such as 1 or 0,1")
+            }),
+    }
+}
+
+/// Hidden `dfav pm-qos-guard`: hold the cores awake until stdin closes.
+#[derive(Args, Clone, Debug)]
+pub struct GuardArgs {
+    /// Cores to keep out of halt (comma separated); `all` holds /dev/cpu_dma_latency at 0.
+    #[arg(long)]
+    pub cpus: String,
+}
+
+pub fn guard(a: GuardArgs) -> Result<std::process::ExitCode, String> {
+    // A Ctrl-C reaches the whole process group: outlive it, restore when the launcher is gone.
+    let _stop = bus::process::StopFlag::install();
+    let (awake, what) = if a.cpus == "all" {
+        let r = bus::process::hold_cpu_dma_latency(0)?;
+        (None, format!("/dev/cpu_dma_latency 0 ({r})"))
+    } else {
+        let cpus = match parse_pm_qos(&a.cpus)? {
+            PmQos::Cores(c) => c,
+            _ => return Err(format!("--cpus `{}`: a list of cores", a.cpus)),
+        };
+        let g = bus::process::CoresAwake::hold(&cpus)?;
+        let d = g.describe();
+        (Some(g), d)
+    };
+    println!("held {what}");
+    let _ = std::io::stdout().flush();
+    let mut sink = [0u8; 64];
+    let mut stdin = std::io::stdin();
+    while matches!(stdin.read(&mut sink), Ok(n) if n > 0) {}
+    drop(awake);
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// A running guard; dropping it closes the pipe and waits for the restore.
+pub struct Guard {
+    child: Child,
+    pub held: String,
+}
+
+impl Guard {
+    /// Start `dfav pm-qos-guard` for `cpus` ("all" or "1,2") and wait until it holds them.
+    pub fn start(cpus: &str) -> Result<Guard, String> {
+        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+        let mut child = Command::new(exe)
+            .args(["pm-qos-guard", "--cpus", cpus])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("pm-qos guard: {e}"))?;
+        let mut line = String::new();
+        if let Some(out) = child.stdout.take() {
+            let _ = std::io::BufReader::new(out).read_line(&mut line);
+        }
+        if let Some(held) = line.trim().strip_prefix("held ") {
+            return Ok(Guard {
+                child,
+                held: held.to_string(),
+            });
+        }
+        let _ = child.wait();
+        let mut err = String::new();
+        if let Some(mut e) = child.stderr.take() {
+            let _ = e.read_to_string(&mut err);
+        }
+        Err(err
+            .trim()
+            .trim_start_matches("dfav: error: ")
+            .to_string())
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        drop(self.child.stdin.take());
+        let _ = self.child.wait();
+    }
+}
