@@ -23,9 +23,14 @@ use std::time::{Duration, Instant};
 
 #[derive(Args, Clone, Debug)]
 pub struct BenchArgs {
-    /// Seconds per realtime measurement (the 1 kHz target is stated for 60 s).
+    /// Seconds per realtime measurement of the matrix (rates x wait strategies).
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
+    /// Seconds of the long realtime 1 kHz run of the first wait strategy, with a cyclictest of
+    /// the same length right before it: the 1 kHz jitter and miss targets are judged on it
+    /// (0 skips it, and they are judged on the matrix's shorter runs).
+    #[arg(long, default_value_t = 60.0)]
+    pub long_duration: f64,
     /// Rates of the realtime closed loop (Hz).
     #[arg(long, value_delimiter = ',', default_value = "1000,10000")]
     pub rates: Vec<f64>,
@@ -59,9 +64,9 @@ pub struct BenchArgs {
     #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
     pub pm_qos: crate::pmqos::PmQos,
     /// Seconds of the memory run (realtime 1 kHz, event, with the viewer-bridge saving a
-    /// recording); 0 skips it. Default: --duration.
-    #[arg(long)]
-    pub memory_duration: Option<f64>,
+    /// recording); 0 skips it.
+    #[arg(long, default_value_t = 60.0)]
+    pub memory_duration: f64,
     /// Write the whole table as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -219,7 +224,9 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
             let got = if a.lockstep {
                 rx.recv_timeout(Duration::from_secs(1), a.wait)
             } else {
-                rx.recv_until(deadline + h_ns, a.wait)
+                // As the plant: until the next deadline, or one period after State k went
+                // out if that is later (catching up after a stall).
+                rx.recv_until((deadline + h_ns).max(s.header.stamp_ns + h_ns), a.wait)
             }
             .map_err(e)?;
             match got {
@@ -291,9 +298,11 @@ impl Setup {
             "none" => None,
             // Event wake-ups on one core are a context switch, across cores an IPI through the
             // hypervisor (DESIGN.md section 7): keep the chain on core 1, the launcher (and its
-            // recorder thread) on core 0. Busy-poll: the plant polls alone on core 0; the
-            // supervisor and controller share core 1, where the poll loop yields the core.
-            "auto" => Some(if busy { [0, 1, 1] } else { [1, 1, 1] }),
+            // recorder thread) on core 0. Busy-poll too: the three pollers share core 1 and hand
+            // it over with sched_yield. (The plant polling alone on core 0 keeps both vCPUs busy,
+            // and this VM's hypervisor then deschedules them for 4-8 ms a few times a second:
+            // loop p99 439 us against 68 us on one core, README "Performance".)
+            "auto" => Some([1, 1, 1]),
             fixed => {
                 let get = |role: &str| {
                     fixed
@@ -407,7 +416,10 @@ fn pm_qos_cores(p: &crate::pmqos::PmQos, cpus: Option<[usize; 3]>) -> Option<Str
         let mut c = c.to_vec();
         c.sort_unstable();
         c.dedup();
-        c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+        c.iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
     };
     match p {
         PmQos::Off => None,
@@ -705,7 +717,9 @@ fn cyclictest(
             cmd.arg("--laptop");
             match crate::pmqos::Guard::start(cores) {
                 Ok(g) => Some(g),
-                Err(e) => return json!({"available": false, "error": format!("--pm-qos {cores}: {e}")}),
+                Err(e) => {
+                    return json!({"available": false, "error": format!("--pm-qos {cores}: {e}")})
+                }
             }
         }
         None => {
@@ -897,6 +911,112 @@ fn option_report(setup: &Setup, run: &LoopRun, chain: &Value) -> Vec<Value> {
     out
 }
 
+/// cyclictest right before the loop, on the plant's core, with the loop's policy and PM QoS.
+fn cyclictest_for(a: &BenchArgs, setups: &[Setup], rate: f64, duration: f64) -> Value {
+    let interval_us = (1e6 / rate).round() as u64;
+    let cyc_cpu = setups.first().and_then(|s| s.cpus.map(|c| c[0]));
+    cyclictest(
+        interval_us,
+        duration,
+        a.fifo.max(0),
+        !a.no_mlock,
+        setups.first().and_then(|s| s.pm_qos.as_deref()),
+        cyc_cpu,
+    )
+}
+
+/// One realtime comparison: `repeat` times the raw chain then the full loop, medians.
+struct Measured {
+    row: Value,
+    options: Vec<Value>,
+    last_procs: Vec<ProcSeen>,
+}
+
+fn measure_realtime(
+    setup: &Setup,
+    rate: f64,
+    duration: f64,
+    repeat: usize,
+    cyc: &Value,
+) -> Result<Measured, String> {
+    let cyc_p99 = num(cyc, &["p99_us"]);
+    let cyc_frac = num(cyc, &["fraction_over_one_period"]);
+    let steps = ((duration * rate) as u64).max(100);
+    let mut f50 = vec![];
+    let mut f99 = vec![];
+    let mut fmiss = vec![];
+    let mut l50 = vec![];
+    let mut l99 = vec![];
+    let mut l999 = vec![];
+    let mut j50 = vec![];
+    let mut j99 = vec![];
+    let mut j999 = vec![];
+    let mut lmiss = vec![];
+    let mut llate = vec![];
+    let mut lstalls = vec![];
+    let mut lsteps = vec![];
+    let mut hops: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    let mut last = None;
+    for _ in 0..repeat {
+        let floor = raw_chain(setup, rate, steps, false)?;
+        let run = full_loop(setup, TimingMode::Realtime, rate, duration, false)?;
+        let r = &run.report;
+        f50.push(num(&floor, &["latency_us", "closed_loop", "p50_us"]));
+        f99.push(num(&floor, &["latency_us", "closed_loop", "p99_us"]));
+        fmiss.push(num(&floor, &["deadline_misses"]));
+        let lat = |q: &str, p: &str| num(r, &["timing", "latency_us", q, p]);
+        l50.push(lat("closed_loop", "p50_us"));
+        l99.push(lat("closed_loop", "p99_us"));
+        l999.push(lat("closed_loop", "p99_9_us"));
+        j50.push(lat("period_jitter", "p50_us"));
+        j99.push(lat("period_jitter", "p99_us"));
+        j999.push(lat("period_jitter", "p99_9_us"));
+        lmiss.push(num(r, &["timing", "deadline_misses"]));
+        llate.push(num(r, &["timing", "late_steps"]));
+        lstalls.push(num(r, &["timing", "stalls"]));
+        lsteps.push(num(r, &["steps"]));
+        for q in [
+            "hop_state_to_supervisor",
+            "hop_mode_to_controller",
+            "hop_command_to_plant",
+            "plant_compute",
+            "supervisor_compute",
+            "controller_compute",
+        ] {
+            hops.entry(q).or_default().push(lat(q, "p50_us"));
+        }
+        last = Some((floor, run));
+    }
+    let (floor, run) = last.ok_or("no repeat")?;
+    let options = option_report(setup, &run, &floor);
+    let (floor99, loop99, jit99) = (med(&f99), med(&l99), med(&j99));
+    let n = med(&lsteps);
+    let row = json!({
+        "rate_hz": rate, "wait": setup.wait, "setup": setup.describe(), "repeats": repeat,
+        "duration_s": duration,
+        "floor_closed_p50_us": finite(med(&f50)), "floor_closed_p99_us": finite(floor99),
+        "floor_deadline_misses": finite(med(&fmiss)),
+        "loop_closed_p50_us": finite(med(&l50)), "loop_closed_p99_us": finite(loop99),
+        "loop_closed_p99_9_us": finite(med(&l999)),
+        "loop_hop_p50_us": hops.iter().map(|(k, v)| (k.to_string(), finite(med(v)))).collect::<Map<_, _>>(),
+        "period_jitter_p50_us": finite(med(&j50)),
+        "period_jitter_p99_us": finite(jit99),
+        "period_jitter_p99_9_us": finite(med(&j999)),
+        "deadline_misses": finite(med(&lmiss)), "steps": finite(n),
+        "late_steps": finite(med(&llate)), "stalls": finite(med(&lstalls)),
+        "cyclictest_p99_us": finite(cyc_p99),
+        "cyclictest_expected_misses": finite(cyc_frac * n),
+        "ratio_loop_over_floor_p99": finite(loop99 / floor99),
+        "ratio_jitter_over_cyclictest_p99": finite(jit99 / cyc_p99),
+        "runs": {"floor_p99_us": f99, "loop_p99_us": l99, "jitter_p99_us": j99, "misses": lmiss},
+    });
+    Ok(Measured {
+        row,
+        options,
+        last_procs: run.procs,
+    })
+}
+
 pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
     let repeat = a.repeat.max(1);
     let setups_at = |rate: f64| {
@@ -916,87 +1036,30 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
     let mut options = Map::new();
     for &rate in &a.rates {
         let setups = setups_at(rate)?;
-        let interval_us = (1e6 / rate).round() as u64;
-        // cyclictest right before the loop, on the plant's core, with the loop's policy.
-        let cyc_cpu = setups.first().and_then(|s| s.cpus.map(|c| c[0]));
-        let cyc = cyclictest(
-            interval_us,
-            a.duration,
-            a.fifo.max(0),
-            !a.no_mlock,
-            setups.first().and_then(|s| s.pm_qos.as_deref()),
-            cyc_cpu,
-        );
-        let cyc_p99 = num(&cyc, &["p99_us"]);
-        let cyc_frac = num(&cyc, &["fraction_over_one_period"]);
+        let cyc = cyclictest_for(&a, &setups, rate, a.duration);
         cyclic.insert(format!("{rate}"), cyc.clone());
-        let steps = ((a.duration * rate) as u64).max(100);
         for setup in &setups {
-            let mut f50 = vec![];
-            let mut f99 = vec![];
-            let mut fmiss = vec![];
-            let mut l50 = vec![];
-            let mut l99 = vec![];
-            let mut l999 = vec![];
-            let mut j99 = vec![];
-            let mut lmiss = vec![];
-            let mut lsteps = vec![];
-            let mut hops: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
-            let mut last = None;
-            for _ in 0..repeat {
-                let floor = raw_chain(setup, rate, steps, false)?;
-                let run = full_loop(setup, TimingMode::Realtime, rate, a.duration, false)?;
-                let r = &run.report;
-                f50.push(num(&floor, &["latency_us", "closed_loop", "p50_us"]));
-                f99.push(num(&floor, &["latency_us", "closed_loop", "p99_us"]));
-                fmiss.push(num(&floor, &["deadline_misses"]));
-                let lat = |q: &str, p: &str| num(r, &["timing", "latency_us", q, p]);
-                l50.push(lat("closed_loop", "p50_us"));
-                l99.push(lat("closed_loop", "p99_us"));
-                l999.push(lat("closed_loop", "p99_9_us"));
-                j99.push(lat("period_jitter", "p99_us"));
-                lmiss.push(num(r, &["timing", "deadline_misses"]));
-                lsteps.push(num(r, &["steps"]));
-                for q in [
-                    "hop_state_to_supervisor",
-                    "hop_mode_to_controller",
-                    "hop_command_to_plant",
-                    "plant_compute",
-                    "supervisor_compute",
-                    "controller_compute",
-                ] {
-                    hops.entry(q).or_default().push(lat(q, "p50_us"));
-                }
-                peaks.add(&run.procs, &format!("realtime {rate} Hz {}", setup.wait));
-                last = Some((floor, run));
-            }
-            if let Some((floor, run)) = &last {
-                options.insert(
-                    format!("{} at {rate} Hz", setup.wait),
-                    Value::Array(option_report(setup, run, floor)),
-                );
-            }
-            let (floor99, loop99, jit99) = (med(&f99), med(&l99), med(&j99));
-            let misses = med(&lmiss);
-            let n = med(&lsteps);
-            let expected_cyc_misses = cyc_frac * n;
-            let row = json!({
-                "rate_hz": rate, "wait": setup.wait, "setup": setup.describe(), "repeats": repeat,
-                "floor_closed_p50_us": finite(med(&f50)), "floor_closed_p99_us": finite(floor99),
-                "floor_deadline_misses": finite(med(&fmiss)),
-                "loop_closed_p50_us": finite(med(&l50)), "loop_closed_p99_us": finite(loop99),
-                "loop_closed_p99_9_us": finite(med(&l999)),
-                "loop_hop_p50_us": hops.iter().map(|(k, v)| (k.to_string(), finite(med(v)))).collect::<Map<_, _>>(),
-                "period_jitter_p99_us": finite(jit99),
-                "deadline_misses": finite(misses), "steps": finite(n),
-                "cyclictest_p99_us": finite(cyc_p99),
-                "cyclictest_expected_misses": finite(expected_cyc_misses),
-                "ratio_loop_over_floor_p99": finite(loop99 / floor99),
-                "ratio_jitter_over_cyclictest_p99": finite(jit99 / cyc_p99),
-                "runs": {"floor_p99_us": f99, "loop_p99_us": l99, "jitter_p99_us": j99, "misses": lmiss},
-            });
-            rows.push(row);
+            let m = measure_realtime(setup, rate, a.duration, repeat, &cyc)?;
+            peaks.add(&m.last_procs, &format!("realtime {rate} Hz {}", setup.wait));
+            options.insert(
+                format!("{} at {rate} Hz", setup.wait),
+                Value::Array(m.options),
+            );
+            rows.push(m.row);
         }
+    }
+    // The 60 s check: one long realtime 1 kHz run of the first strategy, with its own cyclictest.
+    let mut long = Value::Null;
+    if a.long_duration > 0.0 {
+        let setups = setups_at(1000.0)?;
+        let setup = &setups[0];
+        let cyc = cyclictest_for(&a, &setups[..1], 1000.0, a.long_duration);
+        let m = measure_realtime(setup, 1000.0, a.long_duration, 1, &cyc)?;
+        peaks.add(
+            &m.last_procs,
+            &format!("realtime 1000 Hz {} for {} s", setup.wait, a.long_duration),
+        );
+        long = json!({"duration_s": a.long_duration, "cyclictest": cyc, "row": m.row});
     }
     // Lockstep: the raw chain unpaced, and the full loop as fast as the chain allows.
     let mut lockstep = vec![];
@@ -1027,7 +1090,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
         }));
     }
     // Memory: a realtime 1 kHz run with the viewer-bridge saving its recording.
-    let memory_duration = a.memory_duration.unwrap_or(a.duration);
+    let memory_duration = a.memory_duration;
     let mut memory = Value::Null;
     if memory_duration > 0.0 {
         let setup = Setup::new(&a, "event", 1000.0)?;
@@ -1052,7 +1115,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
                    "met": if limit.is_finite() { Value::Bool(*mb <= limit) } else { Value::Null }})
         })
         .collect();
-    let targets = evaluate_targets(&a, &rows, &lockstep, &rss, memory_duration);
+    let targets = evaluate_targets(&rows, &long, &lockstep, &rss, memory_duration);
     let table = json!({
         "config": {"duration_s": a.duration, "rates_hz": a.rates, "waits": a.waits, "repeat": repeat,
                    "lockstep_steps": a.lockstep_steps, "placement": a.placement, "fifo": a.fifo,
@@ -1060,6 +1123,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
                    "kernel": std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim()},
         "cyclictest": cyclic,
         "realtime": rows,
+        "long_run": long,
         "lockstep": lockstep,
         "options": options,
         "peak_rss": rss,
@@ -1078,8 +1142,8 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
 }
 
 fn evaluate_targets(
-    a: &BenchArgs,
     rows: &[Value],
+    long: &Value,
     lockstep: &[Value],
     rss: &[Value],
     memory_duration: f64,
@@ -1108,12 +1172,19 @@ fn evaluate_targets(
         "target": format!("lockstep >= 20000 steps/s with the best strategy ({}; event: {:.0})", best["wait"].as_str().unwrap_or("?"), event),
         "value": finite(best_sps), "limit": 20000.0, "met": best_sps >= 20000.0,
     }));
-    let short = if a.duration < 60.0 {
-        format!(" [measured over {} s, the target is for 60 s]", a.duration)
+    // Judged on the long run when there is one, else on the matrix's 1 kHz rows.
+    let judged: Vec<&Value> = if long.is_null() {
+        rows.iter().filter(|r| f(r, "rate_hz") == 1000.0).collect()
     } else {
-        String::new()
+        vec![&long["row"]]
     };
-    for r in rows.iter().filter(|r| f(r, "rate_hz") == 1000.0) {
+    for r in judged {
+        let d = f(r, "duration_s");
+        let short = if d < 60.0 {
+            format!(" [measured over {d} s, the target is for 60 s]")
+        } else {
+            format!(" [{d} s]")
+        };
         let ratio = f(r, "ratio_jitter_over_cyclictest_p99");
         t.push(json!({
             "target": format!("1 kHz period-jitter p99 <= 1.2 x cyclictest p99 ({}){short}", r["wait"].as_str().unwrap_or("")),
@@ -1154,7 +1225,15 @@ fn fmt(v: &Value, digits: usize) -> String {
 fn print_table(t: &Value) {
     println!();
     println!("cyclictest (same rate, right before the loop):");
-    for (rate, c) in t["cyclictest"].as_object().into_iter().flatten() {
+    let long_cyc = t["long_run"]["cyclictest"].clone();
+    let long_label = format!("{} s", fmt(&t["long_run"]["duration_s"], 0));
+    let cycs = t["cyclictest"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(r, c)| (r.clone(), c))
+        .chain((!long_cyc.is_null()).then(|| (format!("1000 ({long_label})"), &long_cyc)));
+    for (rate, c) in cycs {
         if c["available"] == true {
             println!(
                 "  {rate:>6} Hz  {}, {}  p50 {} us  p99 {} us  p99.9 {} us  max {} us  over one period {} of {}",
@@ -1180,7 +1259,7 @@ fn print_table(t: &Value) {
     println!();
     println!("realtime closed loop vs raw iceoryx2 chain (3 hops, 3 processes), medians, us:");
     println!(
-        "  {:>6} {:<18} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>13}",
+        "  {:>6} {:<18} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>13} {:>13}",
         "rate",
         "wait",
         "floor p50",
@@ -1191,13 +1270,24 @@ fn print_table(t: &Value) {
         "jitter99",
         "cyclic99",
         "j/c p99",
-        "misses l/f/c"
+        "misses l/f/c",
+        "late (stalls)"
     );
-    for r in t["realtime"].as_array().into_iter().flatten() {
+    let long_row = t["long_run"]["row"].clone();
+    let rows = t["realtime"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .chain((!long_row.is_null()).then_some(&long_row));
+    for r in rows {
+        let mut wait = r["wait"].as_str().unwrap_or("").to_string();
+        if r["repeats"] == 1 && r["duration_s"].as_f64().unwrap_or(0.0) >= 60.0 {
+            wait = format!("{wait} {} s", fmt(&r["duration_s"], 0));
+        }
         println!(
-            "  {:>6} {:<18} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>13}",
+            "  {:>6} {:<18} {:>9} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>13} {:>13}",
             fmt(&r["rate_hz"], 0),
-            r["wait"].as_str().unwrap_or(""),
+            wait,
             fmt(&r["floor_closed_p50_us"], 1),
             fmt(&r["floor_closed_p99_us"], 1),
             fmt(&r["loop_closed_p50_us"], 1),
@@ -1212,9 +1302,11 @@ fn print_table(t: &Value) {
                 fmt(&r["floor_deadline_misses"], 0),
                 fmt(&r["cyclictest_expected_misses"], 0)
             ),
+            format!("{} ({})", fmt(&r["late_steps"], 0), fmt(&r["stalls"], 0)),
         );
     }
-    println!("  (misses l/f/c: loop, raw chain, cyclictest's wake-ups later than one period scaled to the loop's steps)");
+    println!("  (misses l/f/c: loop, raw chain, cyclictest's wake-ups later than one period scaled to the loop's steps;");
+    println!("   late (stalls): loop steps started over one period late, caught up with real commands, and the stalls they form)");
     println!();
     println!("lockstep throughput, steps/s (medians):");
     for l in t["lockstep"].as_array().into_iter().flatten() {

@@ -97,10 +97,7 @@ impl Guard {
         if let Some(mut e) = child.stderr.take() {
             let _ = e.read_to_string(&mut err);
         }
-        Err(err
-            .trim()
-            .trim_start_matches("dfav: error: ")
-            .to_string())
+        Err(err.trim().trim_start_matches("dfav: error: ").to_string())
     }
 }
 

@@ -245,15 +245,15 @@ impl Recorder {
         let buffer = bus::SUBSCRIBER_BUFFER;
         let states = bus
             .state()
-            .and_then(|t| t.receiver(buffer))
+            .and_then(|t| t.receiver_polled(buffer))
             .map_err(|e| e.to_string())?;
         let modes = bus
             .mode()
-            .and_then(|t| t.receiver(buffer))
+            .and_then(|t| t.receiver_polled(buffer))
             .map_err(|e| e.to_string())?;
         let commands = bus
             .command()
-            .and_then(|t| t.receiver(buffer))
+            .and_then(|t| t.receiver_polled(buffer))
             .map_err(|e| e.to_string())?;
         let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
         heartbeat.beat(life::READY, 0);
@@ -529,7 +529,11 @@ impl Recorder {
 
 /// One timing.csv row. Row k holds the wake-up of step k (State k) and Command k's chain timing,
 /// which the plant reports in State k+1, so this is written when both are known.
-fn write_timing_row(w: &mut impl Write, s: &StateMsg, next: Option<&StateMsg>) -> std::io::Result<()> {
+fn write_timing_row(
+    w: &mut impl Write,
+    s: &StateMsg,
+    next: Option<&StateMsg>,
+) -> std::io::Result<()> {
     use bus::state_flags as sf;
     let us = |ns: i64| {
         if ns >= 0 {

@@ -412,7 +412,11 @@ fn hold_pm_qos(args: &RunArgs) -> Option<crate::pmqos::Guard> {
     let cpus = match &args.pm_qos {
         PmQos::Off => return None,
         PmQos::All => "all".to_string(),
-        PmQos::Cores(c) => c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(","),
+        PmQos::Cores(c) => c
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(","),
         PmQos::Auto => {
             let mut c: Vec<usize> = ["plant", "supervisor", "controller"]
                 .iter()
@@ -423,7 +427,10 @@ fn hold_pm_qos(args: &RunArgs) -> Option<crate::pmqos::Guard> {
             if c.is_empty() {
                 return None;
             }
-            c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+            c.iter()
+                .map(|c| c.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
         }
     };
     match Guard::start(&cpus) {
@@ -501,19 +508,18 @@ fn start_recorder(
     let (run_id, trace) = (launch.run_id.clone(), launch.out.join("trace.csv"));
     let timing = launch.out.join("timing.csv");
     let period_ns = (1e9 / s.sim.rate).round() as u64;
-    let thread =
-        std::thread::spawn(
-            move || match Recorder::new(&run_id, &trace, &timing, period_ns, phase_names, figures) {
-                Ok(recorder) => {
-                    let _ = ready_tx.send(Ok(()));
-                    Some(recorder.run(p))
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e));
-                    None
-                }
-            },
-        );
+    let thread = std::thread::spawn(move || {
+        match Recorder::new(&run_id, &trace, &timing, period_ns, phase_names, figures) {
+            Ok(recorder) => {
+                let _ = ready_tx.send(Ok(()));
+                Some(recorder.run(p))
+            }
+            Err(e) => {
+                let _ = ready_tx.send(Err(e));
+                None
+            }
+        }
+    });
     ready_rx
         .recv()
         .map_err(|_| "the recorder thread died".to_string())??;

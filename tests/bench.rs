@@ -31,6 +31,8 @@ fn bench_writes_every_field_with_finite_ratios() {
             "300",
             "--memory-duration",
             "0.3",
+            "--long-duration",
+            "0.5",
             "--json",
         ])
         .arg(&json)
@@ -64,6 +66,7 @@ fn bench_writes_every_field_with_finite_ratios() {
         "options",
         "peak_rss",
         "memory_run",
+        "long_run",
         "targets",
     ] {
         assert!(!t[key].is_null(), "bench JSON lacks `{key}`");
@@ -91,6 +94,23 @@ fn bench_writes_every_field_with_finite_ratios() {
             assert!(num(r, "ratio_jitter_over_cyclictest_p99").is_finite());
         }
     }
+    // The long run is the first strategy at 1 kHz, and the 1 kHz jitter target is judged on it.
+    let long = &t["long_run"];
+    assert_eq!(long["row"]["wait"], "event");
+    assert_eq!(num(long, "duration_s"), 0.5);
+    assert!(num(&long["row"], "steps") >= 500.0);
+    assert!(num(&long["row"], "late_steps") >= 0.0);
+    let jitter_targets: Vec<&Value> = t["targets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|g| g["target"].as_str().unwrap().contains("period-jitter"))
+        .collect();
+    assert_eq!(jitter_targets.len(), 1, "{jitter_targets:?}");
+    assert!(jitter_targets[0]["target"]
+        .as_str()
+        .unwrap()
+        .contains("measured over 0.5 s"));
     for l in t["lockstep"].as_array().unwrap() {
         assert!(num(l, "floor_steps_per_second") > 0.0, "{l}");
         assert!(num(l, "loop_steps_per_second_with_startup") > 0.0, "{l}");

@@ -332,8 +332,22 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
         })
     }
 
-    /// A subscriber with a buffer of `buffer` samples (1..=SUBSCRIBER_BUFFER).
+    /// A subscriber with a buffer of `buffer` samples (1..=SUBSCRIBER_BUFFER), with a listener
+    /// for event wake-ups.
     pub fn receiver(&self, buffer: usize) -> Result<Receiver<T>, BusError> {
+        self.make_receiver(buffer, true)
+    }
+
+    /// A subscriber without a listener, for readers that poll (the recorder, the bridge, the
+    /// controller's State, which arrives before the Mode it waits on). Every listener of a
+    /// service costs each `send` a datagram (`sendto`, a few µs on this VM) and its owner a
+    /// wake-up per sample: a loop step paid four of them for readers that never sleep on them.
+    /// Its waits poll (spin, then yield the core), whatever the strategy.
+    pub fn receiver_polled(&self, buffer: usize) -> Result<Receiver<T>, BusError> {
+        self.make_receiver(buffer, false)
+    }
+
+    fn make_receiver(&self, buffer: usize, listen: bool) -> Result<Receiver<T>, BusError> {
         let subscriber = self
             .pubsub
             .subscriber_builder()
@@ -345,25 +359,29 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
                     self.name
                 ))
             })?;
-        let listener = self.event.listener_builder().create().map_err(|e| {
-            bus_err(format!(
-                "service {}/ev: cannot create the listener: {e:?}",
-                self.name
-            ))
-        })?;
-        let fd_set = FileDescriptorSet::new();
-        let guard = fd_set.add(&listener).map_err(|e| {
-            bus_err(format!(
-                "service {}/ev: cannot watch the listener: {e:?}",
-                self.name
-            ))
-        })?;
-        // The set keeps the descriptor attached for the receiver's lifetime.
-        core::mem::forget(guard);
+        let wake = if listen {
+            let listener = self.event.listener_builder().create().map_err(|e| {
+                bus_err(format!(
+                    "service {}/ev: cannot create the listener: {e:?}",
+                    self.name
+                ))
+            })?;
+            let fd_set = FileDescriptorSet::new();
+            let guard = fd_set.add(&listener).map_err(|e| {
+                bus_err(format!(
+                    "service {}/ev: cannot watch the listener: {e:?}",
+                    self.name
+                ))
+            })?;
+            // The set keeps the descriptor attached for the receiver's lifetime.
+            core::mem::forget(guard);
+            Some(Wake { listener, fd_set })
+        } else {
+            None
+        };
         Ok(Receiver {
             subscriber,
-            listener,
-            fd_set,
+            wake,
             name: self.name.clone(),
         })
     }
@@ -439,11 +457,16 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
 /// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`.
 pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
-    /// The listener's socket, attached once (the guard is forgotten, so the set keeps it; the set
-    /// and the listener live and die together in this struct).
-    fd_set: FileDescriptorSet,
+    /// None: a polled receiver (`Topic::receiver_polled`).
+    wake: Option<Wake>,
     name: String,
+}
+
+/// The listener of a receiver and its socket, attached once (the guard is forgotten, so the set
+/// keeps it; the set and the listener live and die together).
+struct Wake {
+    listener: Listener<ipc::Service>,
+    fd_set: FileDescriptorSet,
 }
 
 /// A poller spins this long before it starts yielding the core between polls.
@@ -477,6 +500,9 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
 
     /// Wait for the next sample until `deadline_ns` (CLOCK_MONOTONIC). `None`: the deadline passed.
     pub fn recv_until(&self, deadline_ns: u64, wait: WaitStrategy) -> Result<Option<T>, BusError> {
+        if self.wake.is_none() {
+            return self.poll_until(deadline_ns);
+        }
         match wait {
             WaitStrategy::BusyPoll => self.poll_until(deadline_ns),
             WaitStrategy::SpinThenWait(spin) => {
@@ -523,6 +549,9 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
     }
 
     fn block_until(&self, deadline_ns: u64) -> Result<Option<T>, BusError> {
+        let Some(wake) = &self.wake else {
+            return self.poll_until(deadline_ns);
+        };
         loop {
             if let Some(v) = self.try_recv()? {
                 return Ok(Some(v));
@@ -532,7 +561,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
                 return Ok(None);
             }
             let mut woke = false;
-            match self.fd_set.timed_wait(
+            match wake.fd_set.timed_wait(
                 Duration::from_nanos(deadline_ns - now),
                 FileEvent::Read,
                 |_| woke = true,
@@ -546,7 +575,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
                 }
             }
             if woke {
-                self.listener.try_wait(|_| {}).map_err(|e| {
+                wake.listener.try_wait(|_| {}).map_err(|e| {
                     bus_err(format!("service {}/ev: drain failed: {e:?}", self.name))
                 })?;
             }

@@ -466,17 +466,21 @@ pub fn report_options(process: &str, outcomes: &[OptionOutcome]) {
 
 /// Keep `cpus` out of halt while the guard lives: each core's PM QoS resume-latency limit
 /// (`/sys/devices/system/cpu/cpuN/power/pm_qos_resume_latency_us`) is set to `n/a` (no wake-up
-/// latency tolerated: the idle loop polls) and restored when the guard is dropped.
+/// latency tolerated: the idle loop polls) and restored when the last holder lets go.
 ///
 /// Per core rather than `/dev/cpu_dma_latency` (which binds every core): on this 2-core VM
 /// keeping both vCPUs polling made the hypervisor deschedule them for about 8 ms several times a
 /// minute (cyclictest, 30 s runs: 5-14 wake-ups over 1 ms with the global limit, 0-1 with core 1
-/// alone), while the core the loop sleeps on polling gives the same p99 (43-57 us vs 92-149 us
-/// halting). The value survives the process, so hold it from a process that restores it however
-/// its parent ends (`dfav pm-qos-guard`).
+/// alone), while the core the loop sleeps on polling gives the same p99 (43-57 us vs 75-149 us
+/// halting). The value outlives the process that set it, so holders share a ledger
+/// (`/dev/shm/dfav-pm-qos`, under a file lock: core, original value, holder pids): the first
+/// holder saves the original, the last live one restores it, holders that died are pruned.
+/// Hold it from a process that ends however its parent ends (`dfav pm-qos-guard`).
 pub struct CoresAwake {
-    saved: Vec<(std::path::PathBuf, String)>,
+    cpus: Vec<usize>,
 }
+
+const PM_QOS_LEDGER: &str = "/dev/shm/dfav-pm-qos";
 
 fn resume_latency_path(cpu: usize) -> std::path::PathBuf {
     std::path::PathBuf::from(format!(
@@ -484,31 +488,115 @@ fn resume_latency_path(cpu: usize) -> std::path::PathBuf {
     ))
 }
 
+/// One ledger line: core, its original value, the pids holding it.
+struct LedgerEntry {
+    cpu: usize,
+    original: String,
+    holders: Vec<u32>,
+}
+
+/// Run `f` on the ledger under an exclusive lock, and write back what it leaves.
+fn with_ledger<R>(f: impl FnOnce(&mut Vec<LedgerEntry>) -> Result<R, String>) -> Result<R, String> {
+    use std::io::{Read, Seek, Write};
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(PM_QOS_LEDGER)
+        .map_err(|e| format!("{PM_QOS_LEDGER}: {e}"))?;
+    file.lock()
+        .map_err(|e| format!("{PM_QOS_LEDGER}: lock: {e}"))?;
+    let mut text = String::new();
+    file.read_to_string(&mut text)
+        .map_err(|e| format!("{PM_QOS_LEDGER}: {e}"))?;
+    let mut entries: Vec<LedgerEntry> = text
+        .lines()
+        .filter_map(|l| {
+            let mut it = l.split_whitespace();
+            let cpu = it.next()?.parse().ok()?;
+            let original = it.next()?.to_string();
+            let holders = it.filter_map(|p| p.parse().ok()).collect();
+            Some(LedgerEntry {
+                cpu,
+                original,
+                holders,
+            })
+        })
+        .collect();
+    // Holders that died (SIGKILL) hold nothing.
+    for e in entries.iter_mut() {
+        e.holders.retain(|&pid| process_alive(pid));
+    }
+    let out = f(&mut entries);
+    let text: String = entries
+        .iter()
+        .map(|e| {
+            let pids: Vec<String> = e.holders.iter().map(|p| p.to_string()).collect();
+            format!("{} {} {}\n", e.cpu, e.original, pids.join(" "))
+        })
+        .collect();
+    let _ = file.set_len(0);
+    let _ = file.rewind();
+    let _ = file.write_all(text.as_bytes());
+    out
+}
+
 impl CoresAwake {
     pub fn hold(cpus: &[usize]) -> Result<CoresAwake, String> {
-        let mut guard = CoresAwake { saved: vec![] };
-        for &cpu in cpus {
-            let path = resume_latency_path(cpu);
-            let old = std::fs::read_to_string(&path)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-            std::fs::write(&path, "n/a").map_err(|e| format!("{}: {e}", path.display()))?;
-            guard.saved.push((path, old.trim().to_string()));
-        }
-        Ok(guard)
+        let me = std::process::id();
+        with_ledger(|entries| {
+            for &cpu in cpus {
+                let path = resume_latency_path(cpu);
+                let now = std::fs::read_to_string(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                let i = match entries.iter().position(|e| e.cpu == cpu) {
+                    Some(i) => i,
+                    None => {
+                        entries.push(LedgerEntry {
+                            cpu,
+                            original: now.trim().to_string(),
+                            holders: vec![],
+                        });
+                        entries.len() - 1
+                    }
+                };
+                if entries[i].holders.is_empty() {
+                    // Nobody alive holds it: what is there now is the system's own value
+                    // (unless a holder died and left `n/a`: then keep the original on record).
+                    if now.trim() != "n/a" {
+                        entries[i].original = now.trim().to_string();
+                    }
+                }
+                std::fs::write(&path, "n/a").map_err(|e| format!("{}: {e}", path.display()))?;
+                entries[i].holders.push(me);
+            }
+            Ok(())
+        })?;
+        Ok(CoresAwake {
+            cpus: cpus.to_vec(),
+        })
     }
 
-    /// What each core was set to, e.g. `cpu1 n/a (was 0)`.
+    /// What each core is set to, e.g. `cpu1 n/a (was 0)`.
     pub fn describe(&self) -> String {
-        self.saved
+        let originals = with_ledger(|entries| {
+            Ok(entries
+                .iter()
+                .map(|e| (e.cpu, e.original.clone()))
+                .collect::<Vec<_>>())
+        })
+        .unwrap_or_default();
+        self.cpus
             .iter()
-            .map(|(p, old)| {
-                let cpu = p
-                    .components()
-                    .nth(5)
-                    .map(|c| c.as_os_str().to_string_lossy().to_string())
+            .map(|&cpu| {
+                let now = core_resume_latency(cpu).unwrap_or_default();
+                let was = originals
+                    .iter()
+                    .find(|(c, _)| *c == cpu)
+                    .map(|(_, o)| o.clone())
                     .unwrap_or_default();
-                let now = std::fs::read_to_string(p).unwrap_or_default();
-                format!("{cpu} {} (was {old})", now.trim())
+                format!("cpu{cpu} {now} (was {was})")
             })
             .collect::<Vec<_>>()
             .join(", ")
@@ -517,9 +605,17 @@ impl CoresAwake {
 
 impl Drop for CoresAwake {
     fn drop(&mut self) {
-        for (path, old) in self.saved.iter().rev() {
-            let _ = std::fs::write(path, old);
-        }
+        let me = std::process::id();
+        let _ = with_ledger(|entries| {
+            for e in entries.iter_mut().filter(|e| self.cpus.contains(&e.cpu)) {
+                e.holders.retain(|&p| p != me);
+                if e.holders.is_empty() {
+                    let _ = std::fs::write(resume_latency_path(e.cpu), &e.original);
+                }
+            }
+            entries.retain(|e| !e.holders.is_empty());
+            Ok(())
+        });
     }
 }
 

@@ -102,7 +102,7 @@ impl ControllerNode {
         Ok(ControllerNode {
             laws: Controller::new(scenario)?,
             h: 1.0 / cli.common.rate.unwrap_or(scenario.sim.rate),
-            states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
+            states: bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?,
             modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,
             commands: bus.command().and_then(|t| t.sender()).map_err(e)?,
             heartbeat: Heartbeat::new(bus).map_err(e)?,

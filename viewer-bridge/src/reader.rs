@@ -5,7 +5,7 @@
 use crate::pairing::{Pairing, StepRecord};
 use bus::{
     clock, life, Bus, BusError, CommandMsg, Header, HeartbeatMsg, ModeMsg, Receiver, Role, Sender,
-    StateMsg, WaitStrategy,
+    StateMsg,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -13,6 +13,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub const BUFFER: usize = 1024;
 /// Longest single wait for the next State (also the reaction time to a signal).
 const WAIT_NS: u64 = 50_000_000;
+/// How often the bridge looks for new samples.
+const POLL_NS: u64 = 2_000_000;
 /// After a TERMINAL State, how long to wait for its Mode and Command.
 const TERMINAL_GRACE_NS: u64 = 200_000_000;
 const HEARTBEAT_NS: u64 = 200_000_000;
@@ -68,9 +70,9 @@ pub struct BusReader {
 impl BusReader {
     pub fn join(run_id: &str, plant_timeout_s: f64) -> Result<BusReader, BusError> {
         let bus = Bus::join(run_id, Role::Bridge)?;
-        let states = bus.state()?.receiver(BUFFER)?;
-        let modes = bus.mode()?.receiver(BUFFER)?;
-        let commands = bus.command()?.receiver(BUFFER)?;
+        let states = bus.state()?.receiver_polled(BUFFER)?;
+        let modes = bus.mode()?.receiver_polled(BUFFER)?;
+        let commands = bus.command()?.receiver_polled(BUFFER)?;
         let heartbeat = bus.heartbeat(Role::Bridge)?.sender()?;
         Ok(BusReader {
             states,
@@ -173,11 +175,17 @@ impl BusReader {
             return Ok(Some(End::Signal));
         }
         let mut got_state = false;
+        // Poll (never wake on every State: each listener costs the plant's every send a
+        // datagram, and the bridge a wake-up per step); the buffer covers far more than a sleep.
         let wait = if self.gated { GATED_WAIT_NS } else { WAIT_NS };
-        match self
-            .states
-            .recv_until(clock::now_ns() + wait, WaitStrategy::Event)
-        {
+        let first = match self.states.try_recv() {
+            Ok(None) => {
+                std::thread::sleep(std::time::Duration::from_nanos(wait.min(POLL_NS)));
+                self.states.try_recv()
+            }
+            other => other,
+        };
+        match first {
             Ok(Some(s)) => {
                 self.take_state(s);
                 got_state = true;

@@ -1,0 +1,295 @@
+//! Realtime timing through the real processes: timing.csv, the catch-up after a stall, and the
+//! CPU idle PM QoS held for a run and restored however it ends. No wall-clock thresholds: the
+//! assertions are on counts an injected stall forces and on values read back from sysfs.
+
+mod common;
+
+use common::*;
+use std::time::{Duration, Instant};
+
+const HOVER: &str = "hover-step.toml";
+
+/// timing.csv has one row per step, with every hop in realtime and none of the wake-up jitter in
+/// lockstep (there is no deadline to miss).
+#[test]
+fn timing_csv_has_one_row_per_step() {
+    for (mode, jitter_expected) in [("realtime", true), ("lockstep", false)] {
+        let out = out_dir(&format!("timing_csv_{mode}"));
+        let r = run_ok(
+            &out,
+            &[
+                &scenario(HOVER),
+                "--mode",
+                mode,
+                "--duration",
+                "0.5",
+                "--no-bridge",
+            ],
+        );
+        let text = std::fs::read_to_string(out.join("timing.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(
+            header,
+            [
+                "seq",
+                "t",
+                "jitter_us",
+                "hop_state_us",
+                "supervisor_compute_us",
+                "hop_mode_us",
+                "controller_compute_us",
+                "hop_command_us",
+                "loop_us",
+                "plant_compute_us",
+                "held",
+                "lost",
+                "failsafe",
+                "misses"
+            ]
+        );
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len() as u64, r["steps"].as_u64().unwrap(), "{mode}");
+        for (k, row) in rows.iter().enumerate() {
+            assert_eq!(row.len(), header.len(), "{mode} row {k}");
+            assert_eq!(row[0], k.to_string(), "{mode}: rows in step order");
+        }
+        // Every step but the last (whose Command k is reported in a State that never comes)
+        // has its chain timing; the closed loop is at least the sum of its hops.
+        for row in &rows[..rows.len() - 1] {
+            if row[10] == "1" || row[11] == "1" {
+                continue; // held or lost: no chain timing for that step
+            }
+            let v = |i: usize| row[i].parse::<f64>().unwrap();
+            assert!(v(8) >= v(3) + v(5) + v(7) - 1e-3, "{mode}: {row:?}");
+            assert!(v(9) >= 0.0);
+        }
+        let jitter_rows = rows.iter().filter(|r| !r[2].is_empty()).count();
+        if jitter_expected {
+            assert!(jitter_rows >= rows.len() - 1, "{mode}: {jitter_rows}");
+        } else {
+            assert_eq!(jitter_rows, 0, "{mode}: lockstep has no deadlines");
+        }
+    }
+}
+
+/// A plant stopped for 40 ms (SIGSTOP) wakes 40 periods late: it catches up step by step with
+/// the controller's real commands, so the stall shows as late steps, not as held commands and a
+/// failsafe (before: every step of the catch-up held the last command, and the failsafe flew
+/// most of them).
+#[test]
+fn a_stalled_plant_catches_up_with_real_commands() {
+    let out = out_dir("timing_catch_up");
+    let r = run_ok(
+        &out,
+        &[
+            &scenario(HOVER),
+            "--mode",
+            "realtime",
+            "--duration",
+            "1.5",
+            "--no-bridge",
+            "--inject",
+            "stall:plant@0.5:40",
+        ],
+    );
+    let t = &r["timing"];
+    assert!(t["late_steps"].as_u64().unwrap() >= 30, "{t}");
+    assert!(t["stalls"].as_u64().unwrap() >= 1, "{t}");
+    // The longest run of late steps in timing.csv is the stall's catch-up.
+    let text = std::fs::read_to_string(out.join("timing.csv")).unwrap();
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let late = |r: &Vec<String>| r[2].parse::<f64>().is_ok_and(|j| j > 1000.0);
+    let (mut best, mut start) = ((0, 0), None);
+    for (i, row) in rows.iter().enumerate() {
+        match (late(row), start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                if i - s > best.1 - best.0 {
+                    best = (s, i);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    let run = &rows[best.0..best.1];
+    assert!(
+        run.len() >= 30,
+        "a 40 ms stall: {} late steps in a row",
+        run.len()
+    );
+    let t_stall: f64 = run[0][1].parse().unwrap();
+    assert!(
+        (0.45..0.6).contains(&t_stall),
+        "the stall is the injected one: t = {t_stall}"
+    );
+    let held = run.iter().filter(|r| r[10] == "1" || r[12] == "1").count();
+    assert!(
+        held * 4 <= run.len(),
+        "{held} of the {} catch-up steps held the last command or flew the failsafe",
+        run.len()
+    );
+}
+
+fn resume_latency(cpu: usize) -> Option<String> {
+    std::fs::read_to_string(format!(
+        "/sys/devices/system/cpu/cpu{cpu}/power/pm_qos_resume_latency_us"
+    ))
+    .ok()
+    .map(|s| s.trim().to_string())
+}
+
+fn writable(cpu: usize) -> bool {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(format!(
+            "/sys/devices/system/cpu/cpu{cpu}/power/pm_qos_resume_latency_us"
+        ))
+        .is_ok()
+}
+
+/// `--pm-qos 0` keeps core 0 polling during a realtime run (report.json says so, sysfs shows
+/// `n/a` while it runs) and restores the value at the end, and also after the launcher is
+/// SIGKILLed (the guard process sees its pipe close). Only this test uses core 0's PM QoS.
+/// Without write access to sysfs (not root) the run warns and goes on.
+#[test]
+fn pm_qos_is_held_for_the_run_and_restored_however_it_ends() {
+    let cpu = 0;
+    let Some(before) = resume_latency(cpu) else {
+        panic!("no /sys/devices/system/cpu/cpu0/power/pm_qos_resume_latency_us on this machine");
+    };
+    let out = out_dir("timing_pm_qos");
+    let args = [
+        scenario(HOVER),
+        "--mode".into(),
+        "realtime".into(),
+        "--duration".into(),
+        "0.3".into(),
+        "--no-bridge".into(),
+        "--pm-qos".into(),
+        cpu.to_string(),
+    ];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    if !writable(cpu) {
+        let o = run(&out, &args);
+        assert!(o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--pm-qos 0 not applied"), "{err}");
+        assert!(report(&out)["timing"]["pm_qos"].is_null());
+        return;
+    }
+    let r = run_ok(&out, &args);
+    assert_eq!(
+        r["timing"]["pm_qos"],
+        format!("cpu{cpu} n/a (was {before})"),
+        "{}",
+        r["timing"]
+    );
+    assert_eq!(
+        resume_latency(cpu).unwrap(),
+        before,
+        "restored after the run"
+    );
+
+    // SIGKILL the launcher while it holds the core.
+    let id = format!("timing-pmqos-{}", std::process::id());
+    let long = [&args[..4], &["30", "--no-bridge", "--pm-qos", "0"]].concat();
+    let mut child = spawn_run(&out, &id, &long);
+    let t0 = Instant::now();
+    while resume_latency(cpu).as_deref() != Some("n/a") {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "core {cpu} never held"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let t0 = Instant::now();
+    while resume_latency(cpu).as_deref() != Some(before.as_str()) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "core {cpu} left at {:?} after the launcher was killed",
+            resume_latency(cpu)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_no_processes_of(&id);
+}
+
+/// Two runs holding the same core: the first to end leaves it held for the other, the last
+/// restores the original (a shared ledger, not each run's own snapshot).
+#[test]
+fn two_runs_share_a_held_core_and_the_last_restores_it() {
+    // Core 1 may be held by other realtime tests running now (pinned ones, `--pm-qos auto`):
+    // this test only checks the end state once nothing dfav holds it, so it uses its own
+    // ledger-visible pattern on core 1 with two overlapping runs.
+    let cpu = 1;
+    if !writable(cpu) {
+        return; // covered by the test above: the warning path
+    }
+    let out_a = out_dir("timing_pm_qos_a");
+    let out_b = out_dir("timing_pm_qos_b");
+    let (id_a, id_b) = (
+        format!("timing-share-a-{}", std::process::id()),
+        format!("timing-share-b-{}", std::process::id()),
+    );
+    let base = |d: &'static str| -> Vec<String> {
+        vec![
+            scenario(HOVER),
+            "--mode".into(),
+            "realtime".into(),
+            "--duration".into(),
+            d.into(),
+            "--no-bridge".into(),
+            "--pm-qos".into(),
+            cpu.to_string(),
+        ]
+    };
+    let a = base("3");
+    let b = base("0.5");
+    let mut long = spawn_run(
+        &out_a,
+        &id_a,
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    let t0 = Instant::now();
+    while resume_latency(cpu).as_deref() != Some("n/a") {
+        assert!(t0.elapsed() < Duration::from_secs(20), "core never held");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let short = spawn_run(
+        &out_b,
+        &id_b,
+        &b.iter().map(String::as_str).collect::<Vec<_>>(),
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(short.status.success());
+    assert_eq!(
+        resume_latency(cpu).as_deref(),
+        Some("n/a"),
+        "the short run ended while the long one still holds the core"
+    );
+    assert!(long.wait().unwrap().success());
+    let held = report(&out_a)["timing"]["pm_qos"].clone();
+    let original = held
+        .as_str()
+        .and_then(|s| s.split("(was ").nth(1))
+        .map(|s| s.trim_end_matches(')').to_string())
+        .unwrap_or_else(|| panic!("{held}"));
+    assert_ne!(original, "n/a", "the original is the system's value");
+    // Other tests may hold core 1 right now; wait until no dfav guard holds it, then check.
+    let t0 = Instant::now();
+    while !processes_with("pm-qos-guard").is_empty() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if processes_with("pm-qos-guard").is_empty() {
+        assert_eq!(resume_latency(cpu).unwrap(), original);
+    }
+}
