@@ -247,6 +247,16 @@ impl Heartbeat {
     /// Publish `life` and the last step this process handled (without a wake-up: heartbeat
     /// readers poll). The chain processes beat once per step, after publishing that step's
     /// message, so a reader that sees step k without the message knows the message was lost.
+    /// Report step `k` handled. Lockstep: every step (the peers read "k handled" from it to tell
+    /// a lost message from a slow one). Realtime: every `REALTIME_BEAT_EVERY` steps, for liveness
+    /// only (nothing reads "k handled" there): saves each process a loan and a send per step,
+    /// and the allocation iceoryx2 0.10 makes per loan.
+    pub fn progress(&mut self, k: u64, mode: TimingMode) {
+        if mode == TimingMode::Lockstep || k.is_multiple_of(REALTIME_BEAT_EVERY) {
+            self.beat(life::RUNNING, k);
+        }
+    }
+
     pub fn beat(&mut self, life: u32, step: u64) {
         self.seq += 1;
         let msg = HeartbeatMsg {
@@ -260,6 +270,9 @@ impl Heartbeat {
         let _ = self.sender.send_silent(&msg);
     }
 }
+
+/// Realtime: a RUNNING heartbeat every this many steps.
+pub const REALTIME_BEAT_EVERY: u64 = 32;
 
 /// What one process knows of a peer: its heartbeat (life, pid, last step) and its iceoryx2 node.
 pub struct PeerWatch {

@@ -59,7 +59,9 @@ pub struct Controller {
     params: Params,
     motor: MotorModel,
     wall: WallModel,
-    phases: Vec<LawCfg>,
+    /// The law of each phase (shared, so a step borrows its law without cloning it: the hot
+    /// path does not allocate).
+    phases: std::rc::Rc<[LawCfg]>,
     phase: Option<PhaseStart>,
     lambda_hat: f64,
     landing: land::LandState,
@@ -76,7 +78,12 @@ impl Controller {
             params,
             motor: scenario.motor.model(),
             wall: WallModel::new(&params, variant.j_c(&params)),
-            phases: scenario.phases.iter().map(|p| p.law.clone()).collect(),
+            phases: scenario
+                .phases
+                .iter()
+                .map(|p| p.law.clone())
+                .collect::<Vec<_>>()
+                .into(),
             phase: None,
             lambda_hat: 0.0,
             landing: land::LandState::default(),
@@ -93,8 +100,16 @@ impl Controller {
     /// the step over which the plant holds it (used to integrate λ̂ of (23)).
     pub fn compute(&mut self, state: &PlantOutput, decision: &Decision, h: f64) -> Actuation {
         self.enter_phase(state, decision);
-        let cfg = self.law_cfg(decision);
-        let raw = self.evaluate(state, decision, cfg.as_ref(), h);
+        let phases = std::rc::Rc::clone(&self.phases);
+        let fallback;
+        let cfg = match phases.get(decision.phase as usize) {
+            Some(cfg) if cfg.law() == decision.law => Some(cfg),
+            _ => {
+                fallback = LawCfg::default_for(decision.law);
+                fallback.as_ref()
+            }
+        };
+        let raw = self.evaluate(state, decision, cfg, h);
         let adaptive = decision.law == Law::Adaptive;
         self.saturate(
             raw,
@@ -120,13 +135,6 @@ impl Controller {
     }
 
     /// The phase's configuration if it runs the selected law, else that law's defaults.
-    fn law_cfg(&self, decision: &Decision) -> Option<LawCfg> {
-        match self.phases.get(decision.phase as usize) {
-            Some(cfg) if cfg.law() == decision.law => Some(cfg.clone()),
-            _ => LawCfg::default_for(decision.law),
-        }
-    }
-
     fn evaluate(
         &mut self,
         state: &PlantOutput,

@@ -91,6 +91,7 @@ struct ControllerNode {
     /// one period).
     state_wait: Duration,
     wait: bus::WaitStrategy,
+    timing: TimingMode,
     /// Latest State and Mode used (held when one is lost).
     state: Option<StateMsg>,
     mode: Option<ModeMsg>,
@@ -117,6 +118,7 @@ impl ControllerNode {
                 }
             },
             wait: cli.common.wait,
+            timing: cli.common.mode,
             state: None,
             mode: None,
         })
@@ -147,7 +149,7 @@ impl ControllerNode {
         if terminal || !self.drop.drop_this() {
             self.commands.send(&command).map_err(|e| e.to_string())?;
         }
-        self.heartbeat.beat(life::RUNNING, k);
+        self.heartbeat.progress(k, self.timing);
         if terminal {
             self.heartbeat.beat(life::DONE, k);
         }
@@ -215,6 +217,9 @@ impl ControllerNode {
             held.flags |= chain_flags::MODE_LOST;
             return self.on_mode(&held);
         }
+        // The plant's heartbeat names its pid: then liveness is a /proc read, not iceoryx2's
+        // Node::list (milliseconds and ~10 000 allocations, which a loaded VM can ill afford).
+        self.plant.poll();
         if !self.plant.alive() {
             eprintln!("dfav-controller: the plant is gone: nothing left to control");
             return Ok(true);

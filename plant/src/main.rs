@@ -104,7 +104,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             heartbeat.beat(life::DONE, k);
             return Ok(reason);
         }
-        heartbeat.beat(life::RUNNING, k);
+        heartbeat.progress(k, args.mode);
         let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
         let integrate_start = bus::clock::now_ns();
         vehicle.step(u_c, u_f, h);

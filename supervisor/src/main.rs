@@ -81,6 +81,7 @@ struct SupervisorNode {
     last_seq: Option<u64>,
     held: Decision,
     rejected_states: u64,
+    timing: TimingMode,
 }
 
 impl SupervisorNode {
@@ -99,6 +100,7 @@ impl SupervisorNode {
                 ..Decision::default()
             },
             rejected_states: 0,
+            timing: args.mode,
         })
     }
 
@@ -162,7 +164,7 @@ impl SupervisorNode {
             self.modes.send(mode).map_err(|e| e.to_string())?;
         }
         self.last_seq = Some(k);
-        self.heartbeat.beat(life::RUNNING, k);
+        self.heartbeat.progress(k, self.timing);
         Ok(())
     }
 }
