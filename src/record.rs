@@ -216,6 +216,8 @@ pub struct Recorder {
     phase_names: Vec<String>,
     period_ns: i64,
     previous_late: bool,
+    /// The last State published at a contact inside a step (state_flags::RESAMPLE).
+    contact_state: Option<StateMsg>,
     bus: Bus,
 }
 
@@ -300,6 +302,7 @@ impl Recorder {
             phase_names,
             period_ns: period_ns as i64,
             previous_late: false,
+            contact_state: None,
             bus,
         })
     }
@@ -375,7 +378,13 @@ impl Recorder {
         while let Ok(Some(s)) = self.states.try_recv() {
             self.on_state(s);
         }
+        // Resampled Modes and Commands (a contact inside a step) belong to no row of their own:
+        // row k holds the step's first ones, as its State k is the step's start.
+        let resampled = |flags: u32| flags & bus::chain_flags::RESAMPLE != 0;
         while let Ok(Some(m)) = self.modes.try_recv() {
+            if resampled(m.flags) {
+                continue;
+            }
             self.rec.hygiene.on_mode(&m);
             match self.pending.get_mut(&m.header.seq) {
                 Some(row) => row.mode = Some(m),
@@ -385,6 +394,12 @@ impl Recorder {
             }
         }
         while let Ok(Some(c)) = self.commands.try_recv() {
+            if resampled(c.flags) {
+                if let Some(at) = self.contact_state.filter(|s| s.header.seq == c.header.seq) {
+                    self.rec.figures.absorb_contact(&at, &c);
+                }
+                continue;
+            }
             self.rec.hygiene.on_command(&c);
             match self.pending.get_mut(&c.header.seq) {
                 Some(row) => row.command = Some(c),
@@ -401,6 +416,11 @@ impl Recorder {
 
     fn on_state(&mut self, s: StateMsg) {
         let k = s.header.seq;
+        if s.flags & bus::state_flags::RESAMPLE != 0 {
+            // State k again, at a contact inside step k: no row; kept for the contact figures.
+            self.contact_state = Some(s);
+            return;
+        }
         self.rec.hygiene.recorder_invalid[0] += u64::from(s.validate().is_err());
         if let Some(prev) = self.last_state_seq {
             if k <= prev {

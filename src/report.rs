@@ -71,6 +71,22 @@ impl Figures {
         self.values.entry(name.to_string()).or_insert(v);
     }
 
+    /// A wall contact inside a step: the State at the contact (right after the impact map) and
+    /// the Command resampled there. The post-impact rates and the wall forces under the wall
+    /// law's first command are exactly MODEL.md's θ̇⁺, β̇⁺ and F_X⁺ (no half-step of flight).
+    pub fn absorb_contact(&mut self, s: &StateMsg, c: &CommandMsg) {
+        if PlantMode::from_u32(s.mode) != Some(PlantMode::SS) {
+            return;
+        }
+        self.first("thetad_plus", s.thetad);
+        self.first("betad_plus", s.betad);
+        if let Some((f_x, n)) = self.wall_forces_after_command(s, c) {
+            self.first("F_X_plus_after_command", f_x);
+            self.min("min_F_X", f_x);
+            self.min("min_N", n);
+        }
+    }
+
     pub fn absorb(&mut self, s: &StateMsg, mode: Option<&ModeMsg>, cmd: Option<&CommandMsg>) {
         let m = PlantMode::from_u32(s.mode);
         let phi = s.pose[2];

@@ -172,24 +172,24 @@ fn w3_corrected_stays_on_the_wall() {
     close(&r, "beta_end", 1.346156, S);
 }
 
-/// W3-P bounces off. With digital (ZOH) control the free-flight command is held until the next
-/// control instant after the hit, and it presses on the wall (F_X > 0), so the plant reports SS
-/// for the rest of the impact step; the wall law's first command then gives F_X < 0 (MODEL.md:
-/// F_X+ = -0.44 N) and the vehicle separates at the next step.
+/// W3-P bounces off at once (MODEL.md: FF→SEP). The plant pauses the step at the wall impact
+/// and the control is resampled there (a RESAMPLE State k at the contact): the separation guard
+/// at the post-impact state sees the wall law's first command, F_X⁺ = −0.44 N < 0, so SS is
+/// never entered for any time (with the free-flight command held over the step it pressed on the
+/// wall, F_X > 0, and the plant reported SS for the rest of the impact step).
 #[test]
 fn w3_paper_bounces_off() {
     let [a, b] = variant("P");
     let r = run_scenario("w3_p", "w3.toml", &[&a, &b]);
-    let m = modes(&r);
-    assert_eq!(m.first().map(String::as_str), Some("FF"));
-    assert_eq!(m.last().map(String::as_str), Some("SEP"), "{m:?}");
-    assert!(m.len() <= 3, "{m:?}");
+    assert_eq!(modes(&r), ["FF", "SEP"]);
     close(&r, "t_impact", 4.340462, T);
     close(&r, "t_separation", 4.340462, T);
-    assert!(
-        fig(&r, "F_X_plus_after_command") < 0.0,
-        "the wall law's first command pulls away"
+    assert_eq!(
+        fig(&r, "t_separation"),
+        fig(&r, "t_impact"),
+        "separation at the impact instant"
     );
+    close(&r, "F_X_plus_after_command", -0.44, F);
 }
 
 #[test]

@@ -66,6 +66,10 @@ pub mod state_flags {
     pub const INPUT_REJECTED: u32 = 1 << 6;
     /// Command k was lost (the controller reported it sent, it never arrived): last one held.
     pub const COMMAND_LOST: u32 = 1 << 7;
+    /// A contact inside step k (a wall impact at t = this State's t): the plant paused the step
+    /// there and asks for Command k again, resampled at the contact. Same seq k as the State
+    /// that opened the step; readers that keep one row per step ignore it.
+    pub const RESAMPLE: u32 = 1 << 8;
 }
 
 /// Flags a receiver adds to the message it publishes downstream (Mode.flags, Command.flags;
@@ -80,6 +84,8 @@ pub mod chain_flags {
     pub const STATE_LOST: u32 = 1 << 18;
     /// Mode k was lost on the way to the controller: the last decision was used.
     pub const MODE_LOST: u32 = 1 << 19;
+    /// Mode k / Command k answer a resample State k (state_flags::RESAMPLE).
+    pub const RESAMPLE: u32 = 1 << 20;
     /// Either rejection: the plant must not apply the command.
     pub const REJECTED: u32 = STATE_REJECTED | MODE_REJECTED;
 }

@@ -95,6 +95,9 @@ struct ControllerNode {
     /// Latest State and Mode used (held when one is lost).
     state: Option<StateMsg>,
     mode: Option<ModeMsg>,
+    /// t of the State the laws last ran on, and whether that was a resample.
+    last_computed_t: Option<f64>,
+    last_was_resample: bool,
 }
 
 impl ControllerNode {
@@ -121,6 +124,8 @@ impl ControllerNode {
             timing: cli.common.mode,
             state: None,
             mode: None,
+            last_computed_t: None,
+            last_was_resample: false,
         })
     }
 
@@ -130,7 +135,8 @@ impl ControllerNode {
         let k = mode.header.seq;
         let mut command = match self.inputs_for(mode) {
             Ok((state, extra)) => {
-                let actuation = self.laws.compute(&state.output(), &mode.decision(), self.h);
+                let dt = self.dt_since_last(&state, mode);
+                let actuation = self.laws.compute(&state.output(), &mode.decision(), dt);
                 let mut c =
                     CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &actuation);
                 c.flags |= extra;
@@ -156,6 +162,19 @@ impl ControllerNode {
         Ok(terminal)
     }
 
+    /// The time the law integrates over: the period, except around a resample at a contact
+    /// inside a step (t_k → t_e → t_{k+1}), where it is the part of the period each covers.
+    fn dt_since_last(&mut self, state: &StateMsg, mode: &ModeMsg) -> f64 {
+        let resample = mode.flags & chain_flags::RESAMPLE != 0;
+        let dt = match self.last_computed_t {
+            Some(t0) if resample || self.last_was_resample => (state.t - t0).clamp(0.0, self.h),
+            _ => self.h,
+        };
+        self.last_computed_t = Some(state.t);
+        self.last_was_resample = resample;
+        dt
+    }
+
     /// The State and the flags to compute Command k with: Mode k and State k both valid; a
     /// missing State k (lost) is replaced by the last one.
     fn inputs_for(&mut self, mode: &ModeMsg) -> Result<(StateMsg, u32), String> {
@@ -173,7 +192,13 @@ impl ControllerNode {
             self.state_wait.as_nanos() as u64
         };
         let give_up = clock::now_ns() + wait_ns;
-        while self.state.is_none_or(|s| s.header.seq < k) {
+        // A resampled Mode k needs the resample State k (the contact), not the step's first.
+        let resample = mode.flags & chain_flags::RESAMPLE != 0;
+        let behind = |s: &StateMsg| {
+            s.header.seq < k
+                || (resample && s.header.seq == k && s.flags & bus::state_flags::RESAMPLE == 0)
+        };
+        while self.state.is_none_or(|s| behind(&s)) {
             let next = match self.states.try_recv().map_err(|e| e.to_string())? {
                 Some(s) => Some(s),
                 None if clock::now_ns() < give_up => self

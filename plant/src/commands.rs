@@ -27,6 +27,9 @@ use std::time::Duration;
 
 /// How long a lockstep plant waits for a restarted controller (`--await-restart`).
 const RESTART_WAIT: Duration = Duration::from_secs(10);
+/// How long a lockstep plant waits for a resampled Command (the chain answers in microseconds;
+/// a lost one leaves the step's inputs as they were).
+const RESAMPLE_WAIT: Duration = Duration::from_secs(2);
 
 /// What arrived for step k.
 enum Input {
@@ -130,6 +133,52 @@ impl CommandSource {
             deadline_misses: 0,
             late_commands: 0,
             rejected_commands: 0,
+        })
+    }
+
+    /// Command k again, resampled at a contact inside step k (the plant published a RESAMPLE
+    /// State at the contact): the inputs for the rest of the step. Lockstep waits for it (up to
+    /// RESAMPLE_WAIT, or until a peer is found dead); realtime until the step's command deadline.
+    /// Without it the inputs already applied over the step stand; nothing counts as a miss, and
+    /// the step's chain timing stays that of its first Command.
+    pub fn resample(
+        &mut self,
+        k: u64,
+        clock: &StepClock,
+        pose: &Pose,
+        t: f64,
+        stop: &StopFlag,
+    ) -> Result<(f64, f64), String> {
+        let applied = if self.failsafe.since.is_some() {
+            self.failsafe.inputs(pose, t)
+        } else {
+            self.held
+        };
+        if self.dead.is_some() {
+            return Ok(applied);
+        }
+        let deadline = match self.mode {
+            TimingMode::Lockstep => clock::now_ns() + RESAMPLE_WAIT.as_nanos() as u64,
+            TimingMode::Realtime => clock.command_deadline(k),
+        };
+        let timing = self.timing;
+        let mut got = None;
+        while got.is_none() && clock::now_ns() < deadline && !stop.stopped() {
+            let until = deadline.min(clock::now_ns() + self.slice.as_nanos() as u64);
+            match self.rx.recv_until(until, self.wait).map_err(s)? {
+                Some(cmd) if cmd.header.seq == k && cmd.flags & chain_flags::RESAMPLE != 0 => {
+                    got = self.classify(cmd, k);
+                }
+                Some(cmd) if cmd.header.seq < k => self.late_commands += 1,
+                Some(_) => {}
+                None if self.dead_peer().is_some() => break,
+                None => {}
+            }
+        }
+        self.timing = timing;
+        Ok(match got {
+            Some(input @ (Input::Command(_) | Input::Rejected(_))) => self.apply(input, pose, t),
+            _ => applied,
         })
     }
 

@@ -149,6 +149,14 @@ pub struct HybridPlant {
     n_events: usize,
     events_this_step: usize,
     dropped_events: u64,
+    /// The step in progress: (t_start, t_end, sub-steps); a step paused at a wall contact
+    /// resumes on the same sub-step grid.
+    span: (f64, f64, u32),
+    /// Pause at a wall contact (`begin_step`) so the control can be resampled there.
+    pause_at_contact: bool,
+    /// Paused right after a wall impact, its entry checks not yet run (they need the inputs
+    /// resampled at the contact).
+    paused: bool,
 }
 
 fn foot_sign(foot: Foot) -> f64 {
@@ -193,6 +201,9 @@ impl HybridPlant {
             n_events: 0,
             events_this_step: 0,
             dropped_events: 0,
+            span: (init.t0, init.t0, 1),
+            pause_at_contact: false,
+            paused: false,
         };
         plant.init_state(init.condition)?;
         plant.y[U_M] = p.clamp_thrust(init.u_m);
@@ -311,38 +322,91 @@ impl HybridPlant {
     /// events located inside the step. u_c is saturated to [0, ū_M], u_F to [−ū_F, ū_F].
     /// In a terminal mode only the time advances.
     pub fn step(&mut self, u_c: f64, u_f: f64, h: f64) {
+        self.pause_at_contact = false;
+        self.begin_step(u_c, u_f, h);
+    }
+
+    /// As `step`, but a wall impact (FF → SS) pauses the step right after the impact map,
+    /// before the contact's entry guard (separation) is evaluated: returns true, and the caller
+    /// resamples the control at the contact (the wall law's first command) and calls `resume`.
+    /// The entry guard then sees the inputs the controller gives the contact, as in the
+    /// continuous-time reference (MODEL.md section 5, W3: "if the active guard is ≤ 0 right
+    /// after the hit, the vehicle bounces"), not the free-flight command held over the step.
+    pub fn step_resampling(&mut self, u_c: f64, u_f: f64, h: f64) -> bool {
+        self.pause_at_contact = true;
+        self.begin_step(u_c, u_f, h)
+    }
+
+    /// Continue a step paused at a contact with the inputs resampled there. Returns true if it
+    /// paused again (another contact within the same step).
+    pub fn resume(&mut self, u_c: f64, u_f: f64) -> bool {
+        if !self.paused {
+            return false;
+        }
+        self.paused = false;
+        self.set_inputs(u_c, u_f);
+        self.run_entry_checks();
+        self.integrate()
+    }
+
+    /// Paused at a contact, waiting for `resume`?
+    pub fn is_paused(&self) -> bool {
+        self.paused
+    }
+
+    fn begin_step(&mut self, u_c: f64, u_f: f64, h: f64) -> bool {
         self.n_events = 0;
         self.events = [None; MAX_EVENTS_PER_STEP];
         self.events_this_step = 0;
-        let t_start = self.t;
-        let t_end = t_start + h;
-        let p = &self.cfg.params;
+        self.paused = false;
+        self.span = (self.t, self.t + h, self.cfg.substeps);
         if !self.frozen {
-            self.u_c = p.clamp_thrust(u_c);
-            self.u_f = p.clamp_flap(u_f);
-            if self.cfg.motor == MotorModel::Instant {
-                self.y[U_M] = self.u_c;
-            }
+            self.set_inputs(u_c, u_f);
             self.run_entry_checks();
         }
-        let n = self.cfg.substeps;
-        let hs = h / n as f64;
+        self.integrate()
+    }
+
+    fn set_inputs(&mut self, u_c: f64, u_f: f64) {
+        if self.frozen {
+            return;
+        }
+        let p = &self.cfg.params;
+        self.u_c = p.clamp_thrust(u_c);
+        self.u_f = p.clamp_flap(u_f);
+        if self.cfg.motor == MotorModel::Instant {
+            self.y[U_M] = self.u_c;
+        }
+    }
+
+    /// Integrate the step in progress from the current time to its end on its sub-step grid;
+    /// true if it paused at a contact.
+    fn integrate(&mut self) -> bool {
+        let (t_start, t_end, n) = self.span;
+        let hs = (t_end - t_start) / n as f64;
         for i in 1..=n {
             let t_sub_end = if i == n {
                 t_end
             } else {
                 t_start + i as f64 * hs
             };
+            if t_sub_end - self.t <= hs * 1e-9 && i < n {
+                continue; // sub-step done before a pause
+            }
             while !self.frozen {
                 let dt = t_sub_end - self.t;
                 if dt <= hs * 1e-9 {
                     break;
                 }
                 self.advance(dt);
+                if self.paused {
+                    return true;
+                }
             }
             self.t = t_sub_end;
         }
         self.t = t_end;
+        false
     }
 
     /// Everything the plant reports at the current time (MODEL.md signals, DESIGN.md State).
@@ -625,9 +689,14 @@ impl HybridPlant {
 
     // ------------------------------------------------------------------ transitions
 
-    /// Records the event at the current time and applies the transition, then the entry checks.
+    /// Records the event at the current time and applies the transition, then the entry checks
+    /// (after a wall impact with `pause_at_contact`: once the control is resampled, `resume`).
     fn fire(&mut self, trig: Trigger, y: Y) {
         self.fire_now(trig, y);
+        if self.pause_at_contact && trig == Trigger::Impact && !self.frozen {
+            self.paused = true;
+            return;
+        }
         self.run_entry_checks();
     }
 

@@ -106,9 +106,22 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         }
         heartbeat.progress(k, args.mode);
         let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
-        let integrate_start = bus::clock::now_ns();
-        vehicle.step(u_c, u_f, h);
-        commands.record_compute(bus::clock::now_ns() - integrate_start);
+        let mut compute_start = bus::clock::now_ns();
+        let mut paused = vehicle.step_resampling(u_c, u_f, h);
+        let mut compute_ns = bus::clock::now_ns() - compute_start;
+        // A wall contact inside the step: the control is resampled there (State k again, at
+        // the contact, flagged RESAMPLE), and the step goes on with the inputs that come back.
+        while paused {
+            let at = vehicle.output();
+            let mut msg = StateMsg::from_output(k, clock.publish_stamp(), &at);
+            msg.flags |= state_flags::RESAMPLE;
+            states.send(&msg).map_err(|e| e.to_string())?;
+            let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, &stop)?;
+            compute_start = bus::clock::now_ns();
+            paused = vehicle.resume(u_c, u_f);
+            compute_ns += bus::clock::now_ns() - compute_start;
+        }
+        commands.record_compute(compute_ns);
         k += 1;
         clock.wait_for_step(k);
     }

@@ -633,6 +633,60 @@ fn impact_applies_the_map_and_checks_the_guard_at_the_post_impact_state() {
     assert_eq!(*trace.modes.last().unwrap(), PlantMode::SS);
 }
 
+/// `step_resampling` pauses right after a wall impact, before the separation guard; `resume`
+/// with the inputs resampled there decides it: pulling away separates at the impact instant,
+/// pressing on keeps SS. Resuming with the step's own inputs is `step` exactly.
+#[test]
+fn a_step_pauses_at_a_wall_impact_for_resampled_inputs() {
+    let p = Params::default();
+    let free = InitialCondition::Free {
+        pose: approach_pose(),
+        foot_height: None,
+    };
+    let pressing = (p.weight(), 0.1);
+    let pulling = (p.weight(), -0.3);
+    let end = ModeSet::of(&[PlantMode::SEP]);
+    let to_pause = |plant: &mut HybridPlant| -> u32 {
+        for k in 0..100 {
+            if plant.step_resampling(pressing.0, pressing.1, H) {
+                return k;
+            }
+        }
+        panic!("no wall impact in 0.1 s");
+    };
+    // Pressing on the wall until the hit, then the resampled command pulls away: SEP at t_e.
+    let mut plant = wall_plant(Variant::P, Guard::Paper, end, free);
+    to_pause(&mut plant);
+    assert!(plant.is_paused());
+    let at = plant.output();
+    assert_eq!(at.mode, PlantMode::SS, "paused after the impact map");
+    let t_e = at.t;
+    assert!(!plant.resume(pulling.0, pulling.1));
+    assert!(!plant.is_paused());
+    assert_eq!(plant.mode(), PlantMode::SEP);
+    let o = plant.output();
+    let sep = o
+        .events
+        .iter()
+        .flatten()
+        .find(|e| e.kind == EventKind::Separation);
+    assert_eq!(
+        sep.map(|e| e.t),
+        Some(t_e),
+        "separation at the impact instant"
+    );
+    // The same inputs after the pause as before it: identical to an uninterrupted step.
+    let mut a = wall_plant(Variant::C, Guard::Paper, end, free);
+    let mut b = wall_plant(Variant::C, Guard::Paper, end, free);
+    let k = to_pause(&mut a);
+    assert!(!a.resume(pressing.0, pressing.1));
+    for _ in 0..=k {
+        b.step(pressing.0, pressing.1, H);
+    }
+    assert_eq!(a.output(), b.output());
+    assert_eq!(a.mode(), PlantMode::SS);
+}
+
 #[test]
 fn separation_without_end_continues_in_free_flight() {
     let p = Params::default();

@@ -121,13 +121,17 @@ impl SupervisorNode {
                 flagged(&self.held, chain_flags::STATE_REJECTED)
             }
         };
-        let mode = ModeMsg::from_decision(
+        let mut mode = ModeMsg::from_decision(
             k,
             state.header.stamp_ns,
             received,
             clock::now_ns(),
             &decision,
         );
+        if state.flags & bus::state_flags::RESAMPLE != 0 {
+            // State k again, at a contact inside step k: Mode k again, decided there.
+            mode.flags |= chain_flags::RESAMPLE;
+        }
         self.publish(&mode, state.is_terminal())?;
         if state.is_terminal() {
             self.heartbeat.beat(life::DONE, k);
