@@ -441,7 +441,15 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let run_id = unique_id("chain");
     // Realtime: the same PM QoS as the loop's run holds (held here, as `dfav run` does).
-    let _pm_qos = if lockstep { None } else { setup.hold_pm_qos()? };
+    let _pm_qos = if lockstep {
+        None
+    } else {
+        // Not permitted (not root): measured without, as the loop's run will be (it warns too).
+        setup.hold_pm_qos().unwrap_or_else(|e| {
+            eprintln!("dfav bench: warning: {e}; the chain runs without it");
+            None
+        })
+    };
     let common = |role: &str, index: usize| -> Vec<String> {
         let mut v: Vec<String> = [
             "chain-node",
@@ -718,7 +726,10 @@ fn cyclictest(
             match crate::pmqos::Guard::start(cores) {
                 Ok(g) => Some(g),
                 Err(e) => {
-                    return json!({"available": false, "error": format!("--pm-qos {cores}: {e}")})
+                    eprintln!(
+                        "dfav bench: warning: --pm-qos {cores}: {e}; cyclictest runs without it"
+                    );
+                    None
                 }
             }
         }
@@ -730,6 +741,7 @@ fn cyclictest(
     if let Some(c) = cpu {
         cmd.arg(format!("-a{c}"));
     }
+    let guard_held = guard.is_some() || pm_qos == Some("all");
     let output = cmd.output();
     drop(guard);
     let o = match output {
@@ -779,7 +791,7 @@ fn cyclictest(
         "overflows_over_20ms": overflows, "over_one_period": over_period + overflows,
         "fraction_over_one_period": if count > 0 { (over_period + overflows) as f64 / count as f64 } else { f64::NAN },
         "policy": if fifo > 0 { format!("SCHED_FIFO {fifo}") } else { "SCHED_OTHER".into() },
-        "mlock": mlock, "cpu": cpu, "pm_qos": pm_qos,
+        "mlock": mlock, "cpu": cpu, "pm_qos": if guard_held { pm_qos } else { None },
     })
 }
 
