@@ -40,8 +40,9 @@ pub struct Args {
     #[arg(long, value_name = "LIMIT", default_value = "25%")]
     pub memory_limit: String,
 
-    /// Steps per columnar batch sent to the file (live batches are flushed every 100 ms).
-    #[arg(long, value_name = "N", default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Steps per columnar batch sent to the file, at most 1 s of wall time apart (live batches
+    /// are flushed every 100 ms).
+    #[arg(long, value_name = "N", default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
     pub batch: u64,
 
     /// Capacity (in steps) of each channel between the bus reader and a Rerun thread.

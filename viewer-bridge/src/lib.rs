@@ -101,6 +101,9 @@ impl Summary {
     }
 }
 
+/// Longest wait before a batch goes to the .rrd file (a SIGKILLed bridge loses at most this).
+pub const FILE_BATCH_LATENCY: Duration = Duration::from_millis(1000);
+
 impl Fanout {
     /// Open the streams asked for on the command line and start their logger threads.
     pub fn open(args: &cli::Args, ctx: Context) -> Result<Fanout, StartError> {
@@ -113,7 +116,10 @@ impl Fanout {
             let cfg = LoggerCfg {
                 name: "file",
                 batch: args.batch as usize,
-                max_latency: Duration::from_millis(200),
+                // Rerun's .rrd encoder keeps a footer manifest entry per chunk (one per entity
+                // per batch) until the file closes: fewer, larger batches keep the bridge's memory
+                // from growing with the run (200 ms batches: 13.9 MiB/min at 1 kHz).
+                max_latency: FILE_BATCH_LATENCY,
                 flush_timeout: Duration::from_secs(30),
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);
