@@ -71,6 +71,13 @@ pub struct RunArgs {
     /// Pin processes to cores: "plant=0,supervisor=1,controller=1,viewer-bridge=1,launcher=1".
     #[arg(long)]
     pub pin: Option<String>,
+    /// Realtime with the placement `dfav bench` measures (README "Performance"): implies
+    /// `--mode realtime`; the plant, supervisor and controller on the last core with SCHED_FIFO
+    /// 80 and mlockall, the launcher and the viewer-bridge on core 0, the loop's core kept out of
+    /// halt (`--pm-qos auto`). An explicit `--pin` or `--process-arg` replaces that part; an
+    /// option the system refuses is warned about and skipped.
+    #[arg(long)]
+    pub rt: bool,
     /// Realtime: keep cores out of halt during the run (CPU idle PM QoS), so a timer or an event
     /// wakes them without a trip through the hypervisor: `auto` = the cores the plant,
     /// supervisor and controller are pinned to (none if unpinned), `off`, `all` (every core,
@@ -283,7 +290,10 @@ struct Launch {
     bridge: bool,
 }
 
-pub fn run(args: RunArgs) -> Result<ExitCode, String> {
+pub fn run(mut args: RunArgs) -> Result<ExitCode, String> {
+    if args.rt {
+        apply_rt_preset(&mut args);
+    }
     if let Some(cpu) = pinned_cpu(args.pin.as_deref(), "launcher") {
         // The launcher and its recorder thread; children without their own --cpu inherit it.
         if let Err(e) = bus::process::pin_to_cpu(cpu) {
@@ -401,6 +411,24 @@ fn process_args(args: &RunArgs, launch: &Launch, role: &str) -> Vec<String> {
     }
     v.extend(args.process_args.iter().cloned());
     v
+}
+
+/// `--rt`: realtime, the loop on the last core with SCHED_FIFO 80 and mlockall, the launcher
+/// and the bridge on core 0 (with one core, everything on it).
+fn apply_rt_preset(args: &mut RunArgs) {
+    args.mode = TimingMode::Realtime;
+    if args.pin.is_none() {
+        let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
+        args.pin = Some(format!(
+            "plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0"
+        ));
+    }
+    if !args.process_args.iter().any(|a| a == "--fifo") {
+        args.process_args.extend(["--fifo".into(), "80".into()]);
+    }
+    if !args.process_args.iter().any(|a| a == "--mlock") {
+        args.process_args.push("--mlock".into());
+    }
 }
 
 /// Realtime: hold `--pm-qos` for the run (a guard process restores it however the run ends).

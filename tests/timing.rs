@@ -293,3 +293,37 @@ fn two_runs_share_a_held_core_and_the_last_restores_it() {
         assert_eq!(resume_latency(cpu).unwrap(), original);
     }
 }
+
+/// `--rt` is realtime with the bench's placement: the loop on the last core with SCHED_FIFO 80
+/// and mlockall (each option applied or warned about by name), and that core's PM QoS held.
+#[test]
+fn rt_preset_places_the_loop_like_the_bench() {
+    let out = out_dir("timing_rt_preset");
+    let r = run_ok(
+        &out,
+        &[&scenario(HOVER), "--rt", "--duration", "0.3", "--no-bridge"],
+    );
+    assert_eq!(r["timing_mode"], "realtime");
+    let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
+    let plant = r["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "plant")
+        .unwrap()
+        .clone();
+    let options = plant["options"].to_string();
+    for o in [format!("cpu={last}"), "fifo=80".into(), "mlockall".into()] {
+        assert!(options.contains(&o), "{o} not in {options}");
+    }
+    if writable(last) {
+        assert_eq!(
+            r["timing"]["pm_qos"]
+                .as_str()
+                .map(|s| s.starts_with(&format!("cpu{last} n/a"))),
+            Some(true),
+            "{}",
+            r["timing"]
+        );
+    }
+}
