@@ -327,3 +327,36 @@ fn rt_preset_places_the_loop_like_the_bench() {
         );
     }
 }
+
+/// Realtime changes when things happen, not what: a realtime run in which no step held a
+/// command (late steps are caught up with real commands) has the lockstep run's trace, byte for
+/// byte. (Seen here for the whole 25.84 s mission with `--rt`.) When this machine made the
+/// plant hold a command, the traces may differ from that step on; the test then checks only
+/// that both have every step.
+#[test]
+fn realtime_without_held_steps_reproduces_the_lockstep_trace() {
+    let (rt, ls) = (out_dir("timing_rt_trace"), out_dir("timing_ls_trace"));
+    let args = [
+        scenario(HOVER),
+        "--duration".into(),
+        "1".into(),
+        "--no-bridge".into(),
+    ];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let r = run_ok(&rt, &[&args[..], &["--rt"]].concat());
+    run_ok(&ls, &args);
+    let a = std::fs::read(rt.join("trace.csv")).unwrap();
+    let b = std::fs::read(ls.join("trace.csv")).unwrap();
+    let held = r["timing"]["held_steps"].as_u64().unwrap();
+    let failsafe = r["reliability"]["failsafe"]["steps"].as_u64().unwrap();
+    if held == 0 && failsafe == 0 {
+        assert!(
+            a == b,
+            "realtime trace differs from lockstep without a held step"
+        );
+    } else {
+        eprintln!("{held} held steps on this machine: traces not compared");
+        let rows = |t: &[u8]| t.iter().filter(|&&c| c == b'\n').count();
+        assert_eq!(rows(&a), rows(&b));
+    }
+}
