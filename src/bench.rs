@@ -9,7 +9,7 @@
 //! floor run is done right before the loop run it is compared with.
 
 use crate::stats::{median, TimingStats};
-use bus::process::{pin_to_cpu, set_fifo, OptionOutcome, TimingMode};
+use bus::process::{OptionOutcome, RtOptions, TimingMode};
 use bus::{clock, Bus, CommandMsg, ModeMsg, Role, StateMsg, WaitStrategy};
 use clap::Args;
 use serde_json::{json, Map, Value};
@@ -90,47 +90,17 @@ pub struct ChainArgs {
     /// Unpaced: the source sends State k+1 as soon as Command k arrives.
     #[arg(long)]
     pub lockstep: bool,
-    #[arg(long)]
-    pub cpu: Option<usize>,
-    #[arg(long)]
-    pub fifo: Option<i32>,
-    #[arg(long)]
-    pub mlock: bool,
+    #[command(flatten)]
+    pub rt: RtOptions,
 }
 
 fn outcome_json(o: &OptionOutcome) -> Value {
     json!({"option": o.option, "applied": o.applied, "detail": o.detail})
 }
 
-/// Apply the chain node's real-time options with the same functions the dfav processes use.
+/// Apply the chain node's real-time options with the same code the dfav processes use.
 fn apply_chain_options(a: &ChainArgs) -> Vec<Value> {
-    let mut out = vec![];
-    let mk = |option: String, r: Result<String, String>| {
-        let (applied, detail) = match r {
-            Ok(d) => (true, d),
-            Err(d) => (false, d),
-        };
-        outcome_json(&OptionOutcome {
-            option,
-            applied,
-            detail,
-        })
-    };
-    if let Some(cpu) = a.cpu {
-        out.push(mk(format!("cpu={cpu}"), pin_to_cpu(cpu)));
-    }
-    if let Some(p) = a.fifo {
-        out.push(mk(format!("fifo={p}"), set_fifo(p)));
-    }
-    if a.mlock {
-        let r = nix::sys::mman::mlockall(
-            nix::sys::mman::MlockAllFlags::MCL_CURRENT | nix::sys::mman::MlockAllFlags::MCL_FUTURE,
-        )
-        .map(|_| String::new())
-        .map_err(|e| e.to_string());
-        out.push(mk("mlockall".into(), r));
-    }
-    out
+    a.rt.apply().iter().map(outcome_json).collect()
 }
 
 pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {

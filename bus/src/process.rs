@@ -44,19 +44,8 @@ pub struct ProcessArgs {
     /// Wait strategy: event, busy-poll, spin-then-wait[:MICROS].
     #[arg(long, default_value = "event", value_parser = WaitStrategy::parse)]
     pub wait: WaitStrategy,
-    /// Pin this process to a CPU core.
-    #[arg(long)]
-    pub cpu: Option<usize>,
-    /// SCHED_FIFO priority (1-99); needs CAP_SYS_NICE.
-    #[arg(long)]
-    pub fifo: Option<i32>,
-    /// Lock memory (mlockall).
-    #[arg(long)]
-    pub mlock: bool,
-    /// Hold a CPU wake-up latency limit (PM QoS, /dev/cpu_dma_latency) in microseconds while
-    /// this process lives; 0 keeps idle cores out of halt (as cyclictest does by default).
-    #[arg(long)]
-    pub cpu_dma_latency: Option<i32>,
+    #[command(flatten)]
+    pub rt: RtOptions,
     /// Exit when the launching process dies (set by `dfav run`).
     #[arg(long)]
     pub die_with_parent: bool,
@@ -78,22 +67,28 @@ pub struct OptionOutcome {
     pub detail: String,
 }
 
-impl ProcessArgs {
-    /// Apply --die-with-parent, --cpu, --fifo and --mlock. Failures are reported, not fatal.
-    pub fn apply_process_options(&self) -> Vec<OptionOutcome> {
+/// Real-time options of a loop process (the dfav processes and the bench's chain nodes alike).
+#[derive(Args, Clone, Debug, Default)]
+pub struct RtOptions {
+    /// Pin this process to a CPU core.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority (1-99); needs CAP_SYS_NICE.
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Lock memory (mlockall).
+    #[arg(long)]
+    pub mlock: bool,
+    /// Hold a CPU wake-up latency limit (PM QoS, /dev/cpu_dma_latency) in microseconds while
+    /// this process lives; 0 keeps idle cores out of halt (as cyclictest does by default).
+    #[arg(long)]
+    pub cpu_dma_latency: Option<i32>,
+}
+
+impl RtOptions {
+    /// Apply --cpu, --fifo, --mlock and --cpu-dma-latency. Failures are reported, not fatal.
+    pub fn apply(&self) -> Vec<OptionOutcome> {
         let mut out = vec![];
-        if self.die_with_parent {
-            let parent = nix::unistd::getppid();
-            let r = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
-            if nix::unistd::getppid() != parent {
-                // The parent died before the death signal was armed.
-                std::process::exit(3);
-            }
-            out.push(outcome(
-                "die-with-parent",
-                r.map(|_| String::new()).map_err(|e| e.to_string()),
-            ));
-        }
         if let Some(cpu) = self.cpu {
             out.push(outcome(&format!("cpu={cpu}"), pin_to_cpu(cpu)));
         }
@@ -116,6 +111,27 @@ impl ProcessArgs {
                 hold_cpu_dma_latency(us),
             ));
         }
+        out
+    }
+}
+
+impl ProcessArgs {
+    /// Apply --die-with-parent and the real-time options. Failures are reported, not fatal.
+    pub fn apply_process_options(&self) -> Vec<OptionOutcome> {
+        let mut out = vec![];
+        if self.die_with_parent {
+            let parent = nix::unistd::getppid();
+            let r = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+            if nix::unistd::getppid() != parent {
+                // The parent died before the death signal was armed.
+                std::process::exit(3);
+            }
+            out.push(outcome(
+                "die-with-parent",
+                r.map(|_| String::new()).map_err(|e| e.to_string()),
+            ));
+        }
+        out.extend(self.rt.apply());
         out
     }
 }
