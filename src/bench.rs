@@ -311,7 +311,9 @@ impl Setup {
             cpus,
             fifo,
             mlock: !a.no_mlock,
-            pm_qos: pm_qos_cores(&a.pm_qos, cpus),
+            pm_qos: a
+                .pm_qos
+                .guard_cpus(cpus.as_ref().map_or(&[][..], |c| &c[..])),
             skipped,
         })
     }
@@ -376,26 +378,6 @@ impl Setup {
             .map(crate::pmqos::Guard::start)
             .transpose()
             .map_err(|e| format!("--pm-qos: {e}"))
-    }
-}
-
-/// `--pm-qos` of the bench as the guard's `--cpus` for one setup.
-fn pm_qos_cores(p: &crate::pmqos::PmQos, cpus: Option<[usize; 3]>) -> Option<String> {
-    use crate::pmqos::PmQos;
-    let list = |c: &[usize]| {
-        let mut c = c.to_vec();
-        c.sort_unstable();
-        c.dedup();
-        c.iter()
-            .map(|c| c.to_string())
-            .collect::<Vec<_>>()
-            .join(",")
-    };
-    match p {
-        PmQos::Off => None,
-        PmQos::All => Some("all".into()),
-        PmQos::Cores(c) => Some(list(c)),
-        PmQos::Auto => cpus.map(|c| list(&c)),
     }
 }
 

@@ -17,6 +17,26 @@ pub enum PmQos {
     Cores(Vec<usize>),
 }
 
+impl PmQos {
+    /// What the guard holds (its `--cpus`: "1", "0,1" or "all"), given the cores the loop
+    /// processes are pinned to; None: nothing to hold.
+    pub fn guard_cpus(&self, loop_cores: &[usize]) -> Option<String> {
+        let list = |c: &[usize]| {
+            let mut c = c.to_vec();
+            c.sort_unstable();
+            c.dedup();
+            let s: Vec<String> = c.iter().map(|c| c.to_string()).collect();
+            (!s.is_empty()).then(|| s.join(","))
+        };
+        match self {
+            PmQos::Off => None,
+            PmQos::All => Some("all".into()),
+            PmQos::Cores(c) => list(c),
+            PmQos::Auto => list(loop_cores),
+        }
+    }
+}
+
 pub fn parse_pm_qos(s: &str) -> Result<PmQos, String> {
     match s {
         "auto" => Ok(PmQos::Auto),
@@ -105,5 +125,30 @@ impl Drop for Guard {
     fn drop(&mut self) {
         drop(self.child.stdin.take());
         let _ = self.child.wait();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guard_cpus_of_each_setting() {
+        let auto = parse_pm_qos("auto").unwrap();
+        assert_eq!(auto.guard_cpus(&[1, 1, 1]), Some("1".into()));
+        assert_eq!(auto.guard_cpus(&[1, 0, 1]), Some("0,1".into()));
+        assert_eq!(auto.guard_cpus(&[]), None, "unpinned: nothing held");
+        assert_eq!(parse_pm_qos("off").unwrap().guard_cpus(&[1]), None);
+        assert_eq!(
+            parse_pm_qos("all").unwrap().guard_cpus(&[]),
+            Some("all".into())
+        );
+        assert_eq!(
+            parse_pm_qos("1,0,1").unwrap().guard_cpus(&[]),
+            Some("0,1".into())
+        );
+        assert!(parse_pm_qos("one")
+            .unwrap_err()
+            .contains("expected auto, off, all"));
     }
 }

@@ -433,35 +433,15 @@ fn apply_rt_preset(args: &mut RunArgs) {
 
 /// Realtime: hold `--pm-qos` for the run (a guard process restores it however the run ends).
 fn hold_pm_qos(args: &RunArgs) -> Option<crate::pmqos::Guard> {
-    use crate::pmqos::{Guard, PmQos};
     if args.mode != TimingMode::Realtime {
         return None;
     }
-    let cpus = match &args.pm_qos {
-        PmQos::Off => return None,
-        PmQos::All => "all".to_string(),
-        PmQos::Cores(c) => c
-            .iter()
-            .map(|c| c.to_string())
-            .collect::<Vec<_>>()
-            .join(","),
-        PmQos::Auto => {
-            let mut c: Vec<usize> = ["plant", "supervisor", "controller"]
-                .iter()
-                .filter_map(|r| pinned_cpu(args.pin.as_deref(), r))
-                .collect();
-            c.sort_unstable();
-            c.dedup();
-            if c.is_empty() {
-                return None;
-            }
-            c.iter()
-                .map(|c| c.to_string())
-                .collect::<Vec<_>>()
-                .join(",")
-        }
-    };
-    match Guard::start(&cpus) {
+    let loop_cores: Vec<usize> = ["plant", "supervisor", "controller"]
+        .iter()
+        .filter_map(|r| pinned_cpu(args.pin.as_deref(), r))
+        .collect();
+    let cpus = args.pm_qos.guard_cpus(&loop_cores)?;
+    match crate::pmqos::Guard::start(&cpus) {
         Ok(g) => Some(g),
         Err(e) => {
             eprintln!("dfav: warning: --pm-qos {cpus} not applied: {e}");
