@@ -555,36 +555,34 @@ fn write_timing_row(
     next: Option<&StateMsg>,
 ) -> std::io::Result<()> {
     use bus::state_flags as sf;
-    let us = |ns: i64| {
-        if ns >= 0 {
-            format!("{:.3}", ns as f64 / 1e3)
-        } else {
-            String::new()
-        }
-    };
-    let t = &s.timing;
     let unknown = bus::StepTiming::default();
     let chain = next.map_or(&unknown, |n| &n.timing);
-    let flag = |f: u32| next.map_or(String::new(), |n| u8::from(n.flags & f != 0).to_string());
-    let misses = next.map_or(String::new(), |n| n.deadline_misses.to_string());
-    writeln!(
-        w,
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.header.seq,
-        s.t,
-        us(t.wake_jitter_ns),
-        us(chain.hop_state_ns),
-        us(chain.supervisor_compute_ns),
-        us(chain.hop_mode_ns),
-        us(chain.controller_compute_ns),
-        us(chain.hop_command_ns),
-        us(chain.loop_ns),
-        us(chain.plant_compute_ns),
-        flag(sf::COMMAND_HELD),
-        flag(sf::COMMAND_LOST),
-        flag(sf::FAILSAFE),
-        misses,
-    )
+    write!(w, "{},{}", s.header.seq, s.t)?;
+    // Formatted straight into the row (no String per field: 10 000 rows/s at 10 kHz).
+    for ns in [
+        s.timing.wake_jitter_ns,
+        chain.hop_state_ns,
+        chain.supervisor_compute_ns,
+        chain.hop_mode_ns,
+        chain.controller_compute_ns,
+        chain.hop_command_ns,
+        chain.loop_ns,
+        chain.plant_compute_ns,
+    ] {
+        w.write_all(b",")?;
+        if ns >= 0 {
+            write!(w, "{:.3}", ns as f64 / 1e3)?;
+        }
+    }
+    match next {
+        Some(n) => {
+            for f in [sf::COMMAND_HELD, sf::COMMAND_LOST, sf::FAILSAFE] {
+                write!(w, ",{}", u8::from(n.flags & f != 0))?;
+            }
+            writeln!(w, ",{}", n.deadline_misses)
+        }
+        None => writeln!(w, ",,,,"),
+    }
 }
 
 fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventEntry {

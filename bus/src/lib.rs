@@ -500,9 +500,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
 
     /// Wait for the next sample until `deadline_ns` (CLOCK_MONOTONIC). `None`: the deadline passed.
     pub fn recv_until(&self, deadline_ns: u64, wait: WaitStrategy) -> Result<Option<T>, BusError> {
-        if self.wake.is_none() {
-            return self.poll_until(deadline_ns);
-        }
+        // A polled receiver (no listener) polls whatever the strategy: `block_until` falls back.
         match wait {
             WaitStrategy::BusyPoll => self.poll_until(deadline_ns),
             WaitStrategy::SpinThenWait(spin) => {
