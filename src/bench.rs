@@ -919,7 +919,8 @@ fn measure_realtime(
     let mut llate = vec![];
     let mut lstalls = vec![];
     let mut lsteps = vec![];
-    let mut hops: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    // Per hop and per compute, p50 and p99, of the loop and of its floor: where the gap is.
+    let mut hops: BTreeMap<(&str, &str, &str), Vec<f64>> = BTreeMap::new();
     let mut last = None;
     for _ in 0..repeat {
         let floor = raw_chain(setup, rate, steps, false)?;
@@ -947,7 +948,13 @@ fn measure_realtime(
             "supervisor_compute",
             "controller_compute",
         ] {
-            hops.entry(q).or_default().push(lat(q, "p50_us"));
+            for p in ["p50_us", "p99_us"] {
+                hops.entry(("loop", q, p)).or_default().push(lat(q, p));
+                if !q.ends_with("_compute") {
+                    let f = num(&floor, &["latency_us", q, p]);
+                    hops.entry(("floor", q, p)).or_default().push(f);
+                }
+            }
         }
         last = Some((floor, run));
     }
@@ -962,7 +969,10 @@ fn measure_realtime(
         "floor_deadline_misses": finite(med(&fmiss)),
         "loop_closed_p50_us": finite(med(&l50)), "loop_closed_p99_us": finite(loop99),
         "loop_closed_p99_9_us": finite(med(&l999)),
-        "loop_hop_p50_us": hops.iter().map(|(k, v)| (k.to_string(), finite(med(v)))).collect::<Map<_, _>>(),
+        "loop_hop_p50_us": hop_table(&hops, "loop", "p50_us"),
+        "loop_hop_p99_us": hop_table(&hops, "loop", "p99_us"),
+        "floor_hop_p50_us": hop_table(&hops, "floor", "p50_us"),
+        "floor_hop_p99_us": hop_table(&hops, "floor", "p99_us"),
         "period_jitter_p50_us": finite(med(&j50)),
         "period_jitter_p99_us": finite(jit99),
         "period_jitter_p99_9_us": finite(med(&j999)),
@@ -979,6 +989,15 @@ fn measure_realtime(
         options,
         last_procs: run.procs,
     })
+}
+
+/// The medians of one side ("loop" or "floor") and one percentile, by quantity.
+fn hop_table(hops: &BTreeMap<(&str, &str, &str), Vec<f64>>, side: &str, p: &str) -> Value {
+    hops.iter()
+        .filter(|((s, _, q), _)| *s == side && *q == p)
+        .map(|((_, name, _), v)| (name.to_string(), finite(med(v))))
+        .collect::<Map<_, _>>()
+        .into()
 }
 
 pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {

@@ -88,7 +88,28 @@ fn bench_writes_every_field_with_finite_ratios() {
             assert!(num(r, key) >= 0.0, "{key} negative in {r}");
         }
         assert!(num(r, "ratio_loop_over_floor_p99").is_finite());
-        assert!(r["loop_hop_p50_us"].is_object());
+        // Per hop, loop beside floor (where a gap between them comes from).
+        for side in ["loop", "floor"] {
+            for p in ["p50", "p99"] {
+                let hops = &r[format!("{side}_hop_{p}_us")];
+                for hop in [
+                    "hop_state_to_supervisor",
+                    "hop_mode_to_controller",
+                    "hop_command_to_plant",
+                ] {
+                    assert!(
+                        hops[hop].as_f64().unwrap_or(0.0) > 0.0,
+                        "{side} {hop} {p} in {r}"
+                    );
+                }
+            }
+        }
+        assert!(
+            r["loop_hop_p99_us"]["controller_compute"]
+                .as_f64()
+                .unwrap_or(0.0)
+                > 0.0
+        );
         if cyclictest_ran {
             assert!(num(r, "cyclictest_p99_us") > 0.0);
             assert!(num(r, "ratio_jitter_over_cyclictest_p99").is_finite());

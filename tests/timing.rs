@@ -360,3 +360,67 @@ fn realtime_without_held_steps_reproduces_the_lockstep_trace() {
         assert_eq!(rows(&a), rows(&b));
     }
 }
+
+/// A realtime heartbeat is not sent with the step's message (it sat on the loop's critical path):
+/// it is due, and `recv_beating` sends it once the receiver has been quiet until `quiet_ns`; a
+/// sample that arrives before then is returned first, and the beat still goes out afterwards.
+/// Lockstep beats at once (the peers read "k handled" from it).
+#[test]
+fn a_realtime_heartbeat_waits_for_a_quiet_chain() {
+    use bus::process::{recv_beating, Heartbeat, PeerWatch, TimingMode};
+    use bus::{clock, Bus, Role, WaitStrategy};
+    let run_id = format!("beat{}", std::process::id());
+    let supervisor = Bus::join(&run_id, Role::Supervisor).unwrap();
+    let plant = Bus::join(&run_id, Role::Plant).unwrap();
+    let states_rx = supervisor.state().unwrap().receiver(16).unwrap();
+    let states_tx = plant.state().unwrap().sender().unwrap();
+    let mut beats = PeerWatch::new(&plant, Role::Supervisor).unwrap();
+    let mut heartbeat = Heartbeat::new(&supervisor).unwrap();
+
+    // Realtime, step 32: due, not sent.
+    heartbeat.progress(32, TimingMode::Realtime);
+    beats.poll();
+    assert_eq!(
+        beats.step, None,
+        "a realtime beat is not sent with the step"
+    );
+    // A State arriving before the quiet time is returned at once; the beat stays due.
+    states_tx.send(&Default::default()).unwrap();
+    let now = clock::now_ns();
+    let got = recv_beating(
+        &states_rx,
+        now + 2_000_000_000,
+        WaitStrategy::Event,
+        &mut heartbeat,
+        now + 1_000_000_000,
+    )
+    .unwrap();
+    assert!(got.is_some());
+    beats.poll();
+    assert_eq!(beats.step, None, "nothing quiet yet: still due");
+    // Nothing arrives: at the quiet time the beat goes out, then the wait goes on to the deadline.
+    let now = clock::now_ns();
+    let got = recv_beating(
+        &states_rx,
+        now + 60_000_000,
+        WaitStrategy::Event,
+        &mut heartbeat,
+        now + 20_000_000,
+    )
+    .unwrap();
+    assert!(got.is_none());
+    assert!(
+        clock::now_ns() >= now + 60_000_000,
+        "waited to the deadline"
+    );
+    beats.poll();
+    assert_eq!(beats.step, Some(32), "sent once the chain was quiet");
+    // Steps that are not a multiple of 32: nothing due in realtime; lockstep beats every step.
+    heartbeat.progress(33, TimingMode::Realtime);
+    heartbeat.send_due();
+    beats.poll();
+    assert_eq!(beats.step, Some(32));
+    heartbeat.progress(34, TimingMode::Lockstep);
+    beats.poll();
+    assert_eq!(beats.step, Some(34), "lockstep beats at once");
+}

@@ -248,6 +248,8 @@ pub struct Heartbeat {
     role: Role,
     seq: u64,
     pid: u32,
+    /// Realtime: the step of a RUNNING beat due, sent once the chain is quiet (`recv_beating`).
+    due: Option<u64>,
 }
 
 impl Heartbeat {
@@ -258,21 +260,35 @@ impl Heartbeat {
             role: bus.role(),
             seq: 0,
             pid: std::process::id(),
+            due: None,
         })
     }
-    /// Publish `life` and the last step this process handled (without a wake-up: heartbeat
-    /// readers poll). The chain processes beat once per step, after publishing that step's
-    /// message, so a reader that sees step k without the message knows the message was lost.
-    /// Report step `k` handled. Lockstep: every step (the peers read "k handled" from it to tell
-    /// a lost message from a slow one). Realtime: every `REALTIME_BEAT_EVERY` steps, for liveness
-    /// only (nothing reads "k handled" there): saves each process a loan and a send per step,
-    /// and the allocation iceoryx2 0.10 makes per loan.
+    /// Report step `k` handled, after publishing that step's message. Lockstep: a beat now, every
+    /// step (the peers read "k handled" from it to tell a lost message from a slow one).
+    /// Realtime: every `REALTIME_BEAT_EVERY` steps, for liveness only (nothing reads "k handled"
+    /// there), and not now: the beat is due, and goes out once the chain is quiet
+    /// ([`recv_beating`], or [`Heartbeat::send_due`] where the process knows the step is closed).
+    /// A beat sent right after the step's message sat on the loop's critical path: on a shared
+    /// core the next process waited for it, ~7 µs per hop on this VM (cold iceoryx2 send path),
+    /// and with one beat per process every 32 steps those were most of the loop's p99 samples.
     pub fn progress(&mut self, k: u64, mode: TimingMode) {
-        if mode == TimingMode::Lockstep || k.is_multiple_of(REALTIME_BEAT_EVERY) {
+        if mode == TimingMode::Lockstep {
+            self.beat(life::RUNNING, k);
+        } else if k.is_multiple_of(REALTIME_BEAT_EVERY) {
+            self.due = Some(k);
+        }
+    }
+
+    /// Send the RUNNING beat that is due, if any.
+    pub fn send_due(&mut self) {
+        if let Some(k) = self.due.take() {
             self.beat(life::RUNNING, k);
         }
     }
 
+    /// Publish `life` and the last step this process handled (without a wake-up: heartbeat
+    /// readers poll). A reader that sees step k without the message of step k knows that the
+    /// message was lost.
     pub fn beat(&mut self, life: u32, step: u64) {
         self.seq += 1;
         let msg = HeartbeatMsg {
@@ -289,6 +305,26 @@ impl Heartbeat {
 
 /// Realtime: a RUNNING heartbeat every this many steps.
 pub const REALTIME_BEAT_EVERY: u64 = 32;
+
+/// Wait for the next sample until `deadline_ns`, as `Receiver::recv_until`; a heartbeat that is
+/// due goes out at `quiet_ns` if nothing arrived by then. Realtime supervisor and controller:
+/// `quiet_ns` is half a period after their last input, when the rest of the chain has answered
+/// and the core is idle until the next step.
+pub fn recv_beating<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+    rx: &crate::Receiver<T>,
+    deadline_ns: u64,
+    wait: WaitStrategy,
+    heartbeat: &mut Heartbeat,
+    quiet_ns: u64,
+) -> Result<Option<T>, BusError> {
+    if heartbeat.due.is_some() && quiet_ns < deadline_ns {
+        if let Some(v) = rx.recv_until(quiet_ns, wait)? {
+            return Ok(Some(v));
+        }
+        heartbeat.send_due();
+    }
+    rx.recv_until(deadline_ns, wait)
+}
 
 /// What one process knows of a peer: its heartbeat (life, pid, last step) and its iceoryx2 node.
 pub struct PeerWatch {

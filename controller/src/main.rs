@@ -59,10 +59,14 @@ fn run(cli: &Cli) -> Result<(), String> {
     loop {
         let next = match first.take() {
             Some(m) => Some(m),
-            None => node
-                .modes
-                .recv_timeout(slice, args.wait)
-                .map_err(|e| e.to_string())?,
+            None => bus::process::recv_beating(
+                &node.modes,
+                clock::now_ns() + slice.as_nanos() as u64,
+                args.wait,
+                &mut node.heartbeat,
+                node.last_received_ns + (0.5e9 * node.h) as u64,
+            )
+            .map_err(|e| e.to_string())?,
         };
         let done = match next {
             Some(mode) => node.on_mode(&mode)?,
@@ -98,6 +102,8 @@ struct ControllerNode {
     /// t of the State the laws last ran on, and whether that was a resample.
     last_computed_t: Option<f64>,
     last_was_resample: bool,
+    /// When the last Mode arrived (a heartbeat due goes out half a period later).
+    last_received_ns: u64,
 }
 
 impl ControllerNode {
@@ -126,12 +132,14 @@ impl ControllerNode {
             mode: None,
             last_computed_t: None,
             last_was_resample: false,
+            last_received_ns: 0,
         })
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
     fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
         let received = clock::now_ns();
+        self.last_received_ns = received;
         let k = mode.header.seq;
         let mut command = match self.inputs_for(mode) {
             Ok((state, extra)) => {

@@ -204,7 +204,6 @@ impl CommandSource {
     ) -> Result<(f64, f64), String> {
         self.step_flags = 0;
         self.timing = StepTiming::default();
-        self.watch_for_rejoin();
         let input = match (self.mode, self.dead) {
             (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
             (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
@@ -213,8 +212,9 @@ impl CommandSource {
         Ok(self.apply(input, pose, t))
     }
 
-    /// A process of a dead role announced READY: it rejoined; wait for its commands again.
-    fn watch_for_rejoin(&mut self) {
+    /// Read the peers' heartbeats (after each step): a process of a dead role that announced
+    /// READY rejoined; wait for its commands again.
+    pub fn watch_peers(&mut self) {
         let controller_back = self.controller.poll();
         let supervisor_back = self.supervisor.poll();
         match self.dead {

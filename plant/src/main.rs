@@ -104,6 +104,8 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             heartbeat.beat(life::DONE, k);
             return Ok(reason);
         }
+        // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
+        // it); realtime: due, sent after the step.
         heartbeat.progress(k, args.mode);
         let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
         let mut compute_start = bus::clock::now_ns();
@@ -122,6 +124,10 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             compute_ns += bus::clock::now_ns() - compute_start;
         }
         commands.record_compute(compute_ns);
+        // Housekeeping after the step, off the loop's critical path (State k -> Command k):
+        // a realtime heartbeat that is due, and reading the peers' beats.
+        heartbeat.send_due();
+        commands.watch_peers();
         k += 1;
         clock.wait_for_step(k);
     }
