@@ -362,9 +362,9 @@ fn realtime_without_held_steps_reproduces_the_lockstep_trace() {
 }
 
 /// A realtime heartbeat is not sent with the step's message (it sat on the loop's critical path):
-/// it is due, and `recv_beating` sends it once the receiver has been quiet until `quiet_ns`; a
-/// sample that arrives before then is returned first, and the beat still goes out afterwards.
-/// Lockstep beats at once (the peers read "k handled" from it).
+/// it is due, and `recv_beating` sends it once the receiver has been quiet until `quiet_ns`. When
+/// the next input comes first (a late loop), the beat goes out with the next publication, once,
+/// instead of racing the next input again. Lockstep beats at once (peers read "k handled").
 #[test]
 fn a_realtime_heartbeat_waits_for_a_quiet_chain() {
     use bus::process::{recv_beating, Heartbeat, PeerWatch, TimingMode};
@@ -376,6 +376,7 @@ fn a_realtime_heartbeat_waits_for_a_quiet_chain() {
     let states_tx = plant.state().unwrap().sender().unwrap();
     let mut beats = PeerWatch::new(&plant, Role::Supervisor).unwrap();
     let mut heartbeat = Heartbeat::new(&supervisor).unwrap();
+    let second = 1_000_000_000;
 
     // Realtime, step 32: due, not sent.
     heartbeat.progress(32, TimingMode::Realtime);
@@ -384,20 +385,6 @@ fn a_realtime_heartbeat_waits_for_a_quiet_chain() {
         beats.step, None,
         "a realtime beat is not sent with the step"
     );
-    // A State arriving before the quiet time is returned at once; the beat stays due.
-    states_tx.send(&Default::default()).unwrap();
-    let now = clock::now_ns();
-    let got = recv_beating(
-        &states_rx,
-        now + 2_000_000_000,
-        WaitStrategy::Event,
-        &mut heartbeat,
-        now + 1_000_000_000,
-    )
-    .unwrap();
-    assert!(got.is_some());
-    beats.poll();
-    assert_eq!(beats.step, None, "nothing quiet yet: still due");
     // Nothing arrives: at the quiet time the beat goes out, then the wait goes on to the deadline.
     let now = clock::now_ns();
     let got = recv_beating(
@@ -415,12 +402,40 @@ fn a_realtime_heartbeat_waits_for_a_quiet_chain() {
     );
     beats.poll();
     assert_eq!(beats.step, Some(32), "sent once the chain was quiet");
-    // Steps that are not a multiple of 32: nothing due in realtime; lockstep beats every step.
-    heartbeat.progress(33, TimingMode::Realtime);
-    heartbeat.send_due();
+
+    // Step 64 due; a State arrives before the quiet time: returned at once, no beat yet ...
+    heartbeat.progress(64, TimingMode::Realtime);
+    states_tx.send(&Default::default()).unwrap();
+    let now = clock::now_ns();
+    let got = recv_beating(
+        &states_rx,
+        now + 2 * second,
+        WaitStrategy::Event,
+        &mut heartbeat,
+        now + second,
+    )
+    .unwrap();
+    assert!(got.is_some());
+    assert!(
+        clock::now_ns() < now + second,
+        "the sample did not wait for quiet"
+    );
     beats.poll();
     assert_eq!(beats.step, Some(32));
-    heartbeat.progress(34, TimingMode::Lockstep);
+    // ... and the next wait does not wait for quiet again: the beat goes with the next step.
+    heartbeat.progress(65, TimingMode::Realtime);
     beats.poll();
-    assert_eq!(beats.step, Some(34), "lockstep beats at once");
+    assert_eq!(
+        beats.step,
+        Some(65),
+        "an overdue beat goes out with the next step"
+    );
+    heartbeat.send_due();
+    heartbeat.progress(66, TimingMode::Realtime);
+    heartbeat.send_due();
+    beats.poll();
+    assert_eq!(beats.step, Some(65), "nothing due between multiples of 32");
+    heartbeat.progress(67, TimingMode::Lockstep);
+    beats.poll();
+    assert_eq!(beats.step, Some(67), "lockstep beats at once");
 }

@@ -250,6 +250,9 @@ pub struct Heartbeat {
     pid: u32,
     /// Realtime: the step of a RUNNING beat due, sent once the chain is quiet (`recv_beating`).
     due: Option<u64>,
+    /// The chain did not go quiet before the next input (a late, catching-up loop): the due beat
+    /// goes out with the next publication instead of waiting for quiet again.
+    overdue: bool,
 }
 
 impl Heartbeat {
@@ -261,6 +264,7 @@ impl Heartbeat {
             seq: 0,
             pid: std::process::id(),
             due: None,
+            overdue: false,
         })
     }
     /// Report step `k` handled, after publishing that step's message. Lockstep: a beat now, every
@@ -271,8 +275,15 @@ impl Heartbeat {
     /// A beat sent right after the step's message sat on the loop's critical path: on a shared
     /// core the next process waited for it, ~7 µs per hop on this VM (cold iceoryx2 send path),
     /// and with one beat per process every 32 steps those were most of the loop's p99 samples.
+    /// A beat that found no quiet moment (the next input came first) goes out now, once: waiting
+    /// for quiet again and again kept a short timer racing the next input at every step of a
+    /// late loop, which slowed a 10 kHz catch-up down until it never caught up.
     pub fn progress(&mut self, k: u64, mode: TimingMode) {
         if mode == TimingMode::Lockstep {
+            self.beat(life::RUNNING, k);
+        } else if self.overdue {
+            self.overdue = false;
+            self.due = None;
             self.beat(life::RUNNING, k);
         } else if k.is_multiple_of(REALTIME_BEAT_EVERY) {
             self.due = Some(k);
@@ -307,9 +318,10 @@ impl Heartbeat {
 pub const REALTIME_BEAT_EVERY: u64 = 32;
 
 /// Wait for the next sample until `deadline_ns`, as `Receiver::recv_until`; a heartbeat that is
-/// due goes out at `quiet_ns` if nothing arrived by then. Realtime supervisor and controller:
-/// `quiet_ns` is half a period after their last input, when the rest of the chain has answered
-/// and the core is idle until the next step.
+/// due goes out at `quiet_ns` if nothing arrived by then (else with the next publication, see
+/// [`Heartbeat::progress`]). Realtime supervisor and controller: `quiet_ns` is half a period
+/// after State k went out, when the rest of the chain has answered and the core is idle until
+/// the next step.
 pub fn recv_beating<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
     rx: &crate::Receiver<T>,
     deadline_ns: u64,
@@ -317,8 +329,9 @@ pub fn recv_beating<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend
     heartbeat: &mut Heartbeat,
     quiet_ns: u64,
 ) -> Result<Option<T>, BusError> {
-    if heartbeat.due.is_some() && quiet_ns < deadline_ns {
+    if heartbeat.due.is_some() && !heartbeat.overdue && quiet_ns < deadline_ns {
         if let Some(v) = rx.recv_until(quiet_ns, wait)? {
+            heartbeat.overdue = true;
             return Ok(Some(v));
         }
         heartbeat.send_due();

@@ -64,7 +64,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 clock::now_ns() + slice.as_nanos() as u64,
                 args.wait,
                 &mut node.heartbeat,
-                node.last_received_ns + (0.5e9 * node.h) as u64,
+                node.last_state_stamp_ns + (0.5e9 * node.h) as u64,
             )
             .map_err(|e| e.to_string())?,
         };
@@ -102,8 +102,8 @@ struct ControllerNode {
     /// t of the State the laws last ran on, and whether that was a resample.
     last_computed_t: Option<f64>,
     last_was_resample: bool,
-    /// When the last Mode arrived (a heartbeat due goes out half a period later).
-    last_received_ns: u64,
+    /// When State k of the last Mode went out (a heartbeat due goes out half a period later).
+    last_state_stamp_ns: u64,
 }
 
 impl ControllerNode {
@@ -132,14 +132,14 @@ impl ControllerNode {
             mode: None,
             last_computed_t: None,
             last_was_resample: false,
-            last_received_ns: 0,
+            last_state_stamp_ns: 0,
         })
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
     fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
         let received = clock::now_ns();
-        self.last_received_ns = received;
+        self.last_state_stamp_ns = mode.state_stamp_ns;
         let k = mode.header.seq;
         let mut command = match self.inputs_for(mode) {
             Ok((state, extra)) => {

@@ -89,8 +89,9 @@ struct SupervisorNode {
     held: Decision,
     rejected_states: u64,
     timing: TimingMode,
-    /// When the last State arrived, and half a period: a heartbeat due goes out then.
-    last_received_ns: u64,
+    /// When the last State went out (its stamp), and half a period: a heartbeat due goes out
+    /// then.
+    last_state_stamp_ns: u64,
     half_period_ns: u64,
 }
 
@@ -117,20 +118,20 @@ impl SupervisorNode {
             },
             rejected_states: 0,
             timing: args.mode,
-            last_received_ns: 0,
+            last_state_stamp_ns: 0,
             half_period_ns: (0.5e9 / rate) as u64,
         })
     }
 
-    /// Half a period after State k arrived: the rest of the chain has answered by then.
+    /// Half a period after State k went out: the rest of the chain has answered by then.
     fn quiet_ns(&self) -> u64 {
-        self.last_received_ns + self.half_period_ns
+        self.last_state_stamp_ns + self.half_period_ns
     }
 
     /// State k: decide and publish Mode k. Returns true once the terminal state is handled.
     fn on_state(&mut self, state: &StateMsg) -> Result<bool, String> {
         let received = clock::now_ns();
-        self.last_received_ns = received;
+        self.last_state_stamp_ns = state.header.stamp_ns;
         let k = state.header.seq;
         let decision = match state.validate() {
             Ok(()) => {
