@@ -906,53 +906,62 @@ fn measure_realtime(
     let cyc_p99 = num(cyc, &["p99_us"]);
     let cyc_frac = num(cyc, &["fraction_over_one_period"]);
     let steps = ((duration * rate) as u64).max(100);
-    let mut f50 = vec![];
-    let mut f99 = vec![];
-    let mut fmiss = vec![];
-    let mut l50 = vec![];
-    let mut l99 = vec![];
-    let mut l999 = vec![];
-    let mut j50 = vec![];
-    let mut j99 = vec![];
-    let mut j999 = vec![];
-    let mut lmiss = vec![];
-    let mut llate = vec![];
-    let mut lstalls = vec![];
-    let mut lsteps = vec![];
-    // Per hop and per compute, p50 and p99, of the loop and of its floor: where the gap is.
-    let mut hops: BTreeMap<(&str, &str, &str), Vec<f64>> = BTreeMap::new();
+    // Every figure of every repeat, by its name in the row; the row has their medians.
+    let mut runs: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut add = |key: String, v: f64| runs.entry(key).or_default().push(v);
     let mut last = None;
     for _ in 0..repeat {
         let floor = raw_chain(setup, rate, steps, false)?;
         let run = full_loop(setup, TimingMode::Realtime, rate, duration, false)?;
         let r = &run.report;
-        f50.push(num(&floor, &["latency_us", "closed_loop", "p50_us"]));
-        f99.push(num(&floor, &["latency_us", "closed_loop", "p99_us"]));
-        fmiss.push(num(&floor, &["deadline_misses"]));
         let lat = |q: &str, p: &str| num(r, &["timing", "latency_us", q, p]);
-        l50.push(lat("closed_loop", "p50_us"));
-        l99.push(lat("closed_loop", "p99_us"));
-        l999.push(lat("closed_loop", "p99_9_us"));
-        j50.push(lat("period_jitter", "p50_us"));
-        j99.push(lat("period_jitter", "p99_us"));
-        j999.push(lat("period_jitter", "p99_9_us"));
-        lmiss.push(num(r, &["timing", "deadline_misses"]));
-        llate.push(num(r, &["timing", "late_steps"]));
-        lstalls.push(num(r, &["timing", "stalls"]));
-        lsteps.push(num(r, &["steps"]));
-        for q in [
-            "hop_state_to_supervisor",
-            "hop_mode_to_controller",
-            "hop_command_to_plant",
-            "plant_compute",
-            "supervisor_compute",
-            "controller_compute",
-        ] {
-            for p in ["p50_us", "p99_us"] {
-                hops.entry(("loop", q, p)).or_default().push(lat(q, p));
-                if !q.ends_with("_compute") {
-                    let f = num(&floor, &["latency_us", q, p]);
-                    hops.entry(("floor", q, p)).or_default().push(f);
+        let floor_lat = |q: &str, p: &str| num(&floor, &["latency_us", q, p]);
+        add(
+            "floor_closed_p50_us".into(),
+            floor_lat("closed_loop", "p50_us"),
+        );
+        add(
+            "floor_closed_p99_us".into(),
+            floor_lat("closed_loop", "p99_us"),
+        );
+        add(
+            "floor_deadline_misses".into(),
+            num(&floor, &["deadline_misses"]),
+        );
+        add("loop_closed_p50_us".into(), lat("closed_loop", "p50_us"));
+        add("loop_closed_p99_us".into(), lat("closed_loop", "p99_us"));
+        add(
+            "loop_closed_p99_9_us".into(),
+            lat("closed_loop", "p99_9_us"),
+        );
+        add(
+            "period_jitter_p50_us".into(),
+            lat("period_jitter", "p50_us"),
+        );
+        add(
+            "period_jitter_p99_us".into(),
+            lat("period_jitter", "p99_us"),
+        );
+        add(
+            "period_jitter_p99_9_us".into(),
+            lat("period_jitter", "p99_9_us"),
+        );
+        add(
+            "deadline_misses".into(),
+            num(r, &["timing", "deadline_misses"]),
+        );
+        add("late_steps".into(), num(r, &["timing", "late_steps"]));
+        add("stalls".into(), num(r, &["timing", "stalls"]));
+        add("steps".into(), num(r, &["steps"]));
+        // Per hop and per compute, p50 and p99, of the loop and of its floor: where the gap is.
+        for q in HOPS.iter().chain(&COMPUTES) {
+            for p in ["p50", "p99"] {
+                add(format!("loop_hop_{p}_us/{q}"), lat(q, &format!("{p}_us")));
+                if HOPS.contains(q) {
+                    add(
+                        format!("floor_hop_{p}_us/{q}"),
+                        floor_lat(q, &format!("{p}_us")),
+                    );
                 }
             }
         }
@@ -960,30 +969,30 @@ fn measure_realtime(
     }
     let (floor, run) = last.ok_or("no repeat")?;
     let options = option_report(setup, &run, &floor);
-    let (floor99, loop99, jit99) = (med(&f99), med(&l99), med(&j99));
-    let n = med(&lsteps);
-    let row = json!({
+    let m = |key: &str| runs.get(key).map_or(f64::NAN, |v| med(v));
+    let (floor99, loop99, jit99) = (
+        m("floor_closed_p99_us"),
+        m("loop_closed_p99_us"),
+        m("period_jitter_p99_us"),
+    );
+    let n = m("steps");
+    let mut row = json!({
         "rate_hz": rate, "wait": setup.wait, "setup": setup.describe(), "repeats": repeat,
         "duration_s": duration,
-        "floor_closed_p50_us": finite(med(&f50)), "floor_closed_p99_us": finite(floor99),
-        "floor_deadline_misses": finite(med(&fmiss)),
-        "loop_closed_p50_us": finite(med(&l50)), "loop_closed_p99_us": finite(loop99),
-        "loop_closed_p99_9_us": finite(med(&l999)),
-        "loop_hop_p50_us": hop_table(&hops, "loop", "p50_us"),
-        "loop_hop_p99_us": hop_table(&hops, "loop", "p99_us"),
-        "floor_hop_p50_us": hop_table(&hops, "floor", "p50_us"),
-        "floor_hop_p99_us": hop_table(&hops, "floor", "p99_us"),
-        "period_jitter_p50_us": finite(med(&j50)),
-        "period_jitter_p99_us": finite(jit99),
-        "period_jitter_p99_9_us": finite(med(&j999)),
-        "deadline_misses": finite(med(&lmiss)), "steps": finite(n),
-        "late_steps": finite(med(&llate)), "stalls": finite(med(&lstalls)),
         "cyclictest_p99_us": finite(cyc_p99),
         "cyclictest_expected_misses": finite(cyc_frac * n),
         "ratio_loop_over_floor_p99": finite(loop99 / floor99),
         "ratio_jitter_over_cyclictest_p99": finite(jit99 / cyc_p99),
-        "runs": {"floor_p99_us": f99, "loop_p99_us": l99, "jitter_p99_us": j99, "misses": lmiss},
+        "runs": {"floor_p99_us": runs["floor_closed_p99_us"], "loop_p99_us": runs["loop_closed_p99_us"],
+                 "jitter_p99_us": runs["period_jitter_p99_us"], "misses": runs["deadline_misses"]},
     });
+    for (key, values) in &runs {
+        let v = finite(med(values));
+        match key.split_once('/') {
+            Some((table, quantity)) => row[table][quantity] = v,
+            None => row[key.as_str()] = v,
+        }
+    }
     Ok(Measured {
         row,
         options,
@@ -991,14 +1000,14 @@ fn measure_realtime(
     })
 }
 
-/// The medians of one side ("loop" or "floor") and one percentile, by quantity.
-fn hop_table(hops: &BTreeMap<(&str, &str, &str), Vec<f64>>, side: &str, p: &str) -> Value {
-    hops.iter()
-        .filter(|((s, _, q), _)| *s == side && *q == p)
-        .map(|((_, name, _), v)| (name.to_string(), finite(med(v))))
-        .collect::<Map<_, _>>()
-        .into()
-}
+/// The chain's hops (in the loop and in the floor) and the loop's computes, as report.json names
+/// them.
+const HOPS: [&str; 3] = [
+    "hop_state_to_supervisor",
+    "hop_mode_to_controller",
+    "hop_command_to_plant",
+];
+const COMPUTES: [&str; 3] = ["plant_compute", "supervisor_compute", "controller_compute"];
 
 pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
     let repeat = a.repeat.max(1);

@@ -59,14 +59,17 @@ fn run(cli: &Cli) -> Result<(), String> {
     loop {
         let next = match first.take() {
             Some(m) => Some(m),
-            None => bus::process::recv_beating(
-                &node.modes,
-                clock::now_ns() + slice.as_nanos() as u64,
-                args.wait,
-                &mut node.heartbeat,
-                node.last_state_stamp_ns + (0.5e9 * node.h) as u64,
-            )
-            .map_err(|e| e.to_string())?,
+            None => {
+                let quiet = node.quiet_ns();
+                bus::process::recv_beating(
+                    &node.modes,
+                    clock::now_ns() + slice.as_nanos() as u64,
+                    args.wait,
+                    &mut node.heartbeat,
+                    quiet,
+                )
+                .map_err(|e| e.to_string())?
+            }
         };
         let done = match next {
             Some(mode) => node.on_mode(&mode)?,
@@ -134,6 +137,11 @@ impl ControllerNode {
             last_was_resample: false,
             last_state_stamp_ns: 0,
         })
+    }
+
+    /// Half a period after State k went out: the rest of the chain has answered by then.
+    fn quiet_ns(&self) -> u64 {
+        self.last_state_stamp_ns + (0.5e9 * self.h) as u64
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
