@@ -96,7 +96,13 @@ fn a_stalled_plant_catches_up_with_real_commands() {
     let t = &r["timing"];
     assert!(t["late_steps"].as_u64().unwrap() >= 30, "{t}");
     assert!(t["stalls"].as_u64().unwrap() >= 1, "{t}");
-    // The longest run of late steps in timing.csv is the stall's catch-up.
+    // The stall's catch-up is the run of late steps in timing.csv that holds the moment the
+    // launcher stopped the plant (report.json says when: on a loaded machine that can be well
+    // after the 0.5 s asked for, and other, natural runs of late steps can be longer).
+    let stopped_at = r["reliability"]["injections"][0]["sim_time_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("the stall was applied: {}", r["reliability"]));
+    assert!(stopped_at >= 0.5, "stopped at t = {stopped_at}");
     let text = std::fs::read_to_string(out.join("timing.csv")).unwrap();
     let rows: Vec<Vec<String>> = text
         .lines()
@@ -104,29 +110,35 @@ fn a_stalled_plant_catches_up_with_real_commands() {
         .map(|l| l.split(',').map(str::to_string).collect())
         .collect();
     let late = |r: &Vec<String>| r[2].parse::<f64>().is_ok_and(|j| j > 1000.0);
-    let (mut best, mut start) = ((0, 0), None);
+    let time = |r: &Vec<String>| r[1].parse::<f64>().unwrap();
+    // Runs of late steps as [start, end) row ranges; the first that ends after the stop.
+    let mut runs = vec![];
+    let mut start = None;
     for (i, row) in rows.iter().enumerate() {
         match (late(row), start) {
             (true, None) => start = Some(i),
             (false, Some(s)) => {
-                if i - s > best.1 - best.0 {
-                    best = (s, i);
-                }
+                runs.push((s, i));
                 start = None;
             }
             _ => {}
         }
     }
-    let run = &rows[best.0..best.1];
+    runs.extend(start.map(|s| (s, rows.len())));
+    let &(first, end) = runs
+        .iter()
+        .find(|&&(_, e)| time(&rows[e - 1]) >= stopped_at)
+        .unwrap_or_else(|| panic!("no late step after the stop at t = {stopped_at}"));
+    let run = &rows[first..end];
     assert!(
         run.len() >= 30,
-        "a 40 ms stall: {} late steps in a row",
+        "a 40 ms stall at t = {stopped_at}: {} late steps in a row",
         run.len()
     );
-    let t_stall: f64 = run[0][1].parse().unwrap();
+    let t_stall = time(&run[0]);
     assert!(
-        (0.45..0.6).contains(&t_stall),
-        "the stall is the injected one: t = {t_stall}"
+        t_stall <= stopped_at + 0.02,
+        "the catch-up starts at the stop (t = {stopped_at}): t = {t_stall}"
     );
     let held = run.iter().filter(|r| r[10] == "1" || r[12] == "1").count();
     assert!(
