@@ -373,81 +373,51 @@ fn realtime_without_held_steps_reproduces_the_lockstep_trace() {
     }
 }
 
-/// A realtime heartbeat is not sent with the step's message (it sat on the loop's critical path):
-/// it is due, and `recv_beating` sends it once the receiver has been quiet until `quiet_ns`. When
-/// the next input comes first (a late loop), the beat goes out with the next publication, once,
-/// instead of racing the next input again. Lockstep beats at once (peers read "k handled").
+/// Heartbeats stay off the realtime loop: a supervisor or controller beats "k handled" at once in
+/// lockstep (the peers tell a lost message from a slow one by it) and not at all in realtime
+/// (the step's message is the liveness signal); the realtime plant beats after its step, once
+/// every 32 ms (every 32 steps at 1 kHz, 320 at 10 kHz). Over real iceoryx2 shared memory.
 #[test]
-fn a_realtime_heartbeat_waits_for_a_quiet_chain() {
-    use bus::process::{recv_beating, Heartbeat, PeerWatch, TimingMode};
-    use bus::{clock, Bus, Role, WaitStrategy};
+fn heartbeats_stay_off_the_realtime_loop() {
+    use bus::process::{realtime_beat_every, Heartbeat, PeerWatch, TimingMode};
+    use bus::{Bus, Role};
+    assert_eq!(realtime_beat_every(1000.0), 32);
+    assert_eq!(realtime_beat_every(10_000.0), 320);
+    assert_eq!(realtime_beat_every(100.0), 32, "at least 32 steps apart");
+    assert_eq!(realtime_beat_every(f64::NAN), 32);
+
     let run_id = format!("beat{}", std::process::id());
     let supervisor = Bus::join(&run_id, Role::Supervisor).unwrap();
     let plant = Bus::join(&run_id, Role::Plant).unwrap();
-    let states_rx = supervisor.state().unwrap().receiver(16).unwrap();
-    let states_tx = plant.state().unwrap().sender().unwrap();
-    let mut beats = PeerWatch::new(&plant, Role::Supervisor).unwrap();
-    let mut heartbeat = Heartbeat::new(&supervisor).unwrap();
-    let second = 1_000_000_000;
+    let mut supervisor_beats = PeerWatch::new(&plant, Role::Supervisor).unwrap();
+    let mut plant_beats = PeerWatch::new(&supervisor, Role::Plant).unwrap();
+    let mut heartbeat = Heartbeat::new(&supervisor).unwrap().paced(10_000.0);
 
-    // Realtime, step 32: due, not sent.
-    heartbeat.progress(32, TimingMode::Realtime);
-    beats.poll();
+    for k in [0, 32, 320, 641] {
+        heartbeat.handled(k, TimingMode::Realtime);
+    }
+    supervisor_beats.poll();
     assert_eq!(
-        beats.step, None,
-        "a realtime beat is not sent with the step"
+        supervisor_beats.step, None,
+        "no realtime beat with the step"
     );
-    // Nothing arrives: at the quiet time the beat goes out, then the wait goes on to the deadline.
-    let now = clock::now_ns();
-    let got = recv_beating(
-        &states_rx,
-        now + 60_000_000,
-        WaitStrategy::Event,
-        &mut heartbeat,
-        now + 20_000_000,
-    )
-    .unwrap();
-    assert!(got.is_none());
-    assert!(
-        clock::now_ns() >= now + 60_000_000,
-        "waited to the deadline"
-    );
-    beats.poll();
-    assert_eq!(beats.step, Some(32), "sent once the chain was quiet");
+    heartbeat.handled(67, TimingMode::Lockstep);
+    supervisor_beats.poll();
+    assert_eq!(supervisor_beats.step, Some(67), "lockstep beats at once");
 
-    // Step 64 due; a State arrives before the quiet time: returned at once, no beat yet ...
-    heartbeat.progress(64, TimingMode::Realtime);
-    states_tx.send(&Default::default()).unwrap();
-    let now = clock::now_ns();
-    let got = recv_beating(
-        &states_rx,
-        now + 2 * second,
-        WaitStrategy::Event,
-        &mut heartbeat,
-        now + second,
-    )
-    .unwrap();
-    assert!(got.is_some());
-    assert!(
-        clock::now_ns() < now + second,
-        "the sample did not wait for quiet"
-    );
-    beats.poll();
-    assert_eq!(beats.step, Some(32));
-    // ... and the next wait does not wait for quiet again: the beat goes with the next step.
-    heartbeat.progress(65, TimingMode::Realtime);
-    beats.poll();
-    assert_eq!(
-        beats.step,
-        Some(65),
-        "an overdue beat goes out with the next step"
-    );
-    heartbeat.send_due();
-    heartbeat.progress(66, TimingMode::Realtime);
-    heartbeat.send_due();
-    beats.poll();
-    assert_eq!(beats.step, Some(65), "nothing due between multiples of 32");
-    heartbeat.progress(67, TimingMode::Lockstep);
-    beats.poll();
-    assert_eq!(beats.step, Some(67), "lockstep beats at once");
+    let mut plant_heartbeat = Heartbeat::new(&plant).unwrap().paced(10_000.0);
+    plant_heartbeat.after_step(5, TimingMode::Lockstep);
+    plant_heartbeat.after_step(640, TimingMode::Lockstep);
+    plant_beats.poll();
+    assert_eq!(plant_beats.step, None, "lockstep: no beat after the step");
+    for k in 1..640 {
+        plant_heartbeat.after_step(k, TimingMode::Realtime);
+        plant_beats.poll();
+        let want = if k < 320 { None } else { Some(320) };
+        assert_eq!(plant_beats.step, want, "after step {k}");
+    }
+    plant_heartbeat.after_step(640, TimingMode::Realtime);
+    plant_beats.poll();
+    assert_eq!(plant_beats.step, Some(640));
+    assert_eq!(plant_beats.pid, std::process::id(), "a beat names its pid");
 }

@@ -243,16 +243,27 @@ impl StopFlag {
 }
 
 /// Publishes this process's heartbeat.
+///
+/// What a beat says depends on the timing mode. Lockstep: "step k handled", right after the
+/// step's message, every step ([`Heartbeat::handled`]); a reader that sees step k without the
+/// message of step k knows that the message was lost. Realtime: the message of step k itself is
+/// the liveness signal (State k, Mode k and Command k arrive every period, and the plant counts
+/// a late Command as a miss and flies the failsafe after a few), so the supervisor and the
+/// controller send no RUNNING beats there, only READY and DONE; the plant beats every
+/// [`REALTIME_BEAT_PERIOD_S`] after its integration, when the chain is idle until the next step
+/// ([`Heartbeat::after_step`]). A beat costs the core it runs on 2-7 µs (an iceoryx2 send, cold
+/// every few ms), and a supervisor or controller has no idle moment of its own: right after the
+/// step's message it sat on the loop's critical path (session 3: ~7 µs per hop, most of the 1 kHz
+/// p99 samples); on a timer half a period later it still cost the 10 kHz loop its p99 (a short
+/// timer on the loop's core, its interrupt, two more context switches and the send: 10 s 10 kHz
+/// event, 825 of the 999 samples over p99 were beat steps; loop p99 86-91 µs, 66-70 µs without).
 pub struct Heartbeat {
     sender: Sender<HeartbeatMsg>,
     role: Role,
     seq: u64,
     pid: u32,
-    /// Realtime: the step of a RUNNING beat due, sent once the chain is quiet (`recv_beating`).
-    due: Option<u64>,
-    /// The chain did not go quiet before the next input (a late, catching-up loop): the due beat
-    /// goes out with the next publication instead of waiting for quiet again.
-    overdue: bool,
+    /// Realtime: the plant beats every this many steps ([`realtime_beat_every`]).
+    every: u64,
 }
 
 impl Heartbeat {
@@ -263,43 +274,35 @@ impl Heartbeat {
             role: bus.role(),
             seq: 0,
             pid: std::process::id(),
-            due: None,
-            overdue: false,
+            every: REALTIME_BEAT_EVERY,
         })
     }
-    /// Report step `k` handled, after publishing that step's message. Lockstep: a beat now, every
-    /// step (the peers read "k handled" from it to tell a lost message from a slow one).
-    /// Realtime: every `REALTIME_BEAT_EVERY` steps, for liveness only (nothing reads "k handled"
-    /// there), and not now: the beat is due, and goes out once the chain is quiet
-    /// ([`recv_beating`], or [`Heartbeat::send_due`] where the process knows the step is closed).
-    /// A beat sent right after the step's message sat on the loop's critical path: on a shared
-    /// core the next process waited for it, ~7 µs per hop on this VM (cold iceoryx2 send path),
-    /// and with one beat per process every 32 steps those were most of the loop's p99 samples.
-    /// A beat that found no quiet moment (the next input came first) goes out now, once: waiting
-    /// for quiet again and again kept a short timer racing the next input at every step of a
-    /// late loop, which slowed a 10 kHz catch-up down until it never caught up.
-    pub fn progress(&mut self, k: u64, mode: TimingMode) {
+
+    /// Realtime beats ([`Heartbeat::after_step`]) at `rate_hz`: one every
+    /// [`REALTIME_BEAT_PERIOD_S`], and at most every [`REALTIME_BEAT_EVERY`] steps.
+    pub fn paced(mut self, rate_hz: f64) -> Heartbeat {
+        self.every = realtime_beat_every(rate_hz);
+        self
+    }
+
+    /// Step `k` handled, right after publishing its message: lockstep beats now (the peers tell a
+    /// lost message from a slow one by it); realtime does not (the message is the signal).
+    pub fn handled(&mut self, k: u64, mode: TimingMode) {
         if mode == TimingMode::Lockstep {
             self.beat(life::RUNNING, k);
-        } else if self.overdue {
-            self.overdue = false;
-            self.due = None;
-            self.beat(life::RUNNING, k);
-        } else if k.is_multiple_of(REALTIME_BEAT_EVERY) {
-            self.due = Some(k);
         }
     }
 
-    /// Send the RUNNING beat that is due, if any.
-    pub fn send_due(&mut self) {
-        if let Some(k) = self.due.take() {
+    /// Realtime plant, after integrating step `k` (the chain is idle until the next deadline):
+    /// a RUNNING beat every [`realtime_beat_every`] steps.
+    pub fn after_step(&mut self, k: u64, mode: TimingMode) {
+        if mode == TimingMode::Realtime && k.is_multiple_of(self.every) {
             self.beat(life::RUNNING, k);
         }
     }
 
     /// Publish `life` and the last step this process handled (without a wake-up: heartbeat
-    /// readers poll). A reader that sees step k without the message of step k knows that the
-    /// message was lost.
+    /// readers poll).
     pub fn beat(&mut self, life: u32, step: u64) {
         self.seq += 1;
         let msg = HeartbeatMsg {
@@ -314,29 +317,19 @@ impl Heartbeat {
     }
 }
 
-/// Realtime: a RUNNING heartbeat every this many steps.
+/// Realtime: the plant's RUNNING heartbeat at most every this many steps ...
 pub const REALTIME_BEAT_EVERY: u64 = 32;
+/// ... and at most this often (seconds): 32 steps at 1 kHz, 320 at 10 kHz.
+pub const REALTIME_BEAT_PERIOD_S: f64 = 0.032;
 
-/// Wait for the next sample until `deadline_ns`, as `Receiver::recv_until`; a heartbeat that is
-/// due goes out at `quiet_ns` if nothing arrived by then (else with the next publication, see
-/// [`Heartbeat::progress`]). Realtime supervisor and controller: `quiet_ns` is half a period
-/// after State k went out, when the rest of the chain has answered and the core is idle until
-/// the next step.
-pub fn recv_beating<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
-    rx: &crate::Receiver<T>,
-    deadline_ns: u64,
-    wait: WaitStrategy,
-    heartbeat: &mut Heartbeat,
-    quiet_ns: u64,
-) -> Result<Option<T>, BusError> {
-    if heartbeat.due.is_some() && !heartbeat.overdue && quiet_ns < deadline_ns {
-        if let Some(v) = rx.recv_until(quiet_ns, wait)? {
-            heartbeat.overdue = true;
-            return Ok(Some(v));
-        }
-        heartbeat.send_due();
+/// Steps between two realtime RUNNING beats of the plant at `rate_hz`.
+pub fn realtime_beat_every(rate_hz: f64) -> u64 {
+    let by_time = (rate_hz * REALTIME_BEAT_PERIOD_S).round();
+    if by_time.is_finite() && by_time > REALTIME_BEAT_EVERY as f64 {
+        by_time as u64
+    } else {
+        REALTIME_BEAT_EVERY
     }
-    rx.recv_until(deadline_ns, wait)
 }
 
 /// What one process knows of a peer: its heartbeat (life, pid, last step) and its iceoryx2 node.

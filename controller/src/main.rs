@@ -59,17 +59,10 @@ fn run(cli: &Cli) -> Result<(), String> {
     loop {
         let next = match first.take() {
             Some(m) => Some(m),
-            None => {
-                let quiet = node.quiet_ns();
-                bus::process::recv_beating(
-                    &node.modes,
-                    clock::now_ns() + slice.as_nanos() as u64,
-                    args.wait,
-                    &mut node.heartbeat,
-                    quiet,
-                )
-                .map_err(|e| e.to_string())?
-            }
+            None => node
+                .modes
+                .recv_timeout(slice, args.wait)
+                .map_err(|e| e.to_string())?,
         };
         let done = match next {
             Some(mode) => node.on_mode(&mode)?,
@@ -105,8 +98,6 @@ struct ControllerNode {
     /// t of the State the laws last ran on, and whether that was a resample.
     last_computed_t: Option<f64>,
     last_was_resample: bool,
-    /// When State k of the last Mode went out (a heartbeat due goes out half a period later).
-    last_state_stamp_ns: u64,
 }
 
 impl ControllerNode {
@@ -135,19 +126,12 @@ impl ControllerNode {
             mode: None,
             last_computed_t: None,
             last_was_resample: false,
-            last_state_stamp_ns: 0,
         })
-    }
-
-    /// Half a period after State k went out: the rest of the chain has answered by then.
-    fn quiet_ns(&self) -> u64 {
-        self.last_state_stamp_ns + (0.5e9 * self.h) as u64
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
     fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
         let received = clock::now_ns();
-        self.last_state_stamp_ns = mode.state_stamp_ns;
         let k = mode.header.seq;
         let mut command = match self.inputs_for(mode) {
             Ok((state, extra)) => {
@@ -171,7 +155,7 @@ impl ControllerNode {
         if terminal || !self.drop.drop_this() {
             self.commands.send(&command).map_err(|e| e.to_string())?;
         }
-        self.heartbeat.progress(k, self.timing);
+        self.heartbeat.handled(k, self.timing);
         if terminal {
             self.heartbeat.beat(life::DONE, k);
         }

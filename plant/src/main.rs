@@ -69,7 +69,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut commands = CommandSource::new(&bus, args, &scenario, cli.await_restart)?;
     let mut drop = Dropper::new(args.drop_every);
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
-    let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+    let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?.paced(rate);
     heartbeat.beat(life::READY, 0);
     bus::process::wait_for_peers(&bus, &roles(&cli.expect)?, Duration::from_secs(30), &stop)
         .map_err(|e| e.to_string())?;
@@ -105,8 +105,8 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             return Ok(reason);
         }
         // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
-        // it); realtime: due, sent after the step.
-        heartbeat.progress(k, args.mode);
+        // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
+        heartbeat.handled(k, args.mode);
         let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
         let mut compute_start = bus::clock::now_ns();
         let mut paused = vehicle.step_resampling(u_c, u_f, h);
@@ -125,8 +125,8 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         }
         commands.record_compute(compute_ns);
         // Housekeeping after the step, off the loop's critical path (State k -> Command k):
-        // a realtime heartbeat that is due, and reading the peers' beats.
-        heartbeat.send_due();
+        // the realtime heartbeat, and reading the peers' beats.
+        heartbeat.after_step(k, args.mode);
         commands.watch_peers();
         k += 1;
         clock.wait_for_step(k);

@@ -38,7 +38,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
-    let mut node = SupervisorNode::new(&bus, args, &scenario, Supervisor::new(&scenario)?)?;
+    let mut node = SupervisorNode::new(&bus, args, Supervisor::new(&scenario)?)?;
     let silence = silence_limit(args, &scenario);
     let mut first = Some(announce_ready_until_first(
         &node.states,
@@ -51,17 +51,10 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     loop {
         let next = match first.take() {
             Some(s) => Some(s),
-            None => {
-                let quiet = node.quiet_ns();
-                bus::process::recv_beating(
-                    &node.states,
-                    clock::now_ns() + silence.as_nanos() as u64,
-                    args.wait,
-                    &mut node.heartbeat,
-                    quiet,
-                )
-                .map_err(|e| e.to_string())?
-            }
+            None => node
+                .states
+                .recv_timeout(silence, args.wait)
+                .map_err(|e| e.to_string())?,
         };
         let Some(state) = next else {
             if stop.stopped() {
@@ -89,21 +82,11 @@ struct SupervisorNode {
     held: Decision,
     rejected_states: u64,
     timing: TimingMode,
-    /// When the last State went out (its stamp), and half a period: a heartbeat due goes out
-    /// then.
-    last_state_stamp_ns: u64,
-    half_period_ns: u64,
 }
 
 impl SupervisorNode {
-    fn new(
-        bus: &Bus,
-        args: &ProcessArgs,
-        scenario: &Scenario,
-        automaton: Supervisor,
-    ) -> Result<Self, String> {
+    fn new(bus: &Bus, args: &ProcessArgs, automaton: Supervisor) -> Result<Self, String> {
         let e = |e: BusError| e.to_string();
-        let rate = args.rate.unwrap_or(scenario.sim.rate);
         Ok(SupervisorNode {
             automaton,
             states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
@@ -118,20 +101,12 @@ impl SupervisorNode {
             },
             rejected_states: 0,
             timing: args.mode,
-            last_state_stamp_ns: 0,
-            half_period_ns: (0.5e9 / rate) as u64,
         })
-    }
-
-    /// Half a period after State k went out: the rest of the chain has answered by then.
-    fn quiet_ns(&self) -> u64 {
-        self.last_state_stamp_ns + self.half_period_ns
     }
 
     /// State k: decide and publish Mode k. Returns true once the terminal state is handled.
     fn on_state(&mut self, state: &StateMsg) -> Result<bool, String> {
         let received = clock::now_ns();
-        self.last_state_stamp_ns = state.header.stamp_ns;
         let k = state.header.seq;
         let decision = match state.validate() {
             Ok(()) => {
@@ -193,7 +168,7 @@ impl SupervisorNode {
             self.modes.send(mode).map_err(|e| e.to_string())?;
         }
         self.last_seq = Some(k);
-        self.heartbeat.progress(k, self.timing);
+        self.heartbeat.handled(k, self.timing);
         Ok(())
     }
 }
