@@ -67,6 +67,12 @@ pub struct BenchArgs {
     /// recording); 0 skips it.
     #[arg(long, default_value_t = 60.0)]
     pub memory_duration: f64,
+    /// Give the raw chain the recorder's reads too: an observer process on the launcher's core
+    /// polls State, Mode and Command as `dfav run`'s recorder does (every 1 ms, never listening).
+    /// The floor is then the chain with a run's fan-out, and loop/floor what the three processes'
+    /// own work adds; without it (the default) the floor is the bare three-process chain.
+    #[arg(long)]
+    pub floor_observer: bool,
     /// Write the whole table as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -107,13 +113,26 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
     let e = |e: bus::BusError| e.to_string();
     let options = apply_chain_options(&a);
     let silence = Duration::from_secs(5);
+    let period_ns = (1e9 / a.rate) as u64;
     match a.role.as_str() {
         "relay-state" => {
             let bus = Bus::join(&a.run_id, Role::Supervisor).map_err(e)?;
             let rx = bus.state().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.mode().and_then(|t| t.sender()).map_err(e)?;
-            while let Some(s) = rx.recv_timeout(silence, a.wait).map_err(e)? {
+            // Wait as the supervisor does: realtime expects State k+1 a period after State k.
+            let mut expected = 0;
+            while let Some(s) = rx
+                .recv_expected(
+                    clock::now_ns() + silence.as_nanos() as u64,
+                    expected,
+                    a.wait,
+                )
+                .map_err(e)?
+            {
                 let recv = clock::now_ns();
+                if !a.lockstep {
+                    expected = bus::next_input_expected(s.header.stamp_ns, period_ns);
+                }
                 let m = ModeMsg {
                     header: bus::Header::new(s.header.seq, clock::now_ns()),
                     state_stamp_ns: s.header.stamp_ns,
@@ -132,8 +151,20 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
             let bus = Bus::join(&a.run_id, Role::Controller).map_err(e)?;
             let rx = bus.mode().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.command().and_then(|t| t.sender()).map_err(e)?;
-            while let Some(m) = rx.recv_timeout(silence, a.wait).map_err(e)? {
+            // As the controller: realtime expects Mode k+1 a period after State k went out.
+            let mut expected = 0;
+            while let Some(m) = rx
+                .recv_expected(
+                    clock::now_ns() + silence.as_nanos() as u64,
+                    expected,
+                    a.wait,
+                )
+                .map_err(e)?
+            {
                 let recv = clock::now_ns();
+                if !a.lockstep {
+                    expected = bus::next_input_expected(m.state_stamp_ns, period_ns);
+                }
                 let c = CommandMsg::from_actuation(
                     m.header.seq,
                     &m,
@@ -150,8 +181,70 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         "source" => chain_source(&a, options),
+        "observer" => chain_observer(&a, options),
         other => Err(format!("unknown chain role `{other}`")),
     }
+}
+
+/// The recorder's reads without the recorder: polls State, Mode and Command as `dfav run`'s
+/// recorder does (every 1 ms when idle, never listening), so each message of the chain has the
+/// readers it has in a run. Ends with the terminal State, or after 5 s of silence.
+fn chain_observer(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> {
+    let e = |e: bus::BusError| e.to_string();
+    let bus = Bus::join(&a.run_id, Role::Recorder).map_err(e)?;
+    let buffer = bus::SUBSCRIBER_BUFFER;
+    let states = bus
+        .state()
+        .and_then(|t| t.receiver_polled(buffer))
+        .map_err(e)?;
+    let modes = bus
+        .mode()
+        .and_then(|t| t.receiver_polled(buffer))
+        .map_err(e)?;
+    let commands = bus
+        .command()
+        .and_then(|t| t.receiver_polled(buffer))
+        .map_err(e)?;
+    let (mut read, mut last_seen) = (0u64, clock::now_ns());
+    // After the terminal State: until its Command (the chain's last message), or 1 s.
+    let mut terminal: Option<(u64, u64)> = None;
+    loop {
+        let mut any = false;
+        while let Some(s) = states.try_recv().map_err(e)? {
+            read += 1;
+            any = true;
+            if s.is_terminal() {
+                terminal = Some((s.header.seq, clock::now_ns()));
+            }
+        }
+        while modes.try_recv().map_err(e)?.is_some() {
+            read += 1;
+            any = true;
+        }
+        let mut last_command = None;
+        while let Some(c) = commands.try_recv().map_err(e)? {
+            read += 1;
+            any = true;
+            last_command = Some(c.header.seq);
+        }
+        let now = clock::now_ns();
+        match terminal {
+            Some((k, _)) if last_command == Some(k) => break,
+            Some((_, at)) if now - at > 1_000_000_000 => break,
+            _ => {}
+        }
+        if any {
+            last_seen = now;
+        } else if now - last_seen > 5_000_000_000 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    println!(
+        "{}",
+        json!({"role": a.role, "options": options, "read": read})
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> {
@@ -170,7 +263,8 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     std::thread::sleep(Duration::from_millis(50));
     tx.update_connections();
     let h_ns = (1e9 / a.rate) as u64;
-    let t0 = clock::now_ns() + 2 * h_ns;
+    // Paced as the plant (pacing::StepClock): the kernel's tick where the chain is idle.
+    let t0 = clock::tick_aligned_start(clock::now_ns() + 2 * h_ns, h_ns, clock::kernel_tick());
     let mut stats = TimingStats::new();
     let mut misses = 0u64;
     let mut received = 0u64;
@@ -252,6 +346,8 @@ struct Setup {
     pm_qos: Option<String>,
     /// Why an option asked for was not used with this strategy.
     skipped: Vec<String>,
+    /// The raw chain has an observer with the recorder's reads (`--floor-observer`).
+    observer: bool,
 }
 
 impl Setup {
@@ -315,15 +411,25 @@ impl Setup {
                 .pm_qos
                 .guard_cpus(cpus.as_ref().map_or(&[][..], |c| &c[..])),
             skipped,
+            observer: a.floor_observer,
         })
     }
 
     /// The launcher (and its recorder thread) goes to the core the plant does not use.
     fn pin_arg(&self) -> Option<String> {
         self.cpus.map(|[p, s, c]| {
-            let launcher = if p == 0 { 1 } else { 0 };
+            let launcher = Self::launcher_core(p);
             format!("plant={p},supervisor={s},controller={c},launcher={launcher}")
         })
+    }
+
+    /// The launcher's (and its recorder's) core beside a plant on core `plant`.
+    fn launcher_core(plant: usize) -> usize {
+        if plant == 0 {
+            1
+        } else {
+            0
+        }
     }
 
     fn describe(&self) -> String {
@@ -336,6 +442,9 @@ impl Setup {
         }
         if let Some(c) = &self.pm_qos {
             v.push(format!("pm-qos {c}"));
+        }
+        if self.observer {
+            v.push("floor with observer".into());
         }
         v.join(", ")
     }
@@ -426,6 +535,22 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
         v
     };
     let mut relays: Vec<Child> = vec![];
+    if setup.observer {
+        let mut args = common("observer", 0);
+        // Where the recorder runs: the launcher's core, no real-time options.
+        args.truncate(args.len() - setup.chain_args(0).len());
+        if let Some([p, _, _]) = setup.cpus {
+            args.extend(["--cpu".into(), Setup::launcher_core(p).to_string()]);
+        }
+        relays.push(
+            Command::new(&exe)
+                .args(args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .map_err(|e| e.to_string())?,
+        );
+    }
     for (role, index) in [("relay-state", 1), ("relay-mode", 2)] {
         relays.push(
             Command::new(&exe)
@@ -473,6 +598,9 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
                 String::from_utf8_lossy(&out.stderr).trim()
             )
         })?;
+    if let Some(o) = relay_outcomes.iter().find(|r| r["role"] == "observer") {
+        v["observer_reads"] = o["read"].clone();
+    }
     v["relays"] = Value::Array(relay_outcomes);
     Ok(v)
 }
@@ -928,6 +1056,13 @@ fn measure_realtime(
             "floor_deadline_misses".into(),
             num(&floor, &["deadline_misses"]),
         );
+        if setup.observer {
+            add(
+                "floor_observer_reads".into(),
+                num(&floor, &["observer_reads"]),
+            );
+            add("floor_steps".into(), num(&floor, &["steps"]));
+        }
         add("loop_closed_p50_us".into(), lat("closed_loop", "p50_us"));
         add("loop_closed_p99_us".into(), lat("closed_loop", "p99_us"));
         add(
@@ -1111,7 +1246,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
     let table = json!({
         "config": {"duration_s": a.duration, "rates_hz": a.rates, "waits": a.waits, "repeat": repeat,
                    "lockstep_steps": a.lockstep_steps, "placement": a.placement, "fifo": a.fifo,
-                   "mlock": !a.no_mlock, "pm_qos": format!("{:?}", a.pm_qos), "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
+                   "mlock": !a.no_mlock, "pm_qos": format!("{:?}", a.pm_qos), "floor_observer": a.floor_observer, "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
                    "kernel": std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim()},
         "cyclictest": cyclic,
         "realtime": rows,

@@ -160,3 +160,51 @@ fn bench_writes_every_field_with_finite_ratios() {
         assert!(g["target"].is_string() && !g["met"].is_string(), "{g}");
     }
 }
+
+/// `--floor-observer` gives the raw chain the recorder's reads: an observer process polls every
+/// State, Mode and Command of the chain (it reads all three per step), and the bench says so.
+#[test]
+fn a_floor_observer_reads_every_message_of_the_chain() {
+    let out = out_dir("bench_observer");
+    let json = out.join("bench.json");
+    let o = dfav()
+        .args([
+            "bench",
+            "--duration",
+            "0.3",
+            "--rates",
+            "1000",
+            "--waits",
+            "busy-poll",
+            "--repeat",
+            "1",
+            "--lockstep-steps",
+            "300",
+            "--memory-duration",
+            "0",
+            "--long-duration",
+            "0",
+            "--floor-observer",
+            "--json",
+        ])
+        .arg(&json)
+        .output()
+        .expect("dfav bench runs");
+    assert!(
+        o.status.success(),
+        "dfav bench failed: {}\nstderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let t: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(t["config"]["floor_observer"], true);
+    let row = &t["realtime"][0];
+    let steps = num(row, "floor_steps");
+    assert!(steps >= 100.0, "{row}");
+    assert_eq!(
+        num(row, "floor_observer_reads"),
+        3.0 * steps,
+        "State, Mode and Command of every step"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("floor with observer"));
+}

@@ -1,7 +1,7 @@
 //! CLOCK_MONOTONIC time and absolute-deadline sleeping (clock_nanosleep with TIMER_ABSTIME).
 
 use nix::sys::time::TimeSpec;
-use nix::time::{clock_gettime, clock_nanosleep, ClockId, ClockNanosleepFlags};
+use nix::time::{clock_getres, clock_gettime, clock_nanosleep, ClockId, ClockNanosleepFlags};
 
 /// Ask for 1 ns timer slack for the calling thread (PR_SET_TIMERSLACK). A SCHED_OTHER thread's
 /// default slack is 50 us: the kernel may fire its sleeps and timeouts that much late, on top of
@@ -46,5 +46,96 @@ pub fn sleep_until_spin(deadline_ns: u64, spin_ns: u64) {
         }
     } else {
         sleep_until(deadline_ns);
+    }
+}
+
+/// The kernel's scheduler tick: its period and the CLOCK_MONOTONIC time of one tick (ns). Found
+/// by watching CLOCK_MONOTONIC_COARSE, which the kernel advances at each tick (its resolution is
+/// the tick period); spins for up to two periods. None when the coarse clock's resolution is not
+/// a tick (outside 1-10 ms) or it did not move.
+pub fn kernel_tick() -> Option<(u64, u64)> {
+    let to_ns = |ts: TimeSpec| ts.tv_sec() as u64 * 1_000_000_000 + ts.tv_nsec() as u64;
+    let period = to_ns(clock_getres(ClockId::CLOCK_MONOTONIC_COARSE).ok()?);
+    if !(1_000_000..=10_000_000).contains(&period) {
+        return None;
+    }
+    let coarse = || {
+        clock_gettime(ClockId::CLOCK_MONOTONIC_COARSE)
+            .map(to_ns)
+            .ok()
+    };
+    let first = coarse()?;
+    let give_up = now_ns() + 2 * period;
+    loop {
+        let seen = coarse()?;
+        let t = now_ns();
+        if seen != first {
+            return Some((period, t));
+        }
+        if t > give_up {
+            return None;
+        }
+        core::hint::spin_loop();
+    }
+}
+
+/// The first realtime deadline t0 >= `earliest_ns` of a loop with period `h_ns` that puts the
+/// kernel's tick (`tick`: period, one tick time, from [`kernel_tick`]) three quarters into a
+/// step, where the loop is idle, instead of wherever the start happened to fall. When the tick
+/// period and h are multiples of one another every tick lands at the same point of a step, and a
+/// tick costs this VM 10-15 µs (the timer interrupt, the scheduler tick, its hypervisor exits): at
+/// 10 kHz a tick every 40 steps inside the loop's ~40 µs was most of its p99 (10 s busy-poll:
+/// 837 of the 999 samples over p99 at one step phase, the Command hop +15 µs), and whether it
+/// fell there was a coin toss of the start time. Otherwise (or with no tick) t0 = `earliest_ns`.
+pub fn tick_aligned_start(earliest_ns: u64, h_ns: u64, tick: Option<(u64, u64)>) -> u64 {
+    let Some((tick_period, tick_at)) = tick else {
+        return earliest_ns;
+    };
+    if h_ns == 0 || !(tick_period.is_multiple_of(h_ns) || h_ns.is_multiple_of(tick_period)) {
+        return earliest_ns;
+    }
+    // Ticks fall every g into every step's grid; put one at 3/4 g after a deadline.
+    let g = h_ns.min(tick_period);
+    let want = (tick_at % g + g - (3 * g / 4) % g) % g;
+    let have = earliest_ns % g;
+    earliest_ns + (want + g - have) % g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tick_aligned_start_puts_every_tick_three_quarters_into_a_step() {
+        let tick = Some((4_000_000, 1_000_123_456));
+        for h in [100_000u64, 250_000, 1_000_000, 4_000_000, 8_000_000] {
+            for earliest in [5_000_000_000u64, 5_000_012_345, 7_777_777_777] {
+                let t0 = tick_aligned_start(earliest, h, tick);
+                let g = h.min(4_000_000);
+                assert!(t0 >= earliest && t0 < earliest + g, "h {h}: {t0}");
+                // Some tick (1_000_123_456 + n * 4 ms) lands 3/4 g after a deadline t0 + k h.
+                let phase = (1_000_123_456 + 1_000_000 * 4_000_000 - t0) % g;
+                assert_eq!(phase, 3 * g / 4, "h {h}, earliest {earliest}");
+            }
+        }
+        // Incommensurate periods, or no tick: start as asked.
+        assert_eq!(
+            tick_aligned_start(5_000_000_000, 300_000, tick),
+            5_000_000_000
+        );
+        assert_eq!(
+            tick_aligned_start(5_000_000_000, 100_000, None),
+            5_000_000_000
+        );
+    }
+
+    #[test]
+    fn the_kernel_tick_is_found_where_there_is_one() {
+        // Linux with a periodic or idle-nohz tick: the coarse clock moves within two periods.
+        let Some((period, at)) = kernel_tick() else {
+            panic!("no kernel tick found (CLOCK_MONOTONIC_COARSE did not move)");
+        };
+        assert!((1_000_000..=10_000_000).contains(&period), "{period}");
+        assert!(at <= now_ns());
     }
 }

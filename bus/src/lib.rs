@@ -450,11 +450,15 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
 ///   listener is drained once; a sample taken without waiting leaves its notification pending,
 ///   which costs one spurious wake-up later instead of a drain per sample.
 /// - `BusyPoll`: polls the subscriber and never touches the listener, so its notification stays
-///   pending and the publisher's `notify` is an atomic compare-exchange, not a syscall. After
-///   [`POLL_PURE_SPIN_NS`] of spinning every further poll yields the core (`sched_yield`), so two
-///   pollers that share a core alternate instead of each burning a whole time slice (the 8 ms
-///   round trips of DESIGN.md section 7). Still: at most one busy-poller per core.
-/// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`.
+///   pending and the publisher's `notify` is an atomic compare-exchange, not a syscall. Every
+///   poll that finds nothing yields the core (`sched_yield`), so pollers that share a core with
+///   the processes they wait for hand it over at once instead of each burning a whole time slice
+///   (the 8 ms round trips of DESIGN.md section 7); alone on its core a yield returns at once.
+///   Sessions 1-3 spun 5 µs before the first yield: on the shared loop core each hop waited for
+///   those 5 µs (10 s at 10 kHz busy-poll: raw chain p50/p99 22/44 → 10/18 µs without them, the
+///   loop 24/40 → 12/22). Still: at most one busy-poller per core.
+/// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`. A realtime supervisor or controller
+///   waits with [`Receiver::recv_expected`]: it spins only once its next input is due.
 pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     /// None: a polled receiver (`Topic::receiver_polled`).
@@ -469,8 +473,16 @@ struct Wake {
     fd_set: FileDescriptorSet,
 }
 
-/// A poller spins this long before it starts yielding the core between polls.
-pub const POLL_PURE_SPIN_NS: u64 = 5_000;
+/// Realtime supervisor or controller: from when its input for the next step is due
+/// ([`Receiver::recv_expected`]), the step whose State went out at `state_stamp_ns` done. State
+/// k+1 goes out a period after State k if the plant wakes as late as it did for step k (10-20
+/// µs after its deadline here); [`SPIN_LEAD_NS`] before that, to be safe.
+pub fn next_input_expected(state_stamp_ns: u64, period_ns: u64) -> u64 {
+    (state_stamp_ns + period_ns).saturating_sub(SPIN_LEAD_NS)
+}
+
+/// See [`next_input_expected`].
+pub const SPIN_LEAD_NS: u64 = 20_000;
 
 impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
     pub fn name(&self) -> &str {
@@ -516,6 +528,26 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         }
     }
 
+    /// As [`Receiver::recv_until`], for a sample not due before `expected_ns` (a realtime
+    /// supervisor or controller: its next input comes with the next step). `SpinThenWait`
+    /// spins only once the input is due (a late loop catching up, where it comes at once), and
+    /// before that blocks as `Event`; the other strategies are unchanged. A spin right after the
+    /// step's message, as in lockstep, could only catch the next step's input a period later,
+    /// and on a shared core it took the core from the processes still at work on this step:
+    /// at 10 kHz the three 50 µs spins overlapped the next step and made the State hop bimodal
+    /// (10 s, 10 kHz: loop State hop p50 18 µs; raw chain p50 36 → 19 µs with this).
+    pub fn recv_expected(
+        &self,
+        deadline_ns: u64,
+        expected_ns: u64,
+        wait: WaitStrategy,
+    ) -> Result<Option<T>, BusError> {
+        if matches!(wait, WaitStrategy::SpinThenWait(_)) && clock::now_ns() < expected_ns {
+            return self.block_until(deadline_ns);
+        }
+        self.recv_until(deadline_ns, wait)
+    }
+
     /// Wait for the next sample for at most `timeout`.
     pub fn recv_timeout(
         &self,
@@ -529,20 +561,14 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
     }
 
     fn poll_until(&self, end_ns: u64) -> Result<Option<T>, BusError> {
-        let yield_from = clock::now_ns().saturating_add(POLL_PURE_SPIN_NS);
         loop {
             if let Some(v) = self.try_recv()? {
                 return Ok(Some(v));
             }
-            let now = clock::now_ns();
-            if now >= end_ns {
+            if clock::now_ns() >= end_ns {
                 return Ok(None);
             }
-            if now >= yield_from {
-                std::thread::yield_now();
-            } else {
-                core::hint::spin_loop();
-            }
+            std::thread::yield_now();
         }
     }
 
