@@ -113,26 +113,13 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
     let e = |e: bus::BusError| e.to_string();
     let options = apply_chain_options(&a);
     let silence = Duration::from_secs(5);
-    let period_ns = (1e9 / a.rate) as u64;
     match a.role.as_str() {
         "relay-state" => {
             let bus = Bus::join(&a.run_id, Role::Supervisor).map_err(e)?;
             let rx = bus.state().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.mode().and_then(|t| t.sender()).map_err(e)?;
-            // Wait as the supervisor does: realtime expects State k+1 a period after State k.
-            let mut expected = 0;
-            while let Some(s) = rx
-                .recv_expected(
-                    clock::now_ns() + silence.as_nanos() as u64,
-                    expected,
-                    a.wait,
-                )
-                .map_err(e)?
-            {
+            while let Some(s) = rx.recv_timeout(silence, a.wait).map_err(e)? {
                 let recv = clock::now_ns();
-                if !a.lockstep {
-                    expected = bus::next_input_expected(s.header.stamp_ns, period_ns);
-                }
                 let m = ModeMsg {
                     header: bus::Header::new(s.header.seq, clock::now_ns()),
                     state_stamp_ns: s.header.stamp_ns,
@@ -151,20 +138,8 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
             let bus = Bus::join(&a.run_id, Role::Controller).map_err(e)?;
             let rx = bus.mode().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.command().and_then(|t| t.sender()).map_err(e)?;
-            // As the controller: realtime expects Mode k+1 a period after State k went out.
-            let mut expected = 0;
-            while let Some(m) = rx
-                .recv_expected(
-                    clock::now_ns() + silence.as_nanos() as u64,
-                    expected,
-                    a.wait,
-                )
-                .map_err(e)?
-            {
+            while let Some(m) = rx.recv_timeout(silence, a.wait).map_err(e)? {
                 let recv = clock::now_ns();
-                if !a.lockstep {
-                    expected = bus::next_input_expected(m.state_stamp_ns, period_ns);
-                }
                 let c = CommandMsg::from_actuation(
                     m.header.seq,
                     &m,

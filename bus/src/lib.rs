@@ -457,8 +457,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
 ///   Sessions 1-3 spun 5 µs before the first yield: on the shared loop core each hop waited for
 ///   those 5 µs (10 s at 10 kHz busy-poll: raw chain p50/p99 22/44 → 10/18 µs without them, the
 ///   loop 24/40 → 12/22). Still: at most one busy-poller per core.
-/// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`. A realtime supervisor or controller
-///   waits with [`Receiver::recv_expected`]: it spins only once its next input is due.
+/// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`.
 pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     /// None: a polled receiver (`Topic::receiver_polled`).
@@ -472,17 +471,6 @@ struct Wake {
     listener: Listener<ipc::Service>,
     fd_set: FileDescriptorSet,
 }
-
-/// Realtime supervisor or controller: from when its input for the next step is due
-/// ([`Receiver::recv_expected`]), the step whose State went out at `state_stamp_ns` done. State
-/// k+1 goes out a period after State k if the plant wakes as late as it did for step k (10-20
-/// µs after its deadline here); [`SPIN_LEAD_NS`] before that, to be safe.
-pub fn next_input_expected(state_stamp_ns: u64, period_ns: u64) -> u64 {
-    (state_stamp_ns + period_ns).saturating_sub(SPIN_LEAD_NS)
-}
-
-/// See [`next_input_expected`].
-pub const SPIN_LEAD_NS: u64 = 20_000;
 
 impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
     pub fn name(&self) -> &str {
@@ -526,26 +514,6 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
             }
             WaitStrategy::Event => self.block_until(deadline_ns),
         }
-    }
-
-    /// As [`Receiver::recv_until`], for a sample not due before `expected_ns` (a realtime
-    /// supervisor or controller: its next input comes with the next step). `SpinThenWait`
-    /// spins only once the input is due (a late loop catching up, where it comes at once), and
-    /// before that blocks as `Event`; the other strategies are unchanged. A spin right after the
-    /// step's message, as in lockstep, could only catch the next step's input a period later,
-    /// and on a shared core it took the core from the processes still at work on this step:
-    /// at 10 kHz the three 50 µs spins overlapped the next step and made the State hop bimodal
-    /// (10 s, 10 kHz: loop State hop p50 18 µs; raw chain p50 36 → 19 µs with this).
-    pub fn recv_expected(
-        &self,
-        deadline_ns: u64,
-        expected_ns: u64,
-        wait: WaitStrategy,
-    ) -> Result<Option<T>, BusError> {
-        if matches!(wait, WaitStrategy::SpinThenWait(_)) && clock::now_ns() < expected_ns {
-            return self.block_until(deadline_ns);
-        }
-        self.recv_until(deadline_ns, wait)
     }
 
     /// Wait for the next sample for at most `timeout`.

@@ -61,11 +61,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             Some(m) => Some(m),
             None => node
                 .modes
-                .recv_expected(
-                    clock::now_ns() + slice.as_nanos() as u64,
-                    node.next_expected_ns,
-                    args.wait,
-                )
+                .recv_timeout(slice, args.wait)
                 .map_err(|e| e.to_string())?,
         };
         let done = match next {
@@ -102,8 +98,6 @@ struct ControllerNode {
     /// t of the State the laws last ran on, and whether that was a resample.
     last_computed_t: Option<f64>,
     last_was_resample: bool,
-    /// Realtime: when Mode k+1 is expected (`bus::next_input_expected`; 0 in lockstep).
-    next_expected_ns: u64,
 }
 
 impl ControllerNode {
@@ -132,17 +126,12 @@ impl ControllerNode {
             mode: None,
             last_computed_t: None,
             last_was_resample: false,
-            next_expected_ns: 0,
         })
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
     fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
         let received = clock::now_ns();
-        if self.timing == TimingMode::Realtime {
-            self.next_expected_ns =
-                bus::next_input_expected(mode.state_stamp_ns, (self.h * 1e9) as u64);
-        }
         let k = mode.header.seq;
         let mut command = match self.inputs_for(mode) {
             Ok((state, extra)) => {

@@ -38,7 +38,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
-    let mut node = SupervisorNode::new(&bus, args, &scenario, Supervisor::new(&scenario)?)?;
+    let mut node = SupervisorNode::new(&bus, args, Supervisor::new(&scenario)?)?;
     let silence = silence_limit(args, &scenario);
     let mut first = Some(announce_ready_until_first(
         &node.states,
@@ -53,11 +53,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
             Some(s) => Some(s),
             None => node
                 .states
-                .recv_expected(
-                    clock::now_ns() + silence.as_nanos() as u64,
-                    node.next_expected_ns,
-                    args.wait,
-                )
+                .recv_timeout(silence, args.wait)
                 .map_err(|e| e.to_string())?,
         };
         let Some(state) = next else {
@@ -86,21 +82,11 @@ struct SupervisorNode {
     held: Decision,
     rejected_states: u64,
     timing: TimingMode,
-    /// Realtime: when State k+1 is expected (`bus::next_input_expected`; 0 in lockstep, where
-    /// it comes as soon as the plant has integrated).
-    next_expected_ns: u64,
-    period_ns: u64,
 }
 
 impl SupervisorNode {
-    fn new(
-        bus: &Bus,
-        args: &ProcessArgs,
-        scenario: &Scenario,
-        automaton: Supervisor,
-    ) -> Result<Self, String> {
+    fn new(bus: &Bus, args: &ProcessArgs, automaton: Supervisor) -> Result<Self, String> {
         let e = |e: BusError| e.to_string();
-        let rate = args.rate.unwrap_or(scenario.sim.rate);
         Ok(SupervisorNode {
             automaton,
             states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
@@ -115,17 +101,12 @@ impl SupervisorNode {
             },
             rejected_states: 0,
             timing: args.mode,
-            next_expected_ns: 0,
-            period_ns: (1e9 / rate) as u64,
         })
     }
 
     /// State k: decide and publish Mode k. Returns true once the terminal state is handled.
     fn on_state(&mut self, state: &StateMsg) -> Result<bool, String> {
         let received = clock::now_ns();
-        if self.timing == TimingMode::Realtime {
-            self.next_expected_ns = bus::next_input_expected(state.header.stamp_ns, self.period_ns);
-        }
         let k = state.header.seq;
         let decision = match state.validate() {
             Ok(()) => {
