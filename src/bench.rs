@@ -184,31 +184,26 @@ fn chain_observer(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String
     // After the terminal State: until its Command (the chain's last message), or 1 s.
     let mut terminal: Option<(u64, u64)> = None;
     loop {
-        let mut any = false;
-        while let Some(s) = states.try_recv().map_err(e)? {
-            read += 1;
-            any = true;
-            if s.is_terminal() {
-                terminal = Some((s.header.seq, clock::now_ns()));
-            }
-        }
-        while modes.try_recv().map_err(e)?.is_some() {
-            read += 1;
-            any = true;
-        }
         let mut last_command = None;
-        while let Some(c) = commands.try_recv().map_err(e)? {
-            read += 1;
-            any = true;
-            last_command = Some(c.header.seq);
-        }
+        let got = states
+            .drain(|s| {
+                if s.is_terminal() {
+                    terminal = Some((s.header.seq, clock::now_ns()));
+                }
+            })
+            .map_err(e)?
+            + modes.drain(|_| {}).map_err(e)?
+            + commands
+                .drain(|c| last_command = Some(c.header.seq))
+                .map_err(e)?;
+        read += got;
         let now = clock::now_ns();
         match terminal {
             Some((k, _)) if last_command == Some(k) => break,
             Some((_, at)) if now - at > 1_000_000_000 => break,
             _ => {}
         }
-        if any {
+        if got > 0 {
             last_seen = now;
         } else if now - last_seen > 5_000_000_000 {
             break;
@@ -239,7 +234,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     tx.update_connections();
     let h_ns = (1e9 / a.rate) as u64;
     // Paced as the plant (pacing::StepClock): the kernel's tick where the chain is idle.
-    let t0 = clock::tick_aligned_start(clock::now_ns() + 2 * h_ns, h_ns, clock::kernel_tick());
+    let t0 = clock::first_realtime_deadline(h_ns);
     let mut stats = TimingStats::new();
     let mut misses = 0u64;
     let mut received = 0u64;
@@ -486,7 +481,8 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
             None
         })
     };
-    let common = |role: &str, index: usize| -> Vec<String> {
+    // A chain node's arguments, with its real-time `options`.
+    let common = |role: &str, options: Vec<String>| -> Vec<String> {
         let mut v: Vec<String> = [
             "chain-node",
             "--run-id",
@@ -506,20 +502,17 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
         if lockstep {
             v.push("--lockstep".into());
         }
-        v.extend(setup.chain_args(index));
+        v.extend(options);
         v
     };
     let mut relays: Vec<Child> = vec![];
     if setup.observer {
-        let mut args = common("observer", 0);
         // Where the recorder runs: the launcher's core, no real-time options.
-        args.truncate(args.len() - setup.chain_args(0).len());
-        if let Some([p, _, _]) = setup.cpus {
-            args.extend(["--cpu".into(), Setup::launcher_core(p).to_string()]);
-        }
+        let cpu = setup.cpus.map(|[p, _, _]| Setup::launcher_core(p));
+        let options = cpu.map_or(vec![], |c| vec!["--cpu".into(), c.to_string()]);
         relays.push(
             Command::new(&exe)
-                .args(args)
+                .args(common("observer", options))
                 .stdout(Stdio::piped())
                 .stderr(Stdio::null())
                 .spawn()
@@ -529,7 +522,7 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
     for (role, index) in [("relay-state", 1), ("relay-mode", 2)] {
         relays.push(
             Command::new(&exe)
-                .args(common(role, index))
+                .args(common(role, setup.chain_args(index)))
                 .stdout(Stdio::piped())
                 .stderr(Stdio::null())
                 .spawn()
@@ -537,7 +530,7 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
         );
     }
     let out = Command::new(&exe)
-        .args(common("source", 0))
+        .args(common("source", setup.chain_args(0)))
         .output()
         .map_err(|e| e.to_string())?;
     let mut relay_outcomes = vec![];

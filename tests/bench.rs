@@ -12,10 +12,10 @@ fn num(v: &Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
 }
 
-#[test]
-fn bench_writes_every_field_with_finite_ratios() {
-    let out = out_dir("bench");
-    let json = out.join("bench.json");
+/// `dfav bench` with tiny durations at 1 kHz (one repeat, 300 lockstep steps) and `args`, its
+/// JSON written to `OUT/bench.json`: (stdout, the JSON). Fails the test if the bench failed.
+fn tiny_bench(out_name: &str, args: &[&str]) -> (String, Value) {
+    let json = out_dir(out_name).join("bench.json");
     let o = dfav()
         .args([
             "bench",
@@ -23,18 +23,13 @@ fn bench_writes_every_field_with_finite_ratios() {
             "0.3",
             "--rates",
             "1000",
-            "--waits",
-            "event,busy-poll",
             "--repeat",
             "1",
             "--lockstep-steps",
             "300",
-            "--memory-duration",
-            "0.3",
-            "--long-duration",
-            "0.5",
-            "--json",
         ])
+        .args(args)
+        .arg("--json")
         .arg(&json)
         .output()
         .expect("dfav bench runs");
@@ -45,7 +40,23 @@ fn bench_writes_every_field_with_finite_ratios() {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let t = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    (String::from_utf8_lossy(&o.stdout).into_owned(), t)
+}
+
+#[test]
+fn bench_writes_every_field_with_finite_ratios() {
+    let (stdout, t) = tiny_bench(
+        "bench",
+        &[
+            "--waits",
+            "event,busy-poll",
+            "--memory-duration",
+            "0.3",
+            "--long-duration",
+            "0.5",
+        ],
+    );
     for heading in [
         "realtime closed loop",
         "lockstep throughput",
@@ -57,7 +68,6 @@ fn bench_writes_every_field_with_finite_ratios() {
             "table lacks `{heading}`:\n{stdout}"
         );
     }
-    let t: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     for key in [
         "config",
         "cyclictest",
@@ -165,38 +175,18 @@ fn bench_writes_every_field_with_finite_ratios() {
 /// State, Mode and Command of the chain (it reads all three per step), and the bench says so.
 #[test]
 fn a_floor_observer_reads_every_message_of_the_chain() {
-    let out = out_dir("bench_observer");
-    let json = out.join("bench.json");
-    let o = dfav()
-        .args([
-            "bench",
-            "--duration",
-            "0.3",
-            "--rates",
-            "1000",
+    let (stdout, t) = tiny_bench(
+        "bench_observer",
+        &[
             "--waits",
             "busy-poll",
-            "--repeat",
-            "1",
-            "--lockstep-steps",
-            "300",
             "--memory-duration",
             "0",
             "--long-duration",
             "0",
             "--floor-observer",
-            "--json",
-        ])
-        .arg(&json)
-        .output()
-        .expect("dfav bench runs");
-    assert!(
-        o.status.success(),
-        "dfav bench failed: {}\nstderr: {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
+        ],
     );
-    let t: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(t["config"]["floor_observer"], true);
     let row = &t["realtime"][0];
     let steps = num(row, "floor_steps");
@@ -206,5 +196,5 @@ fn a_floor_observer_reads_every_message_of_the_chain() {
         3.0 * steps,
         "State, Mode and Command of every step"
     );
-    assert!(String::from_utf8_lossy(&o.stdout).contains("floor with observer"));
+    assert!(stdout.contains("floor with observer"), "{stdout}");
 }

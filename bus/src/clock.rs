@@ -101,6 +101,14 @@ pub fn tick_aligned_start(earliest_ns: u64, h_ns: u64, tick: Option<(u64, u64)>)
     earliest_ns + (want + g - have) % g
 }
 
+/// The first deadline of a realtime loop with period `h_ns`: two periods from now, moved so that
+/// the kernel's tick falls where the loop is idle ([`tick_aligned_start`]). The tick is found
+/// first (that spins up to two tick periods), so "now" is after it.
+pub fn first_realtime_deadline(h_ns: u64) -> u64 {
+    let tick = kernel_tick();
+    tick_aligned_start(now_ns() + 2 * h_ns, h_ns, tick)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,5 +145,9 @@ mod tests {
         };
         assert!((1_000_000..=10_000_000).contains(&period), "{period}");
         assert!(at <= now_ns());
+        // The first deadline is found after the tick is: never in the past.
+        let before = now_ns();
+        let t0 = first_realtime_deadline(100_000);
+        assert!(t0 > before + 200_000 && t0 > now_ns(), "{t0}");
     }
 }

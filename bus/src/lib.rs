@@ -492,10 +492,18 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
     /// The newest buffered sample (older ones are discarded), without waiting.
     pub fn latest(&self) -> Result<Option<T>, BusError> {
         let mut last = None;
-        while let Some(v) = self.try_recv()? {
-            last = Some(v);
-        }
+        self.drain(|v| last = Some(*v))?;
         Ok(last)
+    }
+
+    /// Every buffered sample, oldest first, through `each`, without waiting; how many there were.
+    pub fn drain(&self, mut each: impl FnMut(&T)) -> Result<u64, BusError> {
+        let mut n = 0;
+        while let Some(v) = self.try_recv()? {
+            each(&v);
+            n += 1;
+        }
+        Ok(n)
     }
 
     /// Wait for the next sample until `deadline_ns` (CLOCK_MONOTONIC). `None`: the deadline passed.

@@ -18,13 +18,11 @@ pub struct StepClock {
 
 impl StepClock {
     /// Realtime: the first deadline two periods from now, moved so that the kernel's tick falls
-    /// where the loop is idle (`bus::clock::tick_aligned_start`).
+    /// where the loop is idle (`bus::clock::first_realtime_deadline`).
     pub fn start(mode: TimingMode, rate: f64) -> StepClock {
         let h_ns = (1e9 / rate).round() as u64;
         let t0_ns = match mode {
-            TimingMode::Realtime => {
-                clock::tick_aligned_start(clock::now_ns() + 2 * h_ns, h_ns, clock::kernel_tick())
-            }
+            TimingMode::Realtime => clock::first_realtime_deadline(h_ns),
             TimingMode::Lockstep => clock::now_ns() + 2 * h_ns,
         };
         StepClock {
