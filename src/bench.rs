@@ -67,8 +67,9 @@ pub struct BenchArgs {
     /// recording); 0 skips it.
     #[arg(long, default_value_t = 60.0)]
     pub memory_duration: f64,
-    /// Give the raw chain the recorder's reads too: an observer process on the launcher's core
-    /// polls State, Mode and Command as `dfav run`'s recorder does (every 1 ms, never listening).
+    /// Give the raw chain the recorder's reads too: the source republishes each step on the log
+    /// services once it has Command k, as the plant does, and an observer process on the
+    /// launcher's core polls them as `dfav run`'s recorder does (every 1 ms, never listening).
     /// The floor is then the chain with a run's fan-out, and loop/floor what the three processes'
     /// own work adds; without it (the default) the floor is the bare three-process chain.
     #[arg(long)]
@@ -96,6 +97,9 @@ pub struct ChainArgs {
     /// Unpaced: the source sends State k+1 as soon as Command k arrives.
     #[arg(long)]
     pub lockstep: bool,
+    /// Source: republish each step on the log services once Command k is in (as the plant).
+    #[arg(long)]
+    pub log: bool,
     #[command(flatten)]
     pub rt: RtOptions,
 }
@@ -161,23 +165,23 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
     }
 }
 
-/// The recorder's reads without the recorder: polls State, Mode and Command as `dfav run`'s
-/// recorder does (every 1 ms when idle, never listening), so each message of the chain has the
-/// readers it has in a run. Ends with the terminal State, or after 5 s of silence.
+/// The recorder's reads without the recorder: polls the log services (State, Mode and Command,
+/// republished by the source with `--log`) as `dfav run`'s recorder does (every 1 ms when idle,
+/// never listening). Ends with the terminal State, or after 5 s of silence.
 fn chain_observer(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> {
     let e = |e: bus::BusError| e.to_string();
     let bus = Bus::join(&a.run_id, Role::Recorder).map_err(e)?;
     let buffer = bus::SUBSCRIBER_BUFFER;
     let states = bus
-        .state()
+        .log_state()
         .and_then(|t| t.receiver_polled(buffer))
         .map_err(e)?;
     let modes = bus
-        .mode()
+        .log_mode()
         .and_then(|t| t.receiver_polled(buffer))
         .map_err(e)?;
     let commands = bus
-        .command()
+        .log_command()
         .and_then(|t| t.receiver_polled(buffer))
         .map_err(e)?;
     let (mut read, mut last_seen) = (0u64, clock::now_ns());
@@ -224,6 +228,15 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     let rx = bus.command().and_then(|t| t.receiver(16)).map_err(e)?;
     let states = bus.state().map_err(e)?;
     let commands = bus.command().map_err(e)?;
+    let log = if a.log {
+        Some((
+            bus.log_state().and_then(|t| t.sender()).map_err(e)?,
+            bus.log_mode().and_then(|t| t.sender()).map_err(e)?,
+            bus.log_command().and_then(|t| t.sender()).map_err(e)?,
+        ))
+    } else {
+        None
+    };
     let t_wait = clock::now_ns() + 10_000_000_000;
     while (states.number_of_subscribers() < 1 || commands.number_of_publishers() < 1)
         && clock::now_ns() < t_wait
@@ -232,6 +245,11 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     }
     std::thread::sleep(Duration::from_millis(50));
     tx.update_connections();
+    if let Some((log_state, log_mode, log_command)) = &log {
+        log_state.update_connections();
+        log_mode.update_connections();
+        log_command.update_connections();
+    }
     let h_ns = (1e9 / a.rate) as u64;
     // Paced as the plant (pacing::StepClock): the kernel's tick where the chain is idle.
     let t0 = clock::first_realtime_deadline(h_ns);
@@ -254,6 +272,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
             s.flags |= bus::state_flags::TERMINAL;
         }
         tx.send(&s).map_err(e)?;
+        let mut command = None;
         loop {
             let got = if a.lockstep {
                 rx.recv_timeout(Duration::from_secs(1), a.wait)
@@ -271,6 +290,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
                     timing.hop_state_ns = c.state_recv_ns as i64 - c.state_stamp_ns as i64;
                     timing.hop_mode_ns = c.mode_recv_ns as i64 - c.mode_stamp_ns as i64;
                     timing.hop_command_ns = (now - c.header.stamp_ns) as i64;
+                    command = Some(c);
                     break;
                 }
                 Some(_) => continue,
@@ -278,6 +298,14 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
                     misses += 1;
                     break;
                 }
+            }
+        }
+        // As the plant (steplog): State k, and the Mode and Command that came for it.
+        if let Some((log_state, log_mode, log_command)) = &log {
+            log_state.send_silent(&s).map_err(e)?;
+            if let Some(c) = &command {
+                log_mode.send_silent(&c.mode).map_err(e)?;
+                log_command.send_silent(c).map_err(e)?;
             }
         }
         stats.record(&timing);
@@ -529,8 +557,12 @@ fn raw_chain(setup: &Setup, rate: f64, steps: u64, lockstep: bool) -> Result<Val
                 .map_err(|e| e.to_string())?,
         );
     }
+    let mut source_args = setup.chain_args(0);
+    if setup.observer {
+        source_args.push("--log".into());
+    }
     let out = Command::new(&exe)
-        .args(common("source", setup.chain_args(0)))
+        .args(common("source", source_args))
         .output()
         .map_err(|e| e.to_string())?;
     let mut relay_outcomes = vec![];

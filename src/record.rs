@@ -246,15 +246,15 @@ impl Recorder {
         let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
         let buffer = bus::SUBSCRIBER_BUFFER;
         let states = bus
-            .state()
+            .log_state()
             .and_then(|t| t.receiver_polled(buffer))
             .map_err(|e| e.to_string())?;
         let modes = bus
-            .mode()
+            .log_mode()
             .and_then(|t| t.receiver_polled(buffer))
             .map_err(|e| e.to_string())?;
         let commands = bus
-            .command()
+            .log_command()
             .and_then(|t| t.receiver_polled(buffer))
             .map_err(|e| e.to_string())?;
         let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;

@@ -191,10 +191,12 @@ fn a_floor_observer_reads_every_message_of_the_chain() {
     let row = &t["realtime"][0];
     let steps = num(row, "floor_steps");
     assert!(steps >= 100.0, "{row}");
+    // The source logs every State, and the Mode and Command of every step whose Command came.
+    let answered = steps - num(row, "floor_deadline_misses");
     assert_eq!(
         num(row, "floor_observer_reads"),
-        3.0 * steps,
-        "State, Mode and Command of every step"
+        steps + 2.0 * answered,
+        "State of every step, Mode and Command of every answered one"
     );
     assert!(stdout.contains("floor with observer"), "{stdout}");
 }

@@ -185,11 +185,10 @@ fn finish(mut bridge: Child, timeout: Duration) -> Value {
     v
 }
 
-/// The fake run: a plant, supervisor and controller publishing State/Mode/Command k.
+/// The fake run: a plant node publishing the log services (State/Mode/Command k) as a run's plant
+/// does once it has Command k.
 struct FakeRun {
     plant: Bus,
-    supervisor: Bus,
-    controller: Bus,
 }
 
 /// Plant modes and events of the fake run, by step.
@@ -232,16 +231,15 @@ impl FakeRun {
     fn join(id: &str) -> FakeRun {
         FakeRun {
             plant: Bus::join(id, Role::Plant).unwrap(),
-            supervisor: Bus::join(id, Role::Supervisor).unwrap(),
-            controller: Bus::join(id, Role::Controller).unwrap(),
         }
     }
 
     /// Publish `n` steps at `rate` Hz; the last State is TERMINAL when `terminal`.
     fn publish(&self, n: u64, rate: f64, terminal: bool) {
-        let states = self.plant.state().unwrap().sender().unwrap();
-        let modes = self.supervisor.mode().unwrap().sender().unwrap();
-        let commands = self.controller.command().unwrap().sender().unwrap();
+        // The bridge reads the log services, which the plant alone publishes in a run.
+        let states = self.plant.log_state().unwrap().sender().unwrap();
+        let modes = self.plant.log_mode().unwrap().sender().unwrap();
+        let commands = self.plant.log_command().unwrap().sender().unwrap();
         let h = 1.0 / rate;
         let t0 = clock::now_ns() + 1_000_000;
         for k in 0..n {

@@ -225,6 +225,20 @@ impl Bus {
     pub fn command(&self) -> Result<Topic<CommandMsg>, BusError> {
         self.topic("command", 0)
     }
+    /// The log services: State k, Mode k and Command k as the plant saw them, republished by the
+    /// plant once it has Command k (off the loop's critical path). The recorder and the bridge
+    /// read these, never the loop's own services: a reader of `state`, `mode` or `command` adds
+    /// a connection to every send on the loop's path (~400 instructions each in iceoryx2 0.10)
+    /// and, on another core, cache lines that the loop's core must take back at every step.
+    pub fn log_state(&self) -> Result<Topic<StateMsg>, BusError> {
+        self.topic("log/state", 0)
+    }
+    pub fn log_mode(&self) -> Result<Topic<ModeMsg>, BusError> {
+        self.topic("log/mode", 0)
+    }
+    pub fn log_command(&self) -> Result<Topic<CommandMsg>, BusError> {
+        self.topic("log/command", 0)
+    }
     /// Heartbeat of `role` (one service per role, so each has a single publisher).
     pub fn heartbeat(&self, role: Role) -> Result<Topic<HeartbeatMsg>, BusError> {
         self.topic(&format!("heartbeat/{}", role.name()), 1)

@@ -388,7 +388,7 @@ impl ModeMsg {
 /// Command k: published by the controller after Mode k; carries the stamps of the whole chain.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("dfav::Command/v1")]
+#[type_name("dfav::Command/v2")]
 pub struct CommandMsg {
     pub header: Header,
     pub state_stamp_ns: u64,
@@ -406,6 +406,10 @@ pub struct CommandMsg {
     pub f2: f64,
     pub lambda_hat: f64,
     pub err: [f64; 4],
+    /// Mode k as the controller received it (its held copy, flagged MODE_LOST, when Mode k was
+    /// lost): the plant republishes it on the log services for the recorder and the bridge, so
+    /// that they never read the loop's own services.
+    pub mode: ModeMsg,
 }
 
 impl CommandMsg {
@@ -432,6 +436,7 @@ impl CommandMsg {
             f2: a.f2,
             lambda_hat: a.lambda_hat,
             err: a.err,
+            mode: *mode,
         }
     }
 

@@ -85,6 +85,8 @@ pub struct CommandSource {
     held: (f64, f64),
     last_flags: u32,
     applied_seq: u64,
+    /// Command k as received this step (applied or rejected), for the log services.
+    received: Option<CommandMsg>,
     timing: StepTiming,
     step_flags: u32,
     missed_in_row: u32,
@@ -126,6 +128,7 @@ impl CommandSource {
             held: (scenario.initial.u_m, 0.0),
             last_flags: 0,
             applied_seq: u64::MAX,
+            received: None,
             timing: StepTiming::default(),
             step_flags: 0,
             missed_in_row: 0,
@@ -162,6 +165,7 @@ impl CommandSource {
             TimingMode::Realtime => clock.command_deadline(k),
         };
         let timing = self.timing;
+        self.received = None;
         let mut got = None;
         while got.is_none() && clock::now_ns() < deadline && !stop.stopped() {
             let until = deadline.min(clock::now_ns() + self.slice.as_nanos() as u64);
@@ -180,6 +184,11 @@ impl CommandSource {
             Some(input @ (Input::Command(_) | Input::Rejected(_))) => self.apply(input, pose, t),
             _ => applied,
         })
+    }
+
+    /// Command k as it arrived in the last `next` or `resample` (None: none came for step k).
+    pub fn received(&self) -> Option<&CommandMsg> {
+        self.received.as_ref()
     }
 
     /// Did the supervisor declare the mission done (forwarded in the last command)?
@@ -204,6 +213,7 @@ impl CommandSource {
     ) -> Result<(f64, f64), String> {
         self.step_flags = 0;
         self.timing = StepTiming::default();
+        self.received = None;
         let input = match (self.mode, self.dead) {
             (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
             (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
@@ -298,6 +308,7 @@ impl CommandSource {
         }
         let received = clock::now_ns();
         self.timing = chain_timing(&cmd, received);
+        self.received = Some(cmd);
         if let Err(why) = cmd.validate(self.u_m_max, self.u_f_max) {
             return Some(Input::Rejected(why));
         }

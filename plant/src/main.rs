@@ -5,6 +5,7 @@
 
 mod commands;
 mod pacing;
+mod steplog;
 
 use bus::process::{fail, Dropper, Heartbeat, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, StateMsg};
@@ -15,6 +16,7 @@ use plant::{setup, HybridPlant};
 use scenario::Scenario;
 use std::process::ExitCode;
 use std::time::Duration;
+use steplog::StepLog;
 
 #[derive(Parser)]
 #[command(
@@ -67,6 +69,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         .and_then(|t| t.sender())
         .map_err(|e| e.to_string())?;
     let mut commands = CommandSource::new(&bus, args, &scenario, cli.await_restart)?;
+    let log = StepLog::new(&bus)?;
     let mut drop = Dropper::new(args.drop_every);
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?.paced(rate);
@@ -74,6 +77,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     bus::process::wait_for_peers(&bus, &roles(&cli.expect)?, Duration::from_secs(30), &stop)
         .map_err(|e| e.to_string())?;
     states.update_connections();
+    log.update_connections();
 
     let mut clock = StepClock::start(args.mode, rate);
     let mut k: u64 = 0;
@@ -97,17 +101,20 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         }
         flow.wait_for_readers(k, &stop)?;
         // The terminal state is never dropped: every reader must learn that the run ended.
-        if end.is_some() || !drop.drop_this() {
+        let sent = end.is_some() || !drop.drop_this();
+        if sent {
             states.send(&msg).map_err(|e| e.to_string())?;
-        }
-        if let Some(reason) = end {
-            heartbeat.beat(life::DONE, k);
-            return Ok(reason);
         }
         // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
         // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
         heartbeat.handled(k, args.mode);
         let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
+        // The loop's path ends here (Command k received): the step goes to the log services.
+        log.step(sent.then_some(&msg), commands.received())?;
+        if let Some(reason) = end {
+            heartbeat.beat(life::DONE, k);
+            return Ok(reason);
+        }
         let mut compute_start = bus::clock::now_ns();
         let mut paused = vehicle.step_resampling(u_c, u_f, h);
         let mut compute_ns = bus::clock::now_ns() - compute_start;
@@ -119,6 +126,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             msg.flags |= state_flags::RESAMPLE;
             states.send(&msg).map_err(|e| e.to_string())?;
             let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, &stop)?;
+            log.step(Some(&msg), commands.received())?;
             compute_start = bus::clock::now_ns();
             paused = vehicle.resume(u_c, u_f);
             compute_ns += bus::clock::now_ns() - compute_start;

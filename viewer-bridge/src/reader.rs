@@ -70,9 +70,9 @@ pub struct BusReader {
 impl BusReader {
     pub fn join(run_id: &str, plant_timeout_s: f64) -> Result<BusReader, BusError> {
         let bus = Bus::join(run_id, Role::Bridge)?;
-        let states = bus.state()?.receiver_polled(BUFFER)?;
-        let modes = bus.mode()?.receiver_polled(BUFFER)?;
-        let commands = bus.command()?.receiver_polled(BUFFER)?;
+        let states = bus.log_state()?.receiver_polled(BUFFER)?;
+        let modes = bus.log_mode()?.receiver_polled(BUFFER)?;
+        let commands = bus.log_command()?.receiver_polled(BUFFER)?;
         let heartbeat = bus.heartbeat(Role::Bridge)?.sender()?;
         Ok(BusReader {
             states,

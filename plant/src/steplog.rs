@@ -1,0 +1,51 @@
+//! The log services (`bus::Bus::log_state`): once the plant has Command k, it republishes State
+//! k, Mode k (carried inside Command k) and Command k there, for the recorder and the viewer-
+//! bridge. They never subscribe to the loop's own services, so the loop's sends have exactly
+//! the receivers of the chain (one per hop, plus the controller's State) and the launcher's
+//! core never holds the loop's cache lines. Published without a wake-up: the readers poll.
+
+use bus::{chain_flags, Bus, CommandMsg, ModeMsg, Sender, StateMsg};
+
+pub struct StepLog {
+    states: Sender<StateMsg>,
+    modes: Sender<ModeMsg>,
+    commands: Sender<CommandMsg>,
+}
+
+impl StepLog {
+    pub fn new(bus: &Bus) -> Result<StepLog, String> {
+        let e = |e: bus::BusError| e.to_string();
+        Ok(StepLog {
+            states: bus.log_state().and_then(|t| t.sender()).map_err(e)?,
+            modes: bus.log_mode().and_then(|t| t.sender()).map_err(e)?,
+            commands: bus.log_command().and_then(|t| t.sender()).map_err(e)?,
+        })
+    }
+
+    /// State k as published (None: the drop injection took it, so it leaves no trace either),
+    /// then the Mode k and the Command k that came for it. A Mode the controller never received
+    /// (its held copy, flagged MODE_LOST) is not logged as Mode k: the supervisor's was lost.
+    pub fn step(
+        &self,
+        state: Option<&StateMsg>,
+        command: Option<&CommandMsg>,
+    ) -> Result<(), String> {
+        let e = |e: bus::BusError| e.to_string();
+        if let Some(s) = state {
+            self.states.send_silent(s).map_err(e)?;
+        }
+        if let Some(c) = command {
+            if c.mode.flags & chain_flags::MODE_LOST == 0 {
+                self.modes.send_silent(&c.mode).map_err(e)?;
+            }
+            self.commands.send_silent(c).map_err(e)?;
+        }
+        Ok(())
+    }
+
+    pub fn update_connections(&self) {
+        self.states.update_connections();
+        self.modes.update_connections();
+        self.commands.update_connections();
+    }
+}
