@@ -421,3 +421,92 @@ fn heartbeats_stay_off_the_realtime_loop() {
     assert_eq!(plant_beats.step, Some(640));
     assert_eq!(plant_beats.pid, std::process::id(), "a beat names its pid");
 }
+
+/// The recorder and the viewer-bridge read the log services, which the plant republishes once it
+/// has Command k; the loop's own services have only the loop's receivers (State: supervisor and
+/// controller; Mode: controller; Command: plant), so no observer adds a connection to the loop's
+/// sends. A realtime run with the bridge saving its recording, over real iceoryx2.
+#[test]
+fn observers_read_the_log_services_not_the_loops() {
+    use bus::{Bus, Role};
+    let out = out_dir("timing-observers");
+    let id = format!("timing-observers-{}", std::process::id());
+    let mut child = spawn_run(
+        &out,
+        &id,
+        &[
+            &scenario("hover-step.toml"),
+            "--mode",
+            "realtime",
+            "--duration",
+            "4",
+        ],
+    );
+    // Join once the run is recording (the launcher refuses a run id that has nodes already).
+    let t0 = Instant::now();
+    let rows = || std::fs::read_to_string(out.join("trace.csv")).map_or(0, |t| t.lines().count());
+    while rows() < 200 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the run never came up"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let bus = Bus::join(&id, Role::Recorder).unwrap();
+    let (state, mode, command) = (
+        bus.state().unwrap(),
+        bus.mode().unwrap(),
+        bus.command().unwrap(),
+    );
+    let (log_state, log_mode, log_command) = (
+        bus.log_state().unwrap(),
+        bus.log_mode().unwrap(),
+        bus.log_command().unwrap(),
+    );
+    // Until the whole run is up: the plant publishes State and its log, both readers are there.
+    while !(state.number_of_publishers() == 1
+        && log_state.number_of_publishers() == 1
+        && log_state.number_of_subscribers() == 2
+        && command.number_of_subscribers() == 1)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the run never came up: state {}/{}, log/state {}/{}",
+            state.number_of_publishers(),
+            state.number_of_subscribers(),
+            log_state.number_of_publishers(),
+            log_state.number_of_subscribers()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let during = [
+        ("state", state.number_of_subscribers()),
+        ("mode", mode.number_of_subscribers()),
+        ("command", command.number_of_subscribers()),
+        ("log/state", log_state.number_of_subscribers()),
+        ("log/mode", log_mode.number_of_subscribers()),
+        ("log/command", log_command.number_of_subscribers()),
+    ];
+    drop((state, mode, command, log_state, log_mode, log_command, bus));
+    let status = child.wait().unwrap();
+    assert!(status.success(), "the run failed: {status}");
+    let want = [2, 1, 1, 2, 2, 2];
+    for ((service, n), want) in during.iter().zip(want) {
+        assert_eq!(*n, want, "subscribers of {service} while running");
+    }
+    // And the trace still has every step's Mode and Command, from the log (a Command that came
+    // after the plant's deadline is logged when it arrives; the test suite loads the machine).
+    let (header, rows) = trace(&out);
+    let est = header.iter().position(|h| h == "est_mode").unwrap();
+    let law = header.iter().position(|h| h == "law").unwrap();
+    assert!(rows.len() >= 3900, "{} rows", rows.len());
+    let without = rows
+        .iter()
+        .filter(|r| r[est].is_empty() || r[law].is_empty())
+        .count();
+    assert!(
+        without * 200 <= rows.len(),
+        "{without} of {} rows without Mode or Command",
+        rows.len()
+    );
+}

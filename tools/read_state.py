@@ -8,6 +8,8 @@ bus/src/messages.rs (`#[repr(C)]`, protocol v1). iceoryx2 matches the payload by
     pip install iceoryx2==0.10.0
     python3 tools/read_state.py RUN_ID [COUNT]
 
+Reads the log service `dfav/RUN_ID/log/state` (the plant republishes each State there once the
+step's Command is in), so the loop's own services keep only the loop's readers.
 Prints one JSON line per State: seq, t, mode, x, z, phi.
 """
 
@@ -59,7 +61,10 @@ def main() -> int:
     count = int(sys.argv[2]) if len(sys.argv) > 2 else 10
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
-    service = node.service_builder(iox2.ServiceName.new(f"dfav/{run_id}/state")).publish_subscribe(State).open()
+    # The log service: State k as the plant republishes it once the step's Command is in. An
+    # observer reads the log, never the loop's own `state` service (it would add a connection to
+    # every send on the loop's path).
+    service = node.service_builder(iox2.ServiceName.new(f"dfav/{run_id}/log/state")).publish_subscribe(State).open()
     subscriber = service.subscriber_builder().create()
     got = 0
     deadline = time.monotonic() + 30

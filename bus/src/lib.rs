@@ -85,12 +85,44 @@ impl WaitStrategy {
     }
 }
 
-/// Capacity of every subscriber's buffer: the recorder and the bridge may lag this many steps
-/// before they lose samples (the oldest are overwritten; the publisher never blocks).
+/// Largest subscriber buffer of the log services: the recorder and the bridge may lag this many
+/// steps before they lose samples (the oldest are overwritten; the publisher never blocks).
 pub const SUBSCRIBER_BUFFER: usize = 1024;
-/// Subscribers per service: supervisor, controller, plant, bridge, recorder and two external tools.
-pub const MAX_SUBSCRIBERS: usize = 8;
+/// Largest subscriber buffer of the loop's own services (State, Mode, Command): their readers
+/// take each sample within the step. iceoryx2 sizes a publisher's shared memory for every
+/// subscriber's full buffer: with the log services' 8 x 1024 the loop's three segments took
+/// ~8 MB of each process's resident memory (mlockall), for samples nobody buffers.
+pub const LOOP_BUFFER: usize = 16;
+/// Subscribers per service: the loop's and the log services' own readers, and two external
+/// tools (the heartbeats: every peer watch of every process).
+const LOOP_SUBSCRIBERS: usize = 4;
+const LOG_SUBSCRIBERS: usize = 4;
+const HEARTBEAT_SUBSCRIBERS: usize = 8;
+const HEARTBEAT_BUFFER: usize = 64;
 const MAX_LISTENERS: usize = 8;
+
+/// How a service is sized: its subscribers, the largest buffer one may ask for, its history.
+#[derive(Clone, Copy)]
+struct Sizing {
+    subscribers: usize,
+    buffer: usize,
+    history: usize,
+}
+const LOOP: Sizing = Sizing {
+    subscribers: LOOP_SUBSCRIBERS,
+    buffer: LOOP_BUFFER,
+    history: 0,
+};
+const LOG: Sizing = Sizing {
+    subscribers: LOG_SUBSCRIBERS,
+    buffer: SUBSCRIBER_BUFFER,
+    history: 0,
+};
+const HEARTBEAT: Sizing = Sizing {
+    subscribers: HEARTBEAT_SUBSCRIBERS,
+    buffer: HEARTBEAT_BUFFER,
+    history: 1,
+};
 
 /// Service names of one run.
 pub fn service_name(run_id: &str, topic: &str) -> String {
@@ -177,7 +209,7 @@ impl Bus {
     fn topic<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
         &self,
         topic: &str,
-        history: usize,
+        sizing: Sizing,
     ) -> Result<Topic<T>, BusError> {
         let name = service_name(&self.run_id, topic);
         let sname: ServiceName = name
@@ -190,9 +222,9 @@ impl Bus {
             .service_builder(&sname)
             .publish_subscribe::<T>()
             .max_publishers(1)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-            .history_size(history)
+            .max_subscribers(sizing.subscribers)
+            .subscriber_max_buffer_size(sizing.buffer)
+            .history_size(sizing.history)
             .enable_safe_overflow(true)
             .open_or_create_with_attributes(&verifier)
             .map_err(|e| explain_open_error(&name, &format!("{e:?}"), core::mem::size_of::<T>()))?;
@@ -213,17 +245,18 @@ impl Bus {
             name,
             pubsub,
             event,
+            max_buffer: sizing.buffer,
         })
     }
 
     pub fn state(&self) -> Result<Topic<StateMsg>, BusError> {
-        self.topic("state", 0)
+        self.topic("state", LOOP)
     }
     pub fn mode(&self) -> Result<Topic<ModeMsg>, BusError> {
-        self.topic("mode", 0)
+        self.topic("mode", LOOP)
     }
     pub fn command(&self) -> Result<Topic<CommandMsg>, BusError> {
-        self.topic("command", 0)
+        self.topic("command", LOOP)
     }
     /// The log services: State k, Mode k and Command k as the plant saw them, republished by the
     /// plant once it has Command k (off the loop's critical path). The recorder and the bridge
@@ -231,17 +264,17 @@ impl Bus {
     /// a connection to every send on the loop's path (~400 instructions each in iceoryx2 0.10)
     /// and, on another core, cache lines that the loop's core must take back at every step.
     pub fn log_state(&self) -> Result<Topic<StateMsg>, BusError> {
-        self.topic("log/state", 0)
+        self.topic("log/state", LOG)
     }
     pub fn log_mode(&self) -> Result<Topic<ModeMsg>, BusError> {
-        self.topic("log/mode", 0)
+        self.topic("log/mode", LOG)
     }
     pub fn log_command(&self) -> Result<Topic<CommandMsg>, BusError> {
-        self.topic("log/command", 0)
+        self.topic("log/command", LOG)
     }
     /// Heartbeat of `role` (one service per role, so each has a single publisher).
     pub fn heartbeat(&self, role: Role) -> Result<Topic<HeartbeatMsg>, BusError> {
-        self.topic(&format!("heartbeat/{}", role.name()), 1)
+        self.topic(&format!("heartbeat/{}", role.name()), HEARTBEAT)
     }
 
     /// Is a node of `role` in this run alive? (iceoryx2's own liveness: a killed process is Dead.)
@@ -313,6 +346,8 @@ pub struct Topic<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     name: String,
     pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
     event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    /// The largest buffer a subscriber may ask for (the service's sizing).
+    max_buffer: usize,
 }
 
 impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
@@ -346,7 +381,8 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
         })
     }
 
-    /// A subscriber with a buffer of `buffer` samples (1..=SUBSCRIBER_BUFFER), with a listener
+    /// A subscriber with a buffer of `buffer` samples (clamped to 1..=the service's largest:
+    /// [`LOOP_BUFFER`] for the loop's services, [`SUBSCRIBER_BUFFER`] for the log), with a listener
     /// for event wake-ups.
     pub fn receiver(&self, buffer: usize) -> Result<Receiver<T>, BusError> {
         self.make_receiver(buffer, true)
@@ -365,7 +401,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
         let subscriber = self
             .pubsub
             .subscriber_builder()
-            .buffer_size(buffer.clamp(1, SUBSCRIBER_BUFFER))
+            .buffer_size(buffer.clamp(1, self.max_buffer))
             .create()
             .map_err(|e| {
                 bus_err(format!(

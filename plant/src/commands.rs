@@ -87,6 +87,9 @@ pub struct CommandSource {
     applied_seq: u64,
     /// Command k as received this step (applied or rejected), for the log services.
     received: Option<CommandMsg>,
+    /// The last Command of an earlier step that arrived during this one (too late to apply),
+    /// for the log services: the trace row of its step still gets its Mode and Command.
+    late: Option<CommandMsg>,
     timing: StepTiming,
     step_flags: u32,
     missed_in_row: u32,
@@ -129,6 +132,7 @@ impl CommandSource {
             last_flags: 0,
             applied_seq: u64::MAX,
             received: None,
+            late: None,
             timing: StepTiming::default(),
             step_flags: 0,
             missed_in_row: 0,
@@ -166,6 +170,7 @@ impl CommandSource {
         };
         let timing = self.timing;
         self.received = None;
+        self.late = None;
         let mut got = None;
         while got.is_none() && clock::now_ns() < deadline && !stop.stopped() {
             let until = deadline.min(clock::now_ns() + self.slice.as_nanos() as u64);
@@ -173,7 +178,10 @@ impl CommandSource {
                 Some(cmd) if cmd.header.seq == k && cmd.flags & chain_flags::RESAMPLE != 0 => {
                     got = self.classify(cmd, k);
                 }
-                Some(cmd) if cmd.header.seq < k => self.late_commands += 1,
+                Some(cmd) if cmd.header.seq < k => {
+                    self.late_commands += 1;
+                    self.late = Some(cmd);
+                }
                 Some(_) => {}
                 None if self.dead_peer().is_some() => break,
                 None => {}
@@ -189,6 +197,11 @@ impl CommandSource {
     /// Command k as it arrived in the last `next` or `resample` (None: none came for step k).
     pub fn received(&self) -> Option<&CommandMsg> {
         self.received.as_ref()
+    }
+
+    /// A Command of an earlier step that arrived during the last `next` or `resample`, too late.
+    pub fn late(&self) -> Option<&CommandMsg> {
+        self.late.as_ref()
     }
 
     /// Did the supervisor declare the mission done (forwarded in the last command)?
@@ -214,6 +227,7 @@ impl CommandSource {
         self.step_flags = 0;
         self.timing = StepTiming::default();
         self.received = None;
+        self.late = None;
         let input = match (self.mode, self.dead) {
             (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
             (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
@@ -301,6 +315,7 @@ impl CommandSource {
     fn classify(&mut self, cmd: CommandMsg, k: u64) -> Option<Input> {
         if cmd.header.seq < k {
             self.late_commands += 1;
+            self.late = Some(cmd);
             return None;
         }
         if cmd.header.seq > k {
