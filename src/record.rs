@@ -408,9 +408,11 @@ impl Recorder {
                 }
             }
         }
-        // A row is complete once State k+2 exists (Command k was published before State k+1).
+        // Row k needs State k+1 (it carries Command k's chain timing) and Command k, which the
+        // plant logs once it has it: at step k, or when it finally arrives after a stall (see
+        // ROW_LAG).
         if let Some(last) = self.last_state_seq {
-            self.flush_rows(last.saturating_sub(1));
+            self.flush_rows(last.saturating_sub(ROW_LAG));
         }
     }
 
@@ -546,6 +548,12 @@ impl Recorder {
         }
     }
 }
+
+/// How many steps a trace row waits after its State for its Mode and Command: the plant logs a
+/// Command that missed its deadline when it arrives, which after a stall of the chain can be a
+/// few steps later (rows flushed one step behind lost ~0.3 % of their Commands in realtime runs
+/// on a loaded machine). trace.csv on disk lags this many steps more; nothing else changes.
+const ROW_LAG: u64 = 64;
 
 /// One timing.csv row. Row k holds the wake-up of step k (State k) and Command k's chain timing,
 /// which the plant reports in State k+1, so this is written when both are known.

@@ -494,19 +494,23 @@ fn observers_read_the_log_services_not_the_loops() {
     for ((service, n), want) in during.iter().zip(want) {
         assert_eq!(*n, want, "subscribers of {service} while running");
     }
-    // And the trace still has every step's Mode and Command, from the log (a Command that came
-    // after the plant's deadline is logged when it arrives; the test suite loads the machine).
+    // And every step whose Command reached the plant in time has its Mode and Command in the
+    // trace, from the log; a late one is logged when it reaches the plant (after a stall of tens
+    // of ms on the loaded machine, some of a held step's never do).
     let (header, rows) = trace(&out);
-    let est = header.iter().position(|h| h == "est_mode").unwrap();
-    let law = header.iter().position(|h| h == "law").unwrap();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (est, law) = (col("est_mode"), col("law"));
+    let (timing_header, timing_rows) = csv_rows(&out.join("timing.csv"));
+    let held = timing_header.iter().position(|h| h == "held").unwrap();
     assert!(rows.len() >= 3900, "{} rows", rows.len());
-    let without = rows
+    assert_eq!(rows.len(), timing_rows.len());
+    let applied_without = rows
         .iter()
-        .filter(|r| r[est].is_empty() || r[law].is_empty())
+        .zip(&timing_rows)
+        .filter(|(r, t)| (r[est].is_empty() || r[law].is_empty()) && t[held] != "1")
         .count();
-    assert!(
-        without * 200 <= rows.len(),
-        "{without} of {} rows without Mode or Command",
-        rows.len()
+    assert_eq!(
+        applied_without, 0,
+        "steps whose Command was applied but that have no Mode or Command in the trace"
     );
 }

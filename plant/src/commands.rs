@@ -87,9 +87,9 @@ pub struct CommandSource {
     applied_seq: u64,
     /// Command k as received this step (applied or rejected), for the log services.
     received: Option<CommandMsg>,
-    /// The last Command of an earlier step that arrived during this one (too late to apply),
-    /// for the log services: the trace row of its step still gets its Mode and Command.
-    late: Option<CommandMsg>,
+    /// Commands of earlier steps that arrived during this one (too late to apply), for the log
+    /// services: the trace rows of their steps still get their Mode and Command.
+    late: LateCommands,
     timing: StepTiming,
     step_flags: u32,
     missed_in_row: u32,
@@ -108,7 +108,7 @@ impl CommandSource {
     ) -> Result<CommandSource, String> {
         let rx = bus
             .command()
-            .and_then(|t| t.receiver(16))
+            .and_then(|t| t.receiver(bus::LOOP_BUFFER))
             .map_err(|e| e.to_string())?;
         let watch = |role| PeerWatch::new(bus, role).map_err(|e| e.to_string());
         Ok(CommandSource {
@@ -132,7 +132,7 @@ impl CommandSource {
             last_flags: 0,
             applied_seq: u64::MAX,
             received: None,
-            late: None,
+            late: LateCommands::default(),
             timing: StepTiming::default(),
             step_flags: 0,
             missed_in_row: 0,
@@ -170,7 +170,7 @@ impl CommandSource {
         };
         let timing = self.timing;
         self.received = None;
-        self.late = None;
+        self.late.clear();
         let mut got = None;
         while got.is_none() && clock::now_ns() < deadline && !stop.stopped() {
             let until = deadline.min(clock::now_ns() + self.slice.as_nanos() as u64);
@@ -180,7 +180,7 @@ impl CommandSource {
                 }
                 Some(cmd) if cmd.header.seq < k => {
                     self.late_commands += 1;
-                    self.late = Some(cmd);
+                    self.late.push(cmd);
                 }
                 Some(_) => {}
                 None if self.dead_peer().is_some() => break,
@@ -194,14 +194,35 @@ impl CommandSource {
         })
     }
 
+    /// The run ends at step k and Command k did not come by its deadline: wait up to `timeout`
+    /// more for it (nothing depends on its timing now), so that the log, and the trace's last row,
+    /// still get the terminal step's Mode and Command. Not applied, not counted.
+    pub fn await_terminal(
+        &mut self,
+        k: u64,
+        timeout: Duration,
+        stop: &StopFlag,
+    ) -> Result<(), String> {
+        let give_up = clock::now_ns() + timeout.as_nanos() as u64;
+        while self.received.is_none() && self.dead.is_none() && !stop.stopped() {
+            match self.rx.recv_until(give_up, self.wait).map_err(s)? {
+                Some(cmd) if cmd.header.seq == k => self.received = Some(cmd),
+                Some(cmd) if cmd.header.seq < k => self.late.push(cmd),
+                Some(_) => {}
+                None => break,
+            }
+        }
+        Ok(())
+    }
+
     /// Command k as it arrived in the last `next` or `resample` (None: none came for step k).
     pub fn received(&self) -> Option<&CommandMsg> {
         self.received.as_ref()
     }
 
-    /// A Command of an earlier step that arrived during the last `next` or `resample`, too late.
-    pub fn late(&self) -> Option<&CommandMsg> {
-        self.late.as_ref()
+    /// Commands of earlier steps that arrived during the last `next` or `resample`, too late.
+    pub fn late(&self) -> &[CommandMsg] {
+        self.late.as_slice()
     }
 
     /// Did the supervisor declare the mission done (forwarded in the last command)?
@@ -227,7 +248,7 @@ impl CommandSource {
         self.step_flags = 0;
         self.timing = StepTiming::default();
         self.received = None;
-        self.late = None;
+        self.late.clear();
         let input = match (self.mode, self.dead) {
             (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
             (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
@@ -315,7 +336,7 @@ impl CommandSource {
     fn classify(&mut self, cmd: CommandMsg, k: u64) -> Option<Input> {
         if cmd.header.seq < k {
             self.late_commands += 1;
-            self.late = Some(cmd);
+            self.late.push(cmd);
             return None;
         }
         if cmd.header.seq > k {
@@ -407,6 +428,39 @@ impl CommandSource {
         msg.late_commands = self.late_commands;
         msg.rejected_commands = self.rejected_commands;
         msg.flags |= self.step_flags;
+    }
+}
+
+/// The late Commands of one step, in arrival order, without allocating: as many as the plant's
+/// Command subscriber buffers (after a stall of the chain they arrive in a burst).
+struct LateCommands {
+    commands: [CommandMsg; bus::LOOP_BUFFER],
+    len: usize,
+}
+
+impl Default for LateCommands {
+    fn default() -> Self {
+        LateCommands {
+            commands: [CommandMsg::default(); bus::LOOP_BUFFER],
+            len: 0,
+        }
+    }
+}
+
+impl LateCommands {
+    fn push(&mut self, cmd: CommandMsg) {
+        if self.len < self.commands.len() {
+            self.commands[self.len] = cmd;
+            self.len += 1;
+        }
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    fn as_slice(&self) -> &[CommandMsg] {
+        &self.commands[..self.len]
     }
 }
 

@@ -109,9 +109,12 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
         heartbeat.handled(k, args.mode);
         let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
+        if end.is_some() {
+            commands.await_terminal(k, TERMINAL_COMMAND_WAIT, &stop)?;
+        }
         // The loop's path ends here (Command k received): the step goes to the log services,
         // after any Command of an earlier step that came too late to apply.
-        log.step(None, commands.late())?;
+        log.late(commands.late())?;
         log.step(sent.then_some(&msg), commands.received())?;
         if let Some(reason) = end {
             heartbeat.beat(life::DONE, k);
@@ -128,7 +131,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             msg.flags |= state_flags::RESAMPLE;
             states.send(&msg).map_err(|e| e.to_string())?;
             let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, &stop)?;
-            log.step(None, commands.late())?;
+            log.late(commands.late())?;
             log.step(Some(&msg), commands.received())?;
             compute_start = bus::clock::now_ns();
             paused = vehicle.resume(u_c, u_f);
@@ -143,6 +146,9 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         clock.wait_for_step(k);
     }
 }
+
+/// How long the plant waits for the terminal step's Command after its deadline (for the log).
+const TERMINAL_COMMAND_WAIT: Duration = Duration::from_millis(500);
 
 fn roles(names: &[String]) -> Result<Vec<Role>, String> {
     names

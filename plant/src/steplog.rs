@@ -43,6 +43,14 @@ impl StepLog {
         Ok(())
     }
 
+    /// Commands (and their Modes) that came after their step's deadline, as they arrived.
+    pub fn late(&self, commands: &[CommandMsg]) -> Result<(), String> {
+        for c in commands {
+            self.step(None, Some(c))?;
+        }
+        Ok(())
+    }
+
     pub fn update_connections(&self) {
         self.states.update_connections();
         self.modes.update_connections();

@@ -67,7 +67,12 @@ pub fn mode_sequence(report: &Value) -> Vec<String> {
 
 /// The trace as rows of named columns.
 pub fn trace(out: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv written");
+    csv_rows(&out.join("trace.csv"))
+}
+
+/// Header and rows of a CSV file without quoted fields (trace.csv, timing.csv).
+pub fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
     let header = lines
         .next()
