@@ -1,5 +1,6 @@
 //! dfav-plant: the physics. Each step k: publish State k, wait for Command k (lockstep) or until
-//! the deadline t0 + (k+1) h (realtime, holding the last command if Command k is late), integrate
+//! the deadline t0 + (k+1) h (realtime, holding the last command if Command k is late),
+//! republish the step on the log services for the recorder and the bridge (`steplog`), integrate
 //! the hybrid vehicle over [t_k, t_k + h] with the command held, repeat. A dead, silent or
 //! garbled controller or supervisor switches the inputs to the failsafe law (see `commands`).
 
