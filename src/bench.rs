@@ -229,11 +229,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     let states = bus.state().map_err(e)?;
     let commands = bus.command().map_err(e)?;
     let log = if a.log {
-        Some((
-            bus.log_state().and_then(|t| t.sender()).map_err(e)?,
-            bus.log_mode().and_then(|t| t.sender()).map_err(e)?,
-            bus.log_command().and_then(|t| t.sender()).map_err(e)?,
-        ))
+        Some(bus::StepLog::new(&bus).map_err(e)?)
     } else {
         None
     };
@@ -245,10 +241,8 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     }
     std::thread::sleep(Duration::from_millis(50));
     tx.update_connections();
-    if let Some((log_state, log_mode, log_command)) = &log {
-        log_state.update_connections();
-        log_mode.update_connections();
-        log_command.update_connections();
+    if let Some(log) = &log {
+        log.update_connections();
     }
     let h_ns = (1e9 / a.rate) as u64;
     // Paced as the plant (pacing::StepClock): the kernel's tick where the chain is idle.
@@ -300,13 +294,9 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
                 }
             }
         }
-        // As the plant (steplog): State k, and the Mode and Command that came for it.
-        if let Some((log_state, log_mode, log_command)) = &log {
-            log_state.send_silent(&s).map_err(e)?;
-            if let Some(c) = &command {
-                log_mode.send_silent(&c.mode).map_err(e)?;
-                log_command.send_silent(c).map_err(e)?;
-            }
+        // As the plant (bus::StepLog): State k, and the Mode and Command that came for it.
+        if let Some(log) = &log {
+            log.step(Some(&s), command.as_ref()).map_err(e)?;
         }
         stats.record(&timing);
     }

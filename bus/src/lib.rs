@@ -10,8 +10,10 @@
 pub mod clock;
 pub mod messages;
 pub mod process;
+mod steplog;
 
 pub use messages::*;
+pub use steplog::StepLog;
 
 use core::time::Duration;
 use iceoryx2::node::NodeView;

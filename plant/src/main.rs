@@ -1,15 +1,14 @@
 //! dfav-plant: the physics. Each step k: publish State k, wait for Command k (lockstep) or until
 //! the deadline t0 + (k+1) h (realtime, holding the last command if Command k is late),
-//! republish the step on the log services for the recorder and the bridge (`steplog`), integrate
+//! republish the step on the log services for the recorder and the bridge (`bus::StepLog`), integrate
 //! the hybrid vehicle over [t_k, t_k + h] with the command held, repeat. A dead, silent or
 //! garbled controller or supervisor switches the inputs to the failsafe law (see `commands`).
 
 mod commands;
 mod pacing;
-mod steplog;
 
 use bus::process::{fail, Dropper, Heartbeat, ProcessArgs, StopFlag};
-use bus::{life, state_flags, Bus, Role, StateMsg};
+use bus::{life, state_flags, Bus, Role, StateMsg, StepLog};
 use clap::Parser;
 use commands::CommandSource;
 use pacing::{EndReason, FlowControl, RunState, StepClock};
@@ -17,7 +16,6 @@ use plant::{setup, HybridPlant};
 use scenario::Scenario;
 use std::process::ExitCode;
 use std::time::Duration;
-use steplog::StepLog;
 
 #[derive(Parser)]
 #[command(
@@ -70,7 +68,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         .and_then(|t| t.sender())
         .map_err(|e| e.to_string())?;
     let mut commands = CommandSource::new(&bus, args, &scenario, cli.await_restart)?;
-    let log = StepLog::new(&bus)?;
+    let log = StepLog::new(&bus).map_err(|e| e.to_string())?;
     let mut drop = Dropper::new(args.drop_every);
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?.paced(rate);
@@ -115,8 +113,9 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         }
         // The loop's path ends here (Command k received): the step goes to the log services,
         // after any Command of an earlier step that came too late to apply.
-        log.late(commands.late())?;
-        log.step(sent.then_some(&msg), commands.received())?;
+        log.late(commands.late()).map_err(|e| e.to_string())?;
+        log.step(sent.then_some(&msg), commands.received())
+            .map_err(|e| e.to_string())?;
         if let Some(reason) = end {
             heartbeat.beat(life::DONE, k);
             return Ok(reason);
@@ -132,8 +131,9 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             msg.flags |= state_flags::RESAMPLE;
             states.send(&msg).map_err(|e| e.to_string())?;
             let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, &stop)?;
-            log.late(commands.late())?;
-            log.step(Some(&msg), commands.received())?;
+            log.late(commands.late()).map_err(|e| e.to_string())?;
+            log.step(Some(&msg), commands.received())
+                .map_err(|e| e.to_string())?;
             compute_start = bus::clock::now_ns();
             paused = vehicle.resume(u_c, u_f);
             compute_ns += bus::clock::now_ns() - compute_start;
