@@ -5,8 +5,8 @@
 //! The floor is a chain with the same hops between the same number of processes as a run
 //! (source -> relay -> relay -> source, i.e. plant -> supervisor -> controller -> plant), the same
 //! payload types, wait strategy, placement and real-time options, paced at the same rate on
-//! absolute deadlines, with no physics. Every figure is the median of `--repeat` runs, and each
-//! floor run is done right before the loop run it is compared with.
+//! absolute deadlines, with no physics. Every figure is the median of `--repeat` runs; each floor
+//! run is paired with a loop run, the two taking turns to go first.
 
 use crate::stats::{median, TimingStats};
 use bus::process::{OptionOutcome, RtOptions, TimingMode};
@@ -44,8 +44,9 @@ pub struct BenchArgs {
     /// Steps of each lockstep throughput run.
     #[arg(long, default_value_t = 20_000)]
     pub lockstep_steps: u64,
-    /// Repeat each measurement this many times; the table shows medians.
-    #[arg(long, default_value_t = 3)]
+    /// Repeat each measurement this many times, the floor and the loop taking turns to go
+    /// first; the table shows medians.
+    #[arg(long, default_value_t = 5)]
     pub repeat: usize,
     /// CPU placement: `auto` (per wait strategy, see README "Performance"), `none`, or a fixed
     /// `plant=0,supervisor=1,controller=1` for every strategy.
@@ -122,7 +123,9 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
             let bus = Bus::join(&a.run_id, Role::Supervisor).map_err(e)?;
             let rx = bus.state().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.mode().and_then(|t| t.sender()).map_err(e)?;
-            while let Some(s) = rx.recv_timeout(silence, a.wait).map_err(e)? {
+            while let Some(s) =
+                relay_recv(|t| rx.recv_timeout(t, a.wait), &a, silence).map_err(e)?
+            {
                 let recv = clock::now_ns();
                 let m = ModeMsg {
                     header: bus::Header::new(s.header.seq, clock::now_ns()),
@@ -142,7 +145,9 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
             let bus = Bus::join(&a.run_id, Role::Controller).map_err(e)?;
             let rx = bus.mode().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.command().and_then(|t| t.sender()).map_err(e)?;
-            while let Some(m) = rx.recv_timeout(silence, a.wait).map_err(e)? {
+            while let Some(m) =
+                relay_recv(|t| rx.recv_timeout(t, a.wait), &a, silence).map_err(e)?
+            {
                 let recv = clock::now_ns();
                 let c = CommandMsg::from_actuation(
                     m.header.seq,
@@ -164,6 +169,33 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
         other => Err(format!("unknown chain role `{other}`")),
     }
 }
+
+/// A relay's wait for its next message, in the slices of the process it stands for (realtime:
+/// `bus::process::REALTIME_LIVENESS_SLICE`; lockstep: the default `--lockstep-timeout-ms`), so
+/// that its timers are the loop's; None after `silence` without a message.
+fn relay_recv<T>(
+    recv_timeout: impl Fn(Duration) -> Result<Option<T>, bus::BusError>,
+    a: &ChainArgs,
+    silence: Duration,
+) -> Result<Option<T>, bus::BusError> {
+    let slice = if a.lockstep {
+        Duration::from_millis(LOCKSTEP_TIMEOUT_MS)
+    } else {
+        bus::process::REALTIME_LIVENESS_SLICE
+    };
+    let give_up = clock::now_ns() + silence.as_nanos() as u64;
+    loop {
+        if let Some(v) = recv_timeout(slice)? {
+            return Ok(Some(v));
+        }
+        if clock::now_ns() >= give_up {
+            return Ok(None);
+        }
+    }
+}
+
+/// `--lockstep-timeout-ms`'s default (bus::process::ProcessArgs).
+const LOCKSTEP_TIMEOUT_MS: u64 = 2;
 
 /// The recorder's reads without the recorder: polls the log services (State, Mode and Command,
 /// republished by the source with `--log`) as `dfav run`'s recorder does (every 1 ms when idle,
@@ -1007,7 +1039,7 @@ fn cyclictest_for(a: &BenchArgs, setups: &[Setup], rate: f64, duration: f64) -> 
     )
 }
 
-/// One realtime comparison: `repeat` times the raw chain then the full loop, medians.
+/// One realtime comparison: `repeat` pairs of a raw chain run and a full loop run, medians.
 struct Measured {
     row: Value,
     options: Vec<Value>,
@@ -1028,9 +1060,19 @@ fn measure_realtime(
     let mut runs: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut add = |key: String, v: f64| runs.entry(key).or_default().push(v);
     let mut last = None;
-    for _ in 0..repeat {
-        let floor = raw_chain(setup, rate, steps, false)?;
-        let run = full_loop(setup, TimingMode::Realtime, rate, duration, false)?;
+    for i in 0..repeat {
+        // Floor and loop alternate which goes first (floor-loop, loop-floor, ...): a host whose
+        // load drifts over the minutes of a measurement weighs on both alike.
+        let (floor, run) = if i % 2 == 0 {
+            let floor = raw_chain(setup, rate, steps, false)?;
+            (
+                floor,
+                full_loop(setup, TimingMode::Realtime, rate, duration, false)?,
+            )
+        } else {
+            let run = full_loop(setup, TimingMode::Realtime, rate, duration, false)?;
+            (raw_chain(setup, rate, steps, false)?, run)
+        };
         let r = &run.report;
         let lat = |q: &str, p: &str| num(r, &["timing", "latency_us", q, p]);
         let floor_lat = |q: &str, p: &str| num(&floor, &["latency_us", q, p]);

@@ -59,6 +59,28 @@ pub struct ProcessArgs {
     pub drop_every: u64,
 }
 
+/// Realtime: how long the supervisor and the controller wait for their next message before they
+/// check that the plant is still alive (in lockstep: `--lockstep-timeout-ms`, which also tells a
+/// lost message from a slow one). Long on purpose, so that in a steady run the wait's timer is
+/// never the core's next timer event: waking a receiver cancels its timer, and cancelling the
+/// next event reprograms the core's timer device, a trip through the hypervisor on a VM. With the
+/// controller's 2 ms and the supervisor's 3 periods, that cost 6-7 µs on the hop whose receiver
+/// held the next timer (1 kHz spin-then-wait: Mode k stamp to the controller's return from
+/// `select`, p50 15.9 against the raw chain relay's 8.2 µs; the relays waited 5 s). A dead peer is
+/// still detected at once by the plant (its deadline) and the launcher; this only bounds how
+/// long a supervisor or controller outlives a plant that died.
+pub const REALTIME_LIVENESS_SLICE: Duration = Duration::from_millis(100);
+
+impl ProcessArgs {
+    /// How long a wait for the upstream peer lasts before the peer's liveness is checked.
+    pub fn peer_wait_slice(&self) -> Duration {
+        match self.mode {
+            TimingMode::Lockstep => Duration::from_millis(self.lockstep_timeout_ms.max(1)),
+            TimingMode::Realtime => REALTIME_LIVENESS_SLICE,
+        }
+    }
+}
+
 /// The outcome of setting a real-time option: applied, or why not.
 #[derive(Clone, Debug)]
 pub struct OptionOutcome {
@@ -695,4 +717,34 @@ pub fn core_resume_latency(cpu: usize) -> Option<String> {
     std::fs::read_to_string(resume_latency_path(cpu))
         .ok()
         .map(|s| s.trim().to_string())
+}
+
+#[cfg(test)]
+mod peer_wait_tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        common: ProcessArgs,
+    }
+
+    fn args(extra: &[&str]) -> ProcessArgs {
+        let base = ["p", "--run-id", "r", "--scenario", "s.toml"];
+        Cli::parse_from(base.iter().chain(extra)).common
+    }
+
+    #[test]
+    fn realtime_waits_in_long_slices_lockstep_in_the_configured_ones() {
+        let realtime = args(&["--mode", "realtime", "--lockstep-timeout-ms", "7"]);
+        assert_eq!(realtime.peer_wait_slice(), REALTIME_LIVENESS_SLICE);
+        // Longer than the slowest kernel tick (HZ = 100): with the tick running, the wait's timer
+        // is never the core's next one.
+        assert!(REALTIME_LIVENESS_SLICE >= Duration::from_millis(20));
+        let lockstep = args(&["--mode", "lockstep", "--lockstep-timeout-ms", "7"]);
+        assert_eq!(lockstep.peer_wait_slice(), Duration::from_millis(7));
+        let zero = args(&["--lockstep-timeout-ms", "0"]);
+        assert_eq!(zero.peer_wait_slice(), Duration::from_millis(1));
+    }
 }

@@ -54,7 +54,7 @@ fn run(cli: &Cli) -> Result<(), String> {
         &stop,
         STARTUP,
     )?);
-    let slice = Duration::from_millis(args.lockstep_timeout_ms.max(1));
+    let slice = args.peer_wait_slice();
 
     loop {
         let next = match first.take() {

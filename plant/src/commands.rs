@@ -31,7 +31,9 @@ const RESTART_WAIT: Duration = Duration::from_secs(10);
 /// a lost one leaves the step's inputs as they were).
 const RESAMPLE_WAIT: Duration = Duration::from_secs(2);
 
-/// What arrived for step k.
+/// What arrived for step k. Lives on the stack for one step; boxing the Command (clippy's
+/// large_enum_variant) would allocate on the loop's path at every step.
+#[allow(clippy::large_enum_variant)]
 enum Input {
     Command(CommandMsg),
     /// Realtime: the deadline passed without Command k.

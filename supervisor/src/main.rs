@@ -39,7 +39,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
     let mut node = SupervisorNode::new(&bus, args, Supervisor::new(&scenario)?)?;
-    let silence = silence_limit(args, &scenario);
+    let silence = silence_limit(args);
     let mut first = Some(announce_ready_until_first(
         &node.states,
         &mut node.heartbeat,
@@ -184,12 +184,6 @@ fn flagged(d: &Decision, flag: u32) -> Decision {
 const STARTUP: Duration = Duration::from_secs(60);
 
 /// How long State may be silent before the plant's liveness is checked.
-fn silence_limit(args: &ProcessArgs, scenario: &Scenario) -> Duration {
-    match args.mode {
-        TimingMode::Lockstep => Duration::from_millis(args.lockstep_timeout_ms),
-        TimingMode::Realtime => {
-            let rate = args.rate.unwrap_or(scenario.sim.rate);
-            Duration::from_secs_f64(scenario.supervisor.watchdog_periods.max(1) as f64 / rate)
-        }
-    }
+fn silence_limit(args: &ProcessArgs) -> Duration {
+    args.peer_wait_slice()
 }
