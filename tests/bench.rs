@@ -12,10 +12,15 @@ fn num(v: &Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
 }
 
-/// `dfav bench` with tiny durations at 1 kHz (one repeat, 300 lockstep steps) and `args`, its
+/// `dfav bench` with tiny durations at 1 kHz (one repeat unless `args` say, 300 lockstep steps) and `args`, its
 /// JSON written to `OUT/bench.json`: (stdout, the JSON). Fails the test if the bench failed.
 fn tiny_bench(out_name: &str, args: &[&str]) -> (String, Value) {
     let json = out_dir(out_name).join("bench.json");
+    let repeat: &[&str] = if args.contains(&"--repeat") {
+        &[]
+    } else {
+        &["--repeat", "1"]
+    };
     let o = dfav()
         .args([
             "bench",
@@ -23,11 +28,10 @@ fn tiny_bench(out_name: &str, args: &[&str]) -> (String, Value) {
             "0.3",
             "--rates",
             "1000",
-            "--repeat",
-            "1",
             "--lockstep-steps",
             "300",
         ])
+        .args(repeat)
         .args(args)
         .arg("--json")
         .arg(&json)
@@ -173,6 +177,7 @@ fn bench_writes_every_field_with_finite_ratios() {
 
 /// `--floor-observer` gives the raw chain the recorder's reads: an observer process polls every
 /// State, Mode and Command of the chain (it reads all three per step), and the bench says so.
+/// Two repeats: the floor goes first in one pair, the loop in the other; both pairs count.
 #[test]
 fn a_floor_observer_reads_every_message_of_the_chain() {
     let (stdout, t) = tiny_bench(
@@ -185,10 +190,17 @@ fn a_floor_observer_reads_every_message_of_the_chain() {
             "--long-duration",
             "0",
             "--floor-observer",
+            "--repeat",
+            "2",
         ],
     );
     assert_eq!(t["config"]["floor_observer"], true);
+    assert_eq!(t["config"]["repeat"], 2);
     let row = &t["realtime"][0];
+    for runs in ["floor_p99_us", "loop_p99_us", "jitter_p99_us", "misses"] {
+        let n = row["runs"][runs].as_array().map_or(0, Vec::len);
+        assert_eq!(n, 2, "{runs}: one figure per pair in {row}");
+    }
     let steps = num(row, "floor_steps");
     assert!(steps >= 100.0, "{row}");
     // The source logs every State, and the Mode and Command of every step whose Command came.
