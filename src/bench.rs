@@ -170,19 +170,20 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
     }
 }
 
-/// A relay's wait for its next message, in the slices of the process it stands for (realtime:
-/// `bus::process::REALTIME_LIVENESS_SLICE`; lockstep: the default `--lockstep-timeout-ms`), so
-/// that its timers are the loop's; None after `silence` without a message.
+/// A relay's wait for its next message, in the slices of the process it stands for
+/// (`bus::process::peer_wait_slice` with the default `--lockstep-timeout-ms`), so that its timers
+/// are the loop's; None after `silence` without a message.
 fn relay_recv<T>(
     recv_timeout: impl Fn(Duration) -> Result<Option<T>, bus::BusError>,
     a: &ChainArgs,
     silence: Duration,
 ) -> Result<Option<T>, bus::BusError> {
-    let slice = if a.lockstep {
-        Duration::from_millis(LOCKSTEP_TIMEOUT_MS)
+    let mode = if a.lockstep {
+        TimingMode::Lockstep
     } else {
-        bus::process::REALTIME_LIVENESS_SLICE
+        TimingMode::Realtime
     };
+    let slice = bus::process::peer_wait_slice(mode, bus::process::DEFAULT_LOCKSTEP_TIMEOUT_MS);
     let give_up = clock::now_ns() + silence.as_nanos() as u64;
     loop {
         if let Some(v) = recv_timeout(slice)? {
@@ -193,9 +194,6 @@ fn relay_recv<T>(
         }
     }
 }
-
-/// `--lockstep-timeout-ms`'s default (bus::process::ProcessArgs).
-const LOCKSTEP_TIMEOUT_MS: u64 = 2;
 
 /// The recorder's reads without the recorder: polls the log services (State, Mode and Command,
 /// republished by the source with `--log`) as `dfav run`'s recorder does (every 1 ms when idle,

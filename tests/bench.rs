@@ -12,8 +12,9 @@ fn num(v: &Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
 }
 
-/// `dfav bench` with tiny durations at 1 kHz (one repeat unless `args` say, 300 lockstep steps) and `args`, its
-/// JSON written to `OUT/bench.json`: (stdout, the JSON). Fails the test if the bench failed.
+/// `dfav bench` with tiny durations at 1 kHz (one repeat unless `args` say, 300 lockstep steps)
+/// and `args`, its JSON written to `OUT/bench.json`: (stdout, the JSON). Fails the test if the
+/// bench failed.
 fn tiny_bench(out_name: &str, args: &[&str]) -> (String, Value) {
     let json = out_dir(out_name).join("bench.json");
     let repeat: &[&str] = if args.contains(&"--repeat") {

@@ -51,7 +51,7 @@ pub struct ProcessArgs {
     pub die_with_parent: bool,
     /// A wait for a peer longer than this (ms) checks the peer's liveness (iceoryx2 node state)
     /// and its heartbeat: a dead peer is detected within one such slice.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = DEFAULT_LOCKSTEP_TIMEOUT_MS)]
     pub lockstep_timeout_ms: u64,
     /// Fault injection: drop every N-th message this process publishes on its main service
     /// (plant: state, supervisor: mode, controller: command). 0: never.
@@ -71,13 +71,22 @@ pub struct ProcessArgs {
 /// long a supervisor or controller outlives a plant that died.
 pub const REALTIME_LIVENESS_SLICE: Duration = Duration::from_millis(100);
 
+/// `--lockstep-timeout-ms` unless given.
+pub const DEFAULT_LOCKSTEP_TIMEOUT_MS: u64 = 2;
+
+/// How long a wait for the upstream peer lasts before the peer's liveness is checked, in `mode`
+/// with `--lockstep-timeout-ms` = `lockstep_timeout_ms` (the bench's chain relays use it too).
+pub fn peer_wait_slice(mode: TimingMode, lockstep_timeout_ms: u64) -> Duration {
+    match mode {
+        TimingMode::Lockstep => Duration::from_millis(lockstep_timeout_ms.max(1)),
+        TimingMode::Realtime => REALTIME_LIVENESS_SLICE,
+    }
+}
+
 impl ProcessArgs {
-    /// How long a wait for the upstream peer lasts before the peer's liveness is checked.
+    /// [`peer_wait_slice`] for this process.
     pub fn peer_wait_slice(&self) -> Duration {
-        match self.mode {
-            TimingMode::Lockstep => Duration::from_millis(self.lockstep_timeout_ms.max(1)),
-            TimingMode::Realtime => REALTIME_LIVENESS_SLICE,
-        }
+        peer_wait_slice(self.mode, self.lockstep_timeout_ms)
     }
 }
 

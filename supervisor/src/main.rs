@@ -39,7 +39,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
     let mut node = SupervisorNode::new(&bus, args, Supervisor::new(&scenario)?)?;
-    let silence = silence_limit(args);
+    let silence = args.peer_wait_slice();
     let mut first = Some(announce_ready_until_first(
         &node.states,
         &mut node.heartbeat,
@@ -182,8 +182,3 @@ fn flagged(d: &Decision, flag: u32) -> Decision {
 
 /// How long the plant may take to publish State 0 after this process started.
 const STARTUP: Duration = Duration::from_secs(60);
-
-/// How long State may be silent before the plant's liveness is checked.
-fn silence_limit(args: &ProcessArgs) -> Duration {
-    args.peer_wait_slice()
-}
