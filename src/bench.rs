@@ -280,12 +280,17 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     let mut stats = TimingStats::new();
     let mut misses = 0u64;
     let mut received = 0u64;
+    // As the plant: busy-poll keeps the core's round-robin in the chain's order.
+    let mut order = bus::yield_order::YieldOrder::new(a.wait);
+    let mut command_yields = None;
     let started = clock::now_ns();
     for k in 0..a.steps {
         let deadline = t0 + k * h_ns;
         let mut timing = bus::StepTiming::default();
+        let time_left = (!a.lockstep).then(|| deadline.saturating_sub(clock::now_ns()));
+        order.after_step(command_yields.take(), time_left);
         if !a.lockstep {
-            clock::sleep_until(deadline);
+            clock::wait_until(deadline, a.wait);
             timing.wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;
         }
         let mut s = StateMsg {
@@ -297,6 +302,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
         }
         tx.send(&s).map_err(e)?;
         let mut command = None;
+        let yields_before = rx.yields();
         loop {
             let got = if a.lockstep {
                 rx.recv_timeout(Duration::from_secs(1), a.wait)
@@ -315,6 +321,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
                     timing.hop_mode_ns = c.mode_recv_ns as i64 - c.mode_stamp_ns as i64;
                     timing.hop_command_ns = (now - c.header.stamp_ns) as i64;
                     command = Some(c);
+                    command_yields = Some(rx.yields() - yields_before);
                     break;
                 }
                 Some(_) => continue,
@@ -347,6 +354,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
             "role": "source", "options": options, "latency_us": p, "deadline_misses": misses,
             "received": received, "steps": a.steps,
             "steps_per_second": if elapsed_s > 0.0 { a.steps as f64 / elapsed_s } else { 0.0 },
+            "busy_poll_order": {"steps_out_of_order": order.steps_out_of_order, "redraws": order.redraws},
         })
     );
     Ok(ExitCode::SUCCESS)

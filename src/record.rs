@@ -56,6 +56,10 @@ pub struct Recording {
     pub deadline_misses: u64,
     pub late_commands: u64,
     pub rejected_commands: u64,
+    /// Busy-poll: the plant's steps out of the core's round-robin order and its redraws
+    /// (`bus::yield_order`).
+    pub steps_out_of_order: u64,
+    pub order_redraws: u64,
     pub held_steps: u64,
     /// Realtime: steps that started more than one period after their deadline (the plant was
     /// behind: a stall), and the separate stalls they make up (runs of consecutive late steps).
@@ -293,6 +297,8 @@ impl Recorder {
                 deadline_misses: 0,
                 late_commands: 0,
                 rejected_commands: 0,
+                steps_out_of_order: 0,
+                order_redraws: 0,
                 held_steps: 0,
                 late_steps: 0,
                 stalls: 0,
@@ -502,6 +508,8 @@ impl Recorder {
         rec.deadline_misses = s.deadline_misses;
         rec.late_commands = s.late_commands;
         rec.rejected_commands = s.rejected_commands;
+        rec.steps_out_of_order = s.steps_out_of_order;
+        rec.order_redraws = s.order_redraws;
         if let Some(m) = &row.mode {
             let est = PlantMode::from_u32(m.est_mode)
                 .map(|m| m.name())

@@ -733,6 +733,10 @@ fn build_report(
             "stalls": rec.stalls,
             "late_commands": rec.late_commands,
             "rejected_commands": rec.rejected_commands,
+            "busy_poll_order": {
+                "steps_out_of_order": rec.steps_out_of_order,
+                "redraws": rec.order_redraws,
+            },
             "recorder_gaps": rec.gaps,
             "pm_qos": o.pm_qos,
         },

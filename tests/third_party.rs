@@ -54,7 +54,7 @@ fn python_subscriber_reads_state_from_its_published_layout() {
         );
     }
     for r in &rows {
-        assert_eq!(r["protocol"], 1);
+        assert_eq!(r["protocol"], bus::PROTOCOL_VERSION);
         assert_eq!(r["mode"], "FF");
         assert!(
             (r["z"].as_f64().unwrap() - 1.0).abs() < 0.05,

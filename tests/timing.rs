@@ -514,3 +514,77 @@ fn observers_read_the_log_services_not_the_loops() {
         "steps whose Command was applied but that have no Mode or Command in the trace"
     );
 }
+
+/// Busy-poll on one shared core (`bus::yield_order`): the plant paces by polling the clock and
+/// watches the core's round-robin. Over real iceoryx2: a receiver's polling wait counts its
+/// yields (none when the sample is already there); a realtime busy-poll run with the bench's
+/// placement reports the watch's counters, each draw preceded by its `WRONG_STEPS` steps out of
+/// order, and it still reproduces the lockstep trace when no step held a command; an event run
+/// leaves the watch off.
+#[test]
+fn busy_poll_counts_its_yields_and_keeps_the_loops_order() {
+    use bus::yield_order::WRONG_STEPS;
+    use bus::{clock, Bus, Role, StateMsg, WaitStrategy};
+    let run_id = format!("yields{}", std::process::id());
+    let plant = Bus::join(&run_id, Role::Plant).unwrap();
+    let supervisor = Bus::join(&run_id, Role::Supervisor).unwrap();
+    let rx = supervisor.state().unwrap().receiver(4).unwrap();
+    let tx = plant.state().unwrap().sender().unwrap();
+    tx.update_connections();
+    let deadline = clock::now_ns() + 2_000_000;
+    assert!(rx
+        .recv_until(deadline, WaitStrategy::BusyPoll)
+        .unwrap()
+        .is_none());
+    let idle = rx.yields();
+    assert!(idle > 0, "a polling wait of 2 ms yields the core");
+    tx.send(&StateMsg::default()).unwrap();
+    let got = rx.recv_until(clock::now_ns() + 2_000_000, WaitStrategy::BusyPoll);
+    assert!(got.unwrap().is_some());
+    assert_eq!(rx.yields(), idle, "a sample already there: no yield");
+
+    let (bp, ls, ev) = (
+        out_dir("timing_busy_order"),
+        out_dir("timing_busy_order_ls"),
+        out_dir("timing_busy_order_ev"),
+    );
+    let args = [
+        scenario(HOVER),
+        "--duration".into(),
+        "1".into(),
+        "--no-bridge".into(),
+    ];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let busy = [
+        "--mode",
+        "realtime",
+        "--wait",
+        "busy-poll",
+        "--pin",
+        "plant=1,supervisor=1,controller=1,launcher=0",
+    ];
+    let r = run_ok(&bp, &[&args[..], &busy].concat());
+    let order = &r["timing"]["busy_poll_order"];
+    let (wrong, redraws) = (
+        order["steps_out_of_order"].as_u64().unwrap(),
+        order["redraws"].as_u64().unwrap(),
+    );
+    let steps = r["steps"].as_u64().unwrap();
+    assert!(wrong <= steps, "{order}");
+    assert!(
+        redraws * u64::from(WRONG_STEPS) <= wrong,
+        "a draw follows {WRONG_STEPS} steps out of order: {order}"
+    );
+    run_ok(&ls, &args);
+    let held = r["timing"]["held_steps"].as_u64().unwrap();
+    if held == 0 && r["reliability"]["failsafe"]["steps"].as_u64() == Some(0) {
+        assert!(
+            std::fs::read(bp.join("trace.csv")).unwrap()
+                == std::fs::read(ls.join("trace.csv")).unwrap(),
+            "busy-poll realtime trace differs from lockstep without a held step"
+        );
+    }
+    let e = run_ok(&ev, &[&args[..], &["--mode", "realtime"]].concat());
+    assert_eq!(e["timing"]["busy_poll_order"]["steps_out_of_order"], 0);
+    assert_eq!(e["timing"]["busy_poll_order"]["redraws"], 0);
+}

@@ -2,8 +2,8 @@
 """Read a running dfav run's State messages from iceoryx2 shared memory, from Python.
 
 A third-party subscriber needs only the published layout: the ctypes structures below mirror
-bus/src/messages.rs (`#[repr(C)]`, protocol v1). iceoryx2 matches the payload by its type name
-(`dfav::State/v1`), size and alignment, so a layout drift is refused at connect.
+bus/src/messages.rs (`#[repr(C)]`, protocol v2). iceoryx2 matches the payload by its type name
+(`dfav::State/v2`), size and alignment, so a layout drift is refused at connect.
 
     pip install iceoryx2==0.10.0
     python3 tools/read_state.py RUN_ID [COUNT]
@@ -49,11 +49,12 @@ class State(ctypes.Structure):
         ("flags", ctypes.c_uint32), ("n_events", ctypes.c_uint32), ("events", EventMsg * MAX_EVENTS_PER_STEP),
         ("applied_command_seq", ctypes.c_uint64), ("timing", StepTiming),
         ("deadline_misses", ctypes.c_uint64), ("late_commands", ctypes.c_uint64), ("rejected_commands", ctypes.c_uint64),
+        ("steps_out_of_order", ctypes.c_uint64), ("order_redraws", ctypes.c_uint64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "dfav::State/v1"
+        return "dfav::State/v2"
 
 
 def main() -> int:

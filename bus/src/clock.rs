@@ -37,6 +37,20 @@ pub fn sleep_until(deadline_ns: u64) {
     }
 }
 
+/// Wait for a loop's deadline as its wait strategy waits for messages: busy-poll polls the clock
+/// and yields the core between looks (no timer: a wake-up from one costs this VM 15-25 µs, and
+/// a poller that never sleeps keeps the core's round-robin in order, see
+/// [`crate::yield_order`]); event and spin-then-wait sleep until it ([`sleep_until`]).
+pub fn wait_until(deadline_ns: u64, wait: crate::WaitStrategy) {
+    if wait == crate::WaitStrategy::BusyPoll {
+        while now_ns() < deadline_ns {
+            std::thread::yield_now();
+        }
+    } else {
+        sleep_until(deadline_ns);
+    }
+}
+
 /// Sleep until `deadline_ns - spin_ns`, then spin to the deadline (sharper wake-ups, costs CPU).
 pub fn sleep_until_spin(deadline_ns: u64, spin_ns: u64) {
     if spin_ns > 0 && deadline_ns > spin_ns {

@@ -5,12 +5,14 @@
 //!   process creates or opens each service with identical settings (the creator fixes them);
 //! - [`Sender`] / [`Receiver`]: a publish-subscribe port paired with an event service for wake-ups,
 //!   with the wait strategies of DESIGN.md section 3 (event, busy-poll, spin-then-wait);
-//! - [`clock`]: CLOCK_MONOTONIC stamps and absolute-deadline sleeping.
+//! - [`clock`]: CLOCK_MONOTONIC stamps and absolute-deadline sleeping;
+//! - [`yield_order`]: busy-poll on one shared core, kept in the loop's round-robin order.
 
 pub mod clock;
 pub mod messages;
 pub mod process;
 mod steplog;
+pub mod yield_order;
 
 pub use messages::*;
 pub use steplog::StepLog;
@@ -435,6 +437,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
             subscriber,
             wake,
             name: self.name.clone(),
+            yields: std::cell::Cell::new(0),
         })
     }
 
@@ -515,6 +518,8 @@ pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     /// None: a polled receiver (`Topic::receiver_polled`).
     wake: Option<Wake>,
     name: String,
+    /// `sched_yield` calls of its polling waits so far (see [`yield_order`]).
+    yields: std::cell::Cell<u64>,
 }
 
 /// The listener of a receiver and its socket, attached once (the guard is forgotten, so the set
@@ -588,6 +593,13 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         )
     }
 
+    /// How many times its polling waits have yielded the core so far (busy-poll and the spin of
+    /// spin-then-wait): the difference across a wait tells whether the processes sharing a core
+    /// ran in the loop's order ([`yield_order`]).
+    pub fn yields(&self) -> u64 {
+        self.yields.get()
+    }
+
     fn poll_until(&self, end_ns: u64) -> Result<Option<T>, BusError> {
         loop {
             if let Some(v) = self.try_recv()? {
@@ -596,6 +608,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
             if clock::now_ns() >= end_ns {
                 return Ok(None);
             }
+            self.yields.set(self.yields.get() + 1);
             std::thread::yield_now();
         }
     }

@@ -12,7 +12,7 @@ use model::signals::{
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
 /// refuse to connect (service attribute `dfav.protocol`, and the type names below).
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Common header: protocol version, sequence number and CLOCK_MONOTONIC publish stamp.
 #[repr(C)]
@@ -131,7 +131,7 @@ impl Default for StepTiming {
 /// State k: published by the plant at t_k.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("dfav::State/v1")]
+#[type_name("dfav::State/v2")]
 pub struct StateMsg {
     pub header: Header,
     pub t: f64,
@@ -163,6 +163,10 @@ pub struct StateMsg {
     pub deadline_misses: u64,
     pub late_commands: u64,
     pub rejected_commands: u64,
+    /// Busy-poll: steps whose Command k took more than one yield, and the sleeps that drew the
+    /// core's round-robin again (`yield_order`).
+    pub steps_out_of_order: u64,
+    pub order_redraws: u64,
 }
 
 impl Default for StateMsg {
@@ -226,6 +230,8 @@ impl StateMsg {
             deadline_misses: 0,
             late_commands: 0,
             rejected_commands: 0,
+            steps_out_of_order: 0,
+            order_redraws: 0,
         }
     }
 

@@ -70,7 +70,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut commands = CommandSource::new(&bus, args, &scenario, cli.await_restart)?;
     let log = StepLog::new(&bus).map_err(|e| e.to_string())?;
     let mut drop = Dropper::new(args.drop_every);
-    let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode)?;
+    let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode, args.wait)?;
     let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?.paced(rate);
     heartbeat.beat(life::READY, 0);
     bus::process::wait_for_peers(&bus, &roles(&cli.expect)?, Duration::from_secs(30), &stop)
@@ -78,7 +78,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     states.update_connections();
     log.update_connections();
 
-    let mut clock = StepClock::start(args.mode, rate);
+    let mut clock = StepClock::start(args.mode, args.wait, rate);
     let mut k: u64 = 0;
     let initial_mode = vehicle.output().mode;
     let mut left_initial_mode = false;
@@ -144,7 +144,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         heartbeat.after_step(k, args.mode);
         commands.watch_peers();
         k += 1;
-        clock.wait_for_step(k);
+        clock.wait_for_step(k, commands.command_yields());
     }
 }
 

@@ -2,7 +2,8 @@
 //! of a run. (The inputs of each step come from `commands`.)
 
 use bus::process::{StopFlag, TimingMode};
-use bus::{clock, life, Bus, Receiver, Role};
+use bus::yield_order::YieldOrder;
+use bus::{clock, life, Bus, Receiver, Role, WaitStrategy};
 use model::signals::{PlantMode, PlantOutput};
 use plant::PlantConfig;
 use std::time::Duration;
@@ -10,6 +11,9 @@ use std::time::Duration;
 /// Step deadlines: realtime steps on t0 + k h (CLOCK_MONOTONIC, absolute); lockstep has none.
 pub struct StepClock {
     mode: TimingMode,
+    wait: WaitStrategy,
+    /// Busy-poll on a shared core: the round-robin kept in the loop's order.
+    order: YieldOrder,
     t0_ns: u64,
     h_ns: u64,
     last_wake_jitter_ns: i64,
@@ -19,7 +23,7 @@ pub struct StepClock {
 impl StepClock {
     /// Realtime: the first deadline two periods from now, moved so that the kernel's tick falls
     /// where the loop is idle (`bus::clock::first_realtime_deadline`).
-    pub fn start(mode: TimingMode, rate: f64) -> StepClock {
+    pub fn start(mode: TimingMode, wait: WaitStrategy, rate: f64) -> StepClock {
         let h_ns = (1e9 / rate).round() as u64;
         let t0_ns = match mode {
             TimingMode::Realtime => clock::first_realtime_deadline(h_ns),
@@ -27,6 +31,8 @@ impl StepClock {
         };
         StepClock {
             mode,
+            wait,
+            order: YieldOrder::new(wait),
             t0_ns,
             h_ns,
             last_wake_jitter_ns: -1,
@@ -41,6 +47,11 @@ impl StepClock {
 
     pub fn last_wake_jitter_ns(&self) -> i64 {
         self.last_wake_jitter_ns
+    }
+
+    /// The busy-poll order's watch (its counters go out in each State).
+    pub fn order(&self) -> &YieldOrder {
+        &self.order
     }
 
     /// The stamp of the State about to go out (remembered for `command_deadline`).
@@ -60,12 +71,17 @@ impl StepClock {
             .max(self.last_publish_ns.saturating_add(self.h_ns))
     }
 
-    /// Realtime: sleep until the deadline of step k (clock_nanosleep, TIMER_ABSTIME) and record
-    /// the wake-up jitter. Lockstep: return at once.
-    pub fn wait_for_step(&mut self, k: u64) {
-        if self.mode == TimingMode::Realtime {
-            let deadline = self.deadline(k);
-            clock::sleep_until(deadline);
+    /// Before step k: busy-poll redraws the core's round-robin if step k-1's Command came out of
+    /// order (`command_yields`: the yields of its wait, `bus::yield_order`). Realtime: then wait
+    /// for the deadline of step k (`bus::clock::wait_until`: busy-poll polls the clock, the
+    /// other strategies sleep) and record the wake-up jitter. Lockstep: no deadline.
+    pub fn wait_for_step(&mut self, k: u64, command_yields: Option<u64>) {
+        let realtime = self.mode == TimingMode::Realtime;
+        let deadline = self.deadline(k);
+        let time_left = realtime.then(|| deadline.saturating_sub(clock::now_ns()));
+        self.order.after_step(command_yields, time_left);
+        if realtime {
+            clock::wait_until(deadline, self.wait);
             self.last_wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;
         }
     }
@@ -76,6 +92,9 @@ impl StepClock {
 pub struct FlowControl {
     readers: Vec<Reader>,
     enabled: bool,
+    /// Busy-poll yields the core while it waits for a reader, instead of sleeping: a sleep
+    /// would draw the core's round-robin again (`bus::yield_order`).
+    wait: WaitStrategy,
     run_id: String,
 }
 
@@ -91,7 +110,12 @@ struct Reader {
 const WINDOW: u64 = 512;
 
 impl FlowControl {
-    pub fn new(bus: &Bus, roles: &[Role], mode: TimingMode) -> Result<FlowControl, String> {
+    pub fn new(
+        bus: &Bus,
+        roles: &[Role],
+        mode: TimingMode,
+        wait: WaitStrategy,
+    ) -> Result<FlowControl, String> {
         let readers = roles
             .iter()
             .map(|r| {
@@ -110,6 +134,7 @@ impl FlowControl {
         Ok(FlowControl {
             readers,
             enabled: mode == TimingMode::Lockstep,
+            wait,
             run_id: bus.run_id().to_string(),
         })
     }
@@ -145,7 +170,11 @@ impl FlowControl {
                     r.alive = false;
                     break;
                 }
-                std::thread::sleep(Duration::from_micros(100));
+                if self.wait == WaitStrategy::BusyPoll {
+                    std::thread::yield_now();
+                } else {
+                    std::thread::sleep(Duration::from_micros(100));
+                }
             }
         }
         Ok(())

@@ -1,0 +1,218 @@
+//! Busy-poll with the plant, the supervisor and the controller on one core: keeping the kernel's
+//! round-robin in the loop's order.
+//!
+//! Busy-polling processes that share a core wait by polling and `sched_yield`. The kernel then
+//! runs them round-robin, in a fixed cyclic order: the order they happened to start in. (Linux
+//! 6.18's EEVDF forfeits the rest of a yielder's slice, so the one that yielded longest ago runs
+//! next.) With three processes there are two such orders:
+//! - the loop's own, plant → supervisor → controller: each message is taken by the next process
+//!   to run, and a step is three switches;
+//! - the other, plant → controller → supervisor: the controller runs first and finds no Mode, the
+//!   plant runs again before the controller has its Mode, the supervisor runs once more for
+//!   nothing. A step is six switches.
+//!
+//! Measured on the 2-core VM (1 kHz busy-poll, 6 s runs, `perf record -e sched:sched_switch`):
+//! closed-loop p50 14–15 µs in the wrong order against 9–10 µs in the right one, and lockstep
+//! 52–57 k against 72–85 k steps/s. Which order a run got was a coin toss of its start, and it
+//! held for the whole run. The raw chain of `dfav bench` has the same two orders, so its floor
+//! was a coin toss too.
+//!
+//! Only a sleep changes the order: where a process that wakes lands in the rotation depends on
+//! which process was running and on the kernel's accounting. So the plant (and the bench chain's
+//! source alike) counts its yields while it waits for Command k. That is one in the loop's order
+//! and two or more in the other. After [`WRONG_STEPS`] such steps in a row it sleeps once, off
+//! the loop's path: after Command k, and in realtime only with [`REDRAW_LEAD_NS`] to spare before
+//! the next deadline. That draws the order again. Once right, the order holds, because a
+//! busy-poller never sleeps: the plant paces by polling the clock
+//! ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
+//!
+//! Each draw that fails doubles the sleep ([`REDRAW_SLEEP`], up to 64 times). After
+//! [`MAX_FAILED_REDRAWS`] draws in a row that did not give [`RIGHT_STEPS`] steps in order, the
+//! watch stops trying. That is the case when the processes do not share one core, or when
+//! something else runs there. Realtime draws mostly work on the first or second try. Lockstep
+//! draws often fail: there the plant never idles, and in 2 of 6 runs of 200 k steps the order
+//! stayed wrong through all 16 draws.
+
+use crate::WaitStrategy;
+use std::time::Duration;
+
+/// Steps in a row whose Command took more than one yield before the order is drawn again.
+pub const WRONG_STEPS: u32 = 4;
+/// The sleep of the first draw (long enough that the kernel really blocks); each draw that
+/// fails doubles it, up to 64 times.
+pub const REDRAW_SLEEP: Duration = Duration::from_micros(20);
+/// Realtime: draw only with this much time left before the next deadline (the first sleep plus
+/// this VM's wake-up, 15–25 µs; a longer sleep needs twice its extra length more).
+pub const REDRAW_LEAD_NS: u64 = 60_000;
+/// Steps in a row in order that make a draw a success.
+pub const RIGHT_STEPS: u32 = 64;
+/// Draws in a row without success before giving up.
+pub const MAX_FAILED_REDRAWS: u32 = 16;
+
+/// The order's watch, for one busy-polling loop (a no-op with the other wait strategies).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct YieldOrder {
+    enabled: bool,
+    wrong_in_row: u32,
+    right_in_row: u32,
+    failed_redraws: u32,
+    /// Steps whose Command took more than one yield (out of order, when the processes share a
+    /// core).
+    pub steps_out_of_order: u64,
+    /// Sleeps that drew the order again.
+    pub redraws: u64,
+    /// Stopped trying after [`MAX_FAILED_REDRAWS`] draws without success.
+    pub gave_up: bool,
+}
+
+impl YieldOrder {
+    pub fn new(wait: WaitStrategy) -> YieldOrder {
+        YieldOrder {
+            enabled: wait == WaitStrategy::BusyPoll,
+            ..Default::default()
+        }
+    }
+
+    /// After step k: `command_yields`, the yields of the wait that brought Command k (None: it
+    /// did not come); `time_left_ns`, the time to the next deadline (None: lockstep). Sleeps to
+    /// draw the order again when it has been wrong for [`WRONG_STEPS`] steps.
+    pub fn after_step(&mut self, command_yields: Option<u64>, time_left_ns: Option<u64>) {
+        if let Some(sleep) = self.verdict(command_yields, time_left_ns) {
+            std::thread::sleep(sleep);
+        }
+    }
+
+    /// The sleep of the next draw: [`REDRAW_SLEEP`], doubled after each draw that failed, up
+    /// to 64 times.
+    fn redraw_sleep(&self) -> Duration {
+        REDRAW_SLEEP * (1 << self.failed_redraws.min(6))
+    }
+
+    /// Whether to draw the order again now, and the sleep that does it (counts the step and
+    /// the draw).
+    pub fn verdict(
+        &mut self,
+        command_yields: Option<u64>,
+        time_left_ns: Option<u64>,
+    ) -> Option<Duration> {
+        let yields = command_yields.filter(|_| self.enabled)?;
+        if yields <= 1 {
+            self.wrong_in_row = 0;
+            self.right_in_row = self.right_in_row.saturating_add(1);
+            if self.right_in_row >= RIGHT_STEPS {
+                self.failed_redraws = 0;
+            }
+            return None;
+        }
+        self.steps_out_of_order += 1;
+        self.right_in_row = 0;
+        self.wrong_in_row = self.wrong_in_row.saturating_add(1);
+        let sleep = self.redraw_sleep();
+        let lead_ns = REDRAW_LEAD_NS + 2 * (sleep - REDRAW_SLEEP).as_nanos() as u64;
+        if self.gave_up
+            || self.wrong_in_row < WRONG_STEPS
+            || time_left_ns.is_some_and(|t| t < lead_ns)
+        {
+            return None;
+        }
+        if self.failed_redraws >= MAX_FAILED_REDRAWS {
+            self.gave_up = true;
+            return None;
+        }
+        self.failed_redraws += 1;
+        self.redraws += 1;
+        self.wrong_in_row = 0;
+        Some(sleep)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn busy() -> YieldOrder {
+        YieldOrder::new(WaitStrategy::BusyPoll)
+    }
+
+    #[test]
+    fn only_busy_poll_is_watched() {
+        for wait in [
+            WaitStrategy::Event,
+            WaitStrategy::SpinThenWait(Duration::from_micros(50)),
+        ] {
+            let mut o = YieldOrder::new(wait);
+            for _ in 0..100 {
+                assert_eq!(o.verdict(Some(5), None), None);
+            }
+            assert_eq!((o.steps_out_of_order, o.redraws), (0, 0));
+        }
+    }
+
+    #[test]
+    fn the_order_is_drawn_again_after_wrong_steps_in_a_row() {
+        let mut o = busy();
+        for _ in 0..WRONG_STEPS - 1 {
+            assert_eq!(o.verdict(Some(2), None), None);
+        }
+        // A step in order (or without a Command) breaks the row.
+        assert_eq!(o.verdict(Some(1), None), None);
+        assert_eq!(o.verdict(None, None), None);
+        for _ in 0..WRONG_STEPS - 1 {
+            assert_eq!(o.verdict(Some(2), None), None);
+        }
+        assert_eq!(o.verdict(Some(3), None), Some(REDRAW_SLEEP));
+        assert_eq!(o.steps_out_of_order, 2 * u64::from(WRONG_STEPS) - 1);
+        assert_eq!(o.redraws, 1);
+        // The row starts again after a draw; the next draw sleeps twice as long.
+        for _ in 0..WRONG_STEPS - 1 {
+            assert_eq!(o.verdict(Some(2), None), None);
+        }
+        assert_eq!(o.verdict(Some(2), None), Some(2 * REDRAW_SLEEP));
+    }
+
+    #[test]
+    fn a_realtime_draw_waits_for_time_to_spare() {
+        let mut o = busy();
+        for _ in 0..WRONG_STEPS - 1 {
+            o.verdict(Some(2), Some(1_000_000));
+        }
+        assert_eq!(o.verdict(Some(2), Some(REDRAW_LEAD_NS - 1)), None);
+        assert_eq!(o.verdict(Some(2), Some(0)), None);
+        assert_eq!(o.verdict(Some(2), Some(REDRAW_LEAD_NS)), Some(REDRAW_SLEEP));
+        // A longer sleep needs more lead: twice the extra sleep.
+        for _ in 0..WRONG_STEPS - 1 {
+            o.verdict(Some(2), Some(1_000_000));
+        }
+        let lead = REDRAW_LEAD_NS + 2 * REDRAW_SLEEP.as_nanos() as u64;
+        assert_eq!(o.verdict(Some(2), Some(lead - 1)), None);
+        assert_eq!(o.verdict(Some(2), Some(lead)), Some(2 * REDRAW_SLEEP));
+    }
+
+    #[test]
+    fn draws_that_never_help_end_in_giving_up_and_a_success_resets_the_count() {
+        let mut o = busy();
+        let mut sleeps = vec![];
+        for _ in 0..10_000 {
+            sleeps.extend(o.verdict(Some(2), None));
+        }
+        assert_eq!(sleeps.len(), MAX_FAILED_REDRAWS as usize);
+        assert_eq!(sleeps[0], REDRAW_SLEEP);
+        assert_eq!(*sleeps.iter().max().unwrap(), 64 * REDRAW_SLEEP);
+        assert!(o.gave_up);
+        assert_eq!(o.steps_out_of_order, 10_000);
+
+        // Failed draws interrupted by RIGHT_STEPS steps in order never add up.
+        let mut o = busy();
+        let mut draws = 0;
+        for _ in 0..(3 * MAX_FAILED_REDRAWS) {
+            for _ in 0..WRONG_STEPS {
+                draws += u32::from(o.verdict(Some(2), None) == Some(REDRAW_SLEEP));
+            }
+            for _ in 0..RIGHT_STEPS {
+                assert_eq!(o.verdict(Some(1), None), None);
+            }
+        }
+        assert_eq!(draws, 3 * MAX_FAILED_REDRAWS);
+        assert!(!o.gave_up);
+    }
+}
