@@ -1126,6 +1126,12 @@ fn measure_realtime(
         add("late_steps".into(), num(r, &["timing", "late_steps"]));
         add("stalls".into(), num(r, &["timing", "stalls"]));
         add("steps".into(), num(r, &["steps"]));
+        // Busy-poll: how often the core's round-robin was out of the chain's order, and redrawn.
+        for (side, v) in [("loop", &r["timing"]), ("floor", &floor)] {
+            for q in ["steps_out_of_order", "redraws"] {
+                add(format!("{side}_{q}"), num(v, &["busy_poll_order", q]));
+            }
+        }
         // Per hop and per compute, p50 and p99, of the loop and of its floor: where the gap is.
         for q in HOPS.iter().chain(&COMPUTES) {
             for p in ["p50", "p99"] {
@@ -1157,7 +1163,9 @@ fn measure_realtime(
         "ratio_loop_over_floor_p99": finite(loop99 / floor99),
         "ratio_jitter_over_cyclictest_p99": finite(jit99 / cyc_p99),
         "runs": {"floor_p99_us": runs["floor_closed_p99_us"], "loop_p99_us": runs["loop_closed_p99_us"],
-                 "jitter_p99_us": runs["period_jitter_p99_us"], "misses": runs["deadline_misses"]},
+                 "jitter_p99_us": runs["period_jitter_p99_us"], "misses": runs["deadline_misses"],
+                 "loop_steps_out_of_order": runs["loop_steps_out_of_order"], "loop_redraws": runs["loop_redraws"],
+                 "floor_steps_out_of_order": runs["floor_steps_out_of_order"], "floor_redraws": runs["floor_redraws"]},
     });
     for (key, values) in &runs {
         let v = finite(med(values));
@@ -1472,6 +1480,37 @@ fn print_table(t: &Value) {
     }
     println!("  (misses l/f/c: loop, raw chain, cyclictest's wake-ups later than one period scaled to the loop's steps;");
     println!("   late (stalls): loop steps started over one period late, caught up with real commands, and the stalls they form)");
+    let busy: Vec<&Value> = t["realtime"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|r| r["wait"] == "busy-poll")
+        .collect();
+    if !busy.is_empty() {
+        println!("  busy-poll order (bus::yield_order), steps out of order per run [redraws]:");
+        let per_run = |r: &Value, side: &str| {
+            let list = |q: &str| {
+                r["runs"][format!("{side}_{q}")]
+                    .as_array()
+                    .cloned()
+                    .unwrap_or_default()
+            };
+            list("steps_out_of_order")
+                .iter()
+                .zip(list("redraws").iter())
+                .map(|(n, d)| format!("{} [{}]", fmt(n, 0), fmt(d, 0)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for r in busy {
+            println!(
+                "  {:>6} Hz  loop {}; floor {}",
+                fmt(&r["rate_hz"], 0),
+                per_run(r, "loop"),
+                per_run(r, "floor")
+            );
+        }
+    }
     println!();
     println!("lockstep throughput, steps/s (medians):");
     for l in t["lockstep"].as_array().into_iter().flatten() {

@@ -198,7 +198,14 @@ fn a_floor_observer_reads_every_message_of_the_chain() {
     assert_eq!(t["config"]["floor_observer"], true);
     assert_eq!(t["config"]["repeat"], 2);
     let row = &t["realtime"][0];
-    for runs in ["floor_p99_us", "loop_p99_us", "jitter_p99_us", "misses"] {
+    for runs in [
+        "floor_p99_us",
+        "loop_p99_us",
+        "jitter_p99_us",
+        "misses",
+        "loop_steps_out_of_order",
+        "floor_redraws",
+    ] {
         let n = row["runs"][runs].as_array().map_or(0, Vec::len);
         assert_eq!(n, 2, "{runs}: one figure per pair in {row}");
     }
@@ -212,4 +219,8 @@ fn a_floor_observer_reads_every_message_of_the_chain() {
         "State of every step, Mode and Command of every answered one"
     );
     assert!(stdout.contains("floor with observer"), "{stdout}");
+    assert!(
+        stdout.contains("busy-poll order (bus::yield_order)"),
+        "{stdout}"
+    );
 }

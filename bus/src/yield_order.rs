@@ -26,23 +26,22 @@
 //! busy-poller never sleeps: the plant paces by polling the clock
 //! ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
 //!
-//! Each draw that fails doubles the sleep ([`REDRAW_SLEEP`], up to 64 times). After
+//! A draw is a chance, not a sure thing: measured, one in two or three works. After
 //! [`MAX_FAILED_REDRAWS`] draws in a row that did not give [`RIGHT_STEPS`] steps in order, the
 //! watch stops trying. That is the case when the processes do not share one core, or when
 //! something else runs there. Realtime draws mostly work on the first or second try. Lockstep
 //! draws often fail: there the plant never idles, and in 2 of 6 runs of 200 k steps the order
-//! stayed wrong through all 16 draws.
+//! stayed wrong through all 16 draws (sleeps of 20 µs, and of 20 µs doubling to 1.3 ms alike).
 
 use crate::WaitStrategy;
 use std::time::Duration;
 
 /// Steps in a row whose Command took more than one yield before the order is drawn again.
 pub const WRONG_STEPS: u32 = 4;
-/// The sleep of the first draw (long enough that the kernel really blocks); each draw that
-/// fails doubles it, up to 64 times.
+/// The sleep that draws the order again (long enough that the kernel really blocks).
 pub const REDRAW_SLEEP: Duration = Duration::from_micros(20);
-/// Realtime: draw only with this much time left before the next deadline (the first sleep plus
-/// this VM's wake-up, 15–25 µs; a longer sleep needs twice its extra length more).
+/// Realtime: draw only with this much time left before the next deadline (the sleep plus this
+/// VM's wake-up, 15–25 µs).
 pub const REDRAW_LEAD_NS: u64 = 60_000;
 /// Steps in a row in order that make a draw a success.
 pub const RIGHT_STEPS: u32 = 64;
@@ -77,52 +76,41 @@ impl YieldOrder {
     /// did not come); `time_left_ns`, the time to the next deadline (None: lockstep). Sleeps to
     /// draw the order again when it has been wrong for [`WRONG_STEPS`] steps.
     pub fn after_step(&mut self, command_yields: Option<u64>, time_left_ns: Option<u64>) {
-        if let Some(sleep) = self.verdict(command_yields, time_left_ns) {
-            std::thread::sleep(sleep);
+        if self.verdict(command_yields, time_left_ns) {
+            std::thread::sleep(REDRAW_SLEEP);
         }
     }
 
-    /// The sleep of the next draw: [`REDRAW_SLEEP`], doubled after each draw that failed, up
-    /// to 64 times.
-    fn redraw_sleep(&self) -> Duration {
-        REDRAW_SLEEP * (1 << self.failed_redraws.min(6))
-    }
-
-    /// Whether to draw the order again now, and the sleep that does it (counts the step and
-    /// the draw).
-    pub fn verdict(
-        &mut self,
-        command_yields: Option<u64>,
-        time_left_ns: Option<u64>,
-    ) -> Option<Duration> {
-        let yields = command_yields.filter(|_| self.enabled)?;
+    /// Whether to draw the order again now (counts the step and the draw).
+    pub fn verdict(&mut self, command_yields: Option<u64>, time_left_ns: Option<u64>) -> bool {
+        let Some(yields) = command_yields.filter(|_| self.enabled) else {
+            return false;
+        };
         if yields <= 1 {
             self.wrong_in_row = 0;
             self.right_in_row = self.right_in_row.saturating_add(1);
             if self.right_in_row >= RIGHT_STEPS {
                 self.failed_redraws = 0;
             }
-            return None;
+            return false;
         }
         self.steps_out_of_order += 1;
         self.right_in_row = 0;
         self.wrong_in_row = self.wrong_in_row.saturating_add(1);
-        let sleep = self.redraw_sleep();
-        let lead_ns = REDRAW_LEAD_NS + 2 * (sleep - REDRAW_SLEEP).as_nanos() as u64;
         if self.gave_up
             || self.wrong_in_row < WRONG_STEPS
-            || time_left_ns.is_some_and(|t| t < lead_ns)
+            || time_left_ns.is_some_and(|t| t < REDRAW_LEAD_NS)
         {
-            return None;
+            return false;
         }
         if self.failed_redraws >= MAX_FAILED_REDRAWS {
             self.gave_up = true;
-            return None;
+            return false;
         }
         self.failed_redraws += 1;
         self.redraws += 1;
         self.wrong_in_row = 0;
-        Some(sleep)
+        true
     }
 }
 
@@ -142,7 +130,7 @@ mod tests {
         ] {
             let mut o = YieldOrder::new(wait);
             for _ in 0..100 {
-                assert_eq!(o.verdict(Some(5), None), None);
+                assert!(!o.verdict(Some(5), None));
             }
             assert_eq!((o.steps_out_of_order, o.redraws), (0, 0));
         }
@@ -152,22 +140,22 @@ mod tests {
     fn the_order_is_drawn_again_after_wrong_steps_in_a_row() {
         let mut o = busy();
         for _ in 0..WRONG_STEPS - 1 {
-            assert_eq!(o.verdict(Some(2), None), None);
+            assert!(!o.verdict(Some(2), None));
         }
         // A step in order (or without a Command) breaks the row.
-        assert_eq!(o.verdict(Some(1), None), None);
-        assert_eq!(o.verdict(None, None), None);
+        assert!(!o.verdict(Some(1), None));
+        assert!(!o.verdict(None, None));
         for _ in 0..WRONG_STEPS - 1 {
-            assert_eq!(o.verdict(Some(2), None), None);
+            assert!(!o.verdict(Some(2), None));
         }
-        assert_eq!(o.verdict(Some(3), None), Some(REDRAW_SLEEP));
+        assert!(o.verdict(Some(3), None));
         assert_eq!(o.steps_out_of_order, 2 * u64::from(WRONG_STEPS) - 1);
         assert_eq!(o.redraws, 1);
-        // The row starts again after a draw; the next draw sleeps twice as long.
+        // The row starts again after a draw.
         for _ in 0..WRONG_STEPS - 1 {
-            assert_eq!(o.verdict(Some(2), None), None);
+            assert!(!o.verdict(Some(2), None));
         }
-        assert_eq!(o.verdict(Some(2), None), Some(2 * REDRAW_SLEEP));
+        assert!(o.verdict(Some(2), None));
     }
 
     #[test]
@@ -176,28 +164,26 @@ mod tests {
         for _ in 0..WRONG_STEPS - 1 {
             o.verdict(Some(2), Some(1_000_000));
         }
-        assert_eq!(o.verdict(Some(2), Some(REDRAW_LEAD_NS - 1)), None);
-        assert_eq!(o.verdict(Some(2), Some(0)), None);
-        assert_eq!(o.verdict(Some(2), Some(REDRAW_LEAD_NS)), Some(REDRAW_SLEEP));
-        // A longer sleep needs more lead: twice the extra sleep.
-        for _ in 0..WRONG_STEPS - 1 {
-            o.verdict(Some(2), Some(1_000_000));
+        assert!(!o.verdict(Some(2), Some(REDRAW_LEAD_NS - 1)));
+        assert!(!o.verdict(Some(2), Some(0)));
+        assert!(o.verdict(Some(2), Some(REDRAW_LEAD_NS)));
+        // Failed draws do not raise the lead: at 10 kHz every draw fits.
+        for _ in 0..MAX_FAILED_REDRAWS - 2 {
+            for _ in 0..WRONG_STEPS - 1 {
+                assert!(!o.verdict(Some(2), Some(REDRAW_LEAD_NS)));
+            }
+            assert!(o.verdict(Some(2), Some(REDRAW_LEAD_NS)));
         }
-        let lead = REDRAW_LEAD_NS + 2 * REDRAW_SLEEP.as_nanos() as u64;
-        assert_eq!(o.verdict(Some(2), Some(lead - 1)), None);
-        assert_eq!(o.verdict(Some(2), Some(lead)), Some(2 * REDRAW_SLEEP));
     }
 
     #[test]
     fn draws_that_never_help_end_in_giving_up_and_a_success_resets_the_count() {
         let mut o = busy();
-        let mut sleeps = vec![];
+        let mut draws = 0;
         for _ in 0..10_000 {
-            sleeps.extend(o.verdict(Some(2), None));
+            draws += u32::from(o.verdict(Some(2), None));
         }
-        assert_eq!(sleeps.len(), MAX_FAILED_REDRAWS as usize);
-        assert_eq!(sleeps[0], REDRAW_SLEEP);
-        assert_eq!(*sleeps.iter().max().unwrap(), 64 * REDRAW_SLEEP);
+        assert_eq!(draws, MAX_FAILED_REDRAWS);
         assert!(o.gave_up);
         assert_eq!(o.steps_out_of_order, 10_000);
 
@@ -206,10 +192,10 @@ mod tests {
         let mut draws = 0;
         for _ in 0..(3 * MAX_FAILED_REDRAWS) {
             for _ in 0..WRONG_STEPS {
-                draws += u32::from(o.verdict(Some(2), None) == Some(REDRAW_SLEEP));
+                draws += u32::from(o.verdict(Some(2), None));
             }
             for _ in 0..RIGHT_STEPS {
-                assert_eq!(o.verdict(Some(1), None), None);
+                assert!(!o.verdict(Some(1), None));
             }
         }
         assert_eq!(draws, 3 * MAX_FAILED_REDRAWS);
