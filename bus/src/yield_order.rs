@@ -18,20 +18,22 @@
 //! was a coin toss too.
 //!
 //! Only a sleep changes the order: where a process that wakes lands in the rotation depends on
-//! which process was running and on the kernel's accounting. So the plant (and the bench chain's
-//! source alike) counts its yields while it waits for Command k. That is one in the loop's order
-//! and two or more in the other. After [`WRONG_STEPS`] such steps in a row it sleeps once, off
-//! the loop's path: after Command k, and in realtime only with [`REDRAW_LEAD_NS`] to spare before
-//! the next deadline. That draws the order again. Once right, the order holds, because a
-//! busy-poller never sleeps: the plant paces by polling the clock
-//! ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
+//! which process was running and on the kernel's accounting (its lag). So the plant (and the bench
+//! chain's source alike) counts its yields while it waits for Command k. That is one in the loop's
+//! order and two or more in the other. After [`WRONG_STEPS`] such steps in a row it sleeps once,
+//! off the loop's path: after Command k, and in realtime only with [`REDRAW_LEAD_NS`] to spare
+//! before the next deadline. That draws the order again. Once right, the order holds, because a
+//! busy-poller never sleeps: the plant paces by polling the clock ([`crate::clock::wait_until`]),
+//! and its lockstep flow control yields too.
 //!
-//! A draw is a chance, not a sure thing: measured, one in two or three works. After
-//! [`MAX_FAILED_REDRAWS`] draws in a row that did not give [`RIGHT_STEPS`] steps in order, the
-//! watch stops trying. That is the case when the processes do not share one core, or when
-//! something else runs there. Realtime draws mostly work on the first or second try. Lockstep
-//! draws often fail: there the plant never idles, and in 2 of 6 runs of 200 k steps the order
-//! stayed wrong through all 16 draws (sleeps of 20 µs, and of 20 µs doubling to 1.3 ms alike).
+//! A draw is a chance, not a sure thing. After [`MAX_FAILED_REDRAWS`] draws in a row that did not
+//! give [`RIGHT_STEPS`] steps in order, the watch stops trying. That is the case when the processes
+//! do not share one core, or when something else runs there. But it also happened, measured, in
+//! about a third of the realtime runs on one core (a full bench: 7 of its 20 busy-poll runs, loop
+//! and raw chain alike; the others needed 0–10 draws), and in 2 of 6 lockstep runs of 200 k steps.
+//! There the draws fail every time: how the kernel re-places a process that wakes from so short a
+//! sleep is then no coin toss. A sleep with a random part did no better, nor (in lockstep) sleeps
+//! doubling up to 1.3 ms. The README's rule on busy-pollers has the numbers.
 
 use crate::WaitStrategy;
 use std::time::Duration;
