@@ -287,8 +287,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     for k in 0..a.steps {
         let deadline = t0 + k * h_ns;
         let mut timing = bus::StepTiming::default();
-        let time_left = (!a.lockstep).then(|| deadline.saturating_sub(clock::now_ns()));
-        order.after_step(command_yields.take(), time_left);
+        order.after_step(command_yields.take(), (!a.lockstep).then_some(deadline));
         if !a.lockstep {
             clock::wait_until(deadline, a.wait);
             timing.wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;

@@ -9,6 +9,16 @@ use std::time::{Duration, Instant};
 
 const HOVER: &str = "hover-step.toml";
 
+/// One second of the hover scenario, no bridge: the run the trace comparisons repeat.
+fn hover_1s_args() -> [String; 4] {
+    [
+        scenario(HOVER),
+        "--duration".into(),
+        "1".into(),
+        "--no-bridge".into(),
+    ]
+}
+
 /// timing.csv has one row per step, with every hop in realtime and none of the wake-up jitter in
 /// lockstep (there is no deadline to miss).
 #[test]
@@ -348,12 +358,7 @@ fn rt_preset_places_the_loop_like_the_bench() {
 #[test]
 fn realtime_without_held_steps_reproduces_the_lockstep_trace() {
     let (rt, ls) = (out_dir("timing_rt_trace"), out_dir("timing_ls_trace"));
-    let args = [
-        scenario(HOVER),
-        "--duration".into(),
-        "1".into(),
-        "--no-bridge".into(),
-    ];
+    let args = hover_1s_args();
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let r = run_ok(&rt, &[&args[..], &["--rt"]].concat());
     run_ok(&ls, &args);
@@ -548,12 +553,7 @@ fn busy_poll_counts_its_yields_and_keeps_the_loops_order() {
         out_dir("timing_busy_order_ls"),
         out_dir("timing_busy_order_ev"),
     );
-    let args = [
-        scenario(HOVER),
-        "--duration".into(),
-        "1".into(),
-        "--no-bridge".into(),
-    ];
+    let args = hover_1s_args();
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let busy = [
         "--mode",

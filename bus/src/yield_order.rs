@@ -75,9 +75,14 @@ impl YieldOrder {
     }
 
     /// After step k: `command_yields`, the yields of the wait that brought Command k (None: it
-    /// did not come); `time_left_ns`, the time to the next deadline (None: lockstep). Sleeps to
-    /// draw the order again when it has been wrong for [`WRONG_STEPS`] steps.
-    pub fn after_step(&mut self, command_yields: Option<u64>, time_left_ns: Option<u64>) {
+    /// did not come); `next_deadline_ns`, the next step's deadline (None: lockstep). Sleeps to
+    /// draw the order again when it has been wrong for [`WRONG_STEPS`] steps. Off busy-poll it
+    /// does nothing, not even read the clock.
+    pub fn after_step(&mut self, command_yields: Option<u64>, next_deadline_ns: Option<u64>) {
+        if !self.enabled {
+            return;
+        }
+        let time_left_ns = next_deadline_ns.map(|d| d.saturating_sub(crate::clock::now_ns()));
         if self.verdict(command_yields, time_left_ns) {
             std::thread::sleep(REDRAW_SLEEP);
         }

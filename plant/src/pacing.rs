@@ -78,8 +78,8 @@ impl StepClock {
     pub fn wait_for_step(&mut self, k: u64, command_yields: Option<u64>) {
         let realtime = self.mode == TimingMode::Realtime;
         let deadline = self.deadline(k);
-        let time_left = realtime.then(|| deadline.saturating_sub(clock::now_ns()));
-        self.order.after_step(command_yields, time_left);
+        self.order
+            .after_step(command_yields, realtime.then_some(deadline));
         if realtime {
             clock::wait_until(deadline, self.wait);
             self.last_wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;
