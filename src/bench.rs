@@ -4,6 +4,7 @@
 //!
 //! The floor is a chain with the same hops between the same number of processes as a run
 //! (source -> relay -> relay -> source, i.e. plant -> supervisor -> controller -> plant), the same
+//! services and subscribers (the Mode relay, like the controller, also reads State k), the same
 //! payload types, wait strategy, placement and real-time options, paced at the same rate on
 //! absolute deadlines, with no physics. Every figure is the median of `--repeat` runs; each floor
 //! run is paired with a loop run, the two taking turns to go first.
@@ -145,21 +146,35 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
             let bus = Bus::join(&a.run_id, Role::Controller).map_err(e)?;
             let rx = bus.mode().and_then(|t| t.receiver(16)).map_err(e)?;
             let tx = bus.command().and_then(|t| t.sender()).map_err(e)?;
+            // As the controller, it also subscribes to State and reads State k once Mode k is
+            // in: the loop's State service delivers to two subscribers, and so does the chain's.
+            let states = bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?;
+            // As the controller: busy-poll keeps the core's round-robin in the chain's order.
+            let mut order = bus::yield_order::YieldOrder::new(a.wait);
+            let period_ns = (!a.lockstep).then_some((1e9 / a.rate) as u64);
             while let Some(m) =
                 relay_recv(|t| rx.recv_timeout(t, a.wait), &a, silence).map_err(e)?
             {
                 let recv = clock::now_ns();
-                let c = CommandMsg::from_actuation(
+                while let Some(state) = states.try_recv().map_err(e)? {
+                    if state.header.seq >= m.header.seq {
+                        break;
+                    }
+                }
+                let mut c = CommandMsg::from_actuation(
                     m.header.seq,
                     &m,
                     recv,
                     clock::now_ns(),
                     &Default::default(),
                 );
+                c.steps_out_of_order = order.steps_out_of_order;
+                c.order_redraws = order.redraws;
                 tx.send(&c).map_err(e)?;
                 if m.header.seq + 1 >= a.steps {
                     break;
                 }
+                order.after_command(m.state_stamp_ns, rx.last_empty_poll_ns(), period_ns);
             }
             println!("{}", json!({"role": a.role, "options": options}));
             Ok(ExitCode::SUCCESS)
@@ -264,7 +279,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
         None
     };
     let t_wait = clock::now_ns() + 10_000_000_000;
-    while (states.number_of_subscribers() < 1 || commands.number_of_publishers() < 1)
+    while (states.number_of_subscribers() < 2 || commands.number_of_publishers() < 1)
         && clock::now_ns() < t_wait
     {
         std::thread::sleep(Duration::from_millis(1));
@@ -280,14 +295,12 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
     let mut stats = TimingStats::new();
     let mut misses = 0u64;
     let mut received = 0u64;
-    // As the plant: busy-poll keeps the core's round-robin in the chain's order.
-    let mut order = bus::yield_order::YieldOrder::new(a.wait);
-    let mut command_yields = None;
+    // The Mode relay's busy-poll order watch (bus::yield_order), as of the last Command.
+    let mut order = (0u64, 0u64);
     let started = clock::now_ns();
     for k in 0..a.steps {
         let deadline = t0 + k * h_ns;
         let mut timing = bus::StepTiming::default();
-        order.after_step(command_yields.take(), (!a.lockstep).then_some(deadline));
         if !a.lockstep {
             clock::wait_until(deadline, a.wait);
             timing.wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;
@@ -301,7 +314,6 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
         }
         tx.send(&s).map_err(e)?;
         let mut command = None;
-        let yields_before = rx.yields();
         loop {
             let got = if a.lockstep {
                 rx.recv_timeout(Duration::from_secs(1), a.wait)
@@ -319,8 +331,8 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
                     timing.hop_state_ns = c.state_recv_ns as i64 - c.state_stamp_ns as i64;
                     timing.hop_mode_ns = c.mode_recv_ns as i64 - c.mode_stamp_ns as i64;
                     timing.hop_command_ns = (now - c.header.stamp_ns) as i64;
+                    order = (c.steps_out_of_order, c.order_redraws);
                     command = Some(c);
-                    command_yields = Some(rx.yields() - yields_before);
                     break;
                 }
                 Some(_) => continue,
@@ -353,7 +365,7 @@ fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> 
             "role": "source", "options": options, "latency_us": p, "deadline_misses": misses,
             "received": received, "steps": a.steps,
             "steps_per_second": if elapsed_s > 0.0 { a.steps as f64 / elapsed_s } else { 0.0 },
-            "busy_poll_order": {"steps_out_of_order": order.steps_out_of_order, "redraws": order.redraws},
+            "busy_poll_order": {"steps_out_of_order": order.0, "redraws": order.1},
         })
     );
     Ok(ExitCode::SUCCESS)

@@ -521,32 +521,49 @@ fn observers_read_the_log_services_not_the_loops() {
 }
 
 /// Busy-poll on one shared core (`bus::yield_order`): the plant paces by polling the clock and
-/// watches the core's round-robin. Over real iceoryx2: a receiver's polling wait counts its
-/// yields (none when the sample is already there); a realtime busy-poll run with the bench's
-/// placement reports the watch's counters, each draw preceded by its `WRONG_STEPS` steps out of
-/// order, and it still reproduces the lockstep trace when no step held a command; an event run
-/// leaves the watch off.
+/// the controller watches the core's round-robin. Over real iceoryx2: a receiver's polling wait
+/// records its last empty poll (a sample already there leaves it alone); a realtime busy-poll run
+/// with the bench's placement reports the controller's counters, each draw preceded by its
+/// `WRONG_STEPS` steps out of order, and it still reproduces the lockstep trace when no step held
+/// a command; an event run leaves the watch off.
 #[test]
-fn busy_poll_counts_its_yields_and_keeps_the_loops_order() {
-    use bus::yield_order::WRONG_STEPS;
+fn busy_poll_watches_the_cores_round_robin_and_keeps_the_loops_order() {
+    use bus::yield_order::{out_of_order, WRONG_STEPS};
     use bus::{clock, Bus, Role, StateMsg, WaitStrategy};
-    let run_id = format!("yields{}", std::process::id());
+    let run_id = format!("order{}", std::process::id());
     let plant = Bus::join(&run_id, Role::Plant).unwrap();
     let supervisor = Bus::join(&run_id, Role::Supervisor).unwrap();
     let rx = supervisor.state().unwrap().receiver(4).unwrap();
     let tx = plant.state().unwrap().sender().unwrap();
     tx.update_connections();
-    let deadline = clock::now_ns() + 2_000_000;
+    assert_eq!(rx.last_empty_poll_ns(), 0, "no poll yet");
+    let start = clock::now_ns();
+    let deadline = start + 2_000_000;
     assert!(rx
         .recv_until(deadline, WaitStrategy::BusyPoll)
         .unwrap()
         .is_none());
-    let idle = rx.yields();
-    assert!(idle > 0, "a polling wait of 2 ms yields the core");
+    let idle = rx.last_empty_poll_ns();
+    assert!(idle >= deadline, "the wait polled until its deadline");
+    let stamp = clock::now_ns();
     tx.send(&StateMsg::default()).unwrap();
     let got = rx.recv_until(clock::now_ns() + 2_000_000, WaitStrategy::BusyPoll);
     assert!(got.unwrap().is_some());
-    assert_eq!(rx.yields(), idle, "a sample already there: no yield");
+    assert_eq!(
+        rx.last_empty_poll_ns(),
+        idle,
+        "a sample already there: no empty poll"
+    );
+    assert!(!out_of_order(stamp, rx.last_empty_poll_ns()));
+    let late = clock::now_ns();
+    assert!(rx
+        .recv_until(late, WaitStrategy::BusyPoll)
+        .unwrap()
+        .is_none());
+    assert!(
+        out_of_order(stamp, rx.last_empty_poll_ns()),
+        "an empty poll after the stamp"
+    );
 
     let (bp, ls, ev) = (
         out_dir("timing_busy_order"),

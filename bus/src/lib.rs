@@ -437,7 +437,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
             subscriber,
             wake,
             name: self.name.clone(),
-            yields: std::cell::Cell::new(0),
+            last_empty_poll_ns: std::cell::Cell::new(0),
         })
     }
 
@@ -518,8 +518,8 @@ pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     /// None: a polled receiver (`Topic::receiver_polled`).
     wake: Option<Wake>,
     name: String,
-    /// `sched_yield` calls of its polling waits so far (see [`yield_order`]).
-    yields: std::cell::Cell<u64>,
+    /// The clock (ns) of its polling waits' last empty poll, 0 before any (see [`yield_order`]).
+    last_empty_poll_ns: std::cell::Cell<u64>,
 }
 
 /// The listener of a receiver and its socket, attached once (the guard is forgotten, so the set
@@ -593,11 +593,11 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         )
     }
 
-    /// How many times its polling waits have yielded the core so far (busy-poll and the spin of
-    /// spin-then-wait): the difference across a wait tells whether the processes sharing a core
-    /// ran in the loop's order ([`yield_order`]).
-    pub fn yields(&self) -> u64 {
-        self.yields.get()
+    /// When its polling waits (busy-poll and the spin of spin-then-wait) last found nothing
+    /// (CLOCK_MONOTONIC ns; 0 before any): a poll for Mode k after State k went out tells that
+    /// the processes sharing a core ran out of the loop's order ([`yield_order`]).
+    pub fn last_empty_poll_ns(&self) -> u64 {
+        self.last_empty_poll_ns.get()
     }
 
     fn poll_until(&self, end_ns: u64) -> Result<Option<T>, BusError> {
@@ -605,10 +605,11 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
             if let Some(v) = self.try_recv()? {
                 return Ok(Some(v));
             }
-            if clock::now_ns() >= end_ns {
+            let now = clock::now_ns();
+            self.last_empty_poll_ns.set(now);
+            if now >= end_ns {
                 return Ok(None);
             }
-            self.yields.set(self.yields.get() + 1);
             std::thread::yield_now();
         }
     }

@@ -12,7 +12,7 @@ use model::signals::{
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
 /// refuse to connect (service attribute `dfav.protocol`, and the type names below).
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Common header: protocol version, sequence number and CLOCK_MONOTONIC publish stamp.
 #[repr(C)]
@@ -163,8 +163,8 @@ pub struct StateMsg {
     pub deadline_misses: u64,
     pub late_commands: u64,
     pub rejected_commands: u64,
-    /// Busy-poll: steps whose Command k took more than one yield, and the sleeps that drew the
-    /// core's round-robin again (`yield_order`).
+    /// Busy-poll on one core: the controller's steps out of the loop's order, and its sleeps that
+    /// drew the core's round-robin again (`yield_order`), as of the last Command received.
     pub steps_out_of_order: u64,
     pub order_redraws: u64,
 }
@@ -394,7 +394,7 @@ impl ModeMsg {
 /// Command k: published by the controller after Mode k; carries the stamps of the whole chain.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("dfav::Command/v2")]
+#[type_name("dfav::Command/v3")]
 pub struct CommandMsg {
     pub header: Header,
     pub state_stamp_ns: u64,
@@ -412,6 +412,10 @@ pub struct CommandMsg {
     pub f2: f64,
     pub lambda_hat: f64,
     pub err: [f64; 4],
+    /// Busy-poll on one core: the controller's watch of the core's round-robin so far
+    /// (`yield_order`), which the plant passes on in each State.
+    pub steps_out_of_order: u64,
+    pub order_redraws: u64,
     /// Mode k as the controller received it (its held copy, flagged MODE_LOST, when Mode k was
     /// lost): the plant republishes it on the log services for the recorder and the bridge, so
     /// that they never read the loop's own services.
@@ -442,6 +446,8 @@ impl CommandMsg {
             f2: a.f2,
             lambda_hat: a.lambda_hat,
             err: a.err,
+            steps_out_of_order: 0,
+            order_redraws: 0,
             mode: *mode,
         }
     }

@@ -18,37 +18,54 @@
 //! was a coin toss too.
 //!
 //! Only a sleep changes the order: where a process that wakes lands in the rotation depends on
-//! which process was running and on the kernel's accounting (its lag). So the plant (and the bench
-//! chain's source alike) counts its yields while it waits for Command k. That is one in the loop's
-//! order and two or more in the other. After [`WRONG_STEPS`] such steps in a row it sleeps once,
-//! off the loop's path: after Command k, and in realtime only with [`REDRAW_LEAD_NS`] to spare
-//! before the next deadline. That draws the order again. Once right, the order holds, because a
-//! busy-poller never sleeps: the plant paces by polling the clock ([`crate::clock::wait_until`]),
-//! and its lockstep flow control yields too.
+//! which process was running and on the kernel's accounting (its lag). So the controller (and the
+//! bench chain's Mode relay alike) watches the order, and draws it again when it is wrong:
+//! - **The verdict is exact.** In the loop's order the controller never runs between State k
+//!   going out and Mode k coming in: the supervisor runs right after the plant. So step k was out
+//!   of order iff the controller's wait for Mode k had an empty poll later than State k's stamp
+//!   ([`out_of_order`], from `Receiver::last_empty_poll_ns`).
+//! - **The draw.** After [`WRONG_STEPS`] such steps in a row the controller sleeps once
+//!   ([`REDRAW_SLEEP`]), off the loop's path: after sending Command k, and in realtime only with
+//!   [`REDRAW_LEAD_NS`] to spare before the next step (State k's stamp plus one period).
+//! - Once right, the order holds, because a busy-poller never sleeps: the plant paces by polling
+//!   the clock ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
 //!
-//! A draw is a chance, not a sure thing. After [`MAX_FAILED_REDRAWS`] draws in a row that did not
-//! give [`RIGHT_STEPS`] steps in order, the watch stops trying. That is the case when the processes
-//! do not share one core, or when something else runs there. But it also happened, measured, in
-//! about a third of the realtime runs on one core (a full bench: 7 of its 20 busy-poll runs, loop
-//! and raw chain alike; the others needed 0–10 draws), and in 2 of 6 lockstep runs of 200 k steps.
-//! There the draws fail every time: how the kernel re-places a process that wakes from so short a
-//! sleep is then no coin toss. A sleep with a random part did no better, nor (in lockstep) sleeps
-//! doubling up to 1.3 ms. The README's rule on busy-pollers has the numbers.
+//! Session 7 drew with the plant, after Command k: in about a third of the runs every draw failed
+//! (a full bench: 7 of its 20 busy-poll runs stayed out of order; 2 of 6 lockstep runs of
+//! 200 k steps). In those runs the failures repeated every time: the plant, which has the step's
+//! integration still to do when it sleeps, came back in the same place. The controller has no
+//! work left when it sleeps. Measured with it drawing (3–4 s runs on core 1): 10 kHz 8 of 8 runs
+//! ended in order after 0–14 draws, 1 kHz 6 of 6 after 0–25, lockstep 6 of 6. Why the kernel
+//! re-places the two differently (EEVDF's lag, or its delayed dequeue) is not measured.
+//!
+//! A draw is a chance, not a sure thing: measured, one draw in five or six works (10 kHz, 52 runs
+//! of 2 s: half needed no draw, the others 1–15). So the draws go on until one works, but ever
+//! further apart: [`FAST_REDRAWS`] of them every [`WRONG_STEPS`] steps out of order, then each
+//! failure doubles the spacing, up to [`MAX_SPACING`] steps. [`RIGHT_STEPS`] steps in order make
+//! the last draw a success and bring the spacing back. When the draws cannot help (the processes
+//! do not share one core, or something else runs there) that costs one 20 µs sleep of the
+//! controller every 256 steps, off the loop's path. Session 7 gave up after 16 failed draws
+//! instead: about one run in 17 stayed out of order for good that way. The README's rule on
+//! busy-pollers has the numbers.
 
 use crate::WaitStrategy;
 use std::time::Duration;
 
-/// Steps in a row whose Command took more than one yield before the order is drawn again.
+/// Steps in a row out of order before the order is drawn again.
 pub const WRONG_STEPS: u32 = 4;
 /// The sleep that draws the order again (long enough that the kernel really blocks).
 pub const REDRAW_SLEEP: Duration = Duration::from_micros(20);
-/// Realtime: draw only with this much time left before the next deadline (the sleep plus this
-/// VM's wake-up, 15–25 µs).
+/// The spread added to the sleep: about two turns of the rotation (2.5–3 µs each here).
+pub const REDRAW_SPREAD_NS: u64 = 6_000;
+/// Realtime: draw only with this much time left before the next step (the sleep, its spread and
+/// this VM's wake-up, 15–25 µs).
 pub const REDRAW_LEAD_NS: u64 = 60_000;
 /// Steps in a row in order that make a draw a success.
 pub const RIGHT_STEPS: u32 = 64;
-/// Draws in a row without success before giving up.
-pub const MAX_FAILED_REDRAWS: u32 = 16;
+/// Draws in a row, each after [`WRONG_STEPS`] steps out of order, before failures space them out.
+pub const FAST_REDRAWS: u32 = 16;
+/// The widest spacing of draws that keep failing, in steps out of order.
+pub const MAX_SPACING: u32 = 256;
 
 /// The order's watch, for one busy-polling loop (a no-op with the other wait strategies).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -57,13 +74,10 @@ pub struct YieldOrder {
     wrong_in_row: u32,
     right_in_row: u32,
     failed_redraws: u32,
-    /// Steps whose Command took more than one yield (out of order, when the processes share a
-    /// core).
+    /// Steps out of order: the controller polled for Mode k after State k went out.
     pub steps_out_of_order: u64,
-    /// Sleeps that drew the order again.
+    /// Waits on the event that drew the order again.
     pub redraws: u64,
-    /// Stopped trying after [`MAX_FAILED_REDRAWS`] draws without success.
-    pub gave_up: bool,
 }
 
 impl YieldOrder {
@@ -74,26 +88,41 @@ impl YieldOrder {
         }
     }
 
-    /// After step k: `command_yields`, the yields of the wait that brought Command k (None: it
-    /// did not come); `next_deadline_ns`, the next step's deadline (None: lockstep). Sleeps to
-    /// draw the order again when it has been wrong for [`WRONG_STEPS`] steps. Off busy-poll it
-    /// does nothing, not even read the clock.
-    pub fn after_step(&mut self, command_yields: Option<u64>, next_deadline_ns: Option<u64>) {
-        if !self.enabled {
+    /// After sending Command k: `state_stamp_ns`, State k's stamp (carried in Mode k);
+    /// `last_empty_poll_ns`, the last empty poll of the wait for Mode k
+    /// (`Receiver::last_empty_poll_ns`); `period_ns`, the step's period in realtime (None:
+    /// lockstep). Sleeps to draw the order again when it has been wrong for [`WRONG_STEPS`]
+    /// steps, in realtime only with [`REDRAW_LEAD_NS`] left before the next step (State k's
+    /// stamp plus one period). A step without a State (stamp 0: the supervisor's Mode for a
+    /// lost State) is not judged. Off busy-poll it does nothing, not even read the clock.
+    pub fn after_command(
+        &mut self,
+        state_stamp_ns: u64,
+        last_empty_poll_ns: u64,
+        period_ns: Option<u64>,
+    ) {
+        if !self.enabled || state_stamp_ns == 0 {
             return;
         }
-        let time_left_ns = next_deadline_ns.map(|d| d.saturating_sub(crate::clock::now_ns()));
-        if self.verdict(command_yields, time_left_ns) {
-            std::thread::sleep(REDRAW_SLEEP);
+        let time_left_ns = period_ns.map(|h| {
+            state_stamp_ns
+                .saturating_add(h)
+                .saturating_sub(crate::clock::now_ns())
+        });
+        if self.verdict(
+            out_of_order(state_stamp_ns, last_empty_poll_ns),
+            time_left_ns,
+        ) {
+            redraw();
         }
     }
 
     /// Whether to draw the order again now (counts the step and the draw).
-    pub fn verdict(&mut self, command_yields: Option<u64>, time_left_ns: Option<u64>) -> bool {
-        let Some(yields) = command_yields.filter(|_| self.enabled) else {
+    pub fn verdict(&mut self, out_of_order: bool, time_left_ns: Option<u64>) -> bool {
+        if !self.enabled {
             return false;
-        };
-        if yields <= 1 {
+        }
+        if !out_of_order {
             self.wrong_in_row = 0;
             self.right_in_row = self.right_in_row.saturating_add(1);
             if self.right_in_row >= RIGHT_STEPS {
@@ -104,21 +133,37 @@ impl YieldOrder {
         self.steps_out_of_order += 1;
         self.right_in_row = 0;
         self.wrong_in_row = self.wrong_in_row.saturating_add(1);
-        if self.gave_up
-            || self.wrong_in_row < WRONG_STEPS
-            || time_left_ns.is_some_and(|t| t < REDRAW_LEAD_NS)
-        {
+        if self.wrong_in_row < self.spacing() || time_left_ns.is_some_and(|t| t < REDRAW_LEAD_NS) {
             return false;
         }
-        if self.failed_redraws >= MAX_FAILED_REDRAWS {
-            self.gave_up = true;
-            return false;
-        }
-        self.failed_redraws += 1;
+        self.failed_redraws = self.failed_redraws.saturating_add(1);
         self.redraws += 1;
         self.wrong_in_row = 0;
         true
     }
+
+    /// Steps out of order in a row before the next draw: [`WRONG_STEPS`] for the first
+    /// [`FAST_REDRAWS`] draws, then doubling with each failed one up to [`MAX_SPACING`].
+    pub fn spacing(&self) -> u32 {
+        let doublings = self.failed_redraws.saturating_sub(FAST_REDRAWS - 1).min(16);
+        (u64::from(WRONG_STEPS) << doublings).min(u64::from(MAX_SPACING)) as u32
+    }
+}
+
+/// Draw the order again: yield once, so that the plant finishes its step (a controller that
+/// wakes while the plant is still at work lands right after it, in the wrong order again), then
+/// sleep [`REDRAW_SLEEP`] plus up to [`REDRAW_SPREAD_NS`] (from the clock's low bits), so that
+/// the wake-up does not fall at the same point of the rotation every time.
+fn redraw() {
+    std::thread::yield_now();
+    let spread = crate::clock::now_ns() % REDRAW_SPREAD_NS;
+    std::thread::sleep(REDRAW_SLEEP + Duration::from_nanos(spread));
+}
+
+/// Step k ran out of the loop's order: the wait for Mode k found nothing after State k had gone
+/// out (the controller ran before the supervisor had passed the step on).
+pub fn out_of_order(state_stamp_ns: u64, last_empty_poll_ns: u64) -> bool {
+    last_empty_poll_ns > state_stamp_ns
 }
 
 #[cfg(test)]
@@ -130,6 +175,22 @@ mod tests {
     }
 
     #[test]
+    fn a_step_is_out_of_order_when_mode_k_was_polled_for_after_state_k() {
+        assert!(!out_of_order(1_000, 0), "no empty poll yet");
+        assert!(!out_of_order(1_000, 999), "polled before State k went out");
+        assert!(!out_of_order(1_000, 1_000));
+        assert!(out_of_order(1_000, 1_001));
+        // Off busy-poll, and for a step without a State, nothing is judged or slept.
+        let mut o = YieldOrder::new(WaitStrategy::Event);
+        o.after_command(1_000, 2_000, None);
+        let mut b = busy();
+        b.after_command(0, 2_000, None);
+        assert_eq!((o.steps_out_of_order, b.steps_out_of_order), (0, 0));
+        b.after_command(1_000, 2_000, None);
+        assert_eq!(b.steps_out_of_order, 1);
+    }
+
+    #[test]
     fn only_busy_poll_is_watched() {
         for wait in [
             WaitStrategy::Event,
@@ -137,7 +198,7 @@ mod tests {
         ] {
             let mut o = YieldOrder::new(wait);
             for _ in 0..100 {
-                assert!(!o.verdict(Some(5), None));
+                assert!(!o.verdict(true, None));
             }
             assert_eq!((o.steps_out_of_order, o.redraws), (0, 0));
         }
@@ -147,65 +208,79 @@ mod tests {
     fn the_order_is_drawn_again_after_wrong_steps_in_a_row() {
         let mut o = busy();
         for _ in 0..WRONG_STEPS - 1 {
-            assert!(!o.verdict(Some(2), None));
+            assert!(!o.verdict(true, None));
         }
-        // A step in order (or without a Command) breaks the row.
-        assert!(!o.verdict(Some(1), None));
-        assert!(!o.verdict(None, None));
+        // A step in order breaks the row.
+        assert!(!o.verdict(false, None));
         for _ in 0..WRONG_STEPS - 1 {
-            assert!(!o.verdict(Some(2), None));
+            assert!(!o.verdict(true, None));
         }
-        assert!(o.verdict(Some(3), None));
+        assert!(o.verdict(true, None));
         assert_eq!(o.steps_out_of_order, 2 * u64::from(WRONG_STEPS) - 1);
         assert_eq!(o.redraws, 1);
         // The row starts again after a draw.
         for _ in 0..WRONG_STEPS - 1 {
-            assert!(!o.verdict(Some(2), None));
+            assert!(!o.verdict(true, None));
         }
-        assert!(o.verdict(Some(2), None));
+        assert!(o.verdict(true, None));
     }
 
     #[test]
     fn a_realtime_draw_waits_for_time_to_spare() {
         let mut o = busy();
         for _ in 0..WRONG_STEPS - 1 {
-            o.verdict(Some(2), Some(1_000_000));
+            o.verdict(true, Some(1_000_000));
         }
-        assert!(!o.verdict(Some(2), Some(REDRAW_LEAD_NS - 1)));
-        assert!(!o.verdict(Some(2), Some(0)));
-        assert!(o.verdict(Some(2), Some(REDRAW_LEAD_NS)));
+        assert!(!o.verdict(true, Some(REDRAW_LEAD_NS - 1)));
+        assert!(!o.verdict(true, Some(0)));
+        assert!(o.verdict(true, Some(REDRAW_LEAD_NS)));
         // Failed draws do not raise the lead: at 10 kHz every draw fits.
-        for _ in 0..MAX_FAILED_REDRAWS - 2 {
+        for _ in 0..FAST_REDRAWS - 2 {
             for _ in 0..WRONG_STEPS - 1 {
-                assert!(!o.verdict(Some(2), Some(REDRAW_LEAD_NS)));
+                assert!(!o.verdict(true, Some(REDRAW_LEAD_NS)));
             }
-            assert!(o.verdict(Some(2), Some(REDRAW_LEAD_NS)));
+            assert!(o.verdict(true, Some(REDRAW_LEAD_NS)));
         }
     }
 
     #[test]
-    fn draws_that_never_help_end_in_giving_up_and_a_success_resets_the_count() {
+    fn draws_that_never_help_space_out_and_a_success_brings_them_back() {
         let mut o = busy();
-        let mut draws = 0;
-        for _ in 0..10_000 {
-            draws += u32::from(o.verdict(Some(2), None));
+        let mut gaps = vec![];
+        let mut since = 0;
+        for _ in 0..20_000 {
+            since += 1;
+            if o.verdict(true, None) {
+                gaps.push(since);
+                since = 0;
+            }
         }
-        assert_eq!(draws, MAX_FAILED_REDRAWS);
-        assert!(o.gave_up);
-        assert_eq!(o.steps_out_of_order, 10_000);
+        assert_eq!(o.steps_out_of_order, 20_000);
+        let fast = FAST_REDRAWS as usize;
+        assert!(gaps[..fast].iter().all(|&g| g == WRONG_STEPS));
+        assert_eq!(gaps[fast..fast + 6], [8, 16, 32, 64, 128, 256]);
+        assert!(gaps[fast + 6..].iter().all(|&g| g == MAX_SPACING));
+        assert_eq!(o.spacing(), MAX_SPACING);
 
-        // Failed draws interrupted by RIGHT_STEPS steps in order never add up.
+        // RIGHT_STEPS steps in order: the last draw worked, and the spacing is back to the start.
+        for _ in 0..RIGHT_STEPS - 1 {
+            assert!(!o.verdict(false, None));
+        }
+        assert_eq!(o.spacing(), MAX_SPACING, "not yet a success");
+        assert!(!o.verdict(false, None));
+        assert_eq!(o.spacing(), WRONG_STEPS);
+
+        // Failed draws interrupted by RIGHT_STEPS steps in order never space out.
         let mut o = busy();
         let mut draws = 0;
-        for _ in 0..(3 * MAX_FAILED_REDRAWS) {
+        for _ in 0..(3 * FAST_REDRAWS) {
             for _ in 0..WRONG_STEPS {
-                draws += u32::from(o.verdict(Some(2), None));
+                draws += u32::from(o.verdict(true, None));
             }
             for _ in 0..RIGHT_STEPS {
-                assert!(!o.verdict(Some(1), None));
+                assert!(!o.verdict(false, None));
             }
         }
-        assert_eq!(draws, 3 * MAX_FAILED_REDRAWS);
-        assert!(!o.gave_up);
+        assert_eq!(draws, 3 * FAST_REDRAWS);
     }
 }

@@ -2,12 +2,14 @@
 //! compute (u_M, u_F) for the law the supervisor selected, publish Command k. It can start
 //! mid-run (a restart): it waits for the next Mode and continues from there. A Mode or State
 //! that fails validation is never computed on: Command k is zero and flagged MODE_REJECTED, which
-//! sends the plant to its failsafe for that step.
+//! sends the plant to its failsafe for that step. In busy-poll it also keeps the core it shares
+//! with the plant and the supervisor in the loop's round-robin order (`bus::yield_order`).
 
 use bus::process::{
     announce_ready_until_first, fail, Dropper, Heartbeat, PeerWatch, ProcessArgs, StopFlag,
     TimingMode,
 };
+use bus::yield_order::YieldOrder;
 use bus::{
     chain_flags, clock, life, Bus, BusError, CommandMsg, ModeMsg, Receiver, Role, Sender, StateMsg,
 };
@@ -92,6 +94,9 @@ struct ControllerNode {
     state_wait: Duration,
     wait: bus::WaitStrategy,
     timing: TimingMode,
+    /// Busy-poll on a shared core: the round-robin's watch, and the realtime period it draws in.
+    order: YieldOrder,
+    period_ns: Option<u64>,
     /// Latest State and Mode used (held when one is lost).
     state: Option<StateMsg>,
     mode: Option<ModeMsg>,
@@ -122,6 +127,9 @@ impl ControllerNode {
             },
             wait: cli.common.wait,
             timing: cli.common.mode,
+            order: YieldOrder::new(cli.common.wait),
+            period_ns: (cli.common.mode == TimingMode::Realtime)
+                .then(|| (1e9 / cli.common.rate.unwrap_or(scenario.sim.rate)).round() as u64),
             state: None,
             mode: None,
             last_computed_t: None,
@@ -148,6 +156,8 @@ impl ControllerNode {
                 rejected_command(k, mode, received)
             }
         };
+        command.steps_out_of_order = self.order.steps_out_of_order;
+        command.order_redraws = self.order.redraws;
         command.header.stamp_ns = clock::now_ns();
         let terminal = self
             .state
@@ -158,6 +168,13 @@ impl ControllerNode {
         self.heartbeat.handled(k, self.timing);
         if terminal {
             self.heartbeat.beat(life::DONE, k);
+        }
+        if !terminal && mode.flags & chain_flags::MODE_LOST == 0 {
+            // Off the loop's path (Command k is out): busy-poll may sleep here to draw the core's
+            // round-robin again.
+            let last_poll = self.modes.last_empty_poll_ns();
+            self.order
+                .after_command(mode.state_stamp_ns, last_poll, self.period_ns);
         }
         Ok(terminal)
     }

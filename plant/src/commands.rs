@@ -94,8 +94,9 @@ pub struct CommandSource {
     late: LateCommands,
     timing: StepTiming,
     step_flags: u32,
-    /// The yields of the wait that brought Command k (None: it did not come).
-    command_yields: Option<u64>,
+    /// The controller's busy-poll order watch (`bus::yield_order`), as of the last Command:
+    /// steps out of order and draws, passed on in each State.
+    order: (u64, u64),
     missed_in_row: u32,
     compute_ns: i64,
     deadline_misses: u64,
@@ -139,7 +140,7 @@ impl CommandSource {
             late: LateCommands::default(),
             timing: StepTiming::default(),
             step_flags: 0,
-            command_yields: None,
+            order: (0, 0),
             missed_in_row: 0,
             compute_ns: -1,
             deadline_misses: 0,
@@ -254,14 +255,11 @@ impl CommandSource {
         self.timing = StepTiming::default();
         self.received = None;
         self.late.clear();
-        let yields_before = self.rx.yields();
         let input = match (self.mode, self.dead) {
             (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
             (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
             (TimingMode::Realtime, _) => self.wait_realtime(k, clock)?,
         };
-        self.command_yields =
-            matches!(input, Input::Command(_)).then(|| self.rx.yields() - yields_before);
         Ok(self.apply(input, pose, t))
     }
 
@@ -353,6 +351,7 @@ impl CommandSource {
         let received = clock::now_ns();
         self.timing = chain_timing(&cmd, received);
         self.received = Some(cmd);
+        self.order = (cmd.steps_out_of_order, cmd.order_redraws);
         if let Err(why) = cmd.validate(self.u_m_max, self.u_f_max) {
             return Some(Input::Rejected(why));
         }
@@ -421,11 +420,6 @@ impl CommandSource {
         self.held
     }
 
-    /// The yields of the last `next`'s wait, if it brought Command k (`bus::yield_order`).
-    pub fn command_yields(&self) -> Option<u64> {
-        self.command_yields
-    }
-
     /// Integration time of the last step (ns).
     pub fn record_compute(&mut self, ns: u64) {
         self.compute_ns = ns as i64;
@@ -440,8 +434,7 @@ impl CommandSource {
         msg.deadline_misses = self.deadline_misses;
         msg.late_commands = self.late_commands;
         msg.rejected_commands = self.rejected_commands;
-        msg.steps_out_of_order = clock.order().steps_out_of_order;
-        msg.order_redraws = clock.order().redraws;
+        (msg.steps_out_of_order, msg.order_redraws) = self.order;
         msg.flags |= self.step_flags;
     }
 }

@@ -144,7 +144,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         heartbeat.after_step(k, args.mode);
         commands.watch_peers();
         k += 1;
-        clock.wait_for_step(k, commands.command_yields());
+        clock.wait_for_step(k);
     }
 }
 

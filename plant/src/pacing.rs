@@ -2,7 +2,6 @@
 //! of a run. (The inputs of each step come from `commands`.)
 
 use bus::process::{StopFlag, TimingMode};
-use bus::yield_order::YieldOrder;
 use bus::{clock, life, Bus, Receiver, Role, WaitStrategy};
 use model::signals::{PlantMode, PlantOutput};
 use plant::PlantConfig;
@@ -12,8 +11,6 @@ use std::time::Duration;
 pub struct StepClock {
     mode: TimingMode,
     wait: WaitStrategy,
-    /// Busy-poll on a shared core: the round-robin kept in the loop's order.
-    order: YieldOrder,
     t0_ns: u64,
     h_ns: u64,
     last_wake_jitter_ns: i64,
@@ -32,7 +29,6 @@ impl StepClock {
         StepClock {
             mode,
             wait,
-            order: YieldOrder::new(wait),
             t0_ns,
             h_ns,
             last_wake_jitter_ns: -1,
@@ -47,11 +43,6 @@ impl StepClock {
 
     pub fn last_wake_jitter_ns(&self) -> i64 {
         self.last_wake_jitter_ns
-    }
-
-    /// The busy-poll order's watch (its counters go out in each State).
-    pub fn order(&self) -> &YieldOrder {
-        &self.order
     }
 
     /// The stamp of the State about to go out (remembered for `command_deadline`).
@@ -71,16 +62,13 @@ impl StepClock {
             .max(self.last_publish_ns.saturating_add(self.h_ns))
     }
 
-    /// Before step k: busy-poll redraws the core's round-robin if step k-1's Command came out of
-    /// order (`command_yields`: the yields of its wait, `bus::yield_order`). Realtime: then wait
-    /// for the deadline of step k (`bus::clock::wait_until`: busy-poll polls the clock, the
-    /// other strategies sleep) and record the wake-up jitter. Lockstep: no deadline.
-    pub fn wait_for_step(&mut self, k: u64, command_yields: Option<u64>) {
-        let realtime = self.mode == TimingMode::Realtime;
-        let deadline = self.deadline(k);
-        self.order
-            .after_step(command_yields, realtime.then_some(deadline));
-        if realtime {
+    /// Before step k. Realtime: wait for the deadline of step k (`bus::clock::wait_until`:
+    /// busy-poll polls the clock, so that the core's round-robin keeps its order,
+    /// `bus::yield_order`; the other strategies sleep) and record the wake-up jitter. Lockstep:
+    /// no deadline.
+    pub fn wait_for_step(&mut self, k: u64) {
+        if self.mode == TimingMode::Realtime {
+            let deadline = self.deadline(k);
             clock::wait_until(deadline, self.wait);
             self.last_wake_jitter_ns = clock::now_ns() as i64 - deadline as i64;
         }
