@@ -56,8 +56,8 @@ pub struct Recording {
     pub deadline_misses: u64,
     pub late_commands: u64,
     pub rejected_commands: u64,
-    /// Busy-poll: the plant's steps out of the core's round-robin order and its redraws
-    /// (`bus::yield_order`).
+    /// Busy-poll: the steps out of the core's round-robin order and the controller's draws
+    /// (`bus::yield_order`), as the last State carried them.
     pub steps_out_of_order: u64,
     pub order_redraws: u64,
     pub held_steps: u64,

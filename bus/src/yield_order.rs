@@ -17,36 +17,46 @@
 //! held for the whole run. The raw chain of `dfav bench` has the same two orders, so its floor
 //! was a coin toss too.
 //!
-//! Only a sleep changes the order: where a process that wakes lands in the rotation depends on
-//! which process was running and on the kernel's accounting (its lag). So the controller (and the
-//! bench chain's Mode relay alike) watches the order, and draws it again when it is wrong:
+//! Only a sleep changes the order. So the controller (and the bench chain's Mode relay alike)
+//! watches the order, and draws it again when it is wrong:
 //! - **The verdict is exact.** In the loop's order the controller never runs between State k
 //!   going out and Mode k coming in: the supervisor runs right after the plant. So step k was out
 //!   of order iff the controller's wait for Mode k had an empty poll later than State k's stamp
 //!   ([`out_of_order`], from `Receiver::last_empty_poll_ns`).
-//! - **The draw.** After [`WRONG_STEPS`] such steps in a row the controller sleeps once
-//!   ([`REDRAW_SLEEP`]), off the loop's path: after sending Command k, and in realtime only with
-//!   [`REDRAW_LEAD_NS`] to spare before the next step (State k's stamp plus one period).
-//! - Once right, the order holds, because a busy-poller never sleeps: the plant paces by polling
-//!   the clock ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
+//! - **The draw.** After [`WRONG_STEPS`] such steps in a row the controller, off the loop's path
+//!   (Command k is out), yields once and then sleeps [`REDRAW_SLEEP`] plus a spread of up to
+//!   [`REDRAW_SPREAD_NS`]; in realtime only with [`REDRAW_LEAD_NS`] to spare before the next step
+//!   (State k's stamp plus one period).
+//! - **Once right, the order holds**, because a busy-poller never sleeps: the plant paces by
+//!   polling the clock ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
 //!
-//! Session 7 drew with the plant, after Command k: in about a third of the runs every draw failed
-//! (a full bench: 7 of its 20 busy-poll runs stayed out of order; 2 of 6 lockstep runs of
-//! 200 k steps). In those runs the failures repeated every time: the plant, which has the step's
-//! integration still to do when it sleeps, came back in the same place. The controller has no
-//! work left when it sleeps. Measured with it drawing (3–4 s runs on core 1): 10 kHz 8 of 8 runs
-//! ended in order after 0–14 draws, 1 kHz 6 of 6 after 0–25, lockstep 6 of 6. Why the kernel
-//! re-places the two differently (EEVDF's lag, or its delayed dequeue) is not measured.
+//! What a draw does, seen in `perf record -e sched:sched_switch -e sched:sched_wakeup -C 1` at
+//! 10 kHz: the controller comes back right after whichever process is running when its timer's
+//! wake-up is handled. After the supervisor, that is the loop's order; after the plant, the wrong
+//! one again. Hence the yield first: without it, traces showed sleeps that ended while the plant
+//! was still at its step, a sure failure (in tallies of 40 runs the yield made no difference that
+//! shows: 4 slow runs with it and without it). Which of the two is running then is a coin toss in most
+//! runs, but not in all: of 40 runs of 2 s at 10 kHz, 36 were in order after 0–20 draws, and 4
+//! needed 36–69 (all 40 ended in order; 30 more runs at 10 and 1 kHz needed 0–23). So the draws
+//! never stop; failures space them out instead: [`FAST_REDRAWS`] of
+//! them every [`WRONG_STEPS`] steps out of order, then each failure doubles the spacing, up to
+//! [`MAX_SPACING`] steps. [`RIGHT_STEPS`] steps in order make the last draw a success and bring
+//! the spacing back. Where draws cannot help (the processes do not share one core, or something
+//! else runs there) that costs one sleep of the controller every 256 steps, off the loop's path.
 //!
-//! A draw is a chance, not a sure thing: measured, one draw in five or six works (10 kHz, 52 runs
-//! of 2 s: half needed no draw, the others 1–15). So the draws go on until one works, but ever
-//! further apart: [`FAST_REDRAWS`] of them every [`WRONG_STEPS`] steps out of order, then each
-//! failure doubles the spacing, up to [`MAX_SPACING`] steps. [`RIGHT_STEPS`] steps in order make
-//! the last draw a success and bring the spacing back. When the draws cannot help (the processes
-//! do not share one core, or something else runs there) that costs one 20 µs sleep of the
-//! controller every 256 steps, off the loop's path. Session 7 gave up after 16 failed draws
-//! instead: about one run in 17 stayed out of order for good that way. The README's rule on
-//! busy-pollers has the numbers.
+//! What did worse (session 7 and 8):
+//! - The plant drawing (it slept after Command k, and counted its yields for the verdict), and
+//!   giving up after 16 failed draws: a third of the runs stayed out of order (a full bench: 7 of
+//!   its 20 busy-poll runs; 2 of 6 lockstep runs of 200 k steps). The plant still has its step to
+//!   integrate when it sleeps.
+//! - The controller drawing by a 20 µs sleep alone, giving up after 16: 3 of 52 runs stuck.
+//! - Waking the controller through an event instead of a timer, from the supervisor (its Mode
+//!   listener) or from the plant (a State listener): the controller then lands in the wrong order
+//!   every time, the rotation controller → supervisor → plant (10 and 6 of 40 runs stuck).
+//! - The supervisor drawing, by a timer sleep or by its State event: a coin toss either way, and
+//!   a wrong order drawn once stays.
+//!
+//! The README's rule on busy-pollers has the numbers.
 
 use crate::WaitStrategy;
 use std::time::Duration;
