@@ -581,10 +581,12 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// Kills (SIGTERM, then SIGKILL) a rerun server started by a test.
-struct Server(Child);
+/// A rerun CLI process started by a test, stopped on drop: SIGTERM, then SIGKILL after 3 s.
+/// Never SIGINT: the rerun CLI does not catch it, so under a parent that ignores SIGINT (a script's
+/// background job, as `cargo test` run with `&` is) it would never exit.
+struct RerunProcess(Child);
 
-impl Drop for Server {
+impl Drop for RerunProcess {
     fn drop(&mut self) {
         let pid = nix::unistd::Pid::from_raw(self.0.id() as i32);
         let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
@@ -610,7 +612,7 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
     let scenario = write_scenario(&dir);
     let port = free_port();
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
-    let server = Server(
+    let server = RerunProcess(
         Command::new(&rerun)
             .args([
                 "--serve-grpc",
@@ -661,14 +663,16 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
 
     // Pull what the server holds into a file and check it.
     let pulled = dir.join("pulled.rrd");
-    let mut pull = Command::new(&rerun)
-        .arg("--save")
-        .arg(&pulled)
-        .arg(&url)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let pull = RerunProcess(
+        Command::new(&rerun)
+            .arg("--save")
+            .arg(&pulled)
+            .arg(&url)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     // The pull streams forever: stop it once the file stopped growing.
     let (t0, mut last_len, mut stable_since) = (Instant::now(), 0, Instant::now());
     while t0.elapsed() < Duration::from_secs(20) {
@@ -680,11 +684,7 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    let _ = nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(pull.id() as i32),
-        nix::sys::signal::Signal::SIGINT,
-    );
-    let _ = pull.wait();
+    drop(pull);
     drop(server);
     // (A pulled stream has no footer, so `rrd verify` does not apply; the reader scans it.)
     let v = inspect(&py, &pulled);
