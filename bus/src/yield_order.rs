@@ -37,8 +37,9 @@
 //! was still at its step, a sure failure (in tallies of 40 runs the yield made no difference that
 //! shows: 4 slow runs with it and without it). Which of the two is running then is a coin toss in most
 //! runs, but not in all: of 40 runs of 2 s at 10 kHz, 36 were in order after 0–20 draws, and 4
-//! needed 36–69 (all 40 ended in order; 30 more runs at 10 and 1 kHz needed 0–23). So the draws
-//! never stop; failures space them out instead: [`FAST_REDRAWS`] of
+//! needed 36–69 (all 40 ended in order; 30 more runs at 10 and 1 kHz needed 0–23; but in three
+//! full benches 2 of 60 busy-poll runs stayed out of order to the end, one through 405 draws).
+//! So the draws never stop; failures space them out instead: [`FAST_REDRAWS`] of
 //! them every [`WRONG_STEPS`] steps out of order, then each failure doubles the spacing, up to
 //! [`MAX_SPACING`] steps. [`RIGHT_STEPS`] steps in order make the last draw a success and bring
 //! the spacing back. Where draws cannot help (the processes do not share one core, or something
