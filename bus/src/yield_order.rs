@@ -87,7 +87,7 @@ pub struct YieldOrder {
     failed_redraws: u32,
     /// Steps out of order: the controller polled for Mode k after State k went out.
     pub steps_out_of_order: u64,
-    /// Waits on the event that drew the order again.
+    /// Sleeps that drew the order again.
     pub redraws: u64,
 }
 

@@ -108,9 +108,12 @@ struct ControllerNode {
 impl ControllerNode {
     fn new(bus: &Bus, cli: &Cli, scenario: &Scenario) -> Result<Self, String> {
         let e = |e: BusError| e.to_string();
+        let h = 1.0 / cli.common.rate.unwrap_or(scenario.sim.rate);
+        let period = Duration::from_secs_f64(h);
+        let realtime = cli.common.mode == TimingMode::Realtime;
         Ok(ControllerNode {
             laws: Controller::new(scenario)?,
-            h: 1.0 / cli.common.rate.unwrap_or(scenario.sim.rate),
+            h,
             states: bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?,
             modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,
             commands: bus.command().and_then(|t| t.sender()).map_err(e)?,
@@ -119,17 +122,15 @@ impl ControllerNode {
             plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
             drop: Dropper::new(cli.common.drop_every),
             corrupt_at: cli.corrupt_command_at,
-            state_wait: match cli.common.mode {
-                TimingMode::Lockstep => Duration::from_millis(500),
-                TimingMode::Realtime => {
-                    Duration::from_secs_f64(1.0 / cli.common.rate.unwrap_or(scenario.sim.rate))
-                }
+            state_wait: if realtime {
+                period
+            } else {
+                Duration::from_millis(500)
             },
             wait: cli.common.wait,
             timing: cli.common.mode,
             order: YieldOrder::new(cli.common.wait),
-            period_ns: (cli.common.mode == TimingMode::Realtime)
-                .then(|| (1e9 / cli.common.rate.unwrap_or(scenario.sim.rate)).round() as u64),
+            period_ns: realtime.then_some(period.as_nanos() as u64),
             state: None,
             mode: None,
             last_computed_t: None,
