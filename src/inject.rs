@@ -5,6 +5,7 @@
 //! | `kill:PROCESS@T`      | the launcher sends SIGKILL to PROCESS once the recorder passes sim time T |
 //! | `stall:PROCESS@T:MS`  | SIGSTOP at sim time T, SIGCONT MS milliseconds (wall clock) later    |
 //! | `corrupt-command@T`   | the controller publishes one Command with a NaN thrust at the first step with t >= T (a flag passed to the controller process) |
+//! | `mute:controller@T:MS` | the controller publishes no Command for the steps with t in [T, T + MS/1000) (sim time) but stays alive and keeps reporting its steps: a silent seat, exact in lockstep |
 //! | `drop:SERVICE:N`      | the publisher of SERVICE (state, mode, command) skips every N-th message |
 //!
 //! PROCESS is plant, supervisor, controller or viewer-bridge (bridge). Sim time T is reached when
@@ -27,6 +28,10 @@ pub enum Fault {
     CorruptCommand {
         at: f64,
     },
+    Mute {
+        at: f64,
+        ms: u64,
+    },
     Drop {
         service: &'static str,
         every: u64,
@@ -40,7 +45,7 @@ impl Fault {
     pub fn parse(spec: &str) -> Result<Fault, String> {
         let bad = |why: &str| format!("--inject {spec}: {why}");
         let (kind, rest) = spec.split_once([':', '@']).ok_or_else(|| {
-            bad("expected kill:PROCESS@T, stall:PROCESS@T:MS, corrupt-command@T or drop:SERVICE:N")
+            bad("expected kill:PROCESS@T, stall:PROCESS@T:MS, mute:controller@T:MS, corrupt-command@T or drop:SERVICE:N")
         })?;
         match kind {
             "kill" => {
@@ -65,6 +70,20 @@ impl Fault {
                     ms: count(ms, 600_000).map_err(|e| bad(&format!("MS: {e}")))?,
                 })
             }
+            "mute" => {
+                let usage = "expected mute:controller@T:MS";
+                let (p, rest) = rest.split_once('@').ok_or_else(|| bad(usage))?;
+                if p != "controller" {
+                    return Err(bad(&format!(
+                        "only the controller can be muted (its Command is the step's input), not `{p}`"
+                    )));
+                }
+                let (t, ms) = rest.split_once(':').ok_or_else(|| bad(usage))?;
+                Ok(Fault::Mute {
+                    at: sim_time(t).map_err(|e| bad(&e))?,
+                    ms: count(ms, 86_400_000).map_err(|e| bad(&format!("MS: {e}")))?,
+                })
+            }
             "corrupt-command" => Ok(Fault::CorruptCommand {
                 at: sim_time(rest).map_err(|e| bad(&e))?,
             }),
@@ -85,7 +104,7 @@ impl Fault {
                 Ok(Fault::Drop { service, every })
             }
             other => Err(bad(&format!(
-                "unknown fault `{other}` (kill, stall, corrupt-command, drop)"
+                "unknown fault `{other}` (kill, stall, mute, corrupt-command, drop)"
             ))),
         }
     }
@@ -110,6 +129,7 @@ impl Fault {
             Fault::Kill { process, at } => format!("kill:{process}@{at}"),
             Fault::Stall { process, at, ms } => format!("stall:{process}@{at}:{ms}"),
             Fault::CorruptCommand { at } => format!("corrupt-command@{at}"),
+            Fault::Mute { at, ms } => format!("mute:controller@{at}:{ms}"),
             Fault::Drop { service, every } => format!("drop:{service}:{every}"),
         }
     }
@@ -212,6 +232,10 @@ mod tests {
             Ok(Fault::CorruptCommand { at: 0.25 })
         );
         assert_eq!(
+            Fault::parse("mute:controller@0.5:300"),
+            Ok(Fault::Mute { at: 0.5, ms: 300 })
+        );
+        assert_eq!(
             Fault::parse("drop:mode:10"),
             Ok(Fault::Drop {
                 service: "mode",
@@ -231,6 +255,9 @@ mod tests {
             "stall:plant@1:0",
             "drop:state:1",
             "drop:heartbeat:3",
+            "mute:plant@1:10",
+            "mute:controller@1",
+            "mute:controller@1:0",
             "explode@1",
             "",
         ] {

@@ -61,6 +61,9 @@ pub struct Recording {
     pub steps_out_of_order: u64,
     pub order_redraws: u64,
     pub held_steps: u64,
+    /// Steps whose inputs waited on a peer the plant already knew dead (as the last State
+    /// carried it; 0 by design).
+    pub dead_peer_waits: u64,
     /// Realtime: steps that started more than one period after their deadline (the plant was
     /// behind: a stall), and the separate stalls they make up (runs of consecutive late steps).
     pub late_steps: u64,
@@ -104,6 +107,17 @@ pub struct Hygiene {
     pub recorder_invalid: [u64; 3],
     pub failsafe_steps: u64,
     pub failsafe_spans: Vec<FailsafeSpan>,
+    /// Steps flown on the last command past watchdog.hold_ms (PEER_SILENT without FAILSAFE),
+    /// and the silences that reached that far.
+    pub silent_steps: u64,
+    pub silences: u64,
+    /// The longest run of consecutive steps without a fresh Command (held, lost, silent or
+    /// flown by the failsafe for silence), and the current one.
+    pub longest_silence_steps: u64,
+    #[serde(skip)]
+    silence_steps: u64,
+    #[serde(skip)]
+    previous_silent: bool,
     #[serde(skip)]
     last_command_seq: Option<u64>,
     #[serde(skip)]
@@ -136,6 +150,14 @@ impl Hygiene {
         let k = s.header.seq;
         self.plant_rejected_commands = s.rejected_commands;
         self.commands_lost += u64::from(s.flags & sf::COMMAND_LOST != 0);
+        let silent = s.flags & sf::PEER_SILENT != 0 && s.flags & sf::FAILSAFE == 0;
+        self.silent_steps += u64::from(silent);
+        self.silences += u64::from(silent && !self.previous_silent);
+        self.previous_silent = silent;
+        let no_command =
+            s.flags & (sf::COMMAND_HELD | sf::COMMAND_LOST) != 0 || s.flags & sf::PEER_SILENT != 0;
+        self.silence_steps = if no_command { self.silence_steps + 1 } else { 0 };
+        self.longest_silence_steps = self.longest_silence_steps.max(self.silence_steps);
         if s.flags & sf::FAILSAFE != 0 && k > 0 {
             self.failsafe_step(s, k - 1);
         }
@@ -181,7 +203,7 @@ fn failsafe_causes(flags: u32) -> Vec<&'static str> {
     [
         (sf::CONTROLLER_LOST, "controller dead"),
         (sf::SUPERVISOR_LOST, "supervisor dead"),
-        (sf::PEER_SILENT, "no command for 3 periods"),
+        (sf::PEER_SILENT, "chain silent (watchdog.failsafe_ms)"),
         (sf::INPUT_REJECTED, "command rejected"),
     ]
     .into_iter()
@@ -300,6 +322,7 @@ impl Recorder {
                 steps_out_of_order: 0,
                 order_redraws: 0,
                 held_steps: 0,
+                dead_peer_waits: 0,
                 late_steps: 0,
                 stalls: 0,
                 figures,
@@ -506,6 +529,7 @@ impl Recorder {
             rec.held_steps += 1;
         }
         rec.deadline_misses = s.deadline_misses;
+        rec.dead_peer_waits = s.dead_peer_waits;
         rec.late_commands = s.late_commands;
         rec.rejected_commands = s.rejected_commands;
         rec.steps_out_of_order = s.steps_out_of_order;

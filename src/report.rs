@@ -241,6 +241,10 @@ pub fn reliability_json(
         .map(|f| {
             let mut v = f.to_json();
             let span = plant_detection(h, f.detected_step, f.process);
+            let failsafe_t = span.map(|sp| sp.t_from);
+            v["died_t"] = json!(f.detected_t);
+            v["failsafe_t"] = json!(failsafe_t);
+            v["landed_t"] = json!(failsafe_t.and_then(|t0| landed_after(rec, t0)));
             v["detected_by_plant"] = span.map_or(Value::Null, |sp| {
                 let ms = f
                     .injected_ns
@@ -278,6 +282,14 @@ pub fn reliability_json(
             "recorder_invalid": { "state": h.recorder_invalid[0], "mode": h.recorder_invalid[1], "command": h.recorder_invalid[2] },
         },
     })
+}
+
+/// Sim time of the first entry into L (landed) at or after `t0`.
+fn landed_after(rec: &Recording, t0: f64) -> Option<f64> {
+    rec.modes
+        .iter()
+        .find(|m| m.mode == "L" && m.t >= t0)
+        .map(|m| m.t)
 }
 
 /// The failsafe span that answered a failure of `process` noticed by the launcher at `step`:

@@ -178,6 +178,14 @@ fn validate_run_settings(s: &Scenario) -> Result<(), String> {
     for w in warnings {
         eprintln!("dfav: warning: {w}");
     }
+    plant::watchdog::Watchdog::new(
+        plant::watchdog::WatchdogLimits {
+            hold_ms: s.watchdog.hold_ms,
+            failsafe_ms: s.watchdog.failsafe_ms,
+        },
+        s.sim.rate,
+    )
+    .map_err(|e| e.to_string())?;
     plant::setup::validate(s)?;
     supervisor::Supervisor::new(s).map_err(|e| format!("phase: {e}"))?;
     controller::Controller::new(s).map_err(|e| format!("phase: {e}"))?;
@@ -593,8 +601,14 @@ fn injection_args(args: &RunArgs, name: &str) -> Vec<String> {
                 v.extend(["--drop-every".into(), every.to_string()]);
             }
         }
-        if let (Fault::CorruptCommand { at }, "controller") = (fault, name) {
-            v.extend(["--corrupt-command-at".into(), at.to_string()]);
+        match (fault, name) {
+            (Fault::CorruptCommand { at }, "controller") => {
+                v.extend(["--corrupt-command-at".into(), at.to_string()]);
+            }
+            (Fault::Mute { at, ms }, "controller") => {
+                v.extend(["--mute".into(), format!("{at}:{ms}")]);
+            }
+            _ => {}
         }
     }
     v
@@ -702,6 +716,16 @@ fn build_report(
 ) -> Value {
     let rec = &o.recording;
     let scenario_value = serde_json::to_value(s).unwrap_or(Value::Null);
+    let h = &rec.hygiene;
+    let mut reliability = o.reliability.clone();
+    reliability["watchdog"] = json!({
+        "hold_ms": s.watchdog.hold_ms,
+        "failsafe_ms": s.watchdog.failsafe_ms,
+        "silent_steps": h.silent_steps,
+        "silences": h.silences,
+        "longest_silence_steps": h.longest_silence_steps,
+        "longest_silence_ms": h.longest_silence_steps as f64 * 1000.0 / s.sim.rate,
+    });
     json!({
         "dfav_version": env!("CARGO_PKG_VERSION"),
         "scenario": { "name": s.name, "description": s.description, "source": origin, "resolved": scenario_value },
@@ -729,6 +753,7 @@ fn build_report(
             "latency_us": report::timing_json(rec),
             "deadline_misses": rec.deadline_misses,
             "held_steps": rec.held_steps,
+            "dead_peer_waits": rec.dead_peer_waits,
             "late_steps": rec.late_steps,
             "stalls": rec.stalls,
             "late_commands": rec.late_commands,
@@ -741,7 +766,7 @@ fn build_report(
             "pm_qos": o.pm_qos,
         },
         "bridge": bridge_json(o),
-        "reliability": o.reliability,
+        "reliability": reliability,
         "bridge_drops": o.bridge_summary.as_ref().and_then(|b| b.get("bridge_drops")).cloned().unwrap_or(Value::Null),
         "processes": o.processes,
     })
@@ -855,8 +880,7 @@ fn print_summary(args: &RunArgs, r: &Value, out: &Path) {
             })
             .unwrap_or(0);
         println!(
-            "  failsafe: {spans} span(s), {steps} step(s) flown by the plant's failsafe (see report.json reliability; \
-             raise supervisor.watchdog_periods to tolerate longer scheduling gaps)"
+            "  failsafe: {spans} span(s), {steps} step(s) flown by the plant's failsafe (see report.json reliability)"
         );
     }
     println!(

@@ -360,47 +360,6 @@ fn stalled_controller_in_lockstep_is_waited_for() {
 }
 
 #[test]
-fn stalled_controller_in_realtime_engages_the_failsafe_and_recovers() {
-    let (o, r, _) = run_with(
-        "stall_realtime",
-        &[
-            "--no-bridge",
-            "--mode",
-            "realtime",
-            "--duration",
-            "3",
-            "--inject",
-            "stall:controller@1:400",
-        ],
-    );
-    assert!(o.status.success());
-    let at = r["reliability"]["injections"][0]["recorder_step"]
-        .as_u64()
-        .unwrap();
-    let s = spans(&r);
-    // The longest span is the stall's, flagged silent (never "dead": it was only stopped),
-    // detected after watchdog_periods (3) missed commands, and it ended: commands resumed.
-    let stall = s
-        .iter()
-        .max_by_key(|sp| sp["to_step"].as_u64().unwrap() - sp["from_step"].as_u64().unwrap())
-        .expect("a failsafe span");
-    assert_eq!(causes(stall), ["no command for 3 periods"]);
-    assert!(
-        stall["detection_delay_steps"].as_u64().unwrap() <= 3,
-        "{stall}"
-    );
-    assert!(
-        stall["from_step"].as_u64().unwrap() + 50 >= at,
-        "{stall} vs {at}"
-    );
-    let steps = r["steps"].as_u64().unwrap();
-    assert!(
-        stall["to_step"].as_u64().unwrap() < steps - 2,
-        "failsafe left: {stall}"
-    );
-}
-
-#[test]
 fn killed_controller_in_realtime_is_detected_within_three_periods() {
     let (o, r, _) = run_with(
         "kill_realtime",

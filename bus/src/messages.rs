@@ -12,7 +12,7 @@ use model::signals::{
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
 /// refuse to connect (service attribute `dfav.protocol`, and the type names below).
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// Common header: protocol version, sequence number and CLOCK_MONOTONIC publish stamp.
 #[repr(C)]
@@ -60,7 +60,9 @@ pub mod state_flags {
     pub const SUPERVISOR_LOST: u32 = 1 << 3;
     /// The controller is lost (its node is dead).
     pub const CONTROLLER_LOST: u32 = 1 << 4;
-    /// No command for 3 periods while both peers are alive (realtime), or 3 lost in a row.
+    /// The chain is silent past the scenario's watchdog.hold_ms while both peers are alive: the
+    /// last command is still held (alone), or the failsafe flies (with FAILSAFE, from
+    /// watchdog.failsafe_ms on).
     pub const PEER_SILENT: u32 = 1 << 5;
     /// Command k was rejected (non-finite, out of range) or flagged rejected upstream.
     pub const INPUT_REJECTED: u32 = 1 << 6;
@@ -131,7 +133,7 @@ impl Default for StepTiming {
 /// State k: published by the plant at t_k.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("dfav::State/v2")]
+#[type_name("dfav::State/v3")]
 pub struct StateMsg {
     pub header: Header,
     pub t: f64,
@@ -167,6 +169,9 @@ pub struct StateMsg {
     /// drew the core's round-robin again (`yield_order`), as of the last Command received.
     pub steps_out_of_order: u64,
     pub order_redraws: u64,
+    /// Steps whose inputs waited on a peer the plant already knew dead (0: a dead peer costs
+    /// the loop nothing).
+    pub dead_peer_waits: u64,
 }
 
 impl Default for StateMsg {
@@ -232,6 +237,7 @@ impl StateMsg {
             rejected_commands: 0,
             steps_out_of_order: 0,
             order_redraws: 0,
+            dead_peer_waits: 0,
         }
     }
 

@@ -31,6 +31,21 @@ struct Cli {
     /// Fault injection: publish one Command with a NaN thrust at the first step with t >= T.
     #[arg(long, value_name = "T")]
     corrupt_command_at: Option<f64>,
+    /// Fault injection: publish no Command for the steps with t in [T, T + MS/1000), while
+    /// alive and reporting each step handled (a silent seat).
+    #[arg(long, value_name = "T:MS", value_parser = parse_mute)]
+    mute: Option<(f64, f64)>,
+}
+
+fn parse_mute(s: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("--mute {s}: expected T:MS (sim time in s, duration in ms)");
+    let (t, ms) = s.split_once(':').ok_or_else(bad)?;
+    let t: f64 = t.parse().map_err(|_| bad())?;
+    let ms: f64 = ms.parse().map_err(|_| bad())?;
+    if !(t.is_finite() && t >= 0.0 && ms.is_finite() && ms > 0.0) {
+        return Err(bad());
+    }
+    Ok((t, t + ms / 1000.0))
 }
 
 fn main() -> ExitCode {
@@ -89,6 +104,8 @@ struct ControllerNode {
     plant: PeerWatch,
     drop: Dropper,
     corrupt_at: Option<f64>,
+    /// Sim-time window [from, to) in which no Command is published (`--mute`).
+    mute: Option<(f64, f64)>,
     /// How long a State may trail its Mode before it counts as lost (lockstep: long; realtime:
     /// one period).
     state_wait: Duration,
@@ -122,6 +139,7 @@ impl ControllerNode {
             plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
             drop: Dropper::new(cli.common.drop_every),
             corrupt_at: cli.corrupt_command_at,
+            mute: cli.mute,
             state_wait: if realtime {
                 period
             } else {
@@ -163,7 +181,11 @@ impl ControllerNode {
         let terminal = self
             .state
             .is_some_and(|s| s.header.seq == k && s.is_terminal());
-        if terminal || !self.drop.drop_this() {
+        let muted = self.mute.is_some_and(|(from, to)| {
+            let t = self.state.map_or(f64::NAN, |s| s.t);
+            t >= from - 0.5 * self.h && t < to - 0.5 * self.h
+        });
+        if terminal || (!self.drop.drop_this() && !muted) {
             self.commands.send(&command).map_err(|e| e.to_string())?;
         }
         self.heartbeat.handled(k, self.timing);

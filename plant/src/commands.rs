@@ -1,20 +1,26 @@
-//! Where the plant's inputs come from each step: Command k, the last command held (late or lost,
-//! at most two steps in a row), or the plant's own failsafe law (`controller::failsafe`) when the
-//! controller or the supervisor is dead, silent for three periods, or its command is rejected.
+//! Where the plant's inputs come from each step: Command k, the last command held while the chain
+//! is silent (the graduated watchdog, `plant::watchdog`), or the plant's own failsafe law
+//! (`controller::failsafe`) when the silence lasts, a peer is dead or its command is rejected.
 //!
 //! | situation                                   | inputs over step k           | State flags        |
 //! |---------------------------------------------|------------------------------|--------------------|
 //! | valid Command k                             | Command k                    | -                  |
-//! | Command k late (realtime) / lost (lockstep) | last command (zero-order)    | COMMAND_HELD/LOST  |
-//! | third late/lost in a row (watchdog_periods) | failsafe                     | FAILSAFE, PEER_SILENT |
+//! | Command k late (realtime) / lost (lockstep), silence ≤ watchdog.hold_ms | last command (zero-order) | COMMAND_HELD/LOST |
+//! | silence past watchdog.hold_ms               | last command (zero-order)    | COMMAND_HELD/LOST, PEER_SILENT |
+//! | silence from watchdog.failsafe_ms on        | failsafe                     | FAILSAFE, PEER_SILENT |
 //! | Command k invalid or flagged rejected       | failsafe (this step)         | FAILSAFE, INPUT_REJECTED |
-//! | controller / supervisor node dead           | failsafe until a valid command | FAILSAFE, CONTROLLER_LOST / SUPERVISOR_LOST |
+//! | controller / supervisor process dead        | failsafe at once, until a valid command | FAILSAFE, CONTROLLER_LOST / SUPERVISOR_LOST |
 //!
 //! Lockstep waits for an alive peer however slow it is (deterministic), in slices of
 //! `--lockstep-timeout-ms`; after each slice it checks the peers' nodes, so a dead peer is
-//! detected at the step it failed to serve.
+//! detected at the step it failed to serve. Once a peer is known dead the plant never waits for
+//! it again, in either mode: realtime steps keep their deadlines, lockstep steps run at once.
+//! (The one wait left is lockstep's for a restarted controller, `--await-restart`.) Every
+//! blocking wait goes through `CommandSource::wait_until`, which counts the steps that waited
+//! on a peer already known dead (`dead_peer_waits`, 0 by design, in report.json).
 
 use crate::pacing::StepClock;
+use plant::watchdog::{Verdict, Watchdog, WatchdogLimits};
 use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
 use bus::{
     chain_flags, clock, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming,
@@ -78,9 +84,8 @@ pub struct CommandSource {
     u_m_max: f64,
     u_f_max: f64,
     await_restart: bool,
-    /// Late or lost commands in a row after which the chain counts as silent (the scenario's
-    /// supervisor.watchdog_periods, default 3).
-    silent_after: u32,
+    /// The graduated watchdog on silences of a live chain (the scenario's `[watchdog]`).
+    watchdog: Watchdog,
     failsafe: Failsafe,
     /// A peer whose node was found dead (until a process of that role announces READY again).
     dead: Option<Role>,
@@ -97,9 +102,10 @@ pub struct CommandSource {
     /// The controller's busy-poll order watch (`bus::yield_order`), as of the last Command:
     /// steps out of order and draws, passed on in each State.
     order: (u64, u64),
-    missed_in_row: u32,
     compute_ns: i64,
     deadline_misses: u64,
+    /// Steps whose inputs waited on a peer already known dead (0 by design).
+    dead_peer_waits: u64,
     late_commands: u64,
     rejected_commands: u64,
 }
@@ -126,7 +132,14 @@ impl CommandSource {
             u_m_max: scenario.vehicle.u_M_max,
             u_f_max: scenario.vehicle.u_F_max,
             await_restart,
-            silent_after: scenario.supervisor.watchdog_periods.max(1),
+            watchdog: Watchdog::new(
+                WatchdogLimits {
+                    hold_ms: scenario.watchdog.hold_ms,
+                    failsafe_ms: scenario.watchdog.failsafe_ms,
+                },
+                args.rate.unwrap_or(scenario.sim.rate),
+            )
+            .map_err(|e| e.to_string())?,
             failsafe: Failsafe {
                 params: scenario.params(),
                 since: None,
@@ -141,9 +154,9 @@ impl CommandSource {
             timing: StepTiming::default(),
             step_flags: 0,
             order: (0, 0),
-            missed_in_row: 0,
             compute_ns: -1,
             deadline_misses: 0,
+            dead_peer_waits: 0,
             late_commands: 0,
             rejected_commands: 0,
         })
@@ -180,7 +193,7 @@ impl CommandSource {
         let mut got = None;
         while got.is_none() && clock::now_ns() < deadline && !stop.stopped() {
             let until = deadline.min(clock::now_ns() + self.slice.as_nanos() as u64);
-            match self.rx.recv_until(until, self.wait).map_err(s)? {
+            match self.wait_until(until)? {
                 Some(cmd) if cmd.header.seq == k && cmd.flags & chain_flags::RESAMPLE != 0 => {
                     got = self.classify(cmd, k);
                 }
@@ -211,7 +224,7 @@ impl CommandSource {
     ) -> Result<(), String> {
         let give_up = clock::now_ns() + timeout.as_nanos() as u64;
         while self.received.is_none() && self.dead.is_none() && !stop.stopped() {
-            match self.rx.recv_until(give_up, self.wait).map_err(s)? {
+            match self.wait_until(give_up)? {
                 Some(cmd) if cmd.header.seq == k => self.received = Some(cmd),
                 Some(cmd) if cmd.header.seq < k => self.late.push(cmd),
                 Some(_) => {}
@@ -277,7 +290,8 @@ impl CommandSource {
 
     fn wait_lockstep(&mut self, k: u64, stop: &StopFlag) -> Result<Input, String> {
         loop {
-            if let Some(cmd) = self.rx.recv_timeout(self.slice, self.wait).map_err(s)? {
+            let until = clock::now_ns() + self.slice.as_nanos() as u64;
+            if let Some(cmd) = self.wait_until(until)? {
                 if let Some(input) = self.classify(cmd, k) {
                     return Ok(input);
                 }
@@ -311,21 +325,34 @@ impl CommandSource {
         Ok(self.take_pending(k).unwrap_or(Input::PeerDead(role)))
     }
 
+    /// Realtime: Command k until its deadline, or, with a peer known dead, only what is already
+    /// buffered (a restarted controller's first Command): the step keeps its deadline.
     fn wait_realtime(&mut self, k: u64, clock: &StepClock) -> Result<Input, String> {
+        if let Some(role) = self.dead {
+            return Ok(self.take_pending(k).unwrap_or(Input::PeerDead(role)));
+        }
         let deadline = clock.command_deadline(k);
-        while let Some(cmd) = self.rx.recv_until(deadline, self.wait).map_err(s)? {
+        while let Some(cmd) = self.wait_until(deadline)? {
             if let Some(input) = self.classify(cmd, k) {
                 return Ok(input);
             }
         }
-        self.deadline_misses += 1;
-        if let Some(role) = self.dead {
-            return Ok(Input::PeerDead(role));
-        }
         Ok(match self.dead_peer() {
             Some(role) => Input::PeerDead(role),
-            None => Input::Late,
+            None => {
+                self.deadline_misses += 1;
+                Input::Late
+            }
         })
+    }
+
+    /// The one blocking wait for a Command (every mode and phase of a step goes through it):
+    /// it counts the waits on a peer already known dead, which the loop never does.
+    fn wait_until(&mut self, until_ns: u64) -> Result<Option<CommandMsg>, String> {
+        if self.dead.is_some() && clock::now_ns() < until_ns {
+            self.dead_peer_waits += 1;
+        }
+        self.rx.recv_until(until_ns, self.wait).map_err(s)
     }
 
     /// Command k if it is already buffered (without waiting).
@@ -377,21 +404,22 @@ impl CommandSource {
         match input {
             Input::Command(cmd) => {
                 self.failsafe.release();
-                self.missed_in_row = 0;
+                self.watchdog.fresh();
                 self.applied_seq = cmd.header.seq;
                 self.last_flags = cmd.flags;
                 self.held = (cmd.u_m_cmd, cmd.u_f);
                 return self.held;
             }
             Input::Late | Input::Lost => {
-                self.missed_in_row += 1;
                 self.step_flags |= if matches!(input, Input::Lost) {
                     state_flags::COMMAND_LOST
                 } else {
                     state_flags::COMMAND_HELD
                 };
-                if self.missed_in_row >= self.silent_after {
-                    self.failsafe.engage(t, state_flags::PEER_SILENT);
+                match self.watchdog.missed() {
+                    Verdict::Fresh | Verdict::Hold => {}
+                    Verdict::Silent => self.step_flags |= state_flags::PEER_SILENT,
+                    Verdict::Failsafe => self.failsafe.engage(t, state_flags::PEER_SILENT),
                 }
             }
             Input::Rejected(why) => {
@@ -432,6 +460,7 @@ impl CommandSource {
         msg.timing.wake_jitter_ns = clock.last_wake_jitter_ns();
         msg.timing.plant_compute_ns = self.compute_ns;
         msg.deadline_misses = self.deadline_misses;
+        msg.dead_peer_waits = self.dead_peer_waits;
         msg.late_commands = self.late_commands;
         msg.rejected_commands = self.rejected_commands;
         (msg.steps_out_of_order, msg.order_redraws) = self.order;

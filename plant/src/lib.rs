@@ -19,6 +19,7 @@
 pub mod config;
 pub mod hybrid;
 pub mod setup;
+pub mod watchdog;
 
 pub use config::{GroundModel, InitialCondition, InitialState, ModeSet, PlantConfig};
 pub use hybrid::HybridPlant;

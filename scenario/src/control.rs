@@ -1,22 +1,35 @@
-//! Control part of a scenario: mission phases, the law each phase runs and the trigger that ends it.
-//!
-//! OWNER: control helper (may refine; keep `Phase`, `LawCfg`, `Trigger`, `SupervisorCfg`).
+//! Control part of a scenario: mission phases, the law each phase runs and the trigger that ends it,
+//! and the plant's watchdog on the control chain.
 
 use model::signals::Law;
 use serde::{Deserialize, Serialize};
 
-/// Supervisor settings common to all phases.
+/// `[watchdog]`: what the plant does when no valid Command arrives while the controller and the
+/// supervisor are alive (a stall, a slow or lost seat). Silences up to `hold_ms` fly the last
+/// command; past it the chain is declared silent (flagged, reported) and still flies the last
+/// command; from `failsafe_ms` on the plant flies its failsafe law until commands resume. A dead
+/// peer (its process gone) gets the failsafe at once, whatever these say. docs/faults.md gives
+/// the measurements the defaults come from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct SupervisorCfg {
-    /// Watchdog: a peer silent for this many control periods is declared lost (realtime).
-    pub watchdog_periods: u32,
+pub struct WatchdogCfg {
+    /// Longest silence (ms) held on the last command without comment.
+    pub hold_ms: f64,
+    /// Silence (ms) from which the failsafe flies.
+    pub failsafe_ms: f64,
 }
 
-impl Default for SupervisorCfg {
+/// Longer than any scheduling gap a healthy realtime run showed on the 2-core reference VM.
+pub const DEFAULT_HOLD_MS: f64 = 50.0;
+/// Well under the ~1 s offboard-loss timeout of flight stacks: a vehicle pressed against a
+/// wall has less to spare.
+pub const DEFAULT_FAILSAFE_MS: f64 = 200.0;
+
+impl Default for WatchdogCfg {
     fn default() -> Self {
-        SupervisorCfg {
-            watchdog_periods: 3,
+        WatchdogCfg {
+            hold_ms: DEFAULT_HOLD_MS,
+            failsafe_ms: DEFAULT_FAILSAFE_MS,
         }
     }
 }

@@ -24,7 +24,7 @@ pub struct Scenario {
     pub model: ModelCfg,
     pub world: World,
     pub initial: Initial,
-    pub supervisor: SupervisorCfg,
+    pub watchdog: WatchdogCfg,
     pub report: ReportCfg,
     #[serde(rename = "phase")]
     pub phases: Vec<Phase>,
@@ -52,7 +52,7 @@ impl Default for Scenario {
             model: ModelCfg::default(),
             world: World::default(),
             initial: Initial::default(),
-            supervisor: SupervisorCfg::default(),
+            watchdog: WatchdogCfg::default(),
             report: ReportCfg::default(),
             phases: vec![],
         }
