@@ -5,10 +5,12 @@
 //!   process creates or opens each service with identical settings (the creator fixes them);
 //! - [`Sender`] / [`Receiver`]: a publish-subscribe port paired with an event service for wake-ups,
 //!   with the wait strategies of DESIGN.md section 3 (event, busy-poll, spin-then-wait);
+//! - [`location`]: where iceoryx2 keeps a user's files: the configuration every node uses;
 //! - [`clock`]: CLOCK_MONOTONIC stamps and absolute-deadline sleeping;
 //! - [`yield_order`]: busy-poll on one shared core, kept in the loop's round-robin order.
 
 pub mod clock;
+pub mod location;
 pub mod messages;
 pub mod process;
 mod steplog;
@@ -29,21 +31,83 @@ use iceoryx2_bb_posix::file_descriptor_set::{
     FileDescriptorSet, FileDescriptorSetWaitError, FileEvent,
 };
 use std::fmt;
+use std::path::PathBuf;
 
-/// A bus error: what failed, on which service, and why, on one line.
+pub use location::iceoryx2_config;
+
+/// A bus error: what failed, on which service or path, and why, on one line.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BusError(pub String);
+pub enum BusError {
+    /// The iceoryx2 configuration file named by `DFAV_IOX2_CONFIG` cannot be used.
+    Config { file: PathBuf, reason: String },
+    /// iceoryx2 could not create or open what it needs at this process's location, and a check
+    /// of the file system found why: `path` and `reason` (see [`location::Location::diagnose`]).
+    Location {
+        /// What failed ("cannot create the iceoryx2 node for recorder").
+        context: String,
+        path: PathBuf,
+        reason: String,
+        /// iceoryx2's own error.
+        iceoryx2: String,
+        /// [`location::Location::describe`] of the location in use.
+        location: String,
+    },
+    /// Anything else: what failed, on which service, and why.
+    Other(String),
+}
 
 impl fmt::Display for BusError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            BusError::Config { file, reason } => write!(
+                f,
+                "iceoryx2 configuration file {} ({}): {reason}",
+                file.display(),
+                location::CONFIG_ENV
+            ),
+            BusError::Location {
+                context,
+                path,
+                reason,
+                iceoryx2,
+                location,
+            } => write!(
+                f,
+                "{context}: {} {reason}; iceoryx2: {iceoryx2}; this process uses {location} (docs/multi-user.md)",
+                path.display()
+            ),
+            BusError::Other(msg) => f.write_str(msg),
+        }
     }
 }
 
 impl std::error::Error for BusError {}
 
 fn bus_err(msg: impl Into<String>) -> BusError {
-    BusError(msg.into())
+    BusError::Other(msg.into())
+}
+
+/// The error of a failed iceoryx2 call at this process's location: [`BusError::Location`] when
+/// a check of the directories and shared memory finds the cause, else `context`, iceoryx2's
+/// error and the location in use.
+fn location_err(context: String, iceoryx2: String) -> BusError {
+    let loc = match location::location() {
+        Ok(l) => l,
+        Err(e) => return e,
+    };
+    match loc.diagnose() {
+        Some(u) => BusError::Location {
+            context,
+            path: u.path,
+            reason: u.reason,
+            iceoryx2,
+            location: loc.describe(),
+        },
+        None => bus_err(format!(
+            "{context}: {iceoryx2} (this process uses {})",
+            loc.describe()
+        )),
+    }
 }
 
 /// How a receiver waits for the next sample.
@@ -180,16 +244,23 @@ impl Bus {
         clock::precise_timers();
         let name = NodeName::new(&format!("dfav/{run_id}/{}", role.name()))
             .map_err(|e| bus_err(format!("node name: {e:?}")))?;
+        let context = || format!("cannot create the iceoryx2 node for {}", role.name());
+        let loc = location::location()?;
+        if let Some(u) = loc.check_owner() {
+            return Err(BusError::Location {
+                context: context(),
+                path: u.path,
+                reason: u.reason,
+                iceoryx2: "not tried".into(),
+                location: loc.describe(),
+            });
+        }
         let node = NodeBuilder::new()
+            .config(loc.config())
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| {
-                bus_err(format!(
-                    "cannot create the iceoryx2 node for {}: {e:?}",
-                    role.name()
-                ))
-            })?;
+            .map_err(|e| location_err(context(), format!("{e:?}")))?;
         Ok(Bus {
             node,
             run_id: run_id.to_string(),
@@ -287,11 +358,14 @@ impl Bus {
     }
 }
 
-/// Is a node of `role` in run `run_id` alive?
+/// Is a node of `role` in run `run_id` alive? (false when this process's location is unusable)
 pub fn peer_alive(run_id: &str, role: Role) -> bool {
     let wanted = format!("dfav/{run_id}/{}", role.name());
     let mut alive = false;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let Ok(config) = iceoryx2_config() else {
+        return false;
+    };
+    let _ = Node::<ipc::Service>::list(config, |state| {
         if let NodeState::Alive(view) = &state {
             if let Some(d) = view.details() {
                 if d.name().as_str() == wanted {
@@ -309,7 +383,10 @@ pub fn peer_alive(run_id: &str, role: Role) -> bool {
 pub fn cleanup_all_dead_nodes() -> usize {
     quiet_iceoryx2_logs();
     let mut dead = vec![];
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let Ok(config) = iceoryx2_config() else {
+        return 0;
+    };
+    let _ = Node::<ipc::Service>::list(config, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }
@@ -340,7 +417,7 @@ fn explain_open_error(service: &str, err: &str, size: usize) -> BusError {
     } else if err.contains("DoesNotSupport") || err.contains("Incompatible") {
         format!("created with other settings than this binary uses ({err})")
     } else {
-        err.to_string()
+        return location_err(format!("service {service}"), err.to_string());
     };
     bus_err(format!("service {service}: {why}"))
 }
@@ -653,7 +730,10 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
 pub fn nodes_of_run(run_id: &str) -> (usize, usize) {
     let prefix = format!("dfav/{run_id}/");
     let (mut alive, mut dead) = (0, 0);
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let Ok(config) = iceoryx2_config() else {
+        return (0, 0);
+    };
+    let _ = Node::<ipc::Service>::list(config, |state| {
         match &state {
             NodeState::Alive(v)
                 if v.details()

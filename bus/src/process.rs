@@ -490,7 +490,7 @@ pub fn wait_for_peers(
             }
         }
         if stop.stopped() {
-            return Err(BusError(
+            return Err(BusError::Other(
                 "stopped by a signal while waiting for peers".into(),
             ));
         }
@@ -501,7 +501,7 @@ pub fn wait_for_peers(
                 .filter(|(_, r)| !**r)
                 .map(|(role, _)| role.name())
                 .collect();
-            return Err(BusError(format!(
+            return Err(BusError::Other(format!(
                 "peers not ready after {:.1} s: {} (run id {})",
                 timeout.as_secs_f64(),
                 missing.join(", "),
