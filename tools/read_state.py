@@ -11,10 +11,16 @@ bus/src/messages.rs (`#[repr(C)]`, protocol v3). iceoryx2 matches the payload by
 Reads the log service `dfav/RUN_ID/log/state` (the plant republishes each State there once the
 step's Command is in), so the loop's own services keep only the loop's readers.
 Prints one JSON line per State: seq, t, mode, x, z, phi.
+
+It finds the run where dfav's processes put it (docs/multi-user.md): the iceoryx2 configuration
+file named by DFAV_IOX2_CONFIG if set, else iceoryx2's defaults as uid 0, else root
+/tmp/iceoryx2-uidN/ and prefix iox2uN_ as uid N. Run it as the user (or with the
+DFAV_IOX2_CONFIG) of the run it reads.
 """
 
 import ctypes
 import json
+import os
 import sys
 import time
 
@@ -57,11 +63,24 @@ class State(ctypes.Structure):
         return "dfav::State/v2"
 
 
+def dfav_iceoryx2_config() -> "iox2.config.Config":
+    """The iceoryx2 configuration of this user's dfav runs (bus/src/location.rs has the same rule)."""
+    config_file = os.environ.get("DFAV_IOX2_CONFIG", "")
+    if config_file:
+        return iox2.config.from_file(iox2.FilePath.new(config_file))
+    config = iox2.config.default()
+    uid = os.geteuid()
+    if uid != 0:
+        config.global_cfg.root_path = iox2.Path.new(f"/tmp/iceoryx2-uid{uid}/")
+        config.global_cfg.prefix = iox2.FileName.new(f"iox2u{uid}_")
+    return config
+
+
 def main() -> int:
     run_id = sys.argv[1]
     count = int(sys.argv[2]) if len(sys.argv) > 2 else 10
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
-    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    node = iox2.NodeBuilder.new().config(dfav_iceoryx2_config()).create(iox2.ServiceType.Ipc)
     # The log service: State k as the plant republishes it once the step's Command is in. An
     # observer reads the log, never the loop's own `state` service (it would add a connection to
     # every send on the loop's path).

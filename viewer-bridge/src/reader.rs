@@ -192,7 +192,7 @@ impl BusReader {
             }
             Ok(None) => {}
             // A signal interrupted the wait: not a bus failure (the stop flag says what to do).
-            Err(e) if e.0.contains("Interrupt") => {}
+            Err(e) if e.to_string().contains("Interrupt") => {}
             Err(e) => return Err(e),
         }
         got_state |= self.drain()?;
