@@ -57,15 +57,22 @@ fn dfav_for_others() -> PathBuf {
     let from = built.parent().unwrap();
     for bin in ["dfav", "dfav-plant", "dfav-supervisor", "dfav-controller"] {
         let to = dir.join(bin);
-        std::fs::copy(from.join(bin), &to)
-            .unwrap_or_else(|e| panic!("copy {bin} for another uid: {e} (build with `cargo build --workspace --bins`)"));
+        std::fs::copy(from.join(bin), &to).unwrap_or_else(|e| {
+            panic!("copy {bin} for another uid: {e} (build with `cargo build --workspace --bins`)")
+        });
         std::fs::set_permissions(&to, std::fs::Permissions::from_mode(0o755)).unwrap();
     }
     dir.join("dfav")
 }
 
 /// `dfav run hover-step RUN --run-id ID --out OUT/NAME` as `uid` (None: this process's).
-fn dfav_run(uid: Option<u32>, out: &Path, name: &str, run_id: &str, env: &[(&str, &Path)]) -> Command {
+fn dfav_run(
+    uid: Option<u32>,
+    out: &Path,
+    name: &str,
+    run_id: &str,
+    env: &[(&str, &Path)],
+) -> Command {
     // The scenario is copied where every uid can read it.
     let scenario_copy = out.join("hover-step.toml");
     if !scenario_copy.exists() {
@@ -149,7 +156,9 @@ fn root_and_another_uid_run_one_after_the_other_and_at_once() {
     assert_complete(&o, &out.join("root"), &id, 0);
     assert_left_nothing(&id);
     let id = format!("muuser{pid}");
-    let o = dfav_run(Some(UID), &out, "user", &id, &[]).output().unwrap();
+    let o = dfav_run(Some(UID), &out, "user", &id, &[])
+        .output()
+        .unwrap();
     assert_complete(&o, &out.join("user"), &id, UID);
     assert_own_root_left_clean(UID);
 
@@ -195,7 +204,11 @@ fn an_unusable_location_is_named_with_its_owner_and_mode() {
     let o = dfav_run(Some(UID), &out, "locked", &format!("mulock{pid}"), &env)
         .output()
         .unwrap();
-    assert!(!o.status.success(), "a run in a locked location: {}", text(&o));
+    assert!(
+        !o.status.success(),
+        "a run in a locked location: {}",
+        text(&o)
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     // The launcher's recorder joins first; name no role, the run's first failure is the one said.
     let expected = format!(
@@ -220,13 +233,20 @@ fn an_unusable_location_is_named_with_its_owner_and_mode() {
         .output()
         .unwrap();
     std::fs::remove_dir_all(&squatted).unwrap();
-    assert!(!o.status.success(), "a run in a squatted location: {}", text(&o));
+    assert!(
+        !o.status.success(),
+        "a run in a squatted location: {}",
+        text(&o)
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     let expected = format!(
         "{} is owned by uid 0 (mode 0755), not by uid {UID}",
         squatted.display()
     );
-    assert!(stderr.contains(&expected), "expected `{expected}` in: {stderr}");
+    assert!(
+        stderr.contains(&expected),
+        "expected `{expected}` in: {stderr}"
+    );
 
     // A configuration file that does not exist.
     let missing = out.join("missing.toml");
@@ -234,11 +254,18 @@ fn an_unusable_location_is_named_with_its_owner_and_mode() {
     let o = dfav_run(Some(UID), &out, "missing", &format!("mumiss{pid}"), &env)
         .output()
         .unwrap();
-    assert!(!o.status.success(), "a run with a missing config: {}", text(&o));
+    assert!(
+        !o.status.success(),
+        "a run with a missing config: {}",
+        text(&o)
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     let expected = format!(
         "iceoryx2 configuration file {} (DFAV_IOX2_CONFIG): cannot be read: No such file",
         missing.display()
     );
-    assert!(stderr.contains(&expected), "expected `{expected}` in: {stderr}");
+    assert!(
+        stderr.contains(&expected),
+        "expected `{expected}` in: {stderr}"
+    );
 }
