@@ -2,8 +2,8 @@
 """Read a running dfav run's State messages from iceoryx2 shared memory, from Python.
 
 A third-party subscriber needs only the published layout: the ctypes structures below mirror
-bus/src/messages.rs (`#[repr(C)]`, protocol v3). iceoryx2 matches the payload by its type name
-(`dfav::State/v2`), size and alignment, so a layout drift is refused at connect.
+bus/src/messages.rs (`#[repr(C)]`, protocol v4). iceoryx2 matches the payload by its type name
+(`dfav::State/v3`), size and alignment, so a layout drift is refused at connect.
 
     pip install iceoryx2==0.10.0
     python3 tools/read_state.py RUN_ID [COUNT]
@@ -56,11 +56,12 @@ class State(ctypes.Structure):
         ("applied_command_seq", ctypes.c_uint64), ("timing", StepTiming),
         ("deadline_misses", ctypes.c_uint64), ("late_commands", ctypes.c_uint64), ("rejected_commands", ctypes.c_uint64),
         ("steps_out_of_order", ctypes.c_uint64), ("order_redraws", ctypes.c_uint64),
+        ("dead_peer_waits", ctypes.c_uint64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "dfav::State/v2"
+        return "dfav::State/v3"
 
 
 def dfav_iceoryx2_config() -> "iox2.config.Config":
