@@ -1,22 +1,30 @@
 #!/usr/bin/env bash
-# Soak benchmark (not a test): one long realtime run at 1 kHz, the RSS of every process of the
-# run (launcher with its recorder, plant, supervisor, controller, viewer-bridge) sampled from
-# /proc each second, then the growth per process.
+# Soak benchmark (not a test): one long realtime run at 1 kHz with the viewer-bridge saving every
+# step, the RSS of every process of the run (launcher with its recorder, plant, supervisor,
+# controller, viewer-bridge) sampled from /proc each second, then each process's RSS slope.
 #
-#   scripts/soak.sh [SECONDS] [OUT_DIR] [extra dfav run options...]    (default 600 s, runs/soak-*)
+#   scripts/soak.sh [SECONDS] [OUT_DIR] [extra dfav run options...]   (default 600 s, runs/soak-*)
 #
-# Writes OUT_DIR/rss.csv (t_s,process,pid,rss_kib) and prints, per process: RSS after the 10 s
-# warm-up, at the end, the maximum, and the growth rate (KiB/min) after the warm-up.
+# Environment: WARMUP (seconds left out of the slope, default 60), DFAV_BIN (default
+# target/release/dfav, built when missing), RERUN (the Rerun CLI for `rerun rrd verify`, default
+# .venv/bin/rerun from scripts/setup-venv.sh; skipped with a note when absent).
+#
+# Writes OUT_DIR/rss.csv (t_s,process,pid,rss_kib) and prints, per process: the RSS at the end of
+# the warm-up, at the end, the maximum, and the least-squares slope (MiB/min) of RSS over time
+# for the samples after the warm-up; then the `rerun rrd verify` result of every .rrd segment.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 secs="${1:-600}"
 out="${2:-$root/runs/soak-$(date +%Y%m%d-%H%M%S)}"
 shift $(( $# > 2 ? 2 : $# )) || true
+warmup="${WARMUP:-60}"
 bin="${DFAV_BIN:-$root/target/release/dfav}"
+rerun="${RERUN:-$root/.venv/bin/rerun}"
 [ -x "$bin" ] || cargo build --quiet --release --workspace --manifest-path "$root/Cargo.toml"
 run_id="soak$$"
 mkdir -p "$out"
 
+export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
 "$bin" run "$root/scenarios/hover-step.toml" --mode realtime --rate 1000 --duration "$secs" \
     --run-id "$run_id" --out "$out" "$@" >"$out/summary.txt" 2>"$out/stderr.txt" &
 launcher=$!
@@ -27,7 +35,7 @@ name_of() {
     case "$cmd" in
         *dfav-plant*) echo plant ;; *dfav-supervisor*) echo supervisor ;;
         *dfav-controller*) echo controller ;; *dfav-viewer-bridge*) echo viewer-bridge ;;
-        *) echo launcher ;;
+        *dfav-*) echo other ;; *) echo launcher ;;
     esac
 }
 
@@ -41,20 +49,42 @@ while kill -0 "$launcher" 2>/dev/null; do
     done
     sleep 1
 done
-wait "$launcher" || echo "soak: dfav run exited with $?" >&2
+status=0
+wait "$launcher" || status=$?
+[ "$status" -eq 0 ] || echo "soak: dfav run exited with $status (see $out/stderr.txt)" >&2
 
-echo "soak: ${secs} s realtime at 1 kHz, samples in $out/rss.csv"
-awk -F, 'NR > 1 {
-    p = $2; t = $1; r = $4
-    if (!(p in first) && t >= 10) { first[p] = r; t_first[p] = t }
-    last[p] = r; t_last[p] = t
+echo "soak: ${secs} s realtime at 1 kHz, bridge saving every step; warm-up ${warmup} s; samples in $out/rss.csv"
+awk -F, -v warmup="$warmup" 'NR > 1 {
+    p = $2; t = $1; r = $4 / 1024.0
+    if (t < warmup) next
+    if (!(p in n)) first[p] = r
+    n[p]++; st[p] += t; sr[p] += r; stt[p] += t * t; str[p] += t * r
+    last[p] = r
     if (r > max[p]) max[p] = r
 } END {
-    printf "%-14s %12s %12s %12s %14s\n", "process", "rss@10s KiB", "rss@end KiB", "max KiB", "growth KiB/min"
-    for (p in last) {
-        f = (p in first) ? first[p] : last[p]; tf = (p in first) ? t_first[p] : t_last[p]
-        dt = t_last[p] - tf; rate = dt > 0 ? (last[p] - f) * 60 / dt : 0
-        printf "%-14s %12d %12d %12d %14.1f\n", p, f, last[p], max[p], rate
+    printf "%-14s %8s %14s %12s %10s %14s\n", "process", "samples", "rss@warmup MiB", "rss@end MiB", "max MiB", "slope MiB/min"
+    for (p in n) {
+        d = n[p] * stt[p] - st[p] * st[p]
+        slope = d > 0 ? (n[p] * str[p] - st[p] * sr[p]) / d * 60 : 0
+        printf "%-14s %8d %14.1f %12.1f %10.1f %14.3f\n", p, n[p], first[p], last[p], max[p], slope
     }
-}' "$out/rss.csv"
-grep -E "steps|latency" "$out/summary.txt" || true
+}' "$out/rss.csv" | sort
+grep -E "steps|latency|drops" "$out/summary.txt" || true
+shopt -s nullglob
+segments=("$out"/*.rrd)
+if [ "${#segments[@]}" -eq 0 ]; then
+    echo "soak: no .rrd in $out" >&2
+    status=1
+elif [ -x "$rerun" ]; then
+    for f in "${segments[@]}"; do
+        if v="$("$rerun" rrd verify "$f" 2>&1)"; then
+            echo "rrd verify $(basename "$f") ($(du -m "$f" | cut -f1) MiB): ok: ${v##*$'\n'}"
+        else
+            echo "rrd verify $(basename "$f"): FAILED: $v"
+            status=1
+        fi
+    done
+else
+    echo "soak: no Rerun CLI at $rerun (scripts/setup-venv.sh): rrd verify skipped" >&2
+fi
+exit "$status"

@@ -59,6 +59,10 @@ pub struct RunArgs {
     /// Start a Rerun viewer (needs `rerun` on PATH) and stream to it.
     #[arg(long)]
     pub spawn: bool,
+    /// IP address the --spawn viewer listens on (default 127.0.0.1, loopback only; 0.0.0.0 or ::
+    /// opens it to other machines).
+    #[arg(long, value_name = "ADDR")]
+    pub viewer_bind: Option<std::net::IpAddr>,
     /// Where the bridge saves the recording (default: recording.rrd in the run folder).
     #[arg(long)]
     pub save: Option<PathBuf>,
@@ -685,6 +689,9 @@ fn bridge_args(args: &RunArgs, launch: &Launch) -> Vec<String> {
     }
     if args.spawn {
         v.push("--spawn".into());
+    }
+    if let Some(addr) = args.viewer_bind {
+        v.extend(["--viewer-bind".into(), addr.to_string()]);
     }
     if let Some(n) = args.live_every {
         v.extend(["--live-every".into(), n.to_string()]);

@@ -1,10 +1,17 @@
 //! Command line of `dfav-viewer-bridge`.
 
 use clap::Parser;
+use std::net::IpAddr;
 use std::path::PathBuf;
 
 /// Rerun's default gRPC proxy address (what `rerun` listens on by default).
 pub const DEFAULT_CONNECT_URL: &str = rerun::DEFAULT_CONNECT_URL;
+
+/// Address a viewer started with `--spawn` listens on unless told otherwise: loopback only.
+pub const DEFAULT_VIEWER_BIND: &str = "127.0.0.1";
+
+/// Simulated seconds per .rrd segment unless told otherwise.
+pub const DEFAULT_SEGMENT_SECS: f64 = 60.0;
 
 /// Reads State / Mode / Command of one dfav run from the bus and logs them to Rerun: an `.rrd` file
 /// (every step) and/or a live viewer (decimated). Never slows the bus: what it cannot keep up with
@@ -32,6 +39,18 @@ pub struct Args {
     #[arg(long)]
     pub spawn: bool,
 
+    /// IP address the viewer started with --spawn listens on (its gRPC port). The default is
+    /// loopback only; `0.0.0.0` or `::` opens it to other machines.
+    #[arg(long, value_name = "ADDR", default_value = DEFAULT_VIEWER_BIND)]
+    pub viewer_bind: IpAddr,
+
+    /// Cut the --save file into segments of this many simulated seconds: FILE, then
+    /// FILE-001.rrd, FILE-002.rrd, ... beside it, each a complete .rrd with its own footer, all
+    /// of one recording (open them together: `rerun recording*.rrd`). Keeps the bridge's memory
+    /// flat over long runs. 0: one file, however long the run.
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_SEGMENT_SECS, value_parser = non_negative)]
+    pub segment_secs: f64,
+
     /// The live stream gets every N-th step (plus every step where something discrete happens).
     #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub live_every: u64,
@@ -54,7 +73,20 @@ pub struct Args {
     pub plant_timeout: f64,
 }
 
+fn non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("{s:?} is not a number of seconds >= 0")),
+    }
+}
+
 impl Args {
+    /// Steps per .rrd segment for a step of `h` seconds (None: one file).
+    pub fn segment_steps(&self, h: f64) -> Option<u64> {
+        let steps = (self.segment_secs / h).round();
+        (self.segment_secs > 0.0 && h > 0.0 && steps.is_finite()).then(|| (steps as u64).max(1))
+    }
+
     /// Does this invocation stream live?
     pub fn live_url(&self) -> Option<String> {
         match (&self.connect, self.spawn) {

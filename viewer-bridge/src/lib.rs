@@ -78,6 +78,8 @@ pub struct Summary {
     /// Steps dropped for the live stream (when it is not the primary one).
     pub live_drops: u64,
     pub live_steps_logged: u64,
+    /// .rrd files written for the recording (segments; 0 when not saving).
+    pub file_segments: u32,
     pub end: String,
     pub cpu_s: f64,
     pub errors: Vec<String>,
@@ -94,6 +96,7 @@ impl Summary {
             "command_gaps": self.command_gaps,
             "live_drops": self.live_drops,
             "live_steps_logged": self.live_steps_logged,
+            "file_segments": self.file_segments,
             "end": self.end,
             "errors": self.errors,
         })
@@ -117,10 +120,14 @@ impl Fanout {
                 name: "file",
                 batch: args.batch as usize,
                 // Rerun's .rrd encoder keeps a footer manifest entry per chunk (one per entity
-                // per batch) until the file closes: fewer, larger batches keep the bridge's memory
-                // from growing with the run (200 ms batches: 13.9 MiB/min at 1 kHz).
+                // per batch) until the file closes: fewer, larger batches grow it more slowly
+                // (200 ms batches: 13.9 MiB/min at 1 kHz), segments bound it.
                 max_latency: FILE_BATCH_LATENCY,
                 flush_timeout: Duration::from_secs(30),
+                segments: args.segment_steps(ctx.h).map(|steps| logger::Segments {
+                    base: path.clone(),
+                    steps,
+                }),
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);
             outlets.push(Outlet {
@@ -138,6 +145,7 @@ impl Fanout {
                 batch: 100,
                 max_latency: Duration::from_millis(100),
                 flush_timeout: Duration::from_secs(5),
+                segments: None,
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);
             let primary = outlets.is_empty();
@@ -200,6 +208,9 @@ impl Fanout {
                     last_error: Some(format!("{name}: the Rerun thread did not finish in time")),
                     ..LoggerStats::default()
                 });
+            if name == "file" {
+                summary.file_segments = stats.segments;
+            }
             if primary {
                 summary.bridge_drops = dropped;
                 summary.steps_logged = stats.steps_logged;

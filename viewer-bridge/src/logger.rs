@@ -5,6 +5,7 @@ use crate::content::{self, Context, Memory};
 use crate::pairing::StepRecord;
 use crossbeam_channel::{Receiver, RecvTimeoutError};
 use rerun::RecordingStream;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread;
@@ -14,6 +15,8 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Debug, Default)]
 pub struct LoggerStats {
     pub steps_logged: u64,
+    /// Files written (segments: 1 unless the stream is cut into segments).
+    pub segments: u32,
     pub batches: u64,
     pub errors: u64,
     pub last_error: Option<String>,
@@ -21,8 +24,19 @@ pub struct LoggerStats {
     pub flush_failed: Option<String>,
 }
 
+/// A file recording cut into segments: every `steps` logged steps (at a batch boundary) the
+/// stream moves on to the next file ([`crate::sinks::segment_path`] of `base`). Rerun's file sink
+/// keeps a manifest entry per chunk in memory until its file closes (the footer), so a segment
+/// bounds that memory; each segment carries the static scene and the blueprint, and all segments
+/// share the recording id (a viewer given all of them shows one recording).
+#[derive(Clone, Debug)]
+pub struct Segments {
+    pub base: PathBuf,
+    pub steps: u64,
+}
+
 /// How a logger batches.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct LoggerCfg {
     pub name: &'static str,
     /// Records per batch (one chunk per entity per batch).
@@ -31,6 +45,8 @@ pub struct LoggerCfg {
     pub max_latency: Duration,
     /// Final flush timeout.
     pub flush_timeout: Duration,
+    /// Cut the file into segments (None: one stream, never switched).
+    pub segments: Option<Segments>,
 }
 
 /// A running logger thread.
@@ -53,6 +69,7 @@ impl Logger {
         let (done_tx, done) = crossbeam_channel::bounded(1);
         let consumed = Arc::new(AtomicU64::new(NONE_CONSUMED));
         let mark = consumed.clone();
+        let name = cfg.name;
         thread::Builder::new()
             .name(format!("rerun-{}", cfg.name))
             .spawn(move || {
@@ -63,7 +80,7 @@ impl Logger {
             .expect("spawn a logger thread");
         Logger {
             done,
-            name: cfg.name,
+            name,
             consumed,
         }
     }
@@ -104,6 +121,8 @@ fn run(
     };
     note(&mut stats, content::log_static(rec, ctx));
     note(&mut stats, crate::blueprint::send(rec));
+    let mut in_segment = 0u64;
+    stats.segments = 1;
     let mut mem = Memory::default();
     let mut batch: Vec<StepRecord> = Vec::with_capacity(cfg.batch);
     let mut first_at = Instant::now();
@@ -137,6 +156,12 @@ fn run(
         let due = batch.len() >= cfg.batch
             || (!batch.is_empty() && first_at.elapsed() >= cfg.max_latency);
         if due || (closed && !batch.is_empty()) {
+            // A full segment moves on to the next file before the batch that would not fit
+            // (so no segment is left empty at the end).
+            if let Some(seg) = cfg.segments.as_ref().filter(|s| in_segment >= s.steps) {
+                next_segment(rec, ctx, seg, &mut stats);
+                in_segment = 0;
+            }
             note(&mut stats, content::log_batch(rec, ctx, &mut mem, &batch));
             // Push the batch through to the sink now: a bridge killed later loses at most one batch.
             if let Err(e) = rec.flush_async() {
@@ -145,6 +170,7 @@ fn run(
             }
             stats.steps_logged += batch.len() as u64;
             stats.batches += 1;
+            in_segment += batch.len() as u64;
             batch.clear();
         }
         if closed {
@@ -155,4 +181,28 @@ fn run(
         stats.flush_failed = Some(e.to_string());
     }
     stats
+}
+
+/// Close the current segment and open the next, which starts with the static scene and the
+/// blueprint like the first. A segment that cannot be created leaves the stream on the current
+/// file (counted as an error; the next cut tries again).
+fn next_segment(rec: &RecordingStream, ctx: &Context, seg: &Segments, stats: &mut LoggerStats) {
+    let path = crate::sinks::segment_path(&seg.base, stats.segments);
+    match crate::sinks::switch_file(rec, &path) {
+        Ok(()) => {
+            stats.segments += 1;
+            let resent = content::log_static(rec, ctx).and_then(|()| crate::blueprint::send(rec));
+            if let Err(e) = resent {
+                stats.errors += 1;
+                stats.last_error = Some(e.to_string());
+            }
+        }
+        Err(e) => {
+            stats.errors += 1;
+            if stats.last_error.is_none() {
+                eprintln!("dfav-viewer-bridge: file: next segment: {e}");
+            }
+            stats.last_error = Some(e);
+        }
+    }
 }

@@ -3,6 +3,7 @@
 use crate::cli::Args;
 use rerun::log::ChunkBatcherConfig;
 use rerun::{RecordingStream, RecordingStreamBuilder, SpawnOptions};
+use std::net::IpAddr;
 use std::path::{Path, PathBuf};
 
 /// Rerun application id of every dfav recording (blueprints are per application).
@@ -37,6 +38,30 @@ pub fn open_file(path: &Path, run_id: &str, name: &str) -> Result<RecordingStrea
         .map_err(|e| format!("--save {}: {e}", path.display()))
 }
 
+/// Path of segment `k` of a recording saved to `base`: segment 0 is `base` itself, segment k >= 1
+/// is `<stem>-<k, 3 digits>.<extension>` beside it (`recording.rrd`, `recording-001.rrd`, ...).
+pub fn segment_path(base: &Path, k: u32) -> PathBuf {
+    if k == 0 {
+        return base.to_path_buf();
+    }
+    let stem = base
+        .file_stem()
+        .map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned());
+    let name = match base.extension() {
+        Some(ext) => format!("{stem}-{k:03}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{k:03}"),
+    };
+    base.with_file_name(name)
+}
+
+/// Send the rest of `rec` to a new .rrd file at `path`. The previous file gets its footer
+/// (the manifest of its chunks) and is closed; the new one starts with the recording's store info.
+pub fn switch_file(rec: &RecordingStream, path: &Path) -> Result<(), String> {
+    let sink = rerun::sink::FileSink::new(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    rec.set_sink(Box::new(sink));
+    Ok(())
+}
+
 /// Is there an executable `name` on PATH?
 pub fn find_on_path(name: &str) -> Option<PathBuf> {
     use std::os::unix::fs::PermissionsExt;
@@ -53,6 +78,11 @@ fn port_of(url: &str) -> Option<u16> {
     let rest = url.split("://").nth(1)?;
     let host_port = rest.split('/').next()?;
     host_port.rsplit(':').next()?.parse().ok()
+}
+
+/// Arguments that make a spawned `rerun` listen on `addr` (the CLI's own default is 0.0.0.0).
+pub fn viewer_bind_args(addr: IpAddr) -> Vec<String> {
+    vec![format!("--bind={addr}")]
 }
 
 /// The live stream: to `--connect URL`, or to a viewer started with `--spawn`.
@@ -73,6 +103,7 @@ pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, 
             memory_limit: args.memory_limit.clone(),
             executable_path: Some(exe.display().to_string()),
             hide_welcome_screen: true,
+            extra_args: viewer_bind_args(args.viewer_bind),
             ..SpawnOptions::default()
         };
         b.spawn_opts(&opts).map_err(|e| format!("--spawn: {e}"))
@@ -95,5 +126,17 @@ mod tests {
             Some(1234)
         );
         assert_eq!(super::port_of("nonsense"), None);
+    }
+
+    #[test]
+    fn segment_paths() {
+        use super::segment_path;
+        use std::path::Path;
+        let base = Path::new("/runs/a/recording.rrd");
+        assert_eq!(segment_path(base, 0), base);
+        assert_eq!(segment_path(base, 1), Path::new("/runs/a/recording-001.rrd"));
+        assert_eq!(segment_path(base, 42), Path::new("/runs/a/recording-042.rrd"));
+        assert_eq!(segment_path(base, 1234), Path::new("/runs/a/recording-1234.rrd"));
+        assert_eq!(segment_path(Path::new("out"), 2), Path::new("out-002"));
     }
 }
