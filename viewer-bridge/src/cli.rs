@@ -11,7 +11,7 @@ pub const DEFAULT_CONNECT_URL: &str = rerun::DEFAULT_CONNECT_URL;
 pub const DEFAULT_VIEWER_BIND: &str = "127.0.0.1";
 
 /// Simulated seconds per .rrd segment unless told otherwise.
-pub const DEFAULT_SEGMENT_SECS: f64 = 60.0;
+pub const DEFAULT_SEGMENT_SECS: f64 = 0.0;
 
 /// Reads State / Mode / Command of one dfav run from the bus and logs them to Rerun: an `.rrd` file
 /// (every step) and/or a live viewer (decimated). Never slows the bus: what it cannot keep up with
@@ -47,7 +47,7 @@ pub struct Args {
     /// Cut the --save file into segments of this many simulated seconds: FILE, then
     /// FILE-001.rrd, FILE-002.rrd, ... beside it, each a complete .rrd with its own footer, all
     /// of one recording (open them together: `rerun recording*.rrd`). Keeps the bridge's memory
-    /// flat over long runs. 0: one file, however long the run.
+    /// bounded over long runs. 0 (the default): one file, however long the run.
     #[arg(long, value_name = "S", default_value_t = DEFAULT_SEGMENT_SECS, value_parser = non_negative)]
     pub segment_secs: f64,
 

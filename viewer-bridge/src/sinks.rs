@@ -134,9 +134,18 @@ mod tests {
         use std::path::Path;
         let base = Path::new("/runs/a/recording.rrd");
         assert_eq!(segment_path(base, 0), base);
-        assert_eq!(segment_path(base, 1), Path::new("/runs/a/recording-001.rrd"));
-        assert_eq!(segment_path(base, 42), Path::new("/runs/a/recording-042.rrd"));
-        assert_eq!(segment_path(base, 1234), Path::new("/runs/a/recording-1234.rrd"));
+        assert_eq!(
+            segment_path(base, 1),
+            Path::new("/runs/a/recording-001.rrd")
+        );
+        assert_eq!(
+            segment_path(base, 42),
+            Path::new("/runs/a/recording-042.rrd")
+        );
+        assert_eq!(
+            segment_path(base, 1234),
+            Path::new("/runs/a/recording-1234.rrd")
+        );
         assert_eq!(segment_path(Path::new("out"), 2), Path::new("out-002"));
     }
 }
