@@ -822,7 +822,13 @@ fn spawned_viewer(test: &str, extra: &[&str]) -> (Vec<String>, Vec<String>) {
     let mut bridge = Command::new(bridge_exe())
         .args(["--run-id", &id, "--scenario"])
         .arg(&scenario)
-        .args(["--save", rrd.to_str().unwrap(), "--connect", &url, "--spawn"])
+        .args([
+            "--save",
+            rrd.to_str().unwrap(),
+            "--connect",
+            &url,
+            "--spawn",
+        ])
         .args(extra)
         .env("PATH", path)
         .stdout(Stdio::piped())
