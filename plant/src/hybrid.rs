@@ -14,14 +14,22 @@
 //! sign change is located by bisection on the sub-step length (RK4 from the sub-step start).
 //! "Entry" guards (lift-off, turn, overturn, separation, SING) are also evaluated at every mode
 //! entry and at every sub-step start, so a jump of the held inputs or a post-impact state that
-//! already violates the guard (W3-P) fires at once. Contact guards (touchdown, impact) fire at
-//! the sub-step start when the contact point is already on the far side *and moving deeper*
-//! (re-contact right after a lift-off or a separation). The return-to-rest guard fires only on a
-//! genuine crossing (it is exactly 0 at the turn).
+//! already violates the guard (W3-P) fires at once. Contact guards (touchdown, impact, and the
+//! return to rest, which is the other foot reaching its support) fire at the sub-step start
+//! when the contact point is already on the far side *and moving deeper* (re-contact right after
+//! a lift-off or a separation; a pivot entered at a level touchdown with the other foot a
+//! rounding error below the ground and turning down). At a turn the return-to-rest guard is 0
+//! and the pivot starts from rest turning away, so it fires only on the way back.
+//!
+//! Every accepted state (each sub-step end, each event's result) must keep every foot and the
+//! bumper on the allowed side of the ground and the wall (`contact::penetration`); a violation
+//! ends the run in SING with the reason kept in `violation()`.
+
+mod transitions;
 
 use crate::config::{GroundModel, InitialCondition, InitialState, PlantConfig};
+use crate::contact::{self, Violation};
 use model::dynamics::{self, ContactModel, GroundCoords, WallCoords};
-use model::impact;
 use model::params::{Guard, MotorModel};
 use model::signals::{Event, EventKind, Foot, PlantMode, PlantOutput, Pose, MAX_EVENTS_PER_STEP};
 use model::thresholds::u_tn;
@@ -90,7 +98,10 @@ impl Trigger {
         )
     }
     fn fires_when_deeper(self) -> bool {
-        matches!(self, Trigger::Touchdown(_) | Trigger::Impact)
+        matches!(
+            self,
+            Trigger::Touchdown(_) | Trigger::Impact | Trigger::Landed
+        )
     }
     fn kind(self) -> EventKind {
         match self {
@@ -157,6 +168,8 @@ pub struct HybridPlant {
     /// Paused right after a wall impact, its entry checks not yet run (they need the inputs
     /// resampled at the contact).
     paused: bool,
+    /// Why the run ended in SING through the penetration invariant (None otherwise).
+    violation: Option<Violation>,
 }
 
 fn foot_sign(foot: Foot) -> f64 {
@@ -204,10 +217,25 @@ impl HybridPlant {
             span: (init.t0, init.t0, 1),
             pause_at_contact: false,
             paused: false,
+            violation: None,
         };
         plant.init_state(init.condition)?;
         plant.y[U_M] = p.clamp_thrust(init.u_m);
         plant.u_c = plant.y[U_M];
+        let pose = plant.pose_of(&plant.y);
+        if let Some((point, surface, depth)) =
+            contact::penetration(&plant.foot, &plant.bumper, plant.cfg.wall_x, &pose)
+        {
+            return Err(format!(
+                "initial pose puts the {} {depth:.3e} m {} (tolerance {:e} m)",
+                point.name(),
+                match surface {
+                    contact::Surface::Ground => "below the ground",
+                    contact::Surface::Wall => "behind the wall",
+                },
+                contact::CONTACT_TOL
+            ));
+        }
         // The initial mode is not "entered": end_on does not apply to it. Its entry guards are
         // checked at the start of the first step, with the first command.
         Ok(plant)
@@ -260,7 +288,7 @@ impl HybridPlant {
                 self.layout = Layout::Free;
                 let g = self.guards(&self.y);
                 for i in 0..g.n {
-                    if g.val[i] < 0.0 {
+                    if g.val[i] < -contact::CONTACT_TOL {
                         return Err(format!(
                             "initial FF pose violates {:?} (guard {:.3e} < 0): a foot below the ground or the bumper beyond the wall",
                             g.trig[i], g.val[i]
@@ -477,6 +505,11 @@ impl HybridPlant {
     pub fn dropped_events(&self) -> u64 {
         self.dropped_events
     }
+    /// The penetration that ended the run in SING (a foot or the bumper found more than
+    /// `contact::CONTACT_TOL` below the ground or beyond the wall), if that is how it ended.
+    pub fn violation(&self) -> Option<Violation> {
+        self.violation
+    }
 
     // ------------------------------------------------------------------ flow
 
@@ -550,6 +583,7 @@ impl HybridPlant {
         if self.events_this_step >= MAX_EVENTS_INTERNAL {
             self.y = y1;
             self.t += dt;
+            self.check_contacts();
             return;
         }
         let g0 = self.guards(&y0);
@@ -562,6 +596,7 @@ impl HybridPlant {
         if !(0..g0.n).any(crossing) {
             self.y = y1;
             self.t += dt;
+            self.check_contacts();
             return;
         }
         let (tau, y_ev) = self.locate(&y0, dt, |g: &Guards, i| crossing(i) && g.val[i] <= 0.0);
@@ -684,129 +719,6 @@ impl HybridPlant {
                 Some(i) => self.fire_now(g.trig[i], self.y),
                 None => break,
             }
-        }
-    }
-
-    // ------------------------------------------------------------------ transitions
-
-    /// Records the event at the current time and applies the transition, then the entry checks
-    /// (after a wall impact with `pause_at_contact`: once the control is resampled, `resume`).
-    fn fire(&mut self, trig: Trigger, y: Y) {
-        self.fire_now(trig, y);
-        if self.pause_at_contact && trig == Trigger::Impact && !self.frozen {
-            self.paused = true;
-            return;
-        }
-        self.run_entry_checks();
-    }
-
-    fn fire_now(&mut self, trig: Trigger, y: Y) {
-        let pose = self.pose_of(&y);
-        self.record(Event {
-            kind: trig.kind(),
-            t: self.t,
-            pose,
-        });
-        let u_m = y[U_M];
-        match trig {
-            Trigger::Turn(foot) => self.turn(foot, u_m),
-            Trigger::Liftoff => {
-                self.y = free_state(&pose, u_m);
-                self.enter(PlantMode::FF, Layout::Free);
-            }
-            Trigger::Overturn => {
-                self.y = y;
-                self.enter(PlantMode::Fault, self.layout);
-            }
-            Trigger::Landed => self.land(u_m),
-            Trigger::Touchdown(foot) => self.touchdown(foot, &pose, u_m),
-            Trigger::Impact => {
-                let w = impact::ff_to_wall(&self.bumper, &pose);
-                self.y = [w.beta, w.theta, w.betad, w.thetad, 0.0, 0.0, u_m];
-                self.enter(PlantMode::SS, Layout::Wall);
-            }
-            Trigger::Separation => {
-                if self.cfg.end_on.contains(PlantMode::SEP) {
-                    self.y = y;
-                    self.enter(PlantMode::SEP, Layout::Wall);
-                } else {
-                    self.y = free_state(&pose, u_m);
-                    self.enter(PlantMode::FF, Layout::Free);
-                }
-            }
-            Trigger::Singular => {
-                self.y = y;
-                self.enter(PlantMode::SING, Layout::Wall);
-            }
-        }
-    }
-
-    /// L → ToL on `foot`, starting at rest at the rest angle.
-    fn turn(&mut self, foot: Foot, u_m: f64) {
-        let rest = self.rest_pose;
-        let (alpha, height) = self.foot_point(foot, &rest);
-        let sign = foot_sign(foot);
-        self.pivot = Pivot {
-            foot,
-            sign,
-            height,
-            rest_phi: sign * rest.phi,
-        };
-        let theta = self.foot.geom.theta(sign * rest.phi);
-        self.y = [sign * alpha, theta, 0.0, 0.0, 0.0, 0.0, u_m];
-        self.enter(PlantMode::ToL, Layout::Pivot);
-    }
-
-    /// ToL → L: inelastic, velocities zeroed, φ at the rest angle.
-    fn land(&mut self, u_m: f64) {
-        let g = GroundCoords {
-            alpha: self.y[0],
-            theta: self.foot.geom.theta(self.pivot.rest_phi),
-            alphad: 0.0,
-            thetad: 0.0,
-        };
-        self.rest_pose = self.unmirror(
-            self.pivot.sign,
-            self.foot.ground_pose(&g, self.pivot.height),
-        );
-        self.y = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, u_m];
-        self.enter(PlantMode::L, Layout::Rest);
-    }
-
-    /// FF → ToL: pinned or sliding impact map on `foot` (mirrored for P2).
-    fn touchdown(&mut self, foot: Foot, pose: &Pose, u_m: f64) {
-        let sign = foot_sign(foot);
-        let pose_m = self.unmirror(sign, *pose);
-        let g = match self.cfg.ground {
-            GroundModel::Pinned => impact::ff_to_pinned(&self.foot, &pose_m),
-            GroundModel::Sliding => impact::ff_to_sliding(&self.foot, &pose_m),
-        };
-        self.pivot = Pivot {
-            foot,
-            sign,
-            height: 0.0,
-            rest_phi: self.rest_angle(foot, sign * g.alpha),
-        };
-        self.y = [g.alpha, g.theta, g.alphad, g.thetad, 0.0, 0.0, u_m];
-        self.enter(PlantMode::ToL, Layout::Pivot);
-    }
-
-    fn enter(&mut self, mode: PlantMode, layout: Layout) {
-        self.mode = mode;
-        self.layout = layout;
-        let terminal = matches!(mode, PlantMode::Fault | PlantMode::SING);
-        if terminal || self.cfg.end_on.contains(mode) {
-            self.frozen = true;
-        }
-    }
-
-    fn record(&mut self, e: Event) {
-        self.events_this_step += 1;
-        if self.n_events < MAX_EVENTS_PER_STEP {
-            self.events[self.n_events] = Some(e);
-            self.n_events += 1;
-        } else {
-            self.dropped_events += 1;
         }
     }
 

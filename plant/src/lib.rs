@@ -15,8 +15,13 @@
 //!   lands flat (φ = 0). The bump is only a rest support: in FF both feet see the flat ground.
 //! * Only the bumper P1' can touch the wall (x = ᾱ on the +x side); feet only touch z = 0.
 //! * Event poses are the pre-event (pre-impact) free-flight pose at the located instant.
+//! * Contact rules (docs/contact.md): a touchdown with both feet within 1e-6 m of the ground is
+//!   a level touchdown, resolved by the impulses (both feet stop: FF → L; or the foot whose
+//!   impact alone lifts the other pivots); no foot and no bumper point may be more than 1e-6 m
+//!   below the ground or beyond the wall, else the run ends in SING (`HybridPlant::violation`).
 
 pub mod config;
+pub mod contact;
 pub mod hybrid;
 pub mod setup;
 

@@ -82,6 +82,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut k: u64 = 0;
     let initial_mode = vehicle.output().mode;
     let mut left_initial_mode = false;
+    let mut violation_reported = false;
     loop {
         let output = vehicle.output();
         left_initial_mode |= output.mode != initial_mode;
@@ -139,6 +140,10 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             compute_ns += bus::clock::now_ns() - compute_start;
         }
         commands.record_compute(compute_ns);
+        if let Some(v) = vehicle.violation().filter(|_| !violation_reported) {
+            eprintln!("dfav-plant: SING at t = {:.6} s: {v}", v.t);
+            violation_reported = true;
+        }
         // Housekeeping after the step, off the loop's critical path (State k -> Command k):
         // the realtime heartbeat, and reading the peers' beats.
         heartbeat.after_step(k, args.mode);
