@@ -100,8 +100,14 @@ pub fn penetration(
     pose: &Pose,
 ) -> Option<(ContactPointId, Surface, f64)> {
     let points = [
-        (ContactPointId::FootP1, foot_point(foot_model, Foot::P1, pose)),
-        (ContactPointId::FootP2, foot_point(foot_model, Foot::P2, pose)),
+        (
+            ContactPointId::FootP1,
+            foot_point(foot_model, Foot::P1, pose),
+        ),
+        (
+            ContactPointId::FootP2,
+            foot_point(foot_model, Foot::P2, pose),
+        ),
         (ContactPointId::Bumper, bumper_model.contact_point(pose)),
     ];
     let mut worst: Option<(ContactPointId, Surface, f64)> = None;
@@ -176,21 +182,45 @@ mod tests {
     #[test]
     fn a_foot_above_the_tolerance_makes_a_single_foot_touchdown_on_the_lower_foot() {
         let r = [-1.0, -1.0];
-        assert_eq!(resolve_touchdown([0.0, 2e-6], r), TouchdownKind::Pivot(Foot::P1));
-        assert_eq!(resolve_touchdown([2e-6, 0.0], r), TouchdownKind::Pivot(Foot::P2));
+        assert_eq!(
+            resolve_touchdown([0.0, 2e-6], r),
+            TouchdownKind::Pivot(Foot::P1)
+        );
+        assert_eq!(
+            resolve_touchdown([2e-6, 0.0], r),
+            TouchdownKind::Pivot(Foot::P2)
+        );
         // The lower foot pivots even when its impact would not lift the other one.
-        assert_eq!(resolve_touchdown([-1e-13, 5e-3], [-3.0, 3.0]), TouchdownKind::Pivot(Foot::P1));
+        assert_eq!(
+            resolve_touchdown([-1e-13, 5e-3], [-3.0, 3.0]),
+            TouchdownKind::Pivot(Foot::P1)
+        );
     }
 
     #[test]
     fn a_level_touchdown_is_decided_by_the_impulses_not_by_rounding() {
         // Both feet within the tolerance: the heights' order does not matter.
         for heights in [[0.0, 1e-9], [1e-9, 0.0], [-1e-13, 0.0], [0.0, 0.0]] {
-            assert_eq!(resolve_touchdown(heights, [-0.5, -0.5]), TouchdownKind::Both);
-            assert_eq!(resolve_touchdown(heights, [1e-15, -1e-15]), TouchdownKind::Both);
-            assert_eq!(resolve_touchdown(heights, [0.9, -2.0]), TouchdownKind::Pivot(Foot::P1));
-            assert_eq!(resolve_touchdown(heights, [-2.0, 0.9]), TouchdownKind::Pivot(Foot::P2));
-            assert_eq!(resolve_touchdown(heights, [0.2, 0.3]), TouchdownKind::Pivot(Foot::P2));
+            assert_eq!(
+                resolve_touchdown(heights, [-0.5, -0.5]),
+                TouchdownKind::Both
+            );
+            assert_eq!(
+                resolve_touchdown(heights, [1e-15, -1e-15]),
+                TouchdownKind::Both
+            );
+            assert_eq!(
+                resolve_touchdown(heights, [0.9, -2.0]),
+                TouchdownKind::Pivot(Foot::P1)
+            );
+            assert_eq!(
+                resolve_touchdown(heights, [-2.0, 0.9]),
+                TouchdownKind::Pivot(Foot::P2)
+            );
+            assert_eq!(
+                resolve_touchdown(heights, [0.2, 0.3]),
+                TouchdownKind::Pivot(Foot::P2)
+            );
             assert_eq!(resolve_touchdown(heights, [0.3, 0.3]), TouchdownKind::Both);
         }
     }
@@ -234,7 +264,10 @@ mod tests {
         assert_eq!(penetration(&foot, &bumper, None, &level), None);
         // Within the tolerance.
         let z = level.z - 0.9e-6;
-        assert_eq!(penetration(&foot, &bumper, None, &Pose { z, ..level }), None);
+        assert_eq!(
+            penetration(&foot, &bumper, None, &Pose { z, ..level }),
+            None
+        );
         // Tilted towards −x: P2 is the lower foot.
         let tilted = Pose { phi: -0.1, ..level };
         let (id, s, d) = penetration(&foot, &bumper, None, &tilted).unwrap();
@@ -242,12 +275,22 @@ mod tests {
         let want = g.l * ((g.gamma + 0.1).sin() - g.gamma.sin());
         assert!((d - want).abs() < 1e-15, "{d} vs {want}");
         // The bumper is the outermost point on the +x side at φ = 0.
-        let (bx, _) = bumper.contact_point(&Pose { z: 1.0, ..Pose::default() });
-        let at_wall = Pose { z: 1.0, x: 0.01 - bx, ..Pose::default() };
+        let (bx, _) = bumper.contact_point(&Pose {
+            z: 1.0,
+            ..Pose::default()
+        });
+        let at_wall = Pose {
+            z: 1.0,
+            x: 0.01 - bx,
+            ..Pose::default()
+        };
         let (id, s, d) = penetration(&foot, &bumper, Some(0.0), &at_wall).unwrap();
         assert_eq!((id, s), (ContactPointId::Bumper, Surface::Wall));
         assert!((d - 0.01).abs() < 1e-12);
-        let nan = Pose { z: f64::NAN, ..level };
+        let nan = Pose {
+            z: f64::NAN,
+            ..level
+        };
         assert!(penetration(&foot, &bumper, None, &nan).is_some());
     }
 
@@ -260,7 +303,10 @@ mod tests {
             surface: Surface::Ground,
             depth: 0.0123,
         };
-        assert_eq!(v.to_string(), "foot P2 is 0.0123 m below the ground (in ToL)");
+        assert_eq!(
+            v.to_string(),
+            "foot P2 is 0.0123 m below the ground (in ToL)"
+        );
         let w = Violation {
             point: ContactPointId::Bumper,
             surface: Surface::Wall,
@@ -268,6 +314,9 @@ mod tests {
             mode: PlantMode::FF,
             ..v
         };
-        assert_eq!(w.to_string(), "bumper P1' is 2.500e-5 m behind the wall (in FF)");
+        assert_eq!(
+            w.to_string(),
+            "bumper P1' is 2.500e-5 m behind the wall (in FF)"
+        );
     }
 }

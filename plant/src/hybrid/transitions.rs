@@ -1,7 +1,7 @@
 //! Mode switches of the hybrid plant: events, impact maps, and the penetration invariant
 //! (docs/contact.md).
 
-use super::{foot_sign, free_state, HybridPlant, Layout, Pivot, Trigger, Y, U_M};
+use super::{foot_sign, free_state, HybridPlant, Layout, Pivot, Trigger, U_M, Y};
 use crate::config::GroundModel;
 use crate::contact::{self, TouchdownKind, Violation};
 use model::dynamics::GroundCoords;
