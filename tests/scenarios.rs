@@ -122,6 +122,73 @@ fn d1_drop_lands() {
     assert_eq!(modes(&r), ["FF", "ToL", "L"]);
 }
 
+/// Lowest z of feet P1 and P2 in the trace (feet 0.14 m lateral, 0.16 m below the CoM).
+fn lowest_foot(out: &std::path::Path) -> f64 {
+    let (h, rows) = trace(out);
+    let (z, phi) = (column(&h, &rows, "z"), column(&h, &rows, "phi"));
+    z.iter()
+        .zip(&phi)
+        .map(|(z, p)| z - 0.16 * p.cos() - 0.14 * p.sin().abs())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A level drop (φ = 0, or the −1e-15 a level descent leaves) stops on both feet at the
+/// touchdown: FF → L with φ unchanged, no foot through the ground (docs/contact.md).
+#[test]
+fn d1_level_drop_lands_on_both_feet() {
+    for phi in ["0", "-1e-15"] {
+        let out = out_dir(&format!("d1_level_{phi}"));
+        let set = format!("--set=initial.phi={phi}");
+        let r = run_ok(
+            &out,
+            &[
+                &scenario("d1.toml"),
+                "--mode",
+                "lockstep",
+                "--no-bridge",
+                &set,
+            ],
+        );
+        assert_eq!(modes(&r), ["FF", "L"], "phi {phi}");
+        let (h, rows) = trace(&out);
+        let want: f64 = phi.parse().unwrap();
+        for p in column(&h, &rows, "phi") {
+            assert_eq!(p, want, "phi {phi}: φ changed to {p}");
+        }
+        let low = lowest_foot(&out);
+        assert!(low >= -1e-6, "phi {phi}: a foot {low} m below the ground");
+    }
+}
+
+/// Tilted away from a wall, foot P1 reaches the wall before the bumper does: the plant's
+/// penetration invariant ends the run in SING and dfav-plant names the point on stderr.
+#[test]
+fn a_foot_through_the_wall_is_a_named_sing() {
+    let out = out_dir("d1_foot_through_wall");
+    let r = run_ok(
+        &out,
+        &[
+            &scenario("d1.toml"),
+            "--mode",
+            "lockstep",
+            "--no-bridge",
+            "--set=world.wall_x=0.19",
+            "--set=initial.phi=-0.3",
+            "--set=initial.foot_height=0.3",
+        ],
+    );
+    assert_eq!(modes(&r), ["FF", "SING"]);
+    let log = std::fs::read_to_string(out.join("logs/plant.log")).expect("plant.log");
+    let line = log
+        .lines()
+        .find(|l| l.starts_with("dfav-plant: SING at t = "))
+        .unwrap_or_else(|| panic!("no SING line in plant.log:\n{log}"));
+    assert!(
+        line.contains(": foot P1 is ") && line.ends_with(" m behind the wall (in FF)"),
+        "{line}"
+    );
+}
+
 #[test]
 fn w1_paper_tracks_the_wall_reference() {
     let [a, b] = variant("P");

@@ -22,7 +22,8 @@ pub enum PlantMode {
     Fault = 4,
     /// Separated from the wall (SS left by the active guard); terminal only when the scenario says so.
     SEP = 5,
-    /// Allocation singular: phi reached |gamma_F| in SS (terminal).
+    /// Allocation singular: phi reached |gamma_F| in SS; or a foot or the bumper was found
+    /// through the ground or the wall (the plant's penetration invariant). Terminal.
     SING = 6,
 }
 
@@ -85,9 +86,10 @@ pub enum EventKind {
     Separation = 5,
     /// phi reached phi^L.
     Overturn = 6,
-    /// Back at rest on both feet (ToL -> L).
+    /// Back at rest on both feet (ToL -> L, or FF -> L at a two-contact touchdown).
     Landed = 7,
-    /// Allocation singular (phi reached |gamma_F|).
+    /// Allocation singular (phi reached |gamma_F|), or a contact point through the ground or
+    /// the wall (the plant's penetration invariant).
     Singular = 8,
 }
 
