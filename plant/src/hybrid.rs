@@ -222,17 +222,10 @@ impl HybridPlant {
         plant.init_state(init.condition)?;
         plant.y[U_M] = p.clamp_thrust(init.u_m);
         plant.u_c = plant.y[U_M];
-        let pose = plant.pose_of(&plant.y);
-        if let Some((point, surface, depth)) =
-            contact::penetration(&plant.foot, &plant.bumper, plant.cfg.wall_x, &pose)
-        {
+        plant.check_contacts();
+        if let Some(v) = plant.violation {
             return Err(format!(
-                "initial pose puts the {} {depth:.3e} m {} (tolerance {:e} m)",
-                point.name(),
-                match surface {
-                    contact::Surface::Ground => "below the ground",
-                    contact::Surface::Wall => "behind the wall",
-                },
+                "initial state: {v}; the tolerance is {:e} m",
                 contact::CONTACT_TOL
             ));
         }
@@ -286,15 +279,6 @@ impl HybridPlant {
                 self.y = free_state(&pose, 0.0);
                 self.mode = PlantMode::FF;
                 self.layout = Layout::Free;
-                let g = self.guards(&self.y);
-                for i in 0..g.n {
-                    if g.val[i] < -contact::CONTACT_TOL {
-                        return Err(format!(
-                            "initial FF pose violates {:?} (guard {:.3e} < 0): a foot below the ground or the bumper beyond the wall",
-                            g.trig[i], g.val[i]
-                        ));
-                    }
-                }
             }
             InitialCondition::Wall {
                 beta,
