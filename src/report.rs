@@ -242,7 +242,9 @@ pub fn reliability_json(
             let mut v = f.to_json();
             let span = plant_detection(h, f.detected_step, f.process);
             let failsafe_t = span.map(|sp| sp.t_from);
-            v["died_t"] = json!(f.detected_t);
+            // The earlier of the two detections: the plant notices a dead peer at the first
+            // step it failed to serve, the launcher when it reaps the process (5 ms polls).
+            v["died_t"] = json!(failsafe_t.map_or(f.detected_t, |t| t.min(f.detected_t)));
             v["failsafe_t"] = json!(failsafe_t);
             v["landed_t"] = json!(failsafe_t.and_then(|t0| landed_after(rec, t0)));
             v["detected_by_plant"] = span.map_or(Value::Null, |sp| {

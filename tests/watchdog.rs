@@ -255,7 +255,7 @@ fn a_dead_controller_in_realtime_costs_the_clock_nothing_and_the_failsafe_lands(
     let failsafe = f["failsafe_t"].as_f64().expect("failsafe_t");
     let landed = f["landed_t"].as_f64().expect("the failsafe landed");
     assert!((0.99..1.5).contains(&died), "{f}");
-    assert!(failsafe >= died - 0.05 && failsafe <= died + 0.05, "{f}");
+    assert!(failsafe >= died && failsafe <= died + 0.05, "{f}");
     assert!(landed > failsafe, "{f}");
     let end = r["sim_time_s"].as_f64().unwrap();
     assert!(end - landed < 1.0, "the run ended {end} s, landed {landed} s");
