@@ -1,0 +1,196 @@
+//! One run of each side of a comparison: the raw chain (three `dfav chain-node` processes, and the
+//! observer with `--floor-observer`) and the full loop (`dfav run`, sampled in /proc).
+
+use super::procfs::{sampler, ProcSeen};
+use super::setup::Setup;
+use bus::clock;
+use bus::process::TimingMode;
+use serde_json::Value;
+use std::io::Read;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+fn unique_id(tag: &str) -> String {
+    format!(
+        "bench{tag}{}-{}",
+        std::process::id(),
+        clock::now_ns() % 1_000_000_000
+    )
+}
+
+pub(super) fn raw_chain(
+    setup: &Setup,
+    rate: f64,
+    steps: u64,
+    lockstep: bool,
+) -> Result<Value, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let run_id = unique_id("chain");
+    // Realtime: the same PM QoS as the loop's run holds (held here, as `dfav run` does).
+    let _pm_qos = if lockstep {
+        None
+    } else {
+        // Not permitted (not root): measured without, as the loop's run will be (it warns too).
+        setup.hold_pm_qos().unwrap_or_else(|e| {
+            eprintln!("dfav bench: warning: {e}; the chain runs without it");
+            None
+        })
+    };
+    // A chain node's arguments, with its real-time `options`.
+    let common = |role: &str, options: Vec<String>| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "chain-node",
+            "--run-id",
+            &run_id,
+            "--role",
+            role,
+            "--wait",
+            &setup.wait,
+            "--rate",
+            &rate.to_string(),
+            "--steps",
+            &steps.to_string(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        if lockstep {
+            v.push("--lockstep".into());
+        }
+        v.extend(options);
+        v
+    };
+    let mut relays: Vec<Child> = vec![];
+    if setup.observer {
+        // Where the recorder runs: the launcher's core, no real-time options.
+        let cpu = setup.cpus.map(|[p, _, _]| Setup::launcher_core(p));
+        let options = cpu.map_or(vec![], |c| vec!["--cpu".into(), c.to_string()]);
+        relays.push(
+            Command::new(&exe)
+                .args(common("observer", options))
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .map_err(|e| e.to_string())?,
+        );
+    }
+    for (role, index) in [("relay-state", 1), ("relay-mode", 2)] {
+        relays.push(
+            Command::new(&exe)
+                .args(common(role, setup.chain_args(index)))
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .map_err(|e| e.to_string())?,
+        );
+    }
+    let mut source_args = setup.chain_args(0);
+    if setup.observer {
+        source_args.push("--log".into());
+    }
+    let out = Command::new(&exe)
+        .args(common("source", source_args))
+        .output()
+        .map_err(|e| e.to_string())?;
+    let mut relay_outcomes = vec![];
+    for mut r in relays {
+        let t0 = Instant::now();
+        while r.try_wait().ok().flatten().is_none() && t0.elapsed() < Duration::from_secs(3) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = r.kill();
+        let _ = r.wait();
+        let mut text = String::new();
+        if let Some(mut so) = r.stdout.take() {
+            let _ = so.read_to_string(&mut text);
+        }
+        if let Some(v) = text
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str::<Value>(l).ok())
+        {
+            relay_outcomes.push(v);
+        }
+    }
+    bus::cleanup_all_dead_nodes();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut v: Value = text
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str::<Value>(l).ok())
+        .ok_or_else(|| {
+            format!(
+                "raw chain ({}) failed: {}",
+                setup.wait,
+                String::from_utf8_lossy(&out.stderr).trim()
+            )
+        })?;
+    if let Some(o) = relay_outcomes.iter().find(|r| r["role"] == "observer") {
+        v["observer_reads"] = o["read"].clone();
+    }
+    v["relays"] = Value::Array(relay_outcomes);
+    Ok(v)
+}
+
+pub(super) struct LoopRun {
+    pub(super) report: Value,
+    pub(super) procs: Vec<ProcSeen>,
+}
+
+pub(super) fn full_loop(
+    setup: &Setup,
+    mode: TimingMode,
+    rate: f64,
+    duration: f64,
+    bridge: bool,
+) -> Result<LoopRun, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let out = std::env::temp_dir().join(unique_id("-run"));
+    let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join("hover-step.toml");
+    let mut cmd = Command::new(&exe);
+    cmd.args(["run"]).arg(&scenario);
+    if !bridge {
+        cmd.arg("--no-bridge");
+    }
+    cmd.args([
+        "--mode",
+        mode.name(),
+        "--wait",
+        &setup.wait,
+        "--rate",
+        &rate.to_string(),
+        "--duration",
+        &duration.to_string(),
+        "--json",
+        "--out",
+    ])
+    .arg(&out)
+    .args(setup.run_args())
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped());
+    let mut child = cmd.spawn().map_err(|e| e.to_string())?;
+    let done = Arc::new(AtomicBool::new(false));
+    let seen = sampler(child.id(), Arc::clone(&done));
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = e.read_to_string(&mut stderr);
+    }
+    let _ = child.wait();
+    done.store(true, Ordering::Relaxed);
+    let text = std::fs::read_to_string(out.join("report.json"))
+        .map_err(|e| format!("full loop: {e}: {}", stderr.trim()))?;
+    let _ = std::fs::remove_dir_all(&out);
+    let report: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let procs = seen
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .values()
+        .cloned()
+        .collect();
+    Ok(LoopRun { report, procs })
+}
