@@ -12,12 +12,14 @@
 //! Actual inputs are saturated to [0, ū_M] × [−ū_F, ū_F]; saturation and an allocation
 //! singularity are flagged in [`Actuation::sat`].
 
+pub mod error;
 pub mod failsafe;
 pub mod free_flight;
 pub mod land;
 pub mod takeoff;
 pub mod wall;
 
+pub use error::ControllerError;
 use model::params::{MotorModel, Params};
 use model::signals::{sat, Actuation, Decision, Law, PlantMode, PlantOutput};
 use model::wall_control::WallModel;
@@ -70,9 +72,9 @@ pub struct Controller {
 
 impl Controller {
     /// A controller for `scenario` (its `[vehicle]`, `[motor]`, `model.controller` variant and phases).
-    pub fn new(scenario: &Scenario) -> Result<Self, String> {
+    pub fn new(scenario: &Scenario) -> Result<Self, ControllerError> {
         let params = scenario.params();
-        params.validate().map_err(|e| e.to_string())?;
+        params.validate()?;
         let variant = scenario.model.controller.variant();
         Ok(Controller {
             params,

@@ -112,7 +112,7 @@ impl ControllerNode {
         let period = Duration::from_secs_f64(h);
         let realtime = cli.common.mode == TimingMode::Realtime;
         Ok(ControllerNode {
-            laws: Controller::new(scenario)?,
+            laws: Controller::new(scenario).map_err(|e| e.to_string())?,
             h,
             states: bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?,
             modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,

@@ -13,10 +13,12 @@
 //! [`check::check`] derives the design quantities a launcher verifies before a run.
 
 pub mod check;
+pub mod error;
 pub mod estimate;
 pub mod reference;
 
 pub use check::{check, CheckReport};
+pub use error::SupervisorError;
 
 use estimate::{Contacts, World};
 use model::dynamics::ContactModel;
@@ -118,9 +120,9 @@ pub struct Supervisor {
 
 impl Supervisor {
     /// A supervisor for `scenario`. Fails on an invalid parameter set or an unknown trigger mode.
-    pub fn new(scenario: &Scenario) -> Result<Self, String> {
+    pub fn new(scenario: &Scenario) -> Result<Self, SupervisorError> {
         let params = scenario.params();
-        params.validate().map_err(|e| e.to_string())?;
+        params.validate()?;
         let triggers = scenario
             .phases
             .iter()
@@ -404,14 +406,14 @@ impl Supervisor {
     }
 }
 
-fn parse_trigger(p: &Phase) -> Result<ParsedTrigger, String> {
+fn parse_trigger(p: &Phase) -> Result<ParsedTrigger, SupervisorError> {
     let mode = match &p.until.mode {
-        Some(name) => Some(PlantMode::parse(name).ok_or_else(|| {
-            format!(
-                "phase `{}`: until.mode `{name}` is not a mode (L, ToL, FF, SS)",
-                p.name
-            )
-        })?),
+        Some(name) => Some(
+            PlantMode::parse(name).ok_or_else(|| SupervisorError::UnknownMode {
+                phase: p.name.clone(),
+                mode: name.clone(),
+            })?,
+        ),
         None => None,
     };
     Ok(ParsedTrigger {

@@ -38,7 +38,11 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     let stop = StopFlag::install();
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
-    let mut node = SupervisorNode::new(&bus, args, Supervisor::new(&scenario)?)?;
+    let mut node = SupervisorNode::new(
+        &bus,
+        args,
+        Supervisor::new(&scenario).map_err(|e| e.to_string())?,
+    )?;
     let silence = args.peer_wait_slice();
     let mut first = Some(announce_ready_until_first(
         &node.states,
