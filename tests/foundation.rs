@@ -198,12 +198,12 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
             "--no-bridge",
         ],
     );
-    // Wait until the run is stepping (trace rows appear), then kill -9 the controller.
+    // Wait until the run is stepping (a trace row below the header), then kill -9 the controller.
     let t0 = Instant::now();
     let controller_pid = loop {
-        assert!(t0.elapsed() < Duration::from_secs(30), "run did not start");
-        let running = std::fs::metadata(out.join("trace.csv"))
-            .map(|m| m.len() > 0)
+        assert!(t0.elapsed() < Duration::from_secs(60), "run did not start");
+        let running = std::fs::read_to_string(out.join("trace.csv"))
+            .map(|t| t.lines().count() > 1)
             .unwrap_or(false);
         let pids: Vec<i32> = std::fs::read_dir("/proc")
             .unwrap()
@@ -226,18 +226,31 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
         nix::sys::signal::Signal::SIGKILL,
     )
     .unwrap();
+    // The failsafe lands the vehicle and the run ends there (sim time is asserted below; the
+    // wall-clock bound only keeps a hang from blocking the suite).
     let killed_at = Instant::now();
-    let status = child.wait().unwrap();
-    assert!(
-        killed_at.elapsed() < Duration::from_secs(10),
-        "the run did not stop in bounded time"
-    );
-    assert!(
-        !status.success(),
-        "a run whose controller died must exit non-zero"
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if killed_at.elapsed() > Duration::from_secs(180) {
+            let _ = child.kill();
+            panic!("the run did not end after its controller was killed");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(
+        status.code(),
+        Some(1),
+        "a run whose controller died must exit 1"
     );
     let r = report(&out);
     assert_eq!(r["completed"], false);
+    let landed = r["reliability"]["failures"][0]["landed_t"]
+        .as_f64()
+        .expect("the failsafe landed the vehicle");
+    let end = r["sim_time_s"].as_f64().unwrap();
+    assert!(end - landed < 1.0, "ended at {end} s, landed at {landed} s");
     let failure = r["failure"].as_str().unwrap();
     assert!(
         failure.contains("controller") && failure.contains("SIGKILL"),

@@ -198,9 +198,9 @@ fn a_long_stall_in_realtime_flies_the_failsafe_and_recovers_when_the_controller_
             "--mode",
             "realtime",
             "--duration",
-            "3",
+            "4",
             "--inject",
-            "stall:controller@1:400",
+            "stall:controller@1:1500",
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -210,6 +210,8 @@ fn a_long_stall_in_realtime_flies_the_failsafe_and_recovers_when_the_controller_
         .max_by_key(|(a, b, _)| b - a)
         .expect("a failsafe span")
         .clone();
+    // 1.5 s of SIGSTOP: far more than the 200 ms threshold even when a loaded machine slows
+    // the plant's own steps (the silence is counted in steps: the sim time the vehicle flew).
     // Flagged silent (never dead: it was only stopped), after the failsafe threshold (200
     // steps without a Command), and released: commands resumed before the horizon.
     assert_eq!(causes, ["chain silent (watchdog.failsafe_ms)"]);
