@@ -20,7 +20,6 @@
 //! on a peer already known dead (`dead_peer_waits`, 0 by design, in report.json).
 
 use crate::pacing::StepClock;
-use plant::watchdog::{Verdict, Watchdog, WatchdogLimits};
 use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
 use bus::{
     chain_flags, clock, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming,
@@ -28,6 +27,7 @@ use bus::{
 };
 use model::params::Params;
 use model::signals::{flags, Pose};
+use plant::watchdog::{Verdict, Watchdog, WatchdogLimits};
 use scenario::Scenario;
 use std::time::Duration;
 
