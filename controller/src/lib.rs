@@ -47,6 +47,41 @@ impl RawCommand {
     }
 }
 
+/// The time each law evaluation integrates over (λ̂ of (23)): the period h, except around a
+/// resample at a wall contact inside a step (t_k → t_e → t_{k+1}), where it is the part of the
+/// period each evaluation covers. The controller process and the in-process chain both feed it
+/// every State they compute on, in order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawClock {
+    h: f64,
+    /// t of the State the laws last ran on, and whether that was a resample.
+    last_t: Option<f64>,
+    last_was_resample: bool,
+}
+
+impl LawClock {
+    /// A clock for control period `h`, before any evaluation.
+    pub fn new(h: f64) -> LawClock {
+        LawClock {
+            h,
+            last_t: None,
+            last_was_resample: false,
+        }
+    }
+
+    /// The dt for an evaluation on a State at time `t`; `resample`: that State is a contact
+    /// inside a step (a resample) rather than a step's start. Always within [0, h].
+    pub fn dt(&mut self, t: f64, resample: bool) -> f64 {
+        let dt = match self.last_t {
+            Some(t0) if resample || self.last_was_resample => (t - t0).clamp(0.0, self.h),
+            _ => self.h,
+        };
+        self.last_t = Some(t);
+        self.last_was_resample = resample;
+        dt
+    }
+}
+
 /// Values captured when a phase starts (the laws are phase-relative).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct PhaseStart {

@@ -14,7 +14,7 @@ use bus::{
     chain_flags, clock, life, Bus, BusError, CommandMsg, ModeMsg, Receiver, Role, Sender, StateMsg,
 };
 use clap::Parser;
-use controller::Controller;
+use controller::{Controller, LawClock};
 use model::signals::Law;
 use scenario::Scenario;
 use std::process::ExitCode;
@@ -117,9 +117,8 @@ struct ControllerNode {
     /// Latest State and Mode used (held when one is lost).
     state: Option<StateMsg>,
     mode: Option<ModeMsg>,
-    /// t of the State the laws last ran on, and whether that was a resample.
-    last_computed_t: Option<f64>,
-    last_was_resample: bool,
+    /// The dt each law evaluation integrates over (shorter around a resample).
+    law_clock: LawClock,
 }
 
 impl ControllerNode {
@@ -151,8 +150,7 @@ impl ControllerNode {
             period_ns: realtime.then_some(period.as_nanos() as u64),
             state: None,
             mode: None,
-            last_computed_t: None,
-            last_was_resample: false,
+            law_clock: LawClock::new(h),
         })
     }
 
@@ -162,7 +160,8 @@ impl ControllerNode {
         let k = mode.header.seq;
         let mut command = match self.inputs_for(mode) {
             Ok((state, extra)) => {
-                let dt = self.dt_since_last(&state, mode);
+                let resample = mode.flags & chain_flags::RESAMPLE != 0;
+                let dt = self.law_clock.dt(state.t, resample);
                 let actuation = self.laws.compute(&state.output(), &mode.decision(), dt);
                 let mut c =
                     CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &actuation);
@@ -200,19 +199,6 @@ impl ControllerNode {
                 .after_command(mode.state_stamp_ns, last_poll, self.period_ns);
         }
         Ok(terminal)
-    }
-
-    /// The time the law integrates over: the period, except around a resample at a contact
-    /// inside a step (t_k → t_e → t_{k+1}), where it is the part of the period each covers.
-    fn dt_since_last(&mut self, state: &StateMsg, mode: &ModeMsg) -> f64 {
-        let resample = mode.flags & chain_flags::RESAMPLE != 0;
-        let dt = match self.last_computed_t {
-            Some(t0) if resample || self.last_was_resample => (state.t - t0).clamp(0.0, self.h),
-            _ => self.h,
-        };
-        self.last_computed_t = Some(state.t);
-        self.last_was_resample = resample;
-        dt
     }
 
     /// The State and the flags to compute Command k with: Mode k and State k both valid; a

@@ -29,6 +29,8 @@ mod transitions;
 
 use crate::config::{GroundModel, InitialCondition, InitialState, PlantConfig};
 use crate::contact::{self, Violation};
+use crate::step_protocol;
+use std::convert::Infallible;
 use model::dynamics::{self, ContactModel, GroundCoords, WallCoords};
 use model::params::{Guard, MotorModel};
 use model::signals::{Event, EventKind, Foot, PlantMode, PlantOutput, Pose, MAX_EVENTS_PER_STEP};
@@ -163,8 +165,6 @@ pub struct HybridPlant {
     /// The step in progress: (t_start, t_end, sub-steps); a step paused at a wall contact
     /// resumes on the same sub-step grid.
     span: (f64, f64, u32),
-    /// Pause at a wall contact (`begin_step`) so the control can be resampled there.
-    pause_at_contact: bool,
     /// Paused right after a wall impact, its entry checks not yet run (they need the inputs
     /// resampled at the contact).
     paused: bool,
@@ -215,7 +215,6 @@ impl HybridPlant {
             events_this_step: 0,
             dropped_events: 0,
             span: (init.t0, init.t0, 1),
-            pause_at_contact: false,
             paused: false,
             violation: None,
         };
@@ -332,41 +331,20 @@ impl HybridPlant {
 
     /// Advances one control period `h` with (u_c, u_F) held (ZOH), `substeps` RK4 sub-steps,
     /// events located inside the step. u_c is saturated to [0, ū_M], u_F to [−ū_F, ū_F].
-    /// In a terminal mode only the time advances.
+    /// In a terminal mode only the time advances. This is [`step_protocol::advance`] with the
+    /// same inputs given again at a wall contact inside the step.
     pub fn step(&mut self, u_c: f64, u_f: f64, h: f64) {
-        self.pause_at_contact = false;
-        self.begin_step(u_c, u_f, h);
+        let inputs = step_protocol::Inputs::new(u_c, u_f);
+        let Ok(()) = step_protocol::advance::<Infallible>(self, inputs, h, |_| Ok(inputs));
     }
 
-    /// As `step`, but a wall impact (FF → SS) pauses the step right after the impact map,
-    /// before the contact's entry guard (separation) is evaluated: returns true, and the caller
-    /// resamples the control at the contact (the wall law's first command) and calls `resume`.
-    /// The entry guard then sees the inputs the controller gives the contact, as in the
-    /// continuous-time reference (MODEL.md section 5, W3: "if the active guard is ≤ 0 right
-    /// after the hit, the vehicle bounces"), not the free-flight command held over the step.
-    pub fn step_resampling(&mut self, u_c: f64, u_f: f64, h: f64) -> bool {
-        self.pause_at_contact = true;
-        self.begin_step(u_c, u_f, h)
-    }
-
-    /// Continue a step paused at a contact with the inputs resampled there. Returns true if it
-    /// paused again (another contact within the same step).
-    pub fn resume(&mut self, u_c: f64, u_f: f64) -> bool {
-        if !self.paused {
-            return false;
-        }
-        self.paused = false;
-        self.set_inputs(u_c, u_f);
-        self.run_entry_checks();
-        self.integrate()
-    }
-
-    /// Paused at a contact, waiting for `resume`?
+    /// Paused at a wall contact inside a step, waiting for the resampled inputs?
     pub fn is_paused(&self) -> bool {
         self.paused
     }
 
-    fn begin_step(&mut self, u_c: f64, u_f: f64, h: f64) -> bool {
+    /// Starts a step (see `step_protocol`); true if it paused at a wall contact.
+    pub(crate) fn begin_step(&mut self, u_c: f64, u_f: f64, h: f64) -> bool {
         self.n_events = 0;
         self.events = [None; MAX_EVENTS_PER_STEP];
         self.events_this_step = 0;
@@ -376,6 +354,18 @@ impl HybridPlant {
             self.set_inputs(u_c, u_f);
             self.run_entry_checks();
         }
+        self.integrate()
+    }
+
+    /// Continues a step paused at a contact with the inputs resampled there: the contact's
+    /// entry checks see them. True if it paused again (another contact within the same step).
+    pub(crate) fn resume(&mut self, u_c: f64, u_f: f64) -> bool {
+        if !self.paused {
+            return false;
+        }
+        self.paused = false;
+        self.set_inputs(u_c, u_f);
+        self.run_entry_checks();
         self.integrate()
     }
 

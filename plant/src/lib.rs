@@ -2,9 +2,11 @@
 //!
 //! * Modes L, ToL (pinned (8) or sliding (4)), FF (1), SS (7), and the terminal Fault, SING
 //!   (and SEP when the scenario ends on it).
-//! * One `step` = one control period with the command held (ZOH), `substeps` RK4 sub-steps,
+//! * One step = one control period with the command held (ZOH), `substeps` RK4 sub-steps,
 //!   every guard located inside the step by bisection, impact maps at contact, guards
-//!   evaluated again at the post-impact state.
+//!   evaluated again at the post-impact state. A wall contact inside the step resamples the
+//!   control there ([`step_protocol`]: the one way the plant steps, in the plant process and
+//!   in every in-process run).
 //! * Motor: first-order with slew limit (MODEL.md section 4) integrated inside RK4, or instant.
 //! * Deterministic (no randomness, no time source, fixed operation order) and allocation-free
 //!   per step.
@@ -24,6 +26,7 @@ pub mod config;
 pub mod contact;
 pub mod hybrid;
 pub mod setup;
+pub mod step_protocol;
 pub mod watchdog;
 
 pub use config::{GroundModel, InitialCondition, InitialState, ModeSet, PlantConfig};

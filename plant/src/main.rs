@@ -12,6 +12,7 @@ use bus::{life, state_flags, Bus, Role, StateMsg, StepLog};
 use clap::Parser;
 use commands::CommandSource;
 use pacing::{EndReason, FlowControl, RunState, StepClock};
+use plant::step_protocol::{self, Inputs};
 use plant::{setup, HybridPlant};
 use scenario::Scenario;
 use std::process::ExitCode;
@@ -121,24 +122,24 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             heartbeat.beat(life::DONE, k);
             return Ok(reason);
         }
-        let mut compute_start = bus::clock::now_ns();
-        let mut paused = vehicle.step_resampling(u_c, u_f, h);
-        let mut compute_ns = bus::clock::now_ns() - compute_start;
         // A wall contact inside the step: the control is resampled there (State k again, at
         // the contact, flagged RESAMPLE), and the step goes on with the inputs that come back.
-        while paused {
-            let at = vehicle.output();
-            let mut msg = StateMsg::from_output(k, clock.publish_stamp(), &at);
+        // The plant's compute time is the step's less the time spent waiting for those.
+        let compute_start = bus::clock::now_ns();
+        let mut resampling_ns = 0;
+        step_protocol::advance(&mut vehicle, Inputs::new(u_c, u_f), h, |at| {
+            let asked = bus::clock::now_ns();
+            let mut msg = StateMsg::from_output(k, clock.publish_stamp(), at);
             msg.flags |= state_flags::RESAMPLE;
             states.send(&msg).map_err(|e| e.to_string())?;
             let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, &stop)?;
             log.late(commands.late()).map_err(|e| e.to_string())?;
             log.step(Some(&msg), commands.received())
                 .map_err(|e| e.to_string())?;
-            compute_start = bus::clock::now_ns();
-            paused = vehicle.resume(u_c, u_f);
-            compute_ns += bus::clock::now_ns() - compute_start;
-        }
+            resampling_ns += bus::clock::now_ns() - asked;
+            Ok::<_, String>(Inputs::new(u_c, u_f))
+        })?;
+        let compute_ns = (bus::clock::now_ns() - compute_start).saturating_sub(resampling_ns);
         commands.record_compute(compute_ns);
         if let Some(v) = vehicle.violation().filter(|_| !violation_reported) {
             eprintln!("dfav-plant: SING at t = {:.6} s: {v}", v.t);

@@ -3,6 +3,7 @@
 
 use crate::config::{GroundModel, InitialCondition, InitialState, ModeSet, PlantConfig};
 use crate::hybrid::HybridPlant;
+use crate::step_protocol::{advance, Inputs};
 use model::dynamics::ContactModel;
 use model::params::{Guard, MotorModel, Params, Variant};
 use model::signals::{Event, EventKind, Foot, PlantMode, PlantOutput, Pose};
@@ -633,9 +634,9 @@ fn impact_applies_the_map_and_checks_the_guard_at_the_post_impact_state() {
     assert_eq!(*trace.modes.last().unwrap(), PlantMode::SS);
 }
 
-/// `step_resampling` pauses right after a wall impact, before the separation guard; `resume`
-/// with the inputs resampled there decides it: pulling away separates at the impact instant,
-/// pressing on keeps SS. Resuming with the step's own inputs is `step` exactly.
+/// The step protocol pauses right after a wall impact, before the separation guard; the inputs
+/// resampled there decide it: pulling away separates at the impact instant, pressing on keeps
+/// SS. Answering with the step's own inputs is `step` exactly.
 #[test]
 fn a_step_pauses_at_a_wall_impact_for_resampled_inputs() {
     let p = Params::default();
@@ -646,22 +647,30 @@ fn a_step_pauses_at_a_wall_impact_for_resampled_inputs() {
     let pressing = (p.weight(), 0.1);
     let pulling = (p.weight(), -0.3);
     let end = ModeSet::of(&[PlantMode::SEP]);
-    let to_pause = |plant: &mut HybridPlant| -> u32 {
+    // Steps pressing on the wall until one meets the hit; the contact is answered with `at_hit`.
+    // Returns the step index and the outputs the protocol showed at the contacts.
+    let to_hit = |plant: &mut HybridPlant, at_hit: (f64, f64)| -> (u32, Vec<PlantOutput>) {
+        let mut seen = Vec::new();
         for k in 0..100 {
-            if plant.step_resampling(pressing.0, pressing.1, H) {
-                return k;
+            let inputs = Inputs::new(pressing.0, pressing.1);
+            let r: Result<(), ()> = advance(plant, inputs, H, |at| {
+                seen.push(*at);
+                Ok(Inputs::new(at_hit.0, at_hit.1))
+            });
+            assert_eq!(r, Ok(()));
+            if !seen.is_empty() {
+                return (k, seen);
             }
         }
         panic!("no wall impact in 0.1 s");
     };
     // Pressing on the wall until the hit, then the resampled command pulls away: SEP at t_e.
     let mut plant = wall_plant(Variant::P, Guard::Paper, end, free);
-    to_pause(&mut plant);
-    assert!(plant.is_paused());
-    let at = plant.output();
+    let (_, seen) = to_hit(&mut plant, pulling);
+    assert_eq!(seen.len(), 1, "one contact");
+    let at = seen[0];
     assert_eq!(at.mode, PlantMode::SS, "paused after the impact map");
     let t_e = at.t;
-    assert!(!plant.resume(pulling.0, pulling.1));
     assert!(!plant.is_paused());
     assert_eq!(plant.mode(), PlantMode::SEP);
     let o = plant.output();
@@ -678,8 +687,7 @@ fn a_step_pauses_at_a_wall_impact_for_resampled_inputs() {
     // The same inputs after the pause as before it: identical to an uninterrupted step.
     let mut a = wall_plant(Variant::C, Guard::Paper, end, free);
     let mut b = wall_plant(Variant::C, Guard::Paper, end, free);
-    let k = to_pause(&mut a);
-    assert!(!a.resume(pressing.0, pressing.1));
+    let (k, _) = to_hit(&mut a, pressing);
     for _ in 0..=k {
         b.step(pressing.0, pressing.1, H);
     }

@@ -72,6 +72,15 @@ impl SupervisorEventKind {
     }
 }
 
+/// Where in a control step a State was taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StatePoint {
+    /// State k, at t_k: the step's start.
+    StepStart,
+    /// State k again, at a wall contact inside step k (the plant resamples the control there).
+    Contact,
+}
+
 /// A phase trigger with its mode name parsed.
 #[derive(Clone, Debug, PartialEq)]
 struct ParsedTrigger {
@@ -163,12 +172,24 @@ impl Supervisor {
         std::mem::take(&mut self.events)
     }
 
+    /// Decision for a State of step k, taken where `at` says. A resample (the plant paused at a
+    /// wall contact inside the step) is decided exactly as a step start: the automaton sees the
+    /// contact State (mode SS, the impact event) and answers Mode k again, which the controller
+    /// computes the contact's inputs from. The supervisor process and the in-process chain both
+    /// decide through here.
+    pub fn answer(&mut self, state: &PlantOutput, at: StatePoint) -> Decision {
+        match at {
+            StatePoint::StepStart | StatePoint::Contact => self.step(state),
+        }
+    }
+
     /// Index of the active phase.
     pub fn phase(&self) -> usize {
         self.phase
     }
 
-    /// Decision k for State k.
+    /// Decision k for State k at the start of step k, or for State k again at a wall contact
+    /// inside step k (a resample, see [`Supervisor::answer`]).
     pub fn step(&mut self, state: &PlantOutput) -> Decision {
         let t = state.t;
         if self.start.is_none() {

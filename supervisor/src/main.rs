@@ -13,7 +13,7 @@ use model::signals::{Decision, Law};
 use scenario::Scenario;
 use std::process::ExitCode;
 use std::time::Duration;
-use supervisor::Supervisor;
+use supervisor::{StatePoint, Supervisor};
 
 #[derive(Parser)]
 #[command(
@@ -112,9 +112,15 @@ impl SupervisorNode {
     fn on_state(&mut self, state: &StateMsg) -> Result<bool, String> {
         let received = clock::now_ns();
         let k = state.header.seq;
+        let resample = state.flags & bus::state_flags::RESAMPLE != 0;
+        let at = if resample {
+            StatePoint::Contact
+        } else {
+            StatePoint::StepStart
+        };
         let decision = match state.validate() {
             Ok(()) => {
-                self.held = self.automaton.step(&state.output());
+                self.held = self.automaton.answer(&state.output(), at);
                 self.held
             }
             Err(why) => {
@@ -132,7 +138,7 @@ impl SupervisorNode {
             clock::now_ns(),
             &decision,
         );
-        if state.flags & bus::state_flags::RESAMPLE != 0 {
+        if resample {
             // State k again, at a contact inside step k: Mode k again, decided there.
             mode.flags |= chain_flags::RESAMPLE;
         }

@@ -10,10 +10,10 @@ use model::signals::{Event, EventKind, Foot, PlantMode, Pose, MAX_EVENTS_PER_STE
 
 impl HybridPlant {
     /// Records the event at the current time and applies the transition, then the entry checks
-    /// (after a wall impact with `pause_at_contact`: once the control is resampled, `resume`).
+    /// (after a wall impact: once the control is resampled at the contact, `resume`).
     pub(super) fn fire(&mut self, trig: Trigger, y: Y) {
         self.fire_now(trig, y);
-        if self.pause_at_contact && trig == Trigger::Impact && !self.frozen {
+        if trig == Trigger::Impact && !self.frozen {
             self.paused = true;
             return;
         }
