@@ -100,9 +100,7 @@ impl Run {
     }
     /// The samples taken at wall contacts inside a step.
     pub fn contacts(&self) -> impl Iterator<Item = &Sample> {
-        self.samples
-            .iter()
-            .filter(|s| s.at == StatePoint::Contact)
+        self.samples.iter().filter(|s| s.at == StatePoint::Contact)
     }
 }
 
@@ -135,8 +133,8 @@ fn inputs(act: &Actuation) -> Inputs {
 pub fn run(s: &Scenario) -> Result<Run, ChainError> {
     let plant_err = |e: String| ChainError::Plant(e);
     let config = plant_config(s).map_err(plant_err)?;
-    let mut plant = HybridPlant::new(config, initial_state(s).map_err(plant_err)?)
-        .map_err(plant_err)?;
+    let mut plant =
+        HybridPlant::new(config, initial_state(s).map_err(plant_err)?).map_err(plant_err)?;
     let h = s.step();
     let mut control = Control {
         sup: Supervisor::new(s)?,
@@ -151,16 +149,21 @@ pub fn run(s: &Scenario) -> Result<Run, ChainError> {
         modes: Vec::new(),
         mission_done: false,
     };
+    // The State at the end of the horizon is recorded too; a run that ended before it
+    // (a terminal mode, MISSION_DONE) recorded its last State already.
+    let mut horizon = true;
     for _ in 0..s.steps() {
         let out = plant.output();
         record_plant(&mut run, &out);
         let start = control.answer(&out, StatePoint::StepStart);
         run.samples.push(start);
         if plant.finished() {
+            horizon = false;
             break;
         }
         if start.dec.flags & flags::MISSION_DONE != 0 {
             run.mission_done = true;
+            horizon = false;
             break;
         }
         let samples = &mut run.samples;
@@ -172,7 +175,7 @@ pub fn run(s: &Scenario) -> Result<Run, ChainError> {
             });
     }
     let out = plant.output();
-    if !run.mission_done {
+    if horizon {
         record_plant(&mut run, &out);
     }
     run.last = out;

@@ -30,11 +30,11 @@ mod transitions;
 use crate::config::{GroundModel, InitialCondition, InitialState, PlantConfig};
 use crate::contact::{self, Violation};
 use crate::step_protocol;
-use std::convert::Infallible;
 use model::dynamics::{self, ContactModel, GroundCoords, WallCoords};
 use model::params::{Guard, MotorModel};
 use model::signals::{Event, EventKind, Foot, PlantMode, PlantOutput, Pose, MAX_EVENTS_PER_STEP};
 use model::thresholds::u_tn;
+use std::convert::Infallible;
 
 type Y = [f64; 7];
 const U_M: usize = 6;

@@ -355,19 +355,25 @@ fn w3_p_bounces() {
     let r = run(&s);
     let (t_c, _) = w3_contact(&r);
     let sep = r.plant_event(EventKind::Separation).expect("separation");
-    // The wall law's first command is applied at the first step boundary after the hit, where the
-    // plant evaluates the SS guard at the post-impact state: it is already negative (a bounce).
+    // The control is resampled at the hit: the wall law's first command meets the post-impact
+    // state, where the paper's guard (F_X) is already negative, so the vehicle bounces at the
+    // impact instant (MODEL.md W3: "if the active guard is <= 0 right after the hit, the vehicle
+    // bounces (SEP)"). No step starts in SS: FF -> SEP.
     assert!(
-        sep.t - t_c < s.step() + 1e-12,
-        "separates within one step of the hit"
+        (sep.t - t_c).abs() < 1e-9,
+        "separates at the hit: t_sep = {}, t_c = {t_c}",
+        sep.t
     );
     let names: Vec<_> = r.modes.iter().map(|m| m.0).collect();
-    assert_eq!(names, [PlantMode::FF, PlantMode::SS, PlantMode::SEP]);
-    let contact = r
-        .samples
-        .iter()
-        .find(|s| s.out.mode == PlantMode::SS)
-        .unwrap();
+    assert_eq!(names, [PlantMode::FF, PlantMode::SEP]);
+    let contacts: Vec<_> = r.contacts().collect();
+    assert_eq!(contacts.len(), 1, "one contact, answered once");
+    let contact = contacts[0];
+    assert_eq!(
+        contact.out.mode,
+        PlantMode::SS,
+        "the contact State is post-impact"
+    );
     assert_eq!(contact.dec.law, Law::Wall);
     let p = s.params();
     let (f_x_plus, _) = resultant_forces(

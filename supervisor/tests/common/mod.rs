@@ -2,6 +2,7 @@
 
 #![allow(dead_code)]
 
+#[allow(unused_imports)] // not every test crate that includes this module uses both
 pub use chain::{Run, Sample};
 use scenario::Scenario;
 use std::path::PathBuf;
