@@ -1,9 +1,42 @@
 //! The launcher's child processes: spawn each dfav process binary, watch it, end it.
 
+use std::fmt;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+
+/// Why a process could not be started.
+#[derive(Debug)]
+pub enum SpawnError {
+    /// The running `dfav` executable cannot be located (its folder holds the other binaries).
+    NoExecutable(std::io::Error),
+    NoBinDir,
+    /// The binary is not beside `dfav`.
+    NotFound(PathBuf),
+    /// The log file cannot be opened.
+    Log(PathBuf, std::io::Error),
+    /// The binary is there but did not start.
+    Start(PathBuf, std::io::Error),
+}
+
+impl fmt::Display for SpawnError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SpawnError::NoExecutable(e) => write!(f, "cannot locate the dfav executable: {e}"),
+            SpawnError::NoBinDir => write!(f, "cannot locate the dfav binaries"),
+            SpawnError::NotFound(path) => write!(
+                f,
+                "{} not found (build the workspace: cargo build --workspace)",
+                path.display()
+            ),
+            SpawnError::Log(path, e) => write!(f, "{}: {e}", path.display()),
+            SpawnError::Start(path, e) => write!(f, "cannot start {}: {e}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for SpawnError {}
 
 pub struct Process {
     pub name: &'static str,
@@ -16,12 +49,11 @@ pub struct Process {
 }
 
 /// Directory of the dfav binaries: beside the running `dfav` executable.
-pub fn bin_dir() -> Result<PathBuf, String> {
-    let exe =
-        std::env::current_exe().map_err(|e| format!("cannot locate the dfav executable: {e}"))?;
+pub fn bin_dir() -> Result<PathBuf, SpawnError> {
+    let exe = std::env::current_exe().map_err(SpawnError::NoExecutable)?;
     exe.parent()
         .map(Path::to_path_buf)
-        .ok_or_else(|| "cannot locate the dfav binaries".to_string())
+        .ok_or(SpawnError::NoBinDir)
 }
 
 /// Start `binary` with `args`; its stdout and stderr go to `log`.
@@ -30,27 +62,26 @@ pub fn spawn(
     binary: &str,
     args: &[String],
     log: &Path,
-) -> Result<Process, String> {
+) -> Result<Process, SpawnError> {
     let path = bin_dir()?.join(binary);
     if !path.exists() {
-        return Err(format!(
-            "{} not found (build the workspace: cargo build --workspace)",
-            path.display()
-        ));
+        return Err(SpawnError::NotFound(path));
     }
     let out = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(log)
-        .map_err(|e| format!("{}: {e}", log.display()))?;
-    let err = out.try_clone().map_err(|e| e.to_string())?;
+        .map_err(|e| SpawnError::Log(log.to_path_buf(), e))?;
+    let err = out
+        .try_clone()
+        .map_err(|e| SpawnError::Log(log.to_path_buf(), e))?;
     let child = Command::new(&path)
         .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::from(out))
         .stderr(Stdio::from(err))
         .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
+        .map_err(|e| SpawnError::Start(path.clone(), e))?;
     Ok(Process {
         name,
         child,
@@ -98,7 +129,7 @@ impl Process {
     }
 
     /// Start the same binary again with `args` (its log is appended to).
-    pub fn respawn(&self, args: &[String]) -> Result<Process, String> {
+    pub fn respawn(&self, args: &[String]) -> Result<Process, SpawnError> {
         spawn(self.name, &self.binary, args, &self.log)
     }
 

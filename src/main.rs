@@ -1,9 +1,16 @@
 //! `dfav`: run a scenario across the plant, supervisor, controller and viewer-bridge processes,
 //! check a scenario's derived quantities, and benchmark the bus.
 
+mod args;
 mod bench;
+mod check;
 mod children;
+mod failsafe;
+mod figures;
 mod inject;
+mod launch;
+mod output;
+mod plan;
 mod pmqos;
 mod record;
 mod report;
@@ -28,9 +35,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario end to end (default: the built-in mission).
-    Run(run::RunArgs),
+    Run(args::RunArgs),
     /// Print a scenario's derived quantities and Proposition 2's conditions.
-    Check(run::CheckArgs),
+    Check(args::CheckArgs),
     /// Measure the transport floor, the closed loop and lockstep throughput side by side.
     Bench(bench::BenchArgs),
     /// (internal) One process of the benchmark's raw iceoryx2 chain.
@@ -44,8 +51,8 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(args) => run::run(args),
-        Command::Check(args) => run::check(args),
+        Command::Run(args) => run::run(args).map_err(|e| e.to_string()),
+        Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),
         Command::PmQosGuard(args) => pmqos::guard(args),

@@ -2,6 +2,7 @@
 //! collects what report.json needs (modes, events, final state, timing). It is the plant's
 //! flow-control reader in lockstep, so a lockstep trace is complete and deterministic.
 
+use crate::failsafe::FailsafeCause;
 use crate::stats::TimingStats;
 use bus::process::Heartbeat;
 use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
@@ -68,7 +69,7 @@ pub struct Recording {
     /// behind: a stall), and the separate stalls they make up (runs of consecutive late steps).
     pub late_steps: u64,
     pub stalls: u64,
-    pub figures: crate::report::Figures,
+    pub figures: crate::figures::Figures,
     pub hygiene: Hygiene,
 }
 
@@ -79,7 +80,7 @@ pub struct FailsafeSpan {
     pub from_step: u64,
     pub to_step: u64,
     pub t_from: f64,
-    pub causes: Vec<&'static str>,
+    pub causes: Vec<FailsafeCause>,
     /// Seq of the last Command the recorder saw before `from_step` (None: none).
     pub last_command_before: Option<u64>,
     /// Steps between the first step without a command and the failsafe.
@@ -156,7 +157,11 @@ impl Hygiene {
         self.previous_silent = silent;
         let no_command =
             s.flags & (sf::COMMAND_HELD | sf::COMMAND_LOST) != 0 || s.flags & sf::PEER_SILENT != 0;
-        self.silence_steps = if no_command { self.silence_steps + 1 } else { 0 };
+        self.silence_steps = if no_command {
+            self.silence_steps + 1
+        } else {
+            0
+        };
         self.longest_silence_steps = self.longest_silence_steps.max(self.silence_steps);
         if s.flags & sf::FAILSAFE != 0 && k > 0 {
             self.failsafe_step(s, k - 1);
@@ -198,18 +203,8 @@ impl Hygiene {
     }
 }
 
-fn failsafe_causes(flags: u32) -> Vec<&'static str> {
-    use bus::state_flags as sf;
-    [
-        (sf::CONTROLLER_LOST, "controller dead"),
-        (sf::SUPERVISOR_LOST, "supervisor dead"),
-        (sf::PEER_SILENT, "chain silent (watchdog.failsafe_ms)"),
-        (sf::INPUT_REJECTED, "command rejected"),
-    ]
-    .into_iter()
-    .filter(|(f, _)| flags & f != 0)
-    .map(|(_, name)| name)
-    .collect()
+fn failsafe_causes(flags: u32) -> Vec<FailsafeCause> {
+    FailsafeCause::from_flags(flags)
 }
 
 /// Shared progress of the recorder (read by the launcher's monitor loop).
@@ -267,7 +262,7 @@ impl Recorder {
         timing_path: &std::path::Path,
         period_ns: u64,
         phase_names: Vec<String>,
-        figures: crate::report::Figures,
+        figures: crate::figures::Figures,
     ) -> Result<Recorder, String> {
         let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
         let buffer = bus::SUBSCRIBER_BUFFER;

@@ -1,205 +1,108 @@
-//! report.json: what a run did (scenario, parameters, modes, events, final state, key figures)
-//! and how well it kept time (latency percentiles, jitter, deadline misses, drops).
+//! Stage 5 of `dfav run`, report: report.json as a pure function of the plan, what the
+//! recorder recorded and what the watch saw: what a run did (scenario, parameters, modes,
+//! events, final state, key figures), how well it kept time (latency percentiles, jitter,
+//! deadline misses, drops) and what failed. No I/O here: `crate::output` writes and prints it.
 
-use crate::record::Recording;
-use bus::{CommandMsg, ModeMsg, StateMsg};
+use crate::failsafe::FailsafeCause;
+use crate::figures::num;
+use crate::plan::Plan;
+use crate::record::{FailsafeSpan, Hygiene, Recording};
+use crate::watch::{ProcessRecord, WatchOutcome};
+use bus::StateMsg;
 use model::signals::PlantMode;
 use serde_json::{json, Map, Value};
-use std::collections::BTreeMap;
 
-/// Key figures accumulated row by row (names of MODEL.md section 7 where it names them).
-///
-/// Wall forces (min_F_X, min_N) are sampled at t_k+, the instant Command k takes effect: F_X of
-/// (1) and the true reaction N from the pose at t_k and the inputs held over [t_k, t_k + h]. That
-/// is what a continuous-time reference reports at the control instants; the trace's F_X, N columns
-/// are the plant's values at t_k- (with the inputs of the step that ended at t_k).
-#[derive(Default)]
-pub struct Figures {
-    physics: Option<(model::params::Params, model::params::Variant, bool)>,
-    pub last_sup_flags: u32,
-    marks: Vec<f64>,
-    contact_marks: Vec<f64>,
-    values: BTreeMap<String, f64>,
-    t_contact: Option<f64>,
-    last_mode: Option<u32>,
+/// report.json.
+pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Value {
+    let s = &plan.scenario;
+    let scenario_value = serde_json::to_value(s).unwrap_or(Value::Null);
+    let h = &rec.hygiene;
+    let failure = o.failure();
+    let exit_reason = match (&o.plant_end, &failure) {
+        (Some(end), _) => end.clone(),
+        (None, Some(f)) => format!("failed: {f}"),
+        (None, None) => "completed".into(),
+    };
+    let mut reliability = reliability_json(plan, o, rec);
+    reliability["watchdog"] = json!({
+        "hold_ms": s.watchdog.hold_ms,
+        "failsafe_ms": s.watchdog.failsafe_ms,
+        "silent_steps": h.silent_steps,
+        "silences": h.silences,
+        "longest_silence_steps": h.longest_silence_steps,
+        "longest_silence_ms": h.longest_silence_steps as f64 * 1000.0 / s.sim.rate,
+    });
+    let wall = o.wall;
+    json!({
+        "dfav_version": env!("CARGO_PKG_VERSION"),
+        "scenario": { "name": s.name, "description": s.description, "source": plan.origin, "resolved": scenario_value },
+        "parameters": serde_json::to_value(&s.vehicle).unwrap_or(Value::Null),
+        "model": serde_json::to_value(&s.model).unwrap_or(Value::Null),
+        "timing_mode": plan.mode.name(),
+        "rate_hz": s.sim.rate,
+        "wait_strategy": plan.wait.name(),
+        "run_id": plan.run_id,
+        "steps": rec.steps,
+        "sim_time_s": rec.final_state.map(|f| f.t).unwrap_or(0.0),
+        "wall_time_s": wall.as_secs_f64(),
+        "steps_per_second": if wall.as_secs_f64() > 0.0 { rec.steps as f64 / wall.as_secs_f64() } else { 0.0 },
+        "exit_reason": exit_reason,
+        "completed": failure.is_none(),
+        "failure": failure,
+        "modes": rec.modes,
+        "estimated_modes": rec.estimated_modes,
+        "laws": rec.laws,
+        "phases": rec.phases,
+        "events": rec.events,
+        "final_state": rec.final_state.as_ref().map(state_json),
+        "figures": rec.figures.to_json(rec.final_state.as_ref()),
+        "timing": {
+            "latency_us": timing_json(rec),
+            "deadline_misses": rec.deadline_misses,
+            "held_steps": rec.held_steps,
+            "dead_peer_waits": rec.dead_peer_waits,
+            "late_steps": rec.late_steps,
+            "stalls": rec.stalls,
+            "late_commands": rec.late_commands,
+            "rejected_commands": rec.rejected_commands,
+            "busy_poll_order": {
+                "steps_out_of_order": rec.steps_out_of_order,
+                "redraws": rec.order_redraws,
+            },
+            "recorder_gaps": rec.gaps,
+            "pm_qos": o.pm_qos,
+        },
+        "bridge": bridge_json(&reliability, o.bridge_summary.as_ref()),
+        "reliability": reliability,
+        "bridge_drops": o.bridge_summary.as_ref().and_then(|b| b.get("bridge_drops")).cloned().unwrap_or(Value::Null),
+        "processes": o.processes.iter().map(process_json).collect::<Vec<_>>(),
+    })
 }
 
-impl Figures {
-    pub fn new(s: &scenario::Scenario) -> Figures {
-        let instant = s.motor.model == scenario::MotorKind::Instant;
-        Figures {
-            physics: Some((s.params(), s.model.plant.variant(), instant)),
-            marks: s.report.marks.clone(),
-            contact_marks: s.report.contact_marks.clone(),
-            ..Default::default()
-        }
-    }
-
-    /// (F_X, N) at t_k+ in SS: the pose at t_k with Command k's inputs.
-    fn wall_forces_after_command(&self, s: &StateMsg, c: &CommandMsg) -> Option<(f64, f64)> {
-        let (p, variant, instant) = self.physics?;
-        let u_m = if instant {
-            p.clamp_thrust(c.u_m_cmd)
-        } else {
-            s.u_m
-        };
-        let u_f = p.clamp_flap(c.u_f);
-        let (f_x, _) = model::dynamics::resultant_forces(&p, s.pose[2], u_m, u_f);
-        let wall = model::dynamics::WallCoords {
-            beta: s.beta,
-            theta: s.theta,
-            betad: s.betad,
-            thetad: s.thetad,
-        };
-        let n = model::dynamics::ContactModel::bumper(&p, variant).wall_reaction(&wall, u_m, u_f);
-        Some((f_x, n))
-    }
-
-    fn max(&mut self, name: &str, v: f64) {
-        let e = self.values.entry(name.to_string()).or_insert(v);
-        if v > *e {
-            *e = v;
-        }
-    }
-    fn min(&mut self, name: &str, v: f64) {
-        let e = self.values.entry(name.to_string()).or_insert(v);
-        if v < *e {
-            *e = v;
-        }
-    }
-    fn first(&mut self, name: &str, v: f64) {
-        self.values.entry(name.to_string()).or_insert(v);
-    }
-
-    /// A wall contact inside a step: the State at the contact (right after the impact map) and
-    /// the Command resampled there. The post-impact rates and the wall forces under the wall
-    /// law's first command are exactly MODEL.md's θ̇⁺, β̇⁺ and F_X⁺ (no half-step of flight).
-    pub fn absorb_contact(&mut self, s: &StateMsg, c: &CommandMsg) {
-        if PlantMode::from_u32(s.mode) != Some(PlantMode::SS) {
-            return;
-        }
-        self.first("thetad_plus", s.thetad);
-        self.first("betad_plus", s.betad);
-        if let Some((f_x, n)) = self.wall_forces_after_command(s, c) {
-            self.first("F_X_plus_after_command", f_x);
-            self.min("min_F_X", f_x);
-            self.min("min_N", n);
-        }
-    }
-
-    pub fn absorb(&mut self, s: &StateMsg, mode: Option<&ModeMsg>, cmd: Option<&CommandMsg>) {
-        let m = PlantMode::from_u32(s.mode);
-        let phi = s.pose[2];
-        self.max("phi_max", phi);
-        self.min("phi_min", phi);
-        for e in s.events.iter().take(s.n_events as usize) {
-            let kind = model::signals::EventKind::from_u32(e.kind)
-                .map(|k| k.name())
-                .unwrap_or("?");
-            self.first(&format!("t_{kind}"), e.t);
-            self.first(&format!("phid_at_{kind}"), e.pose[5]);
-            self.first(&format!("phi_at_{kind}"), e.pose[2]);
-            self.first(&format!("xd_at_{kind}"), e.pose[3]);
-            if kind == "impact" {
-                self.t_contact.get_or_insert(e.t);
-            }
-        }
-        if let Some(md) = mode {
-            if md.flags & model::signals::flags::ABORT != 0 && !self.values.contains_key("t_abort")
-            {
-                self.first("t_abort", s.t);
-                self.first("phi_at_abort", phi);
-                self.first("phid_at_abort", s.pose[5]);
-                self.first("u_M_at_abort", s.u_m);
-            }
-        }
-        if m == Some(PlantMode::SS) {
-            self.t_contact.get_or_insert(s.t);
-            self.first("t_contact", s.t);
-            if self.last_mode != Some(PlantMode::SS as u32) {
-                self.first("thetad_plus", s.thetad);
-                self.first("betad_plus", s.betad);
-                self.first("F_X_plus", s.f_x);
-                self.first("N_plus", s.n_wall);
-            }
-            self.max("max_phi_in_SS", phi);
-            if let Some((f_x, n)) = cmd.and_then(|c| self.wall_forces_after_command(s, c)) {
-                if self.last_mode != Some(PlantMode::SS as u32) {
-                    self.first("F_X_plus_after_command", f_x);
-                }
-                self.min("min_F_X", f_x);
-                self.min("min_N", n);
-            }
-            if let Some(c) = cmd {
-                self.max("max_abs_u_F_in_SS", c.u_f.abs());
-                self.max("max_F1", c.f1);
-                self.min("min_F1", c.f1);
-                self.min("min_F2", c.f2);
-            }
-        }
-        if let Some(c) = cmd {
-            self.max("max_abs_u_F", c.u_f.abs());
-            self.values.insert("lambda_hat_final".into(), c.lambda_hat);
-            if m == Some(PlantMode::FF) && self.t_contact.is_none() {
-                self.max("ff_max_abs_x_err_before_contact", c.err[0].abs());
-            }
-            let marks = self.marks.clone();
-            for tm in marks {
-                if (s.t - tm).abs() < 1e-9 {
-                    self.values.insert(format!("e_theta_at_{tm}"), c.err[2]);
-                    self.values.insert(format!("e_beta_at_{tm}"), c.err[3]);
-                    self.values.insert(format!("e_x_at_{tm}"), c.err[0]);
-                    self.values
-                        .insert(format!("lambda_hat_at_{tm}"), c.lambda_hat);
-                }
-                if s.t >= tm - 1e-9 {
-                    self.max(&format!("max_abs_e_theta_after_{tm}"), c.err[2].abs());
-                    self.max(&format!("max_abs_e_beta_after_{tm}"), c.err[3].abs());
-                }
-            }
-            if let Some(tc) = self.t_contact {
-                let cmarks = self.contact_marks.clone();
-                for dt in cmarks {
-                    if s.t >= tc + dt - 1e-9 {
-                        self.max(
-                            &format!("max_abs_e_theta_after_contact_plus_{dt}"),
-                            c.err[2].abs(),
-                        );
-                        self.max(
-                            &format!("max_abs_e_beta_after_contact_plus_{dt}"),
-                            c.err[3].abs(),
-                        );
-                    }
-                }
-            }
-        }
-        self.last_mode = Some(s.mode);
-    }
-
-    pub fn to_json(&self, final_state: Option<&StateMsg>) -> Value {
-        let mut map = Map::new();
-        for (k, v) in &self.values {
-            map.insert(k.clone(), num(*v));
-        }
-        if let Some(s) = final_state {
-            map.insert("t_end".into(), num(s.t));
-            map.insert("beta_end".into(), num(s.beta));
-            map.insert("theta_end".into(), num(s.theta));
-            map.insert("u_M_end".into(), num(s.u_m));
-            map.insert("x_end".into(), num(s.pose[0]));
-            map.insert("z_end".into(), num(s.pose[1]));
-        }
-        Value::Object(map)
+/// The bridge's own summary, or what became of it if it died.
+fn bridge_json(reliability: &Value, summary: Option<&Value>) -> Value {
+    let died = reliability["failures"]
+        .as_array()
+        .and_then(|fs| fs.iter().find(|f| f["process"] == "viewer-bridge"));
+    match (died, summary) {
+        (Some(f), _) => json!({
+            "died": true,
+            "status": f["status"],
+            "at_step": f["detected_by_launcher"]["recorder_step"],
+            "recording": "kept as written up to the bridge's death (the run went on without it)",
+        }),
+        (None, Some(summary)) => summary.clone(),
+        (None, None) => Value::Null,
     }
 }
 
-/// A JSON number, or null for NaN/inf (JSON has no such numbers).
-pub fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
+fn process_json(p: &ProcessRecord) -> Value {
+    json!({
+        "name": p.name, "pid": p.pid,
+        "status": p.status,
+        "log": p.log.display().to_string(),
+        "options": p.options,
+    })
 }
 
 pub fn state_json(s: &StateMsg) -> Value {
@@ -229,13 +132,9 @@ pub fn timing_json(rec: &Recording) -> Value {
 
 /// report.json "reliability": what failed, when it was detected (by the launcher, and by the
 /// plant in steps), which failsafe flew, the faults injected, and input hygiene counters.
-pub fn reliability_json(
-    args: &crate::run::RunArgs,
-    watch: &crate::watch::Watch,
-    rec: &Recording,
-) -> Value {
+fn reliability_json(plan: &Plan, o: &WatchOutcome, rec: &Recording) -> Value {
     let h = &rec.hygiene;
-    let failures: Vec<Value> = watch
+    let failures: Vec<Value> = o
         .failures
         .iter()
         .map(|f| {
@@ -264,11 +163,11 @@ pub fn reliability_json(
         .collect();
     json!({
         "failures": failures,
-        "injections": args.inject.iter().map(|f| {
-            watch.planned.iter().find(|p| p.fault == *f).map(|p| p.to_json())
+        "injections": plan.faults.iter().map(|f| {
+            o.injections.iter().find(|p| p.fault == *f).map(|p| p.to_json())
                 .unwrap_or_else(|| json!({"spec": f.spec(), "applied": "by the publishing process"}))
         }).collect::<Vec<_>>(),
-        "restart_on_failure": args.restart_on_failure,
+        "restart_on_failure": plan.restart_on_failure,
         "failsafe": {
             "law": "controller::failsafe in the plant: inputs off with a foot on the ground; in flight level attitude at hover thrust for 1 s, then descend at 0.3 m/s",
             "steps": h.failsafe_steps,
@@ -296,16 +195,8 @@ fn landed_after(rec: &Recording, t0: f64) -> Option<f64> {
 
 /// The failsafe span that answered a failure of `process` noticed by the launcher at `step`:
 /// the last one that started before the launcher noticed (plus the flow-control window).
-fn plant_detection<'a>(
-    h: &'a crate::record::Hygiene,
-    step: u64,
-    process: &str,
-) -> Option<&'a crate::record::FailsafeSpan> {
-    let cause = match process {
-        "controller" => "controller dead",
-        "supervisor" => "supervisor dead",
-        _ => return None,
-    };
+fn plant_detection<'a>(h: &'a Hygiene, step: u64, process: &str) -> Option<&'a FailsafeSpan> {
+    let cause = FailsafeCause::death_of(process)?;
     h.failsafe_spans
         .iter()
         .filter(|sp| sp.causes.contains(&cause))

@@ -14,9 +14,12 @@
 
 use crate::children::{self, Process};
 use crate::inject::{Fault, Planned};
+use crate::launch::LaunchError;
 use crate::record::Progress;
 use nix::sys::signal::Signal;
 use serde_json::{json, Value};
+use std::fmt;
+use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -94,9 +97,9 @@ fn handling(process: &str, fatal: bool, restarted: bool) -> &'static str {
 }
 
 pub struct Watch {
-    pub procs: Vec<Process>,
-    pub planned: Vec<Planned>,
-    pub failures: Vec<Failure>,
+    procs: Vec<Process>,
+    planned: Vec<Planned>,
+    failures: Vec<Failure>,
     progress: Arc<Progress>,
     restart: Vec<String>,
     restarts: std::collections::HashMap<&'static str, u32>,
@@ -104,14 +107,74 @@ pub struct Watch {
     rate: f64,
 }
 
-/// How the watch ended.
-pub enum End {
-    /// The plant ended the run (the others ended or were given their grace).
-    Plant,
-    /// A fatal failure (the plant died, a process could not start).
-    Fatal(String),
+/// What ended a run before the plant ended it.
+#[derive(Debug)]
+pub enum Fatal {
+    /// A process could not start.
+    NotStarted(LaunchError),
+    /// The plant ended with a failure (its [`Failure::describe`]).
+    PlantDied(String),
     /// The launcher got SIGINT/SIGTERM.
     Interrupted,
+}
+
+impl fmt::Display for Fatal {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Fatal::NotStarted(e) => write!(f, "{e}"),
+            Fatal::PlantDied(why) => write!(f, "{why}"),
+            Fatal::Interrupted => write!(
+                f,
+                "interrupted by a signal: processes stopped, outputs written so far kept"
+            ),
+        }
+    }
+}
+
+/// One process of the run as it ended.
+pub struct ProcessRecord {
+    pub name: &'static str,
+    pub pid: u32,
+    /// How it ended ("exited with code 0", "unknown" if it was never reaped).
+    pub status: String,
+    pub log: PathBuf,
+    /// Its log's lines about the real-time options it was given.
+    pub options: Vec<String>,
+}
+
+/// What the watch saw of a run, for the report: how it ended, what failed, the faults it
+/// applied, the processes as they ended and what they said last.
+pub struct WatchOutcome {
+    pub fatal: Option<Fatal>,
+    pub failures: Vec<Failure>,
+    /// The launcher-side faults (kill, stall) and what became of each.
+    pub injections: Vec<Planned>,
+    pub processes: Vec<ProcessRecord>,
+    /// The last JSON line of the viewer-bridge's log (its own summary).
+    pub bridge_summary: Option<Value>,
+    /// What the plant's log says after "run ended: ".
+    pub plant_end: Option<String>,
+    /// What `--pm-qos` held during the run.
+    pub pm_qos: Option<String>,
+    /// Wall time from the launch to the end of the recording.
+    pub wall: Duration,
+}
+
+impl WatchOutcome {
+    /// Why the run was not carried out: the fatal end, else every failure that counts and was
+    /// not recovered. None: the run completed.
+    pub fn failure(&self) -> Option<String> {
+        let unrecovered: Vec<String> = self
+            .failures
+            .iter()
+            .filter(|f| f.counts() && !f.fatal)
+            .map(|f| f.describe())
+            .collect();
+        self.fatal
+            .as_ref()
+            .map(|f| f.to_string())
+            .or_else(|| (!unrecovered.is_empty()).then(|| unrecovered.join("; ")))
+    }
 }
 
 impl Watch {
@@ -140,18 +203,23 @@ impl Watch {
         }
     }
 
-    /// Watch until the run is over.
-    pub fn run(&mut self, stop: &bus::process::StopFlag, mut tick: impl FnMut(f64)) -> End {
+    /// Watch until the run is over: None when the plant ended it (and the others ended or were
+    /// given their grace).
+    pub fn run(
+        &mut self,
+        stop: &bus::process::StopFlag,
+        mut tick: impl FnMut(f64),
+    ) -> Option<Fatal> {
         loop {
             self.inject_due();
-            if let Some(end) = self.reap() {
-                return end;
+            if let Some(fatal) = self.reap() {
+                return Some(fatal);
             }
             if self.over() {
-                return End::Plant;
+                return None;
             }
             if stop.stopped() {
-                return End::Interrupted;
+                return Some(Fatal::Interrupted);
             }
             tick(self.sim_time());
             std::thread::sleep(POLL);
@@ -199,8 +267,8 @@ impl Watch {
         }
     }
 
-    /// Reap children that ended; returns an end for a fatal one.
-    fn reap(&mut self) -> Option<End> {
+    /// Reap children that ended; returns the fatal one.
+    fn reap(&mut self) -> Option<Fatal> {
         // The plant first: when it ended, the others ending is a consequence, not a failure.
         if let Some(end) = self.reap_plant() {
             return Some(end);
@@ -226,7 +294,7 @@ impl Watch {
         None
     }
 
-    fn reap_plant(&mut self) -> Option<End> {
+    fn reap_plant(&mut self) -> Option<Fatal> {
         let i = self.procs.iter().position(|p| p.name == "plant")?;
         if self.plant_ended.is_some() || self.procs[i].status.is_some() {
             return None;
@@ -239,7 +307,7 @@ impl Watch {
         let failure = self.failure_of(i, true);
         let text = failure.describe();
         self.failures.push(failure);
-        Some(End::Fatal(text))
+        Some(Fatal::PlantDied(text))
     }
 
     fn failure_of(&self, i: usize, fatal: bool) -> Failure {
@@ -304,10 +372,67 @@ impl Watch {
     }
 
     /// Processes that are still stopped by a stall are resumed (so that they can end).
-    pub fn resume_stalled(&mut self) {
+    fn resume_stalled(&mut self) {
         for plan in self.planned.iter_mut().filter(|p| p.resume_at.is_some()) {
             signal_pid(plan.pid, Signal::SIGCONT);
             plan.resume_at = None;
+        }
+    }
+
+    /// End every process (after the plant's normal end they get 10 s to finish on their own;
+    /// after a fatal end none, and the bridge a SIGTERM to flush what it has), then say what
+    /// became of them.
+    pub fn end(mut self, fatal: Option<Fatal>) -> WatchOutcome {
+        self.resume_stalled();
+        let grace = if fatal.is_some() {
+            Duration::from_millis(0)
+        } else {
+            Duration::from_secs(10)
+        };
+        if fatal.is_some() {
+            for p in self.procs.iter().filter(|p| p.name == "viewer-bridge") {
+                p.signal(Signal::SIGTERM);
+            }
+        }
+        children::end_all(&mut self.procs, grace);
+        let procs = &self.procs;
+        let bridge_summary = procs
+            .iter()
+            .find(|p| p.name == "viewer-bridge")
+            .and_then(|p| std::fs::read_to_string(&p.log).ok())
+            .and_then(|t| {
+                t.lines()
+                    .rev()
+                    .find_map(|l| serde_json::from_str::<Value>(l).ok())
+            });
+        let processes = procs
+            .iter()
+            .map(|p| ProcessRecord {
+                name: p.name,
+                pid: p.pid(),
+                status: p
+                    .status
+                    .as_ref()
+                    .map(children::describe)
+                    .unwrap_or_else(|| "unknown".into()),
+                log: p.log.clone(),
+                options: p.log_lines(": option "),
+            })
+            .collect();
+        let plant_end = procs
+            .iter()
+            .find(|p| p.name == "plant")
+            .and_then(|p| p.last_log_line("run ended:"))
+            .and_then(|l| l.split("run ended: ").nth(1).map(str::to_string));
+        WatchOutcome {
+            fatal,
+            failures: self.failures,
+            injections: self.planned,
+            processes,
+            bridge_summary,
+            plant_end,
+            pm_qos: None,
+            wall: Duration::ZERO,
         }
     }
 }

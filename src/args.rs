@@ -1,0 +1,111 @@
+//! Stage 1 of `dfav run`, parse: the command line as clap reads it. Nothing here is decided
+//! yet; [`crate::plan::Plan`] turns these arguments into a validated plan.
+
+use crate::inject::Fault;
+use crate::pmqos::PmQos;
+use bus::process::TimingMode;
+use bus::WaitStrategy;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Clone, Debug)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML). Default: the built-in mission (scenarios/mission.toml).
+    pub scenario: Option<PathBuf>,
+    /// Override a scenario field by its dotted path, e.g. --set vehicle.m=0.9 --set model.plant=P.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// Horizon in seconds (overrides the scenario's duration).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Control rate in Hz (overrides sim.rate; default 1000).
+    #[arg(long)]
+    pub rate: Option<f64>,
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output folder (default: a new timestamped folder under ./runs/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Timing mode: lockstep (deterministic, as fast as the chain allows) or realtime.
+    #[arg(long, value_enum, default_value_t = TimingMode::Lockstep)]
+    pub mode: TimingMode,
+    /// Wait strategy of every process: event, busy-poll, spin-then-wait[:MICROS].
+    #[arg(long, default_value = "event", value_parser = WaitStrategy::parse)]
+    pub wait: WaitStrategy,
+    /// Run even if the wall reference violates F1^r < 0 or F2^r > 0.
+    #[arg(long)]
+    pub force: bool,
+    /// Do not start the viewer-bridge (no recording.rrd).
+    #[arg(long)]
+    pub no_bridge: bool,
+    /// Also stream live to a Rerun viewer (default address rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = "")]
+    pub connect: Option<String>,
+    /// Start a Rerun viewer (needs `rerun` on PATH) and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// IP address the --spawn viewer listens on (default 127.0.0.1, loopback only; 0.0.0.0 or ::
+    /// opens it to other machines).
+    #[arg(long, value_name = "ADDR")]
+    pub viewer_bind: Option<std::net::IpAddr>,
+    /// Where the bridge saves the recording (default: recording.rrd in the run folder).
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+    /// Live stream decimation: send every N-th step (the file always gets every step).
+    #[arg(long)]
+    pub live_every: Option<u32>,
+    /// Run id (default: derived from the scenario name, pid and time).
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Pin processes to cores: "plant=0,supervisor=1,controller=1,viewer-bridge=1,launcher=1".
+    #[arg(long)]
+    pub pin: Option<String>,
+    /// Realtime with the placement `dfav bench` measures (README "Performance"): implies
+    /// `--mode realtime`; the plant, supervisor and controller on the last core with SCHED_FIFO
+    /// 80 and mlockall, the launcher and the viewer-bridge on core 0, the loop's core kept out of
+    /// halt (`--pm-qos auto`). An explicit `--pin` or `--process-arg` replaces that part; an
+    /// option the system refuses is warned about and skipped.
+    #[arg(long)]
+    pub rt: bool,
+    /// Realtime: keep cores out of halt during the run (CPU idle PM QoS), so a timer or an event
+    /// wakes them without a trip through the hypervisor: `auto` = the cores the plant,
+    /// supervisor and controller are pinned to (none if unpinned), `off`, `all` (every core,
+    /// /dev/cpu_dma_latency 0, as cyclictest does), or cores such as `1` (README "Performance").
+    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
+    pub pm_qos: PmQos,
+    /// Extra arguments passed to every process (for example --fifo 80 or --mlock).
+    #[arg(long = "process-arg", allow_hyphen_values = true)]
+    pub process_args: Vec<String>,
+    /// Print the report as JSON on stdout at the end instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Fault injection (repeatable): kill:PROCESS@T, stall:PROCESS@T:MS, corrupt-command@T,
+    /// drop:SERVICE:N (see README, "Failures and failsafes").
+    #[arg(long = "inject", value_name = "FAULT", value_parser = Fault::parse)]
+    pub inject: Vec<Fault>,
+    /// Restart this process if it dies (only `controller`); it rejoins at the current step.
+    #[arg(long, value_name = "PROCESS", value_parser = parse_restartable)]
+    pub restart_on_failure: Vec<String>,
+}
+
+fn parse_restartable(s: &str) -> Result<String, String> {
+    match s {
+        "controller" => Ok(s.to_string()),
+        other => Err(format!(
+            "`{other}` cannot be restarted (only the controller is stateless enough to rejoin mid-run)"
+        )),
+    }
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// JSON output.
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,153 @@
+//! Stage 3 of `dfav run`, launch: the run folder is prepared, the recorder joins the bus, and
+//! the processes of the [`Plan`] start (the plant last: it waits for the others). What this
+//! stage starts, the watch looks after.
+
+use crate::children::{self, Process, SpawnError};
+use crate::figures::Figures;
+use crate::plan::Plan;
+use crate::pmqos::Guard;
+use crate::record::{Progress, Recorder, Recording};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+/// Why a run could not be launched, or its recording not collected.
+#[derive(Debug)]
+pub enum LaunchError {
+    /// The run folder cannot be made, or scenario.toml not written in it.
+    Output(PathBuf, std::io::Error),
+    /// The recorder could not join the bus or open its files.
+    Recorder(String),
+    /// The recorder's thread ended before it reported back.
+    RecorderDied,
+    /// The recorder's thread panicked.
+    RecorderPanicked,
+    /// The recorder never started (its error was reported when the run was launched).
+    RecorderNotStarted,
+    /// A process could not be started.
+    Spawn(SpawnError),
+}
+
+impl fmt::Display for LaunchError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LaunchError::Output(path, e) => write!(f, "{}: {e}", path.display()),
+            LaunchError::Recorder(why) => write!(f, "{why}"),
+            LaunchError::RecorderDied => write!(f, "the recorder thread died"),
+            LaunchError::RecorderPanicked => write!(f, "the recorder thread panicked"),
+            LaunchError::RecorderNotStarted => write!(f, "the recorder could not start"),
+            LaunchError::Spawn(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for LaunchError {}
+
+impl From<SpawnError> for LaunchError {
+    fn from(e: SpawnError) -> LaunchError {
+        LaunchError::Spawn(e)
+    }
+}
+
+/// Make the run folder and its logs/ (without the logs of an earlier run), and write the
+/// resolved scenario the processes read.
+pub fn prepare_outputs(plan: &Plan) -> Result<(), LaunchError> {
+    let out = &plan.out;
+    std::fs::create_dir_all(plan.logs()).map_err(|e| LaunchError::Output(out.clone(), e))?;
+    remove_old_logs(&plan.logs());
+    let scenario_file = plan.scenario_file();
+    std::fs::write(&scenario_file, plan.scenario.to_toml())
+        .map_err(|e| LaunchError::Output(scenario_file, e))
+}
+
+/// Logs are appended to (a restarted process continues its log): start each run with none.
+fn remove_old_logs(dir: &Path) {
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        if entry.path().extension().is_some_and(|e| e == "log") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// Pin the launcher (and so its recorder thread; children without their own --cpu inherit it).
+pub fn pin_launcher(plan: &Plan) {
+    if let Some(cpu) = plan.launcher_cpu {
+        if let Err(e) = bus::process::pin_to_cpu(cpu) {
+            eprintln!("dfav: warning: --pin launcher={cpu} not applied: {e}");
+        }
+    }
+}
+
+/// Realtime: hold `--pm-qos` for the run (a guard process restores it however the run ends).
+pub fn hold_pm_qos(plan: &Plan) -> Option<Guard> {
+    let cpus = plan.pm_qos_cpus.as_deref()?;
+    match Guard::start(cpus) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            eprintln!("dfav: warning: --pm-qos {cpus} not applied: {e}");
+            None
+        }
+    }
+}
+
+/// The recorder's thread; [`RecorderThread::finish`] hands over what it recorded.
+pub struct RecorderThread(JoinHandle<Option<Recording>>);
+
+impl RecorderThread {
+    /// Wait for the recorder (it stops at the terminal row, or when `Progress::stop` is set).
+    pub fn finish(self) -> Result<Recording, LaunchError> {
+        self.0
+            .join()
+            .map_err(|_| LaunchError::RecorderPanicked)?
+            .ok_or(LaunchError::RecorderNotStarted)
+    }
+}
+
+/// The recorder runs in a thread of the launcher. iceoryx2 ports are not Send: it is built
+/// inside its thread, which reports back once it has joined the bus (so the plant finds it).
+pub fn start_recorder(
+    plan: &Plan,
+    progress: &Arc<Progress>,
+) -> Result<RecorderThread, LaunchError> {
+    let s = &plan.scenario;
+    let phase_names = s.phases.iter().map(|p| p.name.clone()).collect();
+    let figures = Figures::new(s);
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let p = Arc::clone(progress);
+    let (run_id, trace) = (plan.run_id.clone(), plan.trace_file());
+    let timing = plan.timing_file();
+    let period_ns = (1e9 / s.sim.rate).round() as u64;
+    let thread = std::thread::spawn(move || {
+        match Recorder::new(&run_id, &trace, &timing, period_ns, phase_names, figures) {
+            Ok(recorder) => {
+                let _ = ready_tx.send(Ok(()));
+                Some(recorder.run(p))
+            }
+            Err(e) => {
+                let _ = ready_tx.send(Err(e));
+                None
+            }
+        }
+    });
+    ready_rx
+        .recv()
+        .map_err(|_| LaunchError::RecorderDied)?
+        .map_err(LaunchError::Recorder)?;
+    Ok(RecorderThread(thread))
+}
+
+/// Start the plan's processes in order. The ones that started are returned whatever happens
+/// (the watch ends them); the error says which one could not start.
+pub fn start_processes(plan: &Plan) -> (Vec<Process>, Result<(), LaunchError>) {
+    let logs = plan.logs();
+    let mut procs = vec![];
+    for p in &plan.processes {
+        let log = logs.join(format!("{}.log", p.name));
+        match children::spawn(p.name, p.binary, &p.args, &log) {
+            Ok(process) => procs.push(process),
+            Err(e) => return (procs, Err(e.into())),
+        }
+    }
+    (procs, Ok(()))
+}

@@ -1,0 +1,430 @@
+//! Stage 2 of `dfav run`, plan: the arguments turned into a [`Plan`] with everything decided and
+//! validated before anything starts: the scenario (loaded, overridden, checked), the timing
+//! mode, the run id, the output folder, every process with its arguments, the faults to inject
+//! and what to print at the end. Reading the scenario file is the only I/O here.
+
+use crate::args::{RunArgs, ScenarioArgs};
+use crate::inject::Fault;
+use bus::process::TimingMode;
+use bus::WaitStrategy;
+use scenario::{Scenario, ScenarioError};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The built-in default scenario: the full mission.
+const DEFAULT_SCENARIO: &str = include_str!("../scenarios/mission.toml");
+
+/// Why a run cannot be planned.
+#[derive(Debug)]
+pub enum PlanError {
+    /// The scenario could not be read, parsed or overridden.
+    Scenario(ScenarioError),
+    /// The scenario file holds nothing but blanks and comments.
+    EmptyFile(PathBuf),
+    /// The scenario's settings are out of range or cannot be set up (`origin: why`).
+    Settings { origin: String, why: String },
+    /// The wall reference violates F1^r < 0 or F2^r > 0 and `--force` was not given.
+    WallReference(String),
+    /// `--run-id` is not a valid run id.
+    RunId(bus::BusError),
+}
+
+impl fmt::Display for PlanError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlanError::Scenario(e) => write!(f, "{e}"),
+            PlanError::EmptyFile(path) => write!(
+                f,
+                "{}: the scenario file is empty (set at least `name`; the defaults are in MODEL.md section 4)",
+                path.display()
+            ),
+            PlanError::Settings { origin, why } => write!(f, "{origin}: {why}"),
+            PlanError::WallReference(text) => write!(
+                f,
+                "wall reference refused: {text} (use --force to run anyway)"
+            ),
+            PlanError::RunId(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+impl From<ScenarioError> for PlanError {
+    fn from(e: ScenarioError) -> PlanError {
+        PlanError::Scenario(e)
+    }
+}
+
+/// One process of the run: its name in the report, its binary and its arguments.
+#[derive(Clone, Debug)]
+pub struct ProcessPlan {
+    pub name: &'static str,
+    pub binary: &'static str,
+    pub args: Vec<String>,
+}
+
+/// A run with everything decided.
+#[derive(Debug)]
+pub struct Plan {
+    pub scenario: Scenario,
+    /// Where the scenario came from (its file, or the built-in mission).
+    pub origin: String,
+    pub mode: TimingMode,
+    pub wait: WaitStrategy,
+    pub run_id: String,
+    /// The run folder: scenario.toml, trace.csv, timing.csv, report.json, logs/.
+    pub out: PathBuf,
+    /// The processes in the order they start (the plant last: it waits for the others).
+    pub processes: Vec<ProcessPlan>,
+    /// Every `--inject` fault, as given.
+    pub faults: Vec<Fault>,
+    pub restart_on_failure: Vec<String>,
+    /// The core the launcher (and its recorder thread) is pinned to.
+    pub launcher_cpu: Option<usize>,
+    /// Realtime: the cores `--pm-qos` keeps out of halt ("all" or "0,1").
+    pub pm_qos_cpus: Option<String>,
+    /// Print the report as JSON instead of the summary.
+    pub json: bool,
+}
+
+impl Plan {
+    /// Decide and validate everything a run needs.
+    pub fn new(mut args: RunArgs) -> Result<Plan, PlanError> {
+        if args.rt {
+            apply_rt_preset(&mut args);
+        }
+        let (scenario, origin) = resolve_scenario(&args.scenario)?;
+        refuse_bad_wall_reference(&scenario, args.force)?;
+        let out = args
+            .out
+            .clone()
+            .unwrap_or_else(|| default_out_dir(&scenario));
+        let run_id = match &args.run_id {
+            Some(id) => id.clone(),
+            None => format!(
+                "{}-{}-{}",
+                sanitize(&scenario.name),
+                std::process::id(),
+                bus::clock::now_ns() % 1_000_000
+            ),
+        };
+        bus::validate_run_id(&run_id).map_err(PlanError::RunId)?;
+        let pin = args.pin.as_deref();
+        let pm_qos_cpus = if args.mode == TimingMode::Realtime {
+            let loop_cores: Vec<usize> = ["plant", "supervisor", "controller"]
+                .iter()
+                .filter_map(|r| pinned_cpu(pin, r))
+                .collect();
+            args.pm_qos.guard_cpus(&loop_cores)
+        } else {
+            None
+        };
+        let mut plan = Plan {
+            origin,
+            mode: args.mode,
+            wait: args.wait.clone(),
+            run_id,
+            out,
+            processes: vec![],
+            faults: args.inject.clone(),
+            restart_on_failure: args.restart_on_failure.clone(),
+            launcher_cpu: pinned_cpu(pin, "launcher"),
+            pm_qos_cpus,
+            json: args.json,
+            scenario,
+        };
+        plan.processes = processes(&args, &plan);
+        Ok(plan)
+    }
+
+    pub fn scenario_file(&self) -> PathBuf {
+        self.out.join("scenario.toml")
+    }
+
+    pub fn logs(&self) -> PathBuf {
+        self.out.join("logs")
+    }
+
+    pub fn trace_file(&self) -> PathBuf {
+        self.out.join("trace.csv")
+    }
+
+    pub fn timing_file(&self) -> PathBuf {
+        self.out.join("timing.csv")
+    }
+}
+
+/// Supervisor, controller, bridge (unless `--no-bridge`) and plant, with their arguments.
+fn processes(args: &RunArgs, plan: &Plan) -> Vec<ProcessPlan> {
+    let one = |name: &'static str, binary: &'static str, extra: Vec<String>| {
+        // The bridge takes only the run id and the scenario besides its own options.
+        let mut a = if name == "viewer-bridge" {
+            let common = process_args(args, plan, name);
+            common[..4].to_vec()
+        } else {
+            process_args(args, plan, name)
+        };
+        a.extend(extra);
+        a.extend(injection_args(&args.inject, name));
+        ProcessPlan {
+            name,
+            binary,
+            args: a,
+        }
+    };
+    let mut v = vec![
+        one("supervisor", "dfav-supervisor", vec![]),
+        one("controller", "dfav-controller", vec![]),
+    ];
+    let mut expect = vec!["supervisor", "controller", "recorder"];
+    let mut flow = vec!["recorder"];
+    if !args.no_bridge {
+        v.push(one(
+            "viewer-bridge",
+            "dfav-viewer-bridge",
+            bridge_args(args, &plan.out),
+        ));
+        expect.push("viewer-bridge");
+        flow.push("viewer-bridge");
+    }
+    let mut plant = vec![
+        "--expect".into(),
+        expect.join(","),
+        "--flow-control".into(),
+        flow.join(","),
+    ];
+    if args.restart_on_failure.iter().any(|r| r == "controller") {
+        plant.push("--await-restart".into());
+    }
+    v.push(one("plant", "dfav-plant", plant));
+    v
+}
+
+fn process_args(args: &RunArgs, plan: &Plan, role: &str) -> Vec<String> {
+    let mut v = vec![
+        "--run-id".into(),
+        plan.run_id.clone(),
+        "--scenario".into(),
+        plan.scenario_file().display().to_string(),
+        "--mode".into(),
+        args.mode.name().into(),
+        "--wait".into(),
+        args.wait.name(),
+        "--die-with-parent".into(),
+    ];
+    if let Some(cpu) = pinned_cpu(args.pin.as_deref(), role) {
+        v.extend(["--cpu".into(), cpu.to_string()]);
+    }
+    v.extend(args.process_args.iter().cloned());
+    v
+}
+
+/// The flags a process gets for the faults injected in it (drop at its publisher, corrupt).
+fn injection_args(faults: &[Fault], name: &str) -> Vec<String> {
+    let mut v = vec![];
+    for fault in faults {
+        if let Some((publisher, every)) = fault.drop_publisher() {
+            if publisher == name {
+                v.extend(["--drop-every".into(), every.to_string()]);
+            }
+        }
+        match (fault, name) {
+            (Fault::CorruptCommand { at }, "controller") => {
+                v.extend(["--corrupt-command-at".into(), at.to_string()]);
+            }
+            (Fault::Mute { at, ms }, "controller") => {
+                v.extend(["--mute".into(), format!("{at}:{ms}")]);
+            }
+            _ => {}
+        }
+    }
+    v
+}
+
+fn bridge_args(args: &RunArgs, out: &Path) -> Vec<String> {
+    let save = args
+        .save
+        .clone()
+        .unwrap_or_else(|| out.join("recording.rrd"));
+    let mut v = vec!["--save".into(), save.display().to_string()];
+    if let Some(url) = &args.connect {
+        v.push("--connect".into());
+        if !url.is_empty() {
+            v.push(url.clone());
+        }
+    }
+    if args.spawn {
+        v.push("--spawn".into());
+    }
+    if let Some(addr) = args.viewer_bind {
+        v.extend(["--viewer-bind".into(), addr.to_string()]);
+    }
+    if let Some(n) = args.live_every {
+        v.extend(["--live-every".into(), n.to_string()]);
+    }
+    v
+}
+
+/// `--rt`: realtime, the loop on the last core with SCHED_FIFO 80 and mlockall, the launcher
+/// and the bridge on core 0 (with one core, everything on it).
+fn apply_rt_preset(args: &mut RunArgs) {
+    args.mode = TimingMode::Realtime;
+    if args.pin.is_none() {
+        let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
+        args.pin = Some(format!(
+            "plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0"
+        ));
+    }
+    if !args.process_args.iter().any(|a| a == "--fifo") {
+        args.process_args.extend(["--fifo".into(), "80".into()]);
+    }
+    if !args.process_args.iter().any(|a| a == "--mlock") {
+        args.process_args.push("--mlock".into());
+    }
+}
+
+fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
+    pin?.split(',')
+        .filter_map(|kv| kv.split_once('='))
+        .find(|(k, _)| *k == role)
+        .and_then(|(_, v)| v.parse().ok())
+}
+
+/// Load, override and validate a scenario.
+pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), PlanError> {
+    let (base, origin) = match &args.scenario {
+        Some(path) => {
+            refuse_empty_file(path)?;
+            (Scenario::load(path)?, path.display().to_string())
+        }
+        None => (
+            Scenario::from_toml(DEFAULT_SCENARIO, "built-in mission")?,
+            "built-in mission".to_string(),
+        ),
+    };
+    let mut s = base.with_overrides(&args.sets)?;
+    if let Some(d) = args.duration {
+        s.duration = d;
+    }
+    if let Some(r) = args.rate {
+        s.sim.rate = r;
+    }
+    validate_run_settings(&s).map_err(|why| PlanError::Settings {
+        origin: origin.clone(),
+        why,
+    })?;
+    Ok((s, origin))
+}
+
+/// An empty scenario file (nothing but blanks and comments) is a mistake, most likely a file cut
+/// short: refuse it rather than run every default silently.
+fn refuse_empty_file(path: &Path) -> Result<(), PlanError> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(()); // Scenario::load says why.
+    };
+    let empty = text
+        .lines()
+        .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'));
+    if empty {
+        return Err(PlanError::EmptyFile(path.to_path_buf()));
+    }
+    Ok(())
+}
+
+fn validate_run_settings(s: &Scenario) -> Result<(), String> {
+    if !(s.duration.is_finite() && s.duration > 0.0 && s.duration <= 86_400.0) {
+        return Err(format!("duration: {} s is not in ]0, 86400]", s.duration));
+    }
+    if !(s.sim.rate.is_finite() && s.sim.rate >= 1.0 && s.sim.rate <= 100_000.0) {
+        return Err(format!("sim.rate: {} Hz is not in [1, 100000]", s.sim.rate));
+    }
+    if s.sim.substeps == 0 || s.sim.substeps > 10_000 {
+        return Err(format!(
+            "sim.substeps: {} is not in [1, 10000]",
+            s.sim.substeps
+        ));
+    }
+    let warnings = s.params().validate().map_err(|e| e.to_string())?;
+    for w in warnings {
+        eprintln!("dfav: warning: {w}");
+    }
+    plant::watchdog::Watchdog::new(
+        plant::watchdog::WatchdogLimits {
+            hold_ms: s.watchdog.hold_ms,
+            failsafe_ms: s.watchdog.failsafe_ms,
+        },
+        s.sim.rate,
+    )
+    .map_err(|e| e.to_string())?;
+    plant::setup::validate(s)?;
+    supervisor::Supervisor::new(s).map_err(|e| format!("phase: {e}"))?;
+    controller::Controller::new(s).map_err(|e| format!("phase: {e}"))?;
+    Ok(())
+}
+
+fn refuse_bad_wall_reference(s: &Scenario, force: bool) -> Result<(), PlanError> {
+    let report = supervisor::check(s);
+    let (refused, other): (Vec<_>, Vec<_>) = report
+        .violations
+        .iter()
+        .partition(|v| v.check.starts_with("F₁^r") || v.check.starts_with("F₂^r"));
+    for v in other {
+        eprintln!("dfav: warning: {v}");
+    }
+    if refused.is_empty() {
+        return Ok(());
+    }
+    let text = refused
+        .iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join("; ");
+    if force {
+        eprintln!("dfav: warning (--force): {text}");
+        Ok(())
+    } else {
+        Err(PlanError::WallReference(text))
+    }
+}
+
+fn default_out_dir(s: &Scenario) -> PathBuf {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let secs = now.as_secs();
+    let (d, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, day) = civil_from_days(d as i64);
+    let stamp = format!(
+        "{y:04}{m:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    );
+    PathBuf::from("runs").join(format!(
+        "{stamp}-{}-{}",
+        sanitize(&s.name),
+        std::process::id()
+    ))
+}
+
+/// Days since 1970-01-01 -> (year, month, day) (Howard Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+fn sanitize(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    s.chars().take(24).collect()
+}
