@@ -1,5 +1,5 @@
 //! Stage 1 of `dfav run`, parse: the command line as clap reads it. Nothing here is decided
-//! yet; [`crate::plan::Plan`] turns these arguments into a validated plan.
+//! yet; the plan stage turns these arguments into a validated plan.
 
 use crate::inject::Fault;
 use crate::pmqos::PmQos;

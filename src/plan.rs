@@ -123,7 +123,7 @@ impl Plan {
         let mut plan = Plan {
             origin,
             mode: args.mode,
-            wait: args.wait.clone(),
+            wait: args.wait,
             run_id,
             out,
             processes: vec![],

@@ -1,7 +1,7 @@
 //! Stage 5 of `dfav run`, report: report.json as a pure function of the plan, what the
 //! recorder recorded and what the watch saw: what a run did (scenario, parameters, modes,
 //! events, final state, key figures), how well it kept time (latency percentiles, jitter,
-//! deadline misses, drops) and what failed. No I/O here: `crate::output` writes and prints it.
+//! deadline misses, drops) and what failed. No I/O here: the output stage writes and prints it.
 
 use crate::failsafe::FailsafeCause;
 use crate::figures::num;
