@@ -210,6 +210,8 @@ fn failsafe_causes(flags: u32) -> Vec<FailsafeCause> {
 /// Shared progress of the recorder (read by the launcher's monitor loop).
 #[derive(Default)]
 pub struct Progress {
+    /// The first State arrived: the plant found its peers ready and is stepping.
+    pub started: AtomicBool,
     pub t_us: AtomicU64,
     pub terminal: AtomicBool,
     pub stop: AtomicBool,
@@ -359,6 +361,7 @@ impl Recorder {
             }
             self.drain();
             if let Some(last) = self.last_state_seq {
+                progress.started.store(true, Ordering::Relaxed);
                 progress.t_us.store(
                     self.pending
                         .get(&last)

@@ -114,6 +114,9 @@ pub enum Fatal {
     NotStarted(LaunchError),
     /// The plant ended with a failure (its [`Failure::describe`]).
     PlantDied(String),
+    /// A process died before the plant took its first step (its [`Failure::describe`]): the
+    /// plant would only wait for it to become ready.
+    DiedBeforeStart(String),
     /// The launcher got SIGINT/SIGTERM.
     Interrupted,
 }
@@ -123,6 +126,7 @@ impl fmt::Display for Fatal {
         match self {
             Fatal::NotStarted(e) => write!(f, "{e}"),
             Fatal::PlantDied(why) => write!(f, "{why}"),
+            Fatal::DiedBeforeStart(why) => write!(f, "{why}, before the run started"),
             Fatal::Interrupted => write!(
                 f,
                 "interrupted by a signal: processes stopped, outputs written so far kept"
@@ -283,7 +287,14 @@ impl Watch {
             if self.plant_ended.is_some() || p.status.is_some_and(|s| s.success()) {
                 continue;
             }
-            let failure = self.failure_of(i, false);
+            let started = self.progress.started.load(Ordering::Relaxed);
+            let restartable = self.restart.iter().any(|r| r == p.name);
+            let failure = self.failure_of(i, !started && !restartable);
+            if failure.fatal {
+                let text = failure.describe();
+                self.failures.push(failure);
+                return Some(Fatal::DiedBeforeStart(text));
+            }
             eprintln!("dfav: warning: {}", failure.describe());
             self.failures.push(failure);
             restart.push(i);

@@ -271,3 +271,52 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
         ],
     );
 }
+
+#[test]
+fn a_controller_killed_at_start_up_ends_the_run_at_once_with_a_report_naming_it() {
+    let out = out_dir("kill_controller_at_start");
+    let run_id = format!("killstart{}", std::process::id());
+    let mut child = spawn_run(
+        &out,
+        &run_id,
+        &[
+            &scenario("hover-step.toml"),
+            "--duration",
+            "2",
+            "--no-bridge",
+        ],
+    );
+    // SIGKILL the controller the moment it exists: usually before the plant's first step (the
+    // launcher then ends the run: the plant would only wait for a peer that never gets ready),
+    // sometimes just after (the failsafe flies). Either way: exit 1, a report naming it, no
+    // start-up timeout.
+    let t0 = Instant::now();
+    let pid = loop {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no controller started"
+        );
+        let pid = std::fs::read_dir("/proc").unwrap().flatten().find_map(|e| {
+            let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+            let cmd = String::from_utf8_lossy(&cmd).to_string();
+            (cmd.contains("dfav-controller") && cmd.contains(&run_id))
+                .then(|| e.file_name().to_str()?.parse::<i32>().ok())?
+        });
+        if let Some(pid) = pid {
+            break pid;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1));
+    let r = report(&out);
+    let failure = r["failure"].as_str().unwrap();
+    assert!(failure.contains("controller"), "{failure}");
+    assert!(!failure.contains("not ready"), "{failure}");
+    assert_left_nothing(&run_id);
+}
