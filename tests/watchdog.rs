@@ -151,7 +151,10 @@ fn impossible_thresholds_are_refused_before_anything_starts() {
             "watchdog.failsafe_ms=10",
             "watchdog.failsafe_ms (10) is shorter than watchdog.hold_ms (50)",
         ),
-        ("watchdog.hold_ms=-1", "watchdog.hold_ms: -1 is not a duration >= 0"),
+        (
+            "watchdog.hold_ms=-1",
+            "watchdog.hold_ms: -1 is not a duration >= 0",
+        ),
         (
             "watchdog.failsafe_ms=0",
             "watchdog.failsafe_ms: 0 is not a duration > 0",
@@ -185,7 +188,11 @@ fn a_stall_shorter_than_the_failsafe_threshold_flies_no_failsafe_step_in_realtim
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(r["reliability"]["failsafe"]["steps"], 0, "{}", r["reliability"]);
+    assert_eq!(
+        r["reliability"]["failsafe"]["steps"], 0,
+        "{}",
+        r["reliability"]
+    );
     assert!(watchdog(&r, "longest_silence_steps") >= 1);
 }
 
@@ -258,7 +265,10 @@ fn a_dead_controller_in_realtime_costs_the_clock_nothing_and_the_failsafe_lands(
     assert!(failsafe >= died - 0.05 && failsafe <= died + 0.05, "{f}");
     assert!(landed > failsafe, "{f}");
     let end = r["sim_time_s"].as_f64().unwrap();
-    assert!(end - landed < 1.0, "the run ended {end} s, landed {landed} s");
+    assert!(
+        end - landed < 1.0,
+        "the run ended {end} s, landed {landed} s"
+    );
     assert!(
         r["exit_reason"]
             .as_str()
@@ -270,7 +280,10 @@ fn a_dead_controller_in_realtime_costs_the_clock_nothing_and_the_failsafe_lands(
     // Every step from the death to the end was the failsafe's.
     let flown = r["reliability"]["failsafe"]["steps"].as_u64().unwrap();
     let after = r["steps"].as_u64().unwrap() - (failsafe * 1000.0).round() as u64;
-    assert!(flown + 2 >= after, "failsafe steps {flown}, steps after the death {after}");
+    assert!(
+        flown + 2 >= after,
+        "failsafe steps {flown}, steps after the death {after}"
+    );
     // The landing is the failsafe's: a level touchdown into L, the vehicle upright.
     assert_eq!(mode_sequence(&r).last().map(String::as_str), Some("L"));
     let phi = r["final_state"]["phi"].as_f64().unwrap();

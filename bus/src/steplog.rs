@@ -5,7 +5,8 @@
 //! the controller's State) and the launcher's core never holds the loop's cache lines. Published
 //! without a wake-up: the readers poll.
 
-use crate::{chain_flags, Bus, BusError, CommandMsg, ModeMsg, Sender, StateMsg};
+use crate::{Bus, BusError, Sender};
+use protocol::{chain_flags, CommandMsg, ModeMsg, StateMsg};
 
 pub struct StepLog {
     states: Sender<StateMsg>,

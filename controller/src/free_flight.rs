@@ -25,23 +25,7 @@ pub fn attitude_feedforward(p: &Params, r: &Reference) -> (f64, f64) {
         .unwrap_or((0.0, 0.0))
 }
 
-/// Attitude loop through the flap, J φ̈ = −k_τ u_M u_F of (1):
-/// u_F = −J [φ̈_ff + k_φ (φ_des − φ) + k_φ̇ (φ̇_ff − φ̇)]/(k_τ u_M); 0 without thrust (Property 2).
-pub fn attitude_flap(
-    p: &Params,
-    u_m: f64,
-    phi_des: f64,
-    pose: &Pose,
-    ff: (f64, f64),
-    k_phi: f64,
-    k_phid: f64,
-) -> f64 {
-    if u_m <= 1e-6 {
-        return 0.0;
-    }
-    let phidd = ff.1 + k_phi * (phi_des - pose.phi) + k_phid * (ff.0 - pose.phid);
-    -p.J * phidd / (p.k_tau() * u_m)
-}
+pub use model::failsafe::attitude_flap;
 
 /// Thrust along the body axis b(φ) = (sin φ, cos φ) for a desired force T = (T_x, T_z).
 pub fn thrust_along_body(t_x: f64, t_z: f64, phi: f64) -> f64 {

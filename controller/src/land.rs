@@ -11,7 +11,7 @@
 use crate::free_flight::{attitude_flap, desired_force};
 use crate::RawCommand;
 use model::params::Params;
-use model::signals::{Decision, PlantMode, PlantOutput, Pose};
+use model::signals::{Decision, PlantMode, PlantOutput};
 
 /// Landing-law parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,15 +55,7 @@ pub struct LandState {
     pub touched_down: bool,
 }
 
-/// Heights of the feet P1 and P2 above the ground z = 0 (MODEL.md section 1):
-/// z_P1 = z − l sin(φ+γ), z_P2 = z − l sin(γ−φ).
-pub fn foot_heights(p: &Params, pose: &Pose) -> (f64, f64) {
-    let f = p.foot_geom();
-    (
-        pose.z - f.l * (pose.phi + f.gamma).sin(),
-        pose.z - f.l * (f.gamma - pose.phi).sin(),
-    )
-}
+pub use model::failsafe::foot_heights;
 
 /// The landing law for one step.
 pub fn land(
@@ -120,6 +112,7 @@ pub fn land(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use model::signals::Pose;
 
     #[test]
     fn foot_heights_level_are_equal() {

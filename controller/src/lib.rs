@@ -12,7 +12,8 @@
 //! Actual inputs are saturated to [0, ū_M] × [−ū_F, ū_F]; saturation and an allocation
 //! singularity are flagged in [`Actuation::sat`].
 
-pub mod failsafe;
+/// The failsafe law lives in `model` (the plant runs it without the controller).
+pub use model::failsafe;
 pub mod free_flight;
 pub mod land;
 pub mod takeoff;

@@ -1,6 +1,6 @@
 //! Where the plant's inputs come from each step: Command k, the last command held while the chain
 //! is silent (the graduated watchdog, `plant::watchdog`), or the plant's own failsafe law
-//! (`controller::failsafe`) when the silence lasts, a peer is dead or its command is rejected.
+//! (`model::failsafe`) when the silence lasts, a peer is dead or its command is rejected.
 //!
 //! | situation                                   | inputs over step k           | State flags        |
 //! |---------------------------------------------|------------------------------|--------------------|
@@ -20,7 +20,6 @@
 //! on a peer already known dead (`dead_peer_waits`, 0 by design, in report.json).
 
 use crate::pacing::StepClock;
-use plant::watchdog::{Verdict, Watchdog, WatchdogLimits};
 use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
 use bus::{
     chain_flags, clock, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming,
@@ -28,6 +27,7 @@ use bus::{
 };
 use model::params::Params;
 use model::signals::{flags, Pose};
+use plant::watchdog::{Verdict, Watchdog, WatchdogLimits};
 use scenario::Scenario;
 use std::time::Duration;
 
@@ -70,7 +70,7 @@ impl Failsafe {
 
     fn inputs(&self, pose: &Pose, t: f64) -> (f64, f64) {
         let since = self.since.map_or(0.0, |t0| t - t0);
-        controller::failsafe::failsafe(&self.params, pose, since)
+        model::failsafe::failsafe(&self.params, pose, since)
     }
 }
 
@@ -380,7 +380,7 @@ impl CommandSource {
         self.received = Some(cmd);
         self.order = (cmd.steps_out_of_order, cmd.order_redraws);
         if let Err(why) = cmd.validate(self.u_m_max, self.u_f_max) {
-            return Some(Input::Rejected(why));
+            return Some(Input::Rejected(why.as_str()));
         }
         if cmd.flags & chain_flags::REJECTED != 0 {
             return Some(Input::Rejected("an upstream process rejected its input"));

@@ -4,15 +4,56 @@
 //! every message starts with a [`Header`]. A Python/C subscriber can read them with a struct of the
 //! same layout; the `type_name` is what iceoryx2 matches when a port connects.
 
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use model::signals::{
     Actuation, Decision, Event, EventKind, Foot, Law, PlantMode, PlantOutput, Pose, Reference,
     MAX_EVENTS_PER_STEP,
 };
+use std::fmt;
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
 /// refuse to connect (service attribute `dfav.protocol`, and the type names below).
 pub const PROTOCOL_VERSION: u32 = 4;
+
+/// Why a received message fails its input hygiene (`validate`): the receiver does not use it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Invalid {
+    /// The header's protocol version is not [`PROTOCOL_VERSION`].
+    ProtocolVersion,
+    /// A mode number no [`PlantMode`] has.
+    UnknownMode,
+    /// A law number no [`Law`] has.
+    UnknownLaw,
+    /// A float of the message is NaN or infinite.
+    NonFinite,
+    /// A Command's u_M or u_F is NaN or infinite.
+    NonFiniteInput,
+    /// A Command's u_M or u_F is outside the vehicle's bounds.
+    OutOfRange,
+}
+
+impl Invalid {
+    /// The reason in a few words ("unknown mode").
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Invalid::ProtocolVersion => "protocol version",
+            Invalid::UnknownMode => "unknown mode",
+            Invalid::UnknownLaw => "unknown law",
+            Invalid::NonFinite => "non-finite value",
+            Invalid::NonFiniteInput => "non-finite input",
+            Invalid::OutOfRange => "input out of range",
+        }
+    }
+}
+
+impl fmt::Display for Invalid {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::error::Error for Invalid {}
 
 /// Common header: protocol version, sequence number and CLOCK_MONOTONIC publish stamp.
 #[repr(C)]
@@ -285,12 +326,12 @@ impl StateMsg {
     }
 
     /// Input hygiene: every float finite and the mode known.
-    pub fn validate(&self) -> Result<(), &'static str> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         if self.header.protocol != PROTOCOL_VERSION {
-            return Err("protocol version");
+            return Err(Invalid::ProtocolVersion);
         }
         if PlantMode::from_u32(self.mode).is_none() {
-            return Err("unknown mode");
+            return Err(Invalid::UnknownMode);
         }
         let floats = [
             self.t,
@@ -313,7 +354,7 @@ impl StateMsg {
             .chain(self.pose.iter())
             .any(|v| !v.is_finite())
         {
-            return Err("non-finite value");
+            return Err(Invalid::NonFinite);
         }
         Ok(())
     }
@@ -380,18 +421,18 @@ impl ModeMsg {
         }
     }
 
-    pub fn validate(&self) -> Result<(), &'static str> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         if self.header.protocol != PROTOCOL_VERSION {
-            return Err("protocol version");
+            return Err(Invalid::ProtocolVersion);
         }
         if PlantMode::from_u32(self.est_mode).is_none() {
-            return Err("unknown mode");
+            return Err(Invalid::UnknownMode);
         }
         if Law::from_u32(self.law).is_none() {
-            return Err("unknown law");
+            return Err(Invalid::UnknownLaw);
         }
         if !self.phase_t0.is_finite() || self.reference.iter().any(|v| !v.is_finite()) {
-            return Err("non-finite value");
+            return Err(Invalid::NonFinite);
         }
         Ok(())
     }
@@ -473,21 +514,21 @@ impl CommandMsg {
 
     /// Input hygiene: finite inputs within physical bounds (thrust >= 0 and <= u_m_max, |u_F| <= u_f_max,
     /// with a small tolerance), known law.
-    pub fn validate(&self, u_m_max: f64, u_f_max: f64) -> Result<(), &'static str> {
+    pub fn validate(&self, u_m_max: f64, u_f_max: f64) -> Result<(), Invalid> {
         if self.header.protocol != PROTOCOL_VERSION {
-            return Err("protocol version");
+            return Err(Invalid::ProtocolVersion);
         }
         if !self.u_m_cmd.is_finite() || !self.u_f.is_finite() {
-            return Err("non-finite input");
+            return Err(Invalid::NonFiniteInput);
         }
         if self.u_m_cmd < -1e-9
             || self.u_m_cmd > u_m_max * (1.0 + 1e-9)
             || self.u_f.abs() > u_f_max * (1.0 + 1e-9)
         {
-            return Err("input out of range");
+            return Err(Invalid::OutOfRange);
         }
         if Law::from_u32(self.law).is_none() {
-            return Err("unknown law");
+            return Err(Invalid::UnknownLaw);
         }
         Ok(())
     }

@@ -1,11 +1,40 @@
 //! Failsafe (a peer is lost): level the attitude at hover thrust, then descend slowly; inputs off
-//! once a foot is on the ground. A pure function of the pose, so that the plant process can run
-//! it without the controller process.
+//! once a foot is on the ground. A pure function of the pose, so that the plant runs it without
+//! the controller, and the controller's own failsafe law is the same one.
+//!
+//! With it the two helpers the controller's laws share with it: the attitude loop through the
+//! flap ([`attitude_flap`]) and the heights of the feet ([`foot_heights`]).
 
-use crate::free_flight::attitude_flap;
-use crate::land::foot_heights;
-use model::params::Params;
-use model::signals::Pose;
+use crate::params::Params;
+use crate::signals::Pose;
+
+/// Attitude loop through the flap, J φ̈ = −k_τ u_M u_F of (1):
+/// u_F = −J [φ̈_ff + k_φ (φ_des − φ) + k_φ̇ (φ̇_ff − φ̇)]/(k_τ u_M); 0 without thrust (Property 2).
+pub fn attitude_flap(
+    p: &Params,
+    u_m: f64,
+    phi_des: f64,
+    pose: &Pose,
+    ff: (f64, f64),
+    k_phi: f64,
+    k_phid: f64,
+) -> f64 {
+    if u_m <= 1e-6 {
+        return 0.0;
+    }
+    let phidd = ff.1 + k_phi * (phi_des - pose.phi) + k_phid * (ff.0 - pose.phid);
+    -p.J * phidd / (p.k_tau() * u_m)
+}
+
+/// Heights of the feet P1 and P2 above the ground z = 0:
+/// z_P1 = z − l sin(φ+γ), z_P2 = z − l sin(γ−φ).
+pub fn foot_heights(p: &Params, pose: &Pose) -> (f64, f64) {
+    let f = p.foot_geom();
+    (
+        pose.z - f.l * (pose.phi + f.gamma).sin(),
+        pose.z - f.l * (f.gamma - pose.phi).sin(),
+    )
+}
 
 /// Seconds of level hover before the descent starts.
 pub const FAILSAFE_HOLD: f64 = 1.0;
