@@ -4,8 +4,9 @@
 
 use crate::stats::TimingStats;
 use bus::process::Heartbeat;
-use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
+use bus::{clock, Bus, Receiver};
 use model::signals::{flags, EventKind, Law, PlantMode};
+use protocol::{life, CommandMsg, ModeMsg, Role, StateMsg};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -129,7 +130,7 @@ pub struct Hygiene {
 impl Hygiene {
     /// A Mode as it arrives (counted even when its State was lost: it has no row).
     fn on_mode(&mut self, m: &ModeMsg) {
-        use bus::chain_flags as cf;
+        use protocol::chain_flags as cf;
         self.recorder_invalid[1] += u64::from(m.validate().is_err());
         self.supervisor_rejected_states += u64::from(m.flags & cf::STATE_REJECTED != 0);
         self.states_lost += u64::from(m.flags & cf::STATE_LOST != 0);
@@ -137,7 +138,7 @@ impl Hygiene {
 
     /// A Command as it arrives. Its flags include the Mode's (forwarded).
     fn on_command(&mut self, c: &CommandMsg) {
-        use bus::chain_flags as cf;
+        use protocol::chain_flags as cf;
         let invalid = c.validate(f64::INFINITY, f64::INFINITY).is_err();
         self.recorder_invalid[2] += u64::from(invalid);
         self.controller_rejected_inputs += u64::from(c.flags & cf::MODE_REJECTED != 0);
@@ -146,7 +147,7 @@ impl Hygiene {
 
     /// Absorb row k (State k, Mode k, Command k), in order.
     fn absorb(&mut self, s: &StateMsg, cmd: Option<&CommandMsg>) {
-        use bus::state_flags as sf;
+        use protocol::state_flags as sf;
         let k = s.header.seq;
         self.plant_rejected_commands = s.rejected_commands;
         self.commands_lost += u64::from(s.flags & sf::COMMAND_LOST != 0);
@@ -203,7 +204,7 @@ impl Hygiene {
 }
 
 fn failsafe_causes(flags: u32) -> Vec<&'static str> {
-    use bus::state_flags as sf;
+    use protocol::state_flags as sf;
     [
         (sf::CONTROLLER_LOST, "controller dead"),
         (sf::SUPERVISOR_LOST, "supervisor dead"),
@@ -413,7 +414,7 @@ impl Recorder {
         }
         // Resampled Modes and Commands (a contact inside a step) belong to no row of their own:
         // row k holds the step's first ones, as its State k is the step's start.
-        let resampled = |flags: u32| flags & bus::chain_flags::RESAMPLE != 0;
+        let resampled = |flags: u32| flags & protocol::chain_flags::RESAMPLE != 0;
         while let Ok(Some(m)) = self.modes.try_recv() {
             if resampled(m.flags) {
                 continue;
@@ -451,7 +452,7 @@ impl Recorder {
 
     fn on_state(&mut self, s: StateMsg) {
         let k = s.header.seq;
-        if s.flags & bus::state_flags::RESAMPLE != 0 {
+        if s.flags & protocol::state_flags::RESAMPLE != 0 {
             // State k again, at a contact inside step k: no row; kept for the contact figures.
             self.contact_state = Some(s);
             return;
@@ -529,7 +530,7 @@ impl Recorder {
         rec.late_steps += u64::from(late);
         rec.stalls += u64::from(late && !self.previous_late);
         self.previous_late = late;
-        if s.flags & bus::state_flags::COMMAND_HELD != 0 {
+        if s.flags & protocol::state_flags::COMMAND_HELD != 0 {
             rec.held_steps += 1;
         }
         rec.deadline_misses = s.deadline_misses;
@@ -598,8 +599,8 @@ fn write_timing_row(
     s: &StateMsg,
     next: Option<&StateMsg>,
 ) -> std::io::Result<()> {
-    use bus::state_flags as sf;
-    let unknown = bus::StepTiming::default();
+    use protocol::state_flags as sf;
+    let unknown = protocol::StepTiming::default();
     let chain = next.map_or(&unknown, |n| &n.timing);
     write!(w, "{},{}", s.header.seq, s.t)?;
     // Formatted straight into the row (no String per field: 10 000 rows/s at 10 kHz).

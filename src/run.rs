@@ -8,7 +8,7 @@ use crate::watch::{End, Watch};
 use bus::process::TimingMode;
 use bus::WaitStrategy;
 use clap::Args;
-use scenario::Scenario;
+use scenario::{Scenario, SettingError};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -161,34 +161,11 @@ fn refuse_empty_file(path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn validate_run_settings(s: &Scenario) -> Result<(), String> {
-    if !(s.duration.is_finite() && s.duration > 0.0 && s.duration <= 86_400.0) {
-        return Err(format!("duration: {} s is not in ]0, 86400]", s.duration));
-    }
-    if !(s.sim.rate.is_finite() && s.sim.rate >= 1.0 && s.sim.rate <= 100_000.0) {
-        return Err(format!("sim.rate: {} Hz is not in [1, 100000]", s.sim.rate));
-    }
-    if s.sim.substeps == 0 || s.sim.substeps > 10_000 {
-        return Err(format!(
-            "sim.substeps: {} is not in [1, 10000]",
-            s.sim.substeps
-        ));
-    }
-    let warnings = s.params().validate().map_err(|e| e.to_string())?;
-    for w in warnings {
+/// The scenario's own rules (`Scenario::validate`): no process is built to check them.
+fn validate_run_settings(s: &Scenario) -> Result<(), SettingError> {
+    for w in s.validate()? {
         eprintln!("dfav: warning: {w}");
     }
-    plant::watchdog::Watchdog::new(
-        plant::watchdog::WatchdogLimits {
-            hold_ms: s.watchdog.hold_ms,
-            failsafe_ms: s.watchdog.failsafe_ms,
-        },
-        s.sim.rate,
-    )
-    .map_err(|e| e.to_string())?;
-    plant::setup::validate(s)?;
-    supervisor::Supervisor::new(s).map_err(|e| format!("phase: {e}"))?;
-    controller::Controller::new(s).map_err(|e| format!("phase: {e}"))?;
     Ok(())
 }
 

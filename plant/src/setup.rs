@@ -1,18 +1,17 @@
-//! Scenario -> plant configuration and initial condition (the plant process and `dfav run`).
+//! Scenario -> plant configuration and initial condition (the plant process and the in-process
+//! harnesses). The rules on mode names and the initial mode are the scenario's
+//! (`scenario::validate`), so that `dfav run` applies the same ones without building a plant.
 
 use crate::{GroundModel, InitialCondition, InitialState, ModeSet, PlantConfig};
 use model::signals::{PlantMode, Pose};
-use scenario::{GroundName, Scenario};
+use scenario::{end_on_modes, initial_mode, GroundName, Scenario, SettingError};
 
 /// The plant configuration a scenario asks for.
-pub fn plant_config(s: &Scenario) -> Result<PlantConfig, String> {
-    let mut end_on = ModeSet::of(&[PlantMode::Fault, PlantMode::SING]);
-    for name in &s.sim.end_on {
-        let mode = PlantMode::parse(name).ok_or_else(|| {
-            format!("sim.end_on: unknown mode `{name}` (expected L, ToL, FF, SS, Fault, SEP, SING)")
-        })?;
-        end_on = end_on.with(mode);
-    }
+pub fn plant_config(s: &Scenario) -> Result<PlantConfig, SettingError> {
+    let end_on = end_on_modes(&s.sim)?.into_iter().fold(
+        ModeSet::of(&[PlantMode::Fault, PlantMode::SING]),
+        ModeSet::with,
+    );
     Ok(PlantConfig {
         params: s.params(),
         variant: s.model.plant.variant(),
@@ -29,15 +28,9 @@ pub fn plant_config(s: &Scenario) -> Result<PlantConfig, String> {
 }
 
 /// The initial condition of `[initial]`.
-pub fn initial_state(s: &Scenario) -> Result<InitialState, String> {
+pub fn initial_state(s: &Scenario) -> Result<InitialState, SettingError> {
     let i = &s.initial;
-    let mode = PlantMode::parse(&i.mode).ok_or_else(|| {
-        format!(
-            "initial.mode: unknown mode `{}` (expected L, ToL, FF or SS)",
-            i.mode
-        )
-    })?;
-    let condition = match mode {
+    let condition = match initial_mode(i)? {
         PlantMode::L => InitialCondition::Rest {
             alpha: i.alpha,
             phi: i.phi,
@@ -53,7 +46,14 @@ pub fn initial_state(s: &Scenario) -> Result<InitialState, String> {
             phid: i.phid,
             alphad: 0.0,
         },
-        PlantMode::FF => InitialCondition::Free {
+        PlantMode::SS => InitialCondition::Wall {
+            beta: i.beta,
+            theta: i.theta,
+            betad: i.betad,
+            thetad: i.thetad,
+        },
+        // `initial_mode` returns L, ToL, FF or SS only.
+        _ => InitialCondition::Free {
             pose: Pose {
                 x: i.x,
                 z: i.z,
@@ -64,31 +64,10 @@ pub fn initial_state(s: &Scenario) -> Result<InitialState, String> {
             },
             foot_height: i.foot_height,
         },
-        PlantMode::SS => InitialCondition::Wall {
-            beta: i.beta,
-            theta: i.theta,
-            betad: i.betad,
-            thetad: i.thetad,
-        },
-        other => {
-            return Err(format!(
-                "initial.mode: a run cannot start in {}",
-                other.name()
-            ))
-        }
     };
     Ok(InitialState {
         condition,
         u_m: i.u_m,
         t0: 0.0,
     })
-}
-
-/// Check that a scenario's plant side can be set up (mode names, initial condition, geometry).
-pub fn validate(s: &Scenario) -> Result<(), String> {
-    let config = plant_config(s)?;
-    let initial = initial_state(s)?;
-    crate::HybridPlant::new(config, initial)
-        .map(|_| ())
-        .map_err(|e| format!("initial: {e}"))
 }

@@ -14,66 +14,8 @@
 //! takes the vehicle back at once. A dead peer does not go through the watchdog: the plant flies
 //! the failsafe at once (see the plant process's `commands`).
 
-use std::fmt;
-
-/// Thresholds in milliseconds (the scenario's `[watchdog]` table).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WatchdogLimits {
-    /// Longest silence flown on the last command without comment.
-    pub hold_ms: f64,
-    /// Silence from which the failsafe flies.
-    pub failsafe_ms: f64,
-}
-
-/// Thresholds that cannot work.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum WatchdogError {
-    /// hold_ms is negative or not finite.
-    Hold(f64),
-    /// failsafe_ms is not positive and finite.
-    Failsafe(f64),
-    /// failsafe_ms is shorter than hold_ms.
-    Order { hold_ms: f64, failsafe_ms: f64 },
-}
-
-impl fmt::Display for WatchdogError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            WatchdogError::Hold(v) => write!(f, "watchdog.hold_ms: {v} is not a duration >= 0"),
-            WatchdogError::Failsafe(v) => {
-                write!(f, "watchdog.failsafe_ms: {v} is not a duration > 0")
-            }
-            WatchdogError::Order {
-                hold_ms,
-                failsafe_ms,
-            } => write!(
-                f,
-                "watchdog.failsafe_ms ({failsafe_ms}) is shorter than watchdog.hold_ms ({hold_ms}): \
-                 the failsafe would fly before the hold ends"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for WatchdogError {}
-
-impl WatchdogLimits {
-    pub fn validate(&self) -> Result<(), WatchdogError> {
-        if !(self.hold_ms.is_finite() && self.hold_ms >= 0.0) {
-            return Err(WatchdogError::Hold(self.hold_ms));
-        }
-        if !(self.failsafe_ms.is_finite() && self.failsafe_ms > 0.0) {
-            return Err(WatchdogError::Failsafe(self.failsafe_ms));
-        }
-        if self.failsafe_ms < self.hold_ms {
-            return Err(WatchdogError::Order {
-                hold_ms: self.hold_ms,
-                failsafe_ms: self.failsafe_ms,
-            });
-        }
-        Ok(())
-    }
-}
+/// The thresholds and their rule are the scenario's (`dfav run` validates them without a plant).
+pub use scenario::{WatchdogError, WatchdogLimits};
 
 /// What the watchdog makes of the step just classified.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,9 +1,12 @@
 //! Scenario files: the TOML schema, its defaults (MODEL.md section 4), `--set` overrides by dotted
-//! path, and validation with errors that name the file, the field and the reason.
+//! path, and validation with errors that name the file, the field and the reason: of the file
+//! (parsing, [`ScenarioError`]) and of what it asks for ([`validate`], [`SettingError`]).
 
 pub mod control;
+pub mod validate;
 
 pub use control::*;
+pub use validate::*;
 
 use model::params::{ContactPoint, Guard, MotorModel, Params, Variant};
 use serde::{Deserialize, Serialize};

@@ -405,15 +405,7 @@ impl Supervisor {
 }
 
 fn parse_trigger(p: &Phase) -> Result<ParsedTrigger, String> {
-    let mode = match &p.until.mode {
-        Some(name) => Some(PlantMode::parse(name).ok_or_else(|| {
-            format!(
-                "phase `{}`: until.mode `{name}` is not a mode (L, ToL, FF, SS)",
-                p.name
-            )
-        })?),
-        None => None,
-    };
+    let mode = scenario::until_mode(p).map_err(|e| e.to_string())?;
     Ok(ParsedTrigger {
         raw: p.until.clone(),
         mode,

@@ -2,8 +2,8 @@
 
 use crate::geometry::{Part, Vehicle, FLAP_SCALE, FORCE_SCALE, N_STRIPS, P2};
 use crate::pairing::StepRecord;
-use bus::state_flags;
 use model::signals::{flags, EventKind, Law, PlantMode};
+use protocol::state_flags;
 use rerun::components::{Color, Radius, TextLogLevel};
 use rerun::{
     Arrows2D, LineStrips2D, Points2D, RecordingStream, RecordingStreamResult, Scalars, SeriesLines,
@@ -344,8 +344,8 @@ const TRAIL_ROW_S: f64 = 0.05;
 /// Per-stream memory between batches: what was last seen (for change detection), the trail.
 #[derive(Default)]
 pub struct Memory {
-    prev_state: Option<bus::StateMsg>,
-    prev_mode: Option<bus::ModeMsg>,
+    prev_state: Option<protocol::StateMsg>,
+    prev_mode: Option<protocol::ModeMsg>,
     trail: VecDeque<P2>,
     next_trail_sample: f64,
     next_trail_row: f64,

@@ -5,9 +5,9 @@
 //! (lateral) and b = (sin phi, cos phi) (axial, thrust). Rerun's 2D views have y pointing down,
 //! so the scene is drawn with y = -z (the ground is the line y = 0, up is towards negative y).
 
-use bus::StateMsg;
 use model::params::Params;
 use model::signals::{Foot, PlantMode};
+use protocol::StateMsg;
 
 /// Thrust and contact reactions: metres of arrow per newton.
 pub const FORCE_SCALE: f64 = 0.02;

@@ -1,7 +1,7 @@
 //! dfav-viewer-bridge: reads one dfav run from the bus and logs it to Rerun.
 
-use bus::life;
 use clap::Parser;
+use protocol::life;
 use std::process::ExitCode;
 use viewer_bridge::cli::Args;
 use viewer_bridge::reader::BusReader;

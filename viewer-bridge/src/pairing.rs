@@ -2,7 +2,7 @@
 //!
 //! Pure bookkeeping (no bus, no clock), so it is unit-tested on its own.
 
-use bus::{CommandMsg, ModeMsg, StateMsg};
+use protocol::{CommandMsg, ModeMsg, StateMsg};
 use std::collections::BTreeMap;
 
 /// Everything the bridge knows about control step k.
@@ -176,7 +176,7 @@ impl Pairing {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bus::Header;
+    use protocol::Header;
 
     fn state(k: u64) -> StateMsg {
         StateMsg {

@@ -3,10 +3,8 @@
 //! overwrites the oldest samples of a full subscriber buffer (counted as sequence gaps).
 
 use crate::pairing::{Pairing, StepRecord};
-use bus::{
-    clock, life, Bus, BusError, CommandMsg, Header, HeartbeatMsg, ModeMsg, Receiver, Role, Sender,
-    StateMsg,
-};
+use bus::{clock, Bus, BusError, Receiver, Sender};
+use protocol::{life, CommandMsg, Header, HeartbeatMsg, ModeMsg, Role, StateMsg};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Subscriber buffer of each topic: the bridge may lag this many steps before it loses samples.
