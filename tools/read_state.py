@@ -2,7 +2,7 @@
 """Read a running dfav run's State messages from iceoryx2 shared memory, from Python.
 
 A third-party subscriber needs only the published layout: the ctypes structures below mirror
-bus/src/messages.rs (`#[repr(C)]`, protocol v4). iceoryx2 matches the payload by its type name
+protocol/src/messages.rs (`#[repr(C)]`, protocol v4). iceoryx2 matches the payload by its type name
 (`dfav::State/v3`), size and alignment, so a layout drift is refused at connect.
 
     pip install iceoryx2==0.10.0
