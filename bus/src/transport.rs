@@ -492,7 +492,7 @@ pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     /// None: a polled receiver (`Topic::receiver_polled`).
     wake: Option<Wake>,
     name: String,
-    /// The clock (ns) of its polling waits' last empty poll, 0 before any (see [`yield_order`]).
+    /// The clock (ns) of its polling waits' last empty poll, 0 before any (see [`crate::yield_order`]).
     last_empty_poll_ns: std::cell::Cell<u64>,
 }
 
@@ -569,7 +569,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
 
     /// When its polling waits (busy-poll and the spin of spin-then-wait) last found nothing
     /// (CLOCK_MONOTONIC ns; 0 before any): a poll for Mode k after State k went out tells that
-    /// the processes sharing a core ran out of the loop's order ([`yield_order`]).
+    /// the processes sharing a core ran out of the loop's order ([`crate::yield_order`]).
     pub fn last_empty_poll_ns(&self) -> u64 {
         self.last_empty_poll_ns.get()
     }

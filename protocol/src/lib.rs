@@ -46,8 +46,9 @@
 //!
 //! **Heartbeats.** Each role publishes [`HeartbeatMsg`] on `heartbeat/<role>` (history 1, so a late
 //! subscriber sees the last one): `life::READY` before step 0, `RUNNING` with the last step
-//! processed, then `DONE` or `FAILED`. In lockstep the recorder's heartbeat step is the plant's
-//! flow control: the plant does not run more than the log buffer ahead of it.
+//! processed, then `DONE` or `FAILED`. In lockstep the heartbeat step of a reader that must lose
+//! nothing (the recorder, a saving bridge) is the plant's flow control: the plant stays a bounded
+//! number of steps ahead of it.
 //!
 //! **Versioning.** Every message starts with a [`Header`] carrying [`PROTOCOL_VERSION`]; every
 //! service carries the attribute [`services::PROTOCOL_ATTRIBUTE`] with that version, and every
