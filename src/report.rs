@@ -169,7 +169,7 @@ fn reliability_json(plan: &Plan, o: &WatchOutcome, rec: &Recording) -> Value {
         }).collect::<Vec<_>>(),
         "restart_on_failure": plan.restart_on_failure,
         "failsafe": {
-            "law": "controller::failsafe in the plant: inputs off with a foot on the ground; in flight level attitude at hover thrust for 1 s, then descend at 0.3 m/s",
+            "law": "model::failsafe, run in the plant: inputs off with a foot on the ground; in flight level attitude at hover thrust for 1 s, then descend at 0.3 m/s",
             "steps": h.failsafe_steps,
             "spans": h.failsafe_spans,
         },

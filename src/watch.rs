@@ -89,9 +89,7 @@ fn handling(process: &str, fatal: bool, restarted: bool) -> &'static str {
         "controller" if restarted => {
             "plant failsafe until the restarted controller's first valid command"
         }
-        "controller" | "supervisor" => {
-            "plant failsafe (controller::failsafe) to the end of the run"
-        }
+        "controller" | "supervisor" => "plant failsafe (model::failsafe) to the end of the run",
         _ => "the run went on without it; the recording so far is kept",
     }
 }

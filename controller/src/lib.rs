@@ -13,7 +13,8 @@
 //! singularity are flagged in [`Actuation::sat`].
 
 pub mod error;
-pub mod failsafe;
+/// The failsafe law lives in `model` (the plant runs it without the controller).
+pub use model::failsafe;
 pub mod free_flight;
 pub mod land;
 pub mod takeoff;

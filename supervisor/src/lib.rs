@@ -428,15 +428,10 @@ impl Supervisor {
 }
 
 fn parse_trigger(p: &Phase) -> Result<ParsedTrigger, SupervisorError> {
-    let mode = match &p.until.mode {
-        Some(name) => Some(
-            PlantMode::parse(name).ok_or_else(|| SupervisorError::UnknownMode {
-                phase: p.name.clone(),
-                mode: name.clone(),
-            })?,
-        ),
-        None => None,
-    };
+    let mode = scenario::until_mode(p).map_err(|_| SupervisorError::UnknownMode {
+        phase: p.name.clone(),
+        mode: p.until.mode.clone().unwrap_or_default(),
+    })?;
     Ok(ParsedTrigger {
         raw: p.until.clone(),
         mode,
