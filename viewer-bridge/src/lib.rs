@@ -124,6 +124,7 @@ impl Fanout {
                 // (200 ms batches: 13.9 MiB/min at 1 kHz), segments bound it.
                 max_latency: FILE_BATCH_LATENCY,
                 flush_timeout: Duration::from_secs(30),
+                batch_flush: Some(Duration::from_secs(30)),
                 segments: args.segment_steps(ctx.h).map(|steps| logger::Segments {
                     base: path.clone(),
                     steps,
@@ -145,6 +146,8 @@ impl Fanout {
                 batch: 100,
                 max_latency: Duration::from_millis(100),
                 flush_timeout: Duration::from_secs(5),
+                // Bounded by the live sink's own quota (LIVE_MAX_BYTES_IN_FLIGHT).
+                batch_flush: None,
                 segments: None,
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);

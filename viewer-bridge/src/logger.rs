@@ -45,6 +45,11 @@ pub struct LoggerCfg {
     pub max_latency: Duration,
     /// Final flush timeout.
     pub flush_timeout: Duration,
+    /// Wait (at most this long) after each batch until the sink has written it (None: push it
+    /// on without waiting). Without it nothing bounds what the SDK holds in flight but its
+    /// byte quota (about 150 MiB for a file stream): a sink slower than the bus piles chunks up
+    /// in the SDK's queues, and the bridge's memory grows with them.
+    pub batch_flush: Option<Duration>,
     /// Cut the file into segments (None: one stream, never switched).
     pub segments: Option<Segments>,
 }
@@ -163,8 +168,14 @@ fn run(
                 in_segment = 0;
             }
             note(&mut stats, content::log_batch(rec, ctx, &mut mem, &batch));
-            // Push the batch through to the sink now: a bridge killed later loses at most one batch.
-            if let Err(e) = rec.flush_async() {
+            // Push the batch through to the sink now: a bridge killed later loses at most one
+            // batch; with `batch_flush`, wait until it is written (the SDK then never holds more
+            // than one batch, and a slow sink holds back this thread, not memory).
+            let flushed = match cfg.batch_flush {
+                Some(timeout) => rec.flush_with_timeout(timeout),
+                None => rec.flush_async(),
+            };
+            if let Err(e) = flushed {
                 stats.errors += 1;
                 stats.last_error = Some(e.to_string());
             }
