@@ -37,7 +37,13 @@ impl TimingStats {
         let histograms = QUANTITIES
             .iter()
             .map(|_| {
-                Histogram::new_with_bounds(1, 120_000_000_000, 3).expect("valid histogram bounds")
+                let mut h = Histogram::new_with_bounds(1, 120_000_000_000, 3)
+                    .expect("valid histogram bounds");
+                // The counts (about 220 KiB per quantity) come zeroed but not yet resident; writing
+                // them once makes them resident now, so the recorder's RSS does not creep up over
+                // a long run as new latency buckets are hit for the first time.
+                h.reset();
+                h
             })
             .collect();
         TimingStats { histograms }

@@ -10,6 +10,9 @@ pub const DEFAULT_CONNECT_URL: &str = rerun::DEFAULT_CONNECT_URL;
 /// Address a viewer started with `--spawn` listens on unless told otherwise: loopback only.
 pub const DEFAULT_VIEWER_BIND: &str = "127.0.0.1";
 
+/// Wall seconds between file batches unless told otherwise.
+pub const DEFAULT_FILE_BATCH_SECS: f64 = 1.0;
+
 /// Simulated seconds per .rrd segment unless told otherwise.
 pub const DEFAULT_SEGMENT_SECS: f64 = 0.0;
 
@@ -64,6 +67,12 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
     pub batch: u64,
 
+    /// Longest wall time between two batches sent to the file, seconds (a SIGKILLed bridge loses
+    /// at most this much of the recording). Each batch is one chunk per entity, and Rerun's file
+    /// sink keeps about 2 KB per chunk in memory until the file closes (the footer's manifest).
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_FILE_BATCH_SECS, value_parser = positive)]
+    pub batch_secs: f64,
+
     /// Capacity (in steps) of each channel between the bus reader and a Rerun thread.
     #[arg(long, value_name = "N", default_value_t = 8192, value_parser = clap::value_parser!(u64).range(1..))]
     pub channel_capacity: u64,
@@ -71,6 +80,13 @@ pub struct Args {
     /// Seconds without any State after which the bridge checks whether the plant is still alive.
     #[arg(long, value_name = "S", default_value_t = 2.0)]
     pub plant_timeout: f64,
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 3600.0 => Ok(v),
+        _ => Err(format!("{s:?} is not a number of seconds in (0, 3600]")),
+    }
 }
 
 fn non_negative(s: &str) -> Result<f64, String> {
@@ -93,6 +109,29 @@ impl Args {
             (Some(url), _) => Some(url.clone()),
             (None, true) => Some(DEFAULT_CONNECT_URL.to_string()),
             (None, false) => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Args;
+    use clap::Parser;
+
+    fn parse(extra: &[&str]) -> Result<Args, clap::Error> {
+        let base = ["dfav-viewer-bridge", "--run-id", "r", "--scenario", "s.toml"];
+        Args::try_parse_from(base.iter().chain(extra))
+    }
+
+    #[test]
+    fn batch_secs_defaults_to_one_second_and_rejects_non_positive_values() {
+        assert_eq!(parse(&[]).map(|a| a.batch_secs).ok(), Some(1.0));
+        assert_eq!(
+            parse(&["--batch-secs", "10"]).map(|a| a.batch_secs).ok(),
+            Some(10.0)
+        );
+        for bad in ["0", "-1", "nan", "inf", "3601", "x"] {
+            assert!(parse(&["--batch-secs", bad]).is_err(), "{bad} accepted");
         }
     }
 }

@@ -104,9 +104,6 @@ impl Summary {
     }
 }
 
-/// Longest wait before a batch goes to the .rrd file (a SIGKILLed bridge loses at most this).
-pub const FILE_BATCH_LATENCY: Duration = Duration::from_millis(1000);
-
 impl Fanout {
     /// Open the streams asked for on the command line and start their logger threads.
     pub fn open(args: &cli::Args, ctx: Context) -> Result<Fanout, StartError> {
@@ -120,9 +117,9 @@ impl Fanout {
                 name: "file",
                 batch: args.batch as usize,
                 // Rerun's .rrd encoder keeps a footer manifest entry per chunk (one per entity
-                // per batch) until the file closes: fewer, larger batches grow it more slowly
-                // (200 ms batches: 13.9 MiB/min at 1 kHz), segments bound it.
-                max_latency: FILE_BATCH_LATENCY,
+                // per batch, about 2 KB each) until the file closes: fewer, longer batches
+                // (--batch-secs) grow it more slowly, segments bound it.
+                max_latency: Duration::from_secs_f64(args.batch_secs),
                 flush_timeout: Duration::from_secs(30),
                 batch_flush: Some(Duration::from_secs(30)),
                 segments: args.segment_steps(ctx.h).map(|steps| logger::Segments {
