@@ -156,7 +156,11 @@ impl Hygiene {
         self.previous_silent = silent;
         let no_command =
             s.flags & (sf::COMMAND_HELD | sf::COMMAND_LOST) != 0 || s.flags & sf::PEER_SILENT != 0;
-        self.silence_steps = if no_command { self.silence_steps + 1 } else { 0 };
+        self.silence_steps = if no_command {
+            self.silence_steps + 1
+        } else {
+            0
+        };
         self.longest_silence_steps = self.longest_silence_steps.max(self.silence_steps);
         if s.flags & sf::FAILSAFE != 0 && k > 0 {
             self.failsafe_step(s, k - 1);

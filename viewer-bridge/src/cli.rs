@@ -119,7 +119,13 @@ mod tests {
     use clap::Parser;
 
     fn parse(extra: &[&str]) -> Result<Args, clap::Error> {
-        let base = ["dfav-viewer-bridge", "--run-id", "r", "--scenario", "s.toml"];
+        let base = [
+            "dfav-viewer-bridge",
+            "--run-id",
+            "r",
+            "--scenario",
+            "s.toml",
+        ];
         Args::try_parse_from(base.iter().chain(extra))
     }
 
