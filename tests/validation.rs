@@ -47,8 +47,8 @@ fn constructors(s: &Scenario) -> Result<(), String> {
     let initial = plant::setup::initial_state(s)?;
     plant::HybridPlant::new(config, initial)?;
     plant::watchdog::Watchdog::new(s.watchdog_limits(), s.sim.rate).map_err(|e| e.to_string())?;
-    supervisor::Supervisor::new(s)?;
-    controller::Controller::new(s)?;
+    supervisor::Supervisor::new(s).map_err(|e| e.to_string())?;
+    controller::Controller::new(s).map_err(|e| e.to_string())?;
     Ok(())
 }
 

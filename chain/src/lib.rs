@@ -22,8 +22,10 @@ use supervisor::{StatePoint, Supervisor, SupervisorError, SupervisorEvent, Super
 /// Why a chain could not be built for a scenario.
 #[derive(Debug)]
 pub enum ChainError {
-    /// The plant rejected the scenario (configuration or initial state).
-    Plant(String),
+    /// The scenario's plant settings are invalid (modes, initial condition).
+    Setting(scenario::SettingError),
+    /// The plant rejected the configuration or the initial state.
+    Plant(plant::InitError),
     Supervisor(SupervisorError),
     Controller(ControllerError),
 }
@@ -31,6 +33,7 @@ pub enum ChainError {
 impl fmt::Display for ChainError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            ChainError::Setting(e) => write!(f, "plant: {e}"),
             ChainError::Plant(e) => write!(f, "plant: {e}"),
             ChainError::Supervisor(e) => write!(f, "supervisor: {e}"),
             ChainError::Controller(e) => write!(f, "controller: {e}"),
@@ -131,10 +134,9 @@ fn inputs(act: &Actuation) -> Inputs {
 
 /// Runs `s` until its horizon, a terminal plant mode, or MISSION_DONE.
 pub fn run(s: &Scenario) -> Result<Run, ChainError> {
-    let plant_err = |e: String| ChainError::Plant(e);
-    let config = plant_config(s).map_err(plant_err)?;
-    let mut plant =
-        HybridPlant::new(config, initial_state(s).map_err(plant_err)?).map_err(plant_err)?;
+    let config = plant_config(s).map_err(ChainError::Setting)?;
+    let mut plant = HybridPlant::new(config, initial_state(s).map_err(ChainError::Setting)?)
+        .map_err(ChainError::Plant)?;
     let h = s.step();
     let mut control = Control {
         sup: Supervisor::new(s)?,

@@ -101,3 +101,40 @@ pub struct InitialState {
     pub u_m: f64,
     pub t0: f64,
 }
+
+/// Why a plant cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum InitError {
+    Params(model::params::ParamError),
+    Motor(model::params::ParamError),
+    Substeps,
+    NotFinite,
+    /// Initial mode SS in a world without a wall.
+    NoWall,
+    /// A contact point starts on the wrong side of the ground or the wall.
+    Penetration(crate::contact::Violation),
+}
+
+impl std::fmt::Display for InitError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InitError::Params(e) | InitError::Motor(e) => write!(f, "{e}"),
+            InitError::Substeps => write!(f, "plant.substeps: must be >= 1"),
+            InitError::NotFinite => write!(f, "initial u_M and t0 must be finite"),
+            InitError::NoWall => write!(f, "initial mode SS needs plant.wall_x"),
+            InitError::Penetration(v) => write!(
+                f,
+                "initial state: {v}; the tolerance is {:e} m",
+                crate::contact::CONTACT_TOL
+            ),
+        }
+    }
+}
+
+impl std::error::Error for InitError {}
+
+impl From<InitError> for String {
+    fn from(e: InitError) -> String {
+        e.to_string()
+    }
+}

@@ -27,8 +27,8 @@
 
 mod transitions;
 
-use crate::config::{GroundModel, InitialCondition, InitialState, PlantConfig};
-use crate::contact::{self, Violation};
+use crate::config::{GroundModel, InitError, InitialCondition, InitialState, PlantConfig};
+use crate::contact::Violation;
 use crate::step_protocol;
 use model::dynamics::{self, ContactModel, GroundCoords, WallCoords};
 use model::params::{Guard, MotorModel};
@@ -181,14 +181,14 @@ fn foot_sign(foot: Foot) -> f64 {
 
 impl HybridPlant {
     /// Builds the plant. Fails on invalid parameters or an impossible initial condition.
-    pub fn new(cfg: PlantConfig, init: InitialState) -> Result<Self, String> {
-        cfg.params.validate().map_err(|e| e.to_string())?;
-        cfg.motor.validate().map_err(|e| e.to_string())?;
+    pub fn new(cfg: PlantConfig, init: InitialState) -> Result<Self, InitError> {
+        cfg.params.validate().map_err(InitError::Params)?;
+        cfg.motor.validate().map_err(InitError::Motor)?;
         if cfg.substeps == 0 {
-            return Err("plant.substeps: must be >= 1".into());
+            return Err(InitError::Substeps);
         }
         if !init.u_m.is_finite() || !init.t0.is_finite() {
-            return Err("initial u_M and t0 must be finite".into());
+            return Err(InitError::NotFinite);
         }
         let p = cfg.params;
         let mut plant = HybridPlant {
@@ -223,17 +223,14 @@ impl HybridPlant {
         plant.u_c = plant.y[U_M];
         plant.check_contacts();
         if let Some(v) = plant.violation {
-            return Err(format!(
-                "initial state: {v}; the tolerance is {:e} m",
-                contact::CONTACT_TOL
-            ));
+            return Err(InitError::Penetration(v));
         }
         // The initial mode is not "entered": end_on does not apply to it. Its entry guards are
         // checked at the start of the first step, with the first command.
         Ok(plant)
     }
 
-    fn init_state(&mut self, c: InitialCondition) -> Result<(), String> {
+    fn init_state(&mut self, c: InitialCondition) -> Result<(), InitError> {
         match c {
             InitialCondition::Rest { alpha, phi } => self.init_rest(alpha, phi),
             InitialCondition::Pivot {
@@ -286,7 +283,7 @@ impl HybridPlant {
                 thetad,
             } => {
                 if self.cfg.wall_x.is_none() {
-                    return Err("initial mode SS needs plant.wall_x".into());
+                    return Err(InitError::NoWall);
                 }
                 self.y = [beta, theta, betad, thetad, 0.0, 0.0, 0.0];
                 self.mode = PlantMode::SS;

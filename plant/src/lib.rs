@@ -29,7 +29,7 @@ pub mod setup;
 pub mod step_protocol;
 pub mod watchdog;
 
-pub use config::{GroundModel, InitialCondition, InitialState, ModeSet, PlantConfig};
+pub use config::{GroundModel, InitError, InitialCondition, InitialState, ModeSet, PlantConfig};
 pub use hybrid::HybridPlant;
 
 #[cfg(test)]

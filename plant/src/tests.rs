@@ -763,6 +763,7 @@ fn invalid_inputs_are_refused() {
     };
     assert!(HybridPlant::new(bad, init)
         .unwrap_err()
+        .to_string()
         .contains("vehicle.m"));
     let wall = InitialState {
         condition: InitialCondition::Wall {

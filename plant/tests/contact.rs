@@ -585,7 +585,9 @@ fn an_initial_state_through_the_ground_is_refused() {
         u_m: 0.0,
         t0: 0.0,
     };
-    let e = HybridPlant::new(PlantConfig::default(), init).unwrap_err();
+    let e = HybridPlant::new(PlantConfig::default(), init)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("below the ground"), "{e}");
     // Within the tolerance it is on the ground: the touchdown fires at once.
     let on = Pose {
