@@ -98,6 +98,18 @@ awk -F, -v warmup="$warmup" -v mode="$mode" 'NR > 1 {
 }' "$out/rss.csv" | sort
 echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"
 grep -E "steps|latency|drops" "$out/summary.txt" || true
+# Every process was alive the whole run: the watchdog must not have flown a single failsafe step.
+if [ -f "$out/report.json" ]; then
+    python3 - "$out/report.json" <<'EOF_PY' || status=1
+import json, sys
+r = json.load(open(sys.argv[1]))
+w, f = r["reliability"]["watchdog"], r["reliability"]["failsafe"]
+print(f"watchdog: failsafe steps {f['steps']} (hold {w['hold_ms']} ms, failsafe {w['failsafe_ms']} ms); "
+      f"longest silence {w['longest_silence_ms']:.1f} ms; silences past the hold {w['silences']}; "
+      f"held steps {r['timing']['held_steps']}; dead_peer_waits {r['timing']['dead_peer_waits']}")
+sys.exit(1 if f["steps"] else 0)
+EOF_PY
+fi
 shopt -s nullglob
 segments=("$out"/*.rrd)
 if [ "${#segments[@]}" -eq 0 ]; then
