@@ -39,6 +39,12 @@ pub enum SettingError {
     /// The initial free-flight pose is already past a contact: `guard` (a foot below the ground,
     /// the bumper beyond the wall) has the value `value` < 0.
     InitialPose { guard: &'static str, value: f64 },
+    /// An initial pose on a support (L, ToL, SS) with a point past the ground or the wall.
+    InitialContact {
+        mode: PlantMode,
+        guard: &'static str,
+        value: f64,
+    },
     /// `initial.mode = "SS"` without `world.wall_x`.
     WallNeeded,
     /// A phase's `until.mode` names no mode.
@@ -68,6 +74,12 @@ impl fmt::Display for SettingError {
             SettingError::InitialPose { guard, value } => write!(
                 f,
                 "initial: FF pose violates {guard} (guard {value:.3e} < 0): a foot below the ground or the bumper beyond the wall"
+            ),
+            SettingError::InitialContact { mode, guard, value } => write!(
+                f,
+                "initial: the {} pose violates {guard} by {:.3e} m (tolerance 1e-6 m): a foot below the ground or the bumper beyond the wall",
+                mode.name(),
+                -value
             ),
             SettingError::WallNeeded => {
                 write!(f, "initial: initial mode SS needs world.wall_x")
@@ -200,7 +212,7 @@ impl Scenario {
         match mode {
             PlantMode::FF => check_initial_pose(self)?,
             PlantMode::SS if self.world.wall_x.is_none() => return Err(SettingError::WallNeeded),
-            _ => {}
+            other => check_initial_contact_pose(self, other)?,
         }
         for phase in &self.phases {
             until_mode(phase)?;
@@ -267,6 +279,64 @@ pub fn check_initial_pose(s: &Scenario) -> Result<(), SettingError> {
     }
     match guards.into_iter().find(|(_, v)| *v < 0.0) {
         Some((guard, value)) => Err(SettingError::InitialPose { guard, value }),
+        None => Ok(()),
+    }
+}
+
+/// An initial pose on a support (L, ToL: a foot on the ground; SS: the bumper on the wall) must
+/// have no foot below the ground and no bumper behind the wall by more than the plant's contact
+/// tolerance (1e-6 m), the rule the plant checks at every step. The pose is the plant's: L and ToL
+/// stand on foot P1 if φ ≥ 0, else on P2 (mirrored), at x = α; SS is the bumper on the wall at
+/// (β, θ).
+pub fn check_initial_contact_pose(s: &Scenario, mode: PlantMode) -> Result<(), SettingError> {
+    use model::dynamics::{GroundCoords, WallCoords};
+    const CONTACT_TOL: f64 = 1e-6;
+    let p = s.params();
+    let variant = s.model.plant.variant();
+    let foot = ContactModel::foot(&p, variant);
+    let bumper = ContactModel::bumper(&p, variant);
+    let i = &s.initial;
+    let pose = match mode {
+        PlantMode::SS => {
+            let Some(wall_x) = s.world.wall_x else {
+                return Err(SettingError::WallNeeded);
+            };
+            let wall = WallCoords {
+                beta: i.beta,
+                theta: i.theta,
+                betad: i.betad,
+                thetad: i.thetad,
+            };
+            bumper.wall_pose(&wall, wall_x)
+        }
+        _ => {
+            let sign = if i.phi >= 0.0 { 1.0 } else { -1.0 };
+            let g = GroundCoords {
+                alpha: sign * i.alpha,
+                theta: foot.geom.theta(sign * i.phi),
+                alphad: 0.0,
+                thetad: 0.0,
+            };
+            let pose = foot.ground_pose(&g, 0.0);
+            if sign < 0.0 {
+                mirror(&pose)
+            } else {
+                pose
+            }
+        }
+    };
+    let mut guards = vec![
+        ("Touchdown(P1)", foot.contact_point(&pose).1),
+        ("Touchdown(P2)", foot.contact_point(&mirror(&pose)).1),
+    ];
+    if let Some(wall_x) = s.world.wall_x {
+        guards.push(("Impact", wall_x - bumper.contact_point(&pose).0));
+    }
+    match guards
+        .into_iter()
+        .find(|(_, v)| *v < -CONTACT_TOL || v.is_nan())
+    {
+        Some((guard, value)) => Err(SettingError::InitialContact { mode, guard, value }),
         None => Ok(()),
     }
 }
