@@ -11,23 +11,6 @@
 mod bridge_support;
 
 use bridge_support::*;
-#[allow(unused_imports)]
-use bus::{
-    clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg,
-    StepTiming,
-};
-#[allow(unused_imports)]
-use model::signals::{flags, EventKind, Law, PlantMode};
-#[allow(unused_imports)]
-use serde_json::Value;
-#[allow(unused_imports)]
-use std::io::Read;
-#[allow(unused_imports)]
-use std::path::{Path, PathBuf};
-#[allow(unused_imports)]
-use std::process::{Child, Command, Stdio};
-#[allow(unused_imports)]
-use std::time::{Duration, Instant};
 
 #[test]
 fn bridge_records_every_step_of_a_1khz_run_to_rrd() {

@@ -4,23 +4,6 @@
 mod bridge_support;
 
 use bridge_support::*;
-#[allow(unused_imports)]
-use bus::{
-    clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg,
-    StepTiming,
-};
-#[allow(unused_imports)]
-use model::signals::{flags, EventKind, Law, PlantMode};
-#[allow(unused_imports)]
-use serde_json::Value;
-#[allow(unused_imports)]
-use std::io::Read;
-#[allow(unused_imports)]
-use std::path::{Path, PathBuf};
-#[allow(unused_imports)]
-use std::process::{Child, Command, Stdio};
-#[allow(unused_imports)]
-use std::time::{Duration, Instant};
 
 /// Processes whose command line contains `needle`: (pid, argv).
 fn processes_with(needle: &str) -> Vec<(u32, Vec<String>)> {

@@ -483,8 +483,8 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
 ///   poll that finds nothing yields the core (`sched_yield`), so pollers that share a core with
 ///   the processes they wait for hand it over at once instead of each burning a whole time slice
 ///   (the 8 ms round trips of DESIGN.md section 7); alone on its core a yield returns at once.
-///   Sessions 1-3 spun 5 µs before the first yield: on the shared loop core each hop waited for
-///   those 5 µs (10 s at 10 kHz busy-poll: raw chain p50/p99 22/44 → 10/18 µs without them, the
+///   Spinning 5 µs before the first yield measured worse: on the shared loop core each hop
+///   waited for those 5 µs (10 s at 10 kHz busy-poll: raw chain p50/p99 22/44 → 10/18 µs without them, the
 ///   loop 24/40 → 12/22). Still: at most one busy-poller per core.
 /// - `SpinThenWait(d)`: busy-poll for `d`, then as `Event`.
 pub struct Receiver<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {

@@ -6,16 +6,17 @@
 // The fake publisher fills messages field by field, like a process would.
 #![allow(clippy::field_reassign_with_default)]
 
-use bus::{
+// The names the bridge tests use, re-exported so each test file needs only `use bridge_support::*`.
+pub use bus::{
     clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg,
     StepTiming,
 };
-use model::signals::{flags, EventKind, Law, PlantMode};
-use serde_json::Value;
-use std::io::Read;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+pub use model::signals::{flags, EventKind, Law, PlantMode};
+pub use serde_json::Value;
+pub use std::io::Read;
+pub use std::path::{Path, PathBuf};
+pub use std::process::{Child, Command, Stdio};
+pub use std::time::{Duration, Instant};
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -40,7 +40,7 @@ impl StopFlag {
 /// [`REALTIME_BEAT_PERIOD_S`] after its integration, when the chain is idle until the next step
 /// ([`Heartbeat::after_step`]). A beat costs the core it runs on 2-7 µs (an iceoryx2 send, cold
 /// every few ms), and a supervisor or controller has no idle moment of its own: right after the
-/// step's message it sat on the loop's critical path (session 3: ~7 µs per hop, most of the 1 kHz
+/// step's message it sat on the loop's critical path (measured: ~7 µs per hop, most of the 1 kHz
 /// p99 samples); on a timer half a period later it still cost the 10 kHz loop its p99 (a short
 /// timer on the loop's core, its interrupt, two more context switches and the send: 10 s 10 kHz
 /// event, 825 of the 999 samples over p99 were beat steps; loop p99 86-91 µs, 66-70 µs without).

@@ -45,7 +45,7 @@
 //! the spacing back. Where draws cannot help (the processes do not share one core, or something
 //! else runs there) that costs one sleep of the controller every 256 steps, off the loop's path.
 //!
-//! What did worse (session 7 and 8):
+//! Alternatives measured and rejected:
 //! - The plant drawing (it slept after Command k, and counted its yields for the verdict), and
 //!   giving up after 16 failed draws: a third of the runs stayed out of order (a full bench: 7 of
 //!   its 20 busy-poll runs; 2 of 6 lockstep runs of 200 k steps). The plant still has its step to
