@@ -16,6 +16,7 @@ seconds="${2:-2}"
 rates="${3:-1000,10000}"
 bin="${DFAV_BIN:-target/release/dfav}"
 out="${OUT_DIR:-$(mktemp -d /tmp/dfav-order-soak.XXXXXX)}"
+mkdir -p "$out"
 export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
 if [ ! -x "$bin" ]; then
     echo "order-soak.sh: $bin not found (cargo build --release --workspace, or set DFAV_BIN)" >&2
