@@ -1,11 +1,12 @@
 //! report.json "flight_quality": the recorder feeds `model::flight_quality` one sample per trace
 //! row (the same State, Mode and Command values trace.csv holds), and the report lists its
-//! figures per phase with the phase's name and law. No I/O here.
+//! figures per phase with the phase's name and law ("phases") and the run-wide take-off and
+//! landing figures ("mission"). No I/O here.
 
 use crate::figures::num;
 use crate::record::PhaseEntry;
 use bus::{CommandMsg, ModeMsg, StateMsg};
-use model::flight_quality::{FlightQuality, FlightSample, PhaseQuality};
+use model::flight_quality::{FlightQuality, FlightSample, MissionFigures, PhaseQuality};
 use model::signals::{Law, PlantMode, Pose};
 use serde_json::{json, Value};
 
@@ -60,12 +61,65 @@ impl FlightQualityFeed {
     pub fn phases(&self) -> &[PhaseQuality] {
         self.quality.phases()
     }
+
+    pub fn mission(&self) -> MissionFigures {
+        self.quality.mission()
+    }
+}
+
+/// report.json "flight_quality": {"phases": per-phase entries, "mission": run-wide figures}.
+pub fn flight_quality_json(
+    quality: &[PhaseQuality],
+    mission: &MissionFigures,
+    phases: &[PhaseEntry],
+) -> Value {
+    json!({
+        "phases": phases_json(quality, phases),
+        "mission": mission_json(mission),
+    })
+}
+
+/// The run-wide figures; null where the run has no such event (no lift-off, no touchdown).
+pub fn mission_json(f: &MissionFigures) -> Value {
+    let opt = |v: Option<f64>| v.map_or(Value::Null, num);
+    let lifted = f.liftoff.is_some();
+    json!({
+        "liftoff_t_s": opt(f.liftoff.map(|(t, _)| t)),
+        "liftoff_tilt_rad": opt(f.liftoff.map(|(_, phi)| phi)),
+        "max_abs_phi_ff_rad": opt(lifted.then_some(f.max_abs_phi_ff)),
+        "max_abs_phi_ff_after_half_second_rad":
+            opt(lifted.then_some(f.max_abs_phi_ff_after_half_second)),
+        "lateral_excursion_2s_m": opt(lifted.then_some(f.lateral_excursion_2s)),
+        "min_foot_clearance_m": opt(f.min_foot_clearance),
+        "final_touchdown_t_s": opt(f.final_touchdown.map(|(t, _)| t)),
+        "final_touchdown_speed_m_s": opt(f.final_touchdown.map(|(_, v)| v)),
+    })
+}
+
+/// The printed line of report.json "flight_quality"."mission", e.g. `mission: lift-off 0.118 s
+/// at 0.253 rad, max |phi| in FF 0.255 rad, lateral 2 s 0.154 m, lowest foot 0.038 m, final
+/// touchdown 0.088 m/s`; None when the run did not lift off.
+pub fn mission_line(m: &Value) -> Option<String> {
+    let f = |key: &str| m[key].as_f64();
+    let (t, tilt) = (f("liftoff_t_s")?, f("liftoff_tilt_rad")?);
+    let mut line = format!(
+        "mission: lift-off {t:.3} s at {tilt:.3} rad, max |phi| in FF {:.3} rad, lateral 2 s {:.3} m",
+        f("max_abs_phi_ff_rad").unwrap_or(f64::NAN),
+        f("lateral_excursion_2s_m").unwrap_or(f64::NAN),
+    );
+    if let Some(c) = f("min_foot_clearance_m") {
+        line += &format!(", lowest foot {c:.3} m");
+    }
+    if let Some(v) = f("final_touchdown_speed_m_s") {
+        line += &format!(", final touchdown {v:.3} m/s");
+    }
+    Some(line)
 }
 
 /// One entry per phase flown, in order: the phase's index, name and law (as report.json
 /// "phases" has them) and its figures; null where a figure does not apply (no position
 /// reference, no touchdown).
-pub fn flight_quality_json(quality: &[PhaseQuality], phases: &[PhaseEntry]) -> Value {
+fn phases_json(quality: &[PhaseQuality], phases: &[PhaseEntry]) -> Value {
     let entries: Vec<Value> = quality
         .iter()
         .enumerate()
@@ -91,7 +145,7 @@ pub fn flight_quality_json(quality: &[PhaseQuality], phases: &[PhaseEntry]) -> V
     Value::Array(entries)
 }
 
-/// The printed line of one report.json "flight_quality" entry, e.g. `phase 2 free flight
+/// The printed line of one report.json "flight_quality"."phases" entry, e.g. `phase 2 free flight
 /// 0.118-4.100 s: max pos err 0.154 m, max |phi| 0.255 rad, max |u_F| 0.35 N, saturated 0.08 s`.
 pub fn phase_line(q: &Value) -> String {
     let f = |key: &str| q[key].as_f64();
@@ -145,8 +199,10 @@ mod tests {
         }];
         let v = flight_quality_json(
             &[quality(2, Some(0.154), None), quality(3, None, Some(0.088))],
+            &MissionFigures::default(),
             &phases,
         );
+        let v = &v["phases"];
         assert_eq!(v[0]["name"], "free flight");
         assert_eq!(v[0]["law"], "free_flight");
         assert_eq!(v[0]["max_position_error_m"], 0.154);
@@ -164,5 +220,32 @@ mod tests {
             "phase 3 0.118-4.100 s: max |phi| 0.255 rad, max |u_F| 0.35 N, saturated 0.08 s, \
              touchdown 0.088 m/s"
         );
+    }
+
+    #[test]
+    fn mission_figures_and_their_line() {
+        let f = MissionFigures {
+            liftoff: Some((0.118, 0.2535)),
+            max_abs_phi_ff: 0.2548,
+            max_abs_phi_ff_after_half_second: 0.106,
+            lateral_excursion_2s: 0.154,
+            min_foot_clearance: Some(0.0376),
+            final_touchdown: Some((25.837, 0.088)),
+        };
+        let m = flight_quality_json(&[], &f, &[])["mission"].clone();
+        assert_eq!(m["liftoff_tilt_rad"], 0.2535);
+        assert_eq!(m["lateral_excursion_2s_m"], 0.154);
+        assert_eq!(m["min_foot_clearance_m"], 0.0376);
+        assert_eq!(m["final_touchdown_speed_m_s"], 0.088);
+        assert_eq!(
+            mission_line(&m).as_deref(),
+            Some(
+                "mission: lift-off 0.118 s at 0.254 rad, max |phi| in FF 0.255 rad, lateral 2 s \
+                 0.154 m, lowest foot 0.038 m, final touchdown 0.088 m/s"
+            )
+        );
+        let grounded = mission_json(&MissionFigures::default());
+        assert!(grounded["liftoff_t_s"].is_null() && grounded["lateral_excursion_2s_m"].is_null());
+        assert_eq!(mission_line(&grounded), None);
     }
 }

@@ -136,7 +136,11 @@ pub fn print_summary(json: bool, r: &Value, out: &Path) {
             out.display()
         );
     }
-    for q in r["flight_quality"].as_array().into_iter().flatten() {
+    let quality = &r["flight_quality"];
+    for q in quality["phases"].as_array().into_iter().flatten() {
         println!("  {}", crate::flight_quality::phase_line(q));
+    }
+    if let Some(line) = crate::flight_quality::mission_line(&quality["mission"]) {
+        println!("  {line}");
     }
 }

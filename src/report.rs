@@ -57,7 +57,11 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Value {
         "events": rec.events,
         "final_state": rec.final_state.as_ref().map(state_json),
         "figures": rec.figures.to_json(rec.final_state.as_ref()),
-        "flight_quality": flight_quality_json(rec.flight_quality.phases(), &rec.phases),
+        "flight_quality": flight_quality_json(
+            rec.flight_quality.phases(),
+            &rec.flight_quality.mission(),
+            &rec.phases,
+        ),
         "timing": {
             "latency_us": timing_json(rec),
             "deadline_misses": rec.deadline_misses,

@@ -1,6 +1,8 @@
 //! report.json "flight_quality" of the mission through the real processes in lockstep: one entry
-//! per phase flown, its figures equal to those this test computes from trace.csv's columns, and
-//! one printed line per phase on stdout.
+//! per phase flown and the run-wide mission figures (lift-off tilt, max |phi| in free flight,
+//! lateral excursion in the 2 s after lift-off, lowest foot while airborne, final touchdown
+//! speed), equal to those this test computes from trace.csv's columns, and one printed line per
+//! phase plus one for the mission on stdout.
 
 mod common;
 
@@ -109,9 +111,9 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
         }
     }
 
-    let fq = r["flight_quality"]
+    let fq = r["flight_quality"]["phases"]
         .as_array()
-        .unwrap_or_else(|| panic!("report.json has no flight_quality array: {r}"));
+        .unwrap_or_else(|| panic!("report.json has no flight_quality.phases array: {r}"));
     let phases = r["phases"].as_array().expect("phases");
     assert_eq!(fq.len(), phases.len(), "one entry per phase: {fq:?}");
     assert_eq!(fq.len(), expected.len(), "phases in the trace");
@@ -184,4 +186,57 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
         .filter(|q| !q["touchdown_speed_m_s"].is_null())
         .count();
     assert!(touchdowns >= 1, "the mission lands: {fq:?}");
+
+    // The run-wide figures, from the columns: lift-off is the first FF row after L or ToL;
+    // airborne rows are the FF rows from it on.
+    let m = &r["flight_quality"]["mission"];
+    let lo = (1..rows.len())
+        .find(|&i| mode[i] == "FF" && (mode[i - 1] == "L" || mode[i - 1] == "ToL"))
+        .expect("the mission lifts off");
+    let last_touchdown = (1..rows.len())
+        .rev()
+        .find(|&i| mode[i - 1] == "FF" && (mode[i] == "ToL" || mode[i] == "L"))
+        .expect("the mission touches down");
+    // Feet P1, P2 at (∓lateral, −below) in the body frame: z − l sin(φ ± γ).
+    let params = scenario::Scenario::load(std::path::Path::new(&scenario("mission.toml")))
+        .expect("mission.toml")
+        .params();
+    let (lat, below) = (params.foot.lateral, params.foot.below);
+    let (l, gamma) = (lat.hypot(below), below.atan2(lat));
+    let (mut max_phi, mut lateral, mut lowest) = (0.0f64, 0.0f64, f64::INFINITY);
+    for i in (lo..rows.len()).filter(|&i| mode[i] == "FF") {
+        max_phi = max_phi.max(phi[i].abs());
+        if t[i] <= t[lo] + 2.0 + 1e-9 {
+            lateral = lateral.max((x[i] - x[lo]).abs());
+        }
+        if t[i] >= t[lo] + 0.2 - 1e-9 && t[i] <= t[last_touchdown] - 0.5 + 1e-9 {
+            let foot = (z[i] - l * (phi[i] + gamma).sin()).min(z[i] - l * (gamma - phi[i]).sin());
+            lowest = lowest.min(foot);
+        }
+    }
+    let close = |key: &str, want: f64| {
+        let got = figure(m, key);
+        assert!(
+            (got - want).abs() <= 1e-12,
+            "{key}: report {got}, trace {want}: {m}"
+        );
+    };
+    close("liftoff_t_s", t[lo]);
+    close("liftoff_tilt_rad", phi[lo].abs());
+    close("max_abs_phi_ff_rad", max_phi);
+    close("lateral_excursion_2s_m", lateral);
+    close("min_foot_clearance_m", lowest);
+    close("final_touchdown_t_s", t[last_touchdown]);
+    close("final_touchdown_speed_m_s", zd[last_touchdown].abs());
+    let line = format!(
+        "  mission: lift-off {:.3} s at {:.3} rad, max |phi| in FF {max_phi:.3} rad, lateral 2 s \
+         {lateral:.3} m, lowest foot {lowest:.3} m, final touchdown {:.3} m/s",
+        t[lo],
+        phi[lo].abs(),
+        zd[last_touchdown].abs()
+    );
+    assert!(
+        stdout.lines().any(|l| l == line),
+        "no line `{line}` in stdout:\n{stdout}"
+    );
 }
