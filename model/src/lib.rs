@@ -11,6 +11,7 @@ pub mod impact; // impact maps FF->SS (21 corrected), FF->ToL pinned
 pub mod params; // parameters, geometry (section 1 and 4), validation
 pub mod signals; // plain data exchanged each step (State, Mode, Command contents)
 pub mod thresholds; // (9) (10), limit angle, limit angular velocity (closed form)
+pub mod turn_back; // the least sideways drift of a bang-bang turn-back from a tilted lift-off
 pub mod wall_control; // virtual controls (14)/(15), tracking law (17), adaptive (22)-(23), allocation, Prop. 2 (18)-(20)
 
 #[cfg(test)]

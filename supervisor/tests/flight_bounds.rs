@@ -9,6 +9,7 @@ mod common;
 use common::*;
 use model::flight_quality::{FlightQuality, FlightSample, MissionFigures};
 use model::signals::{Law, PlantMode};
+use model::turn_back::least_turn_back_excursion;
 use supervisor::StatePoint;
 
 /// The mission figures of a chain run.
@@ -57,15 +58,44 @@ fn mission_within_bounds(sets: &[&str]) -> MissionFigures {
     f
 }
 
-/// Not met: at lift-off the vehicle is tilted 0.25 rad and accelerating sideways at about
-/// 2.5 m/s², the flap saturates for the first 50-100 ms of the turn back, and the vehicle moves
-/// 0.15 m sideways where the hand-over reference moves 0.07 m (docs/flight-quality.md).
+/// Not met, and out of reach of any law after lift-off: at lift-off the vehicle is tilted
+/// 0.25 rad, the flap turns it back at most at k_τ u_M ū_F / J ≈ 17 rad/s², and turning back
+/// adds the flap force to the drift; the best bang-bang turn-back from the lift-off state drifts
+/// 0.107-0.124 m (`lift_off_state_needs_more_than_a_decimetre`, docs/flight-quality.md).
 #[test]
-#[ignore = "lateral excursion 0.154 m (default) and 0.144 m (m + 10 %) against the 0.1 m bound: not met yet"]
+#[ignore = "lateral excursion 0.135 m (default), 0.130 m (m + 10 %), 0.145 m (m - 10 %) against the 0.1 m bound; from these lift-off states the flap's authority allows no less than 0.107-0.124 m"]
 fn lateral_excursion_after_liftoff() {
     for sets in [&[][..], &["vehicle.m=0.88"], &["vehicle.m=0.72"]] {
         let f = mission_within_bounds(sets);
         assert!(f.lateral_excursion_2s <= 0.1, "{sets:?}: {f:?}");
+    }
+}
+
+/// The lateral bound against what the flap allows: from the lift-off state of the chain run, the
+/// best bang-bang turn-back (model::turn_back, full thrust, brake tilt up to the lift-off tilt
+/// + 0.02 rad) still drifts more than 0.1 m, and less than the mission flies.
+#[test]
+fn lift_off_state_needs_more_than_a_decimetre() {
+    for sets in [&[][..], &["vehicle.m=0.88"], &["vehicle.m=0.72"]] {
+        let s = load("mission", sets);
+        let r = run(&s);
+        let p = s.params();
+        let lo = r
+            .samples
+            .iter()
+            .filter(|x| x.at == StatePoint::StepStart)
+            .find(|x| x.out.mode == PlantMode::FF)
+            .expect("lifts off");
+        let least = least_turn_back_excursion(
+            &p,
+            &s.motor.model(),
+            &lo.out.pose,
+            lo.out.u_m,
+            lo.out.pose.phi.abs() + 0.02,
+        );
+        let flown = figures(&r, &s).lateral_excursion_2s;
+        println!("{sets:?}: least {least:.4} m, flown {flown:.4} m");
+        assert!(least > 0.1 && least < flown, "{sets:?}: {least} vs {flown}");
     }
 }
 
