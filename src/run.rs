@@ -82,7 +82,11 @@ pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
     let report = report::report(&plan, &recording, &outcome);
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
-    bus::cleanup_all_dead_nodes();
+    // A process that did not exit cleanly (killed, crashed, restarted) left its node's files;
+    // so may an external seat's, whose exit status the launcher cannot read.
+    if !outcome.external.is_empty() || !outcome.processes.iter().all(|p| p.exited_cleanly) {
+        bus::cleanup_all_dead_nodes();
+    }
     Ok(if outcome.failure().is_none() {
         ExitCode::SUCCESS
     } else {

@@ -1,4 +1,5 @@
-//! The launcher's watch over a running run: every 5 ms it applies due fault injections, reaps
+//! The launcher's watch over a running run: every 5 ms (every 0.5 ms once the recorder has the
+//! terminal step, when the processes are about to end) it applies due fault injections, reaps
 //! children, decides what each death means, restarts a controller when asked to, and says when
 //! the run is over.
 //!
@@ -33,6 +34,10 @@ use std::time::{Duration, Instant};
 const MAX_RESTARTS: u32 = 3;
 /// Poll period of the watch loop.
 const POLL: Duration = Duration::from_millis(5);
+/// Poll period once the recorder has the terminal step: the processes end within a few
+/// milliseconds, and each poll period the launcher sleeps past their end is start-up cost of the
+/// next run of a sweep.
+const END_POLL: Duration = Duration::from_micros(500);
 /// How long after an external seat's process is gone the launcher waits for the run's end
 /// before it counts that as a failure.
 const EXTERNAL_END_GRACE: Duration = Duration::from_millis(300);
@@ -164,6 +169,8 @@ pub struct ProcessRecord {
     pub log: PathBuf,
     /// Its log's lines about the real-time options it was given.
     pub options: Vec<String>,
+    /// It exited with status 0 (so its iceoryx2 node was removed by itself).
+    pub exited_cleanly: bool,
 }
 
 /// What the watch saw of a run, for the report: how it ended, what failed, the faults it
@@ -318,7 +325,8 @@ impl Watch {
                 return Some(Fatal::Interrupted);
             }
             tick(self.sim_time());
-            std::thread::sleep(POLL);
+            let ending = self.progress.terminal.load(Ordering::Relaxed);
+            std::thread::sleep(if ending { END_POLL } else { POLL });
         }
     }
 
@@ -541,6 +549,7 @@ impl Watch {
                     .unwrap_or_else(|| "unknown".into()),
                 log: p.log.clone(),
                 options: p.log_lines(": option "),
+                exited_cleanly: p.status.is_some_and(|s| s.success()),
             })
             .collect();
         let plant_end = procs

@@ -4,7 +4,7 @@
 
 use super::args::{MergeArgs, SweepArgs};
 use super::results::{self, PointRecord, SummaryContext};
-use super::runner::{self, RunnerConfig, Running};
+use super::runner::{self, RunWait, RunnerConfig, Running};
 use super::spec::{self, Point, SweepSpec};
 use super::store::{self, Manifest};
 use super::{plot, SweepError};
@@ -70,7 +70,7 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         keep_runs: args.keep_runs,
         iox2_config: sweep_iox2_config(&out),
         host: host_name(),
-        wait: (jobs > 1).then_some("event"),
+        wait: RunWait::choose(jobs),
     };
     eprintln!(
         "dfav sweep: {} point(s) of {}{}; {} to run, {} done already; {jobs} at once; results in {}",
@@ -82,6 +82,16 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         todo.len(),
         wanted.len() - todo.len(),
         out.display()
+    );
+    eprintln!(
+        "dfav sweep: every run with --wait {}{} ({})",
+        cfg.wait.wait,
+        cfg.wait
+            .pin
+            .as_ref()
+            .map(|p| format!(" --pin {p}"))
+            .unwrap_or_default(),
+        cfg.wait.reason
     );
     let started = Instant::now();
     let (made, interrupted) = run_points(&spec, &cfg, &todo, jobs, &out)?;
@@ -263,6 +273,11 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, SweepError> {
 /// The iceoryx2 location of the sweep's runs: unless `DFAV_IOX2_CONFIG` is set, a root on
 /// tmpfs (/dev/shm). iceoryx2 fsyncs the files of every node and service it creates; on a disk
 /// that is most of a short run's start-up (docs/sweeps.md, "Start-up cost"), on tmpfs it is free.
+/// iceoryx2's own dead-node scans are off there: by default every node creation and removal
+/// scans every node of the root, and every service open checks every node of the service, each
+/// check formatting iceoryx2's whole configuration; a run's launcher removes what dead
+/// processes left (`bus::cleanup_all_dead_nodes`) before its processes start, before a restart,
+/// and after a run whose process did not end cleanly, which is all a sweep's runs need.
 fn sweep_iox2_config(out: &Path) -> Option<PathBuf> {
     if std::env::var_os(bus::location::CONFIG_ENV).is_some_and(|v| !v.is_empty()) {
         return None;
@@ -273,7 +288,10 @@ fn sweep_iox2_config(out: &Path) -> Option<PathBuf> {
     let uid = nix::unistd::getuid().as_raw();
     let file = out.join("iceoryx2.toml");
     let text = format!(
-        "# The iceoryx2 location of this sweep's runs (written by dfav sweep).\n[global]\nroot-path = \"/dev/shm/dfav-sweep-uid{uid}/\"\nprefix = \"iox2sw{uid}_\"\n"
+        "# The iceoryx2 location of this sweep's runs (written by dfav sweep).\n[global]\nroot-path = \"/dev/shm/dfav-sweep-uid{uid}/\"\nprefix = \"iox2sw{uid}_\"\n\
+         # Dead nodes are removed by each run's launcher (dfav run), not at every open.\n\
+         [global.node]\ncleanup-dead-nodes-on-creation = false\ncleanup-dead-nodes-on-destruction = false\n\
+         [global.service]\ncleanup-dead-nodes-on-open = false\n"
     );
     std::fs::write(&file, text).ok().map(|_| file)
 }

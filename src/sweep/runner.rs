@@ -26,9 +26,62 @@ pub struct RunnerConfig {
     /// The iceoryx2 configuration file the runs use (`DFAV_IOX2_CONFIG`), if the sweep chose one.
     pub iox2_config: Option<PathBuf>,
     pub host: String,
-    /// `--wait` of every run, when the sweep sets it: with several runs at once, events
-    /// (`--wait auto` would put every run's busy-polling loop on the same last core).
-    pub wait: Option<&'static str>,
+    /// `--wait` (and `--pin`) of every run, decided once for the sweep ([`RunWait::choose`]).
+    pub wait: RunWait,
+}
+
+/// The wait strategy of every run of a sweep, and the placement it holds with.
+#[derive(Debug, Clone)]
+pub struct RunWait {
+    /// `--wait` of every run.
+    pub wait: String,
+    /// `--pin` of every run (busy-poll's placement), if any.
+    pub pin: Option<String>,
+    /// Why, for the sweep's first line.
+    pub reason: String,
+}
+
+impl RunWait {
+    /// With several runs at once, events (`--wait auto` would put every run's busy-polling loop
+    /// on the same last core). With one, what `--wait auto` chooses for a lockstep run, decided
+    /// here once: `--wait auto` samples the load of the loop's core for
+    /// [`BUSY_SAMPLE`](crate::wait_choice::BUSY_SAMPLE) (40 ms) before every run, which a sweep
+    /// of short runs would pay at every point (docs/sweeps.md, "Start-up cost").
+    pub fn choose(jobs: usize) -> RunWait {
+        use crate::wait_choice::{
+            busy_poll_core, choose_wait, sample_core_busy, LoopPlacement, Machine, WaitRequest,
+            BUSY_SAMPLE, EVENT_LOOP_P99_US,
+        };
+        if jobs > 1 {
+            return RunWait {
+                wait: "event".into(),
+                pin: None,
+                reason: format!("{jobs} runs at once share the cores"),
+            };
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let placement = LoopPlacement::Unpinned;
+        let loop_core_busy = (cores > 1)
+            .then(|| sample_core_busy(busy_poll_core(placement, cores), BUSY_SAMPLE))
+            .flatten();
+        // Lockstep: the rate does not enter the rule (it is the realtime budget's).
+        let choice = choose_wait(
+            WaitRequest::Auto,
+            bus::process::TimingMode::Lockstep,
+            1000.0,
+            Machine {
+                cores,
+                loop_core_busy,
+            },
+            placement,
+            EVENT_LOOP_P99_US,
+        );
+        RunWait {
+            wait: choice.chosen.name(),
+            pin: choice.pin,
+            reason: choice.reason,
+        }
+    }
 }
 
 /// The pids of the runs in flight, so an interrupt reaches each of them.
@@ -120,8 +173,9 @@ fn launch(
     if !cfg.bridge {
         cmd.arg("--no-bridge");
     }
-    if let Some(w) = cfg.wait {
-        cmd.arg("--wait").arg(w);
+    cmd.arg("--wait").arg(&cfg.wait.wait);
+    if let Some(pin) = &cfg.wait.pin {
+        cmd.arg("--pin").arg(pin);
     }
     cmd.arg("--out")
         .arg(dir)
