@@ -378,3 +378,40 @@ impl Progress {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::sweep_iox2_config;
+
+    #[test]
+    fn the_sweeps_iceoryx2_config_is_on_tmpfs_without_iceoryx2s_dead_node_scans() {
+        if std::env::var_os(bus::location::CONFIG_ENV).is_some_and(|v| !v.is_empty()) {
+            panic!("unset {} to run this test", bus::location::CONFIG_ENV);
+        }
+        assert!(
+            std::path::Path::new("/dev/shm").is_dir(),
+            "this test needs /dev/shm"
+        );
+        let dir = std::env::temp_dir().join(format!("dfav-sweep-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = sweep_iox2_config(&dir).expect("a config file");
+        let text = std::fs::read_to_string(&file).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        // The runs read it through bus::location (iceoryx2's own parser; tests/sweep.rs runs
+        // with it): here, what it says.
+        let config: toml::Value = toml::from_str(&text).expect("TOML");
+        let global = &config["global"];
+        let uid = nix::unistd::getuid().as_raw();
+        assert_eq!(
+            global["root-path"].as_str(),
+            Some(format!("/dev/shm/dfav-sweep-uid{uid}/").as_str())
+        );
+        for (table, key) in [
+            ("node", "cleanup-dead-nodes-on-creation"),
+            ("node", "cleanup-dead-nodes-on-destruction"),
+            ("service", "cleanup-dead-nodes-on-open"),
+        ] {
+            assert_eq!(global[table][key].as_bool(), Some(false), "{table}.{key}");
+        }
+    }
+}

@@ -233,3 +233,41 @@ fn read_outcome(record: &mut PointRecord, dir: &Path, code: Option<i32>) {
         Err(why) => record.exit = format!("error: {why}"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::RunWait;
+    use bus::WaitStrategy;
+
+    #[test]
+    fn several_runs_at_once_wait_by_events_unpinned() {
+        let w = RunWait::choose(2);
+        assert_eq!(w.wait, "event");
+        assert_eq!(w.pin, None);
+    }
+
+    #[test]
+    fn one_run_at_a_time_gets_a_strategy_dfav_run_accepts_with_its_placement() {
+        let w = RunWait::choose(1);
+        let parsed = WaitStrategy::parse(&w.wait).expect("a --wait value");
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        match parsed {
+            // Busy-poll holds only with the loop on one core and the launcher on core 0.
+            WaitStrategy::BusyPoll => {
+                let last = cores - 1;
+                assert_eq!(
+                    w.pin.as_deref(),
+                    Some(
+                        format!("plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0")
+                            .as_str()
+                    ),
+                    "{}",
+                    w.reason
+                );
+            }
+            WaitStrategy::Event => assert_eq!(w.pin, None, "{}", w.reason),
+            other => panic!("unexpected strategy {other:?} ({})", w.reason),
+        }
+        assert!(w.reason.starts_with("lockstep"), "{}", w.reason);
+    }
+}
