@@ -33,6 +33,6 @@ pub use protocol::messages::*;
 pub use protocol::{seat_timing, seat_verdict, service_name, validate_run_id, SeatMsg};
 
 pub use error::BusError;
-pub use location::iceoryx2_config;
+pub use location::{iceoryx2_config, CREATION_TIMEOUT};
 pub use steplog::StepLog;
 pub use transport::*;

@@ -44,6 +44,13 @@ pub enum Origin {
     File(PathBuf),
 }
 
+/// How long a node waits for a service or port that another process is creating (iceoryx2's
+/// `global.creation-timeout`, 1 s by default; a longer one in a configuration file is kept). On a
+/// loaded machine creating a service, fsyncs included, has taken over a second, and iceoryx2
+/// then fails the open with the first error it saw (`DoesNotExist`); the wait costs nothing
+/// otherwise (an open of a service that does not exist fails at once).
+pub const CREATION_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// The iceoryx2 configuration of this process and where it came from.
 #[derive(Clone, Debug)]
 pub struct Location {
@@ -73,6 +80,8 @@ impl Location {
             None if uid == 0 => (Config::default(), Origin::Defaults),
             None => (per_user_config(uid)?, Origin::PerUser),
         };
+        let mut config = config;
+        config.global.creation_timeout = config.global.creation_timeout.max(CREATION_TIMEOUT);
         Ok(Location {
             config,
             origin,
@@ -342,6 +351,35 @@ mod tests {
         assert_eq!(l.origin(), &Origin::Defaults);
         assert_eq!(l.root(), PathBuf::from("/tmp/iceoryx2/"));
         assert_eq!(l.prefix(), "iox2_");
+    }
+
+    #[test]
+    fn every_origin_waits_at_least_the_creation_timeout() {
+        assert_eq!(
+            Location::resolve(None, 0).unwrap().config().global.creation_timeout,
+            CREATION_TIMEOUT
+        );
+        assert_eq!(
+            Location::resolve(None, 1000).unwrap().config().global.creation_timeout,
+            CREATION_TIMEOUT
+        );
+        let dir = temp_dir("timeout");
+        let file = dir.join("iceoryx2.toml");
+        let root = dir.join("root");
+        std::fs::write(
+            &file,
+            format!(
+                "[global]\nroot-path = \"{}/\"\ncreation-timeout = {{ secs = 30, nanos = 0 }}\n",
+                root.display()
+            ),
+        )
+        .unwrap();
+        let l = Location::resolve(Some(file.into_os_string()), 0).unwrap();
+        assert_eq!(
+            l.config().global.creation_timeout,
+            std::time::Duration::from_secs(30)
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
