@@ -104,6 +104,8 @@ pub struct Controller {
     phase: Option<PhaseStart>,
     lambda_hat: f64,
     landing: land::LandState,
+    /// Stage of a fall-back take-off (reset at every phase start).
+    fall_back: takeoff::FallBackStage,
     failsafe_t0: Option<f64>,
 }
 
@@ -126,6 +128,7 @@ impl Controller {
             phase: None,
             lambda_hat: 0.0,
             landing: land::LandState::default(),
+            fall_back: takeoff::FallBackStage::default(),
             failsafe_t0: None,
         })
     }
@@ -167,6 +170,7 @@ impl Controller {
             phi: state.pose.phi,
         });
         self.landing = land::LandState::default();
+        self.fall_back = takeoff::FallBackStage::default();
         if let Some(LawCfg::Adaptive { lambda_hat0, .. }) = self.phases.get(decision.phase as usize)
         {
             self.lambda_hat = *lambda_hat0;
@@ -181,8 +185,26 @@ impl Controller {
         cfg: Option<&LawCfg>,
         h: f64,
     ) -> RawCommand {
-        let p = &self.params;
         let phi_star = self.phase.map(|s| s.phi).unwrap_or(state.pose.phi);
+        if let (
+            Law::HybridTakeoff,
+            Some(LawCfg::HybridTakeoff {
+                fall_back: Some(fb),
+                ..
+            }),
+        ) = (decision.law, cfg)
+        {
+            if decision.est_mode != PlantMode::FF {
+                self.fall_back = takeoff::fall_back_stage(
+                    self.fall_back,
+                    fb,
+                    phi_star,
+                    state.pose.phi,
+                    state.pose.phid,
+                );
+            }
+        }
+        let p = &self.params;
         let t_phase = state.t - decision.phase_t0;
         let flap_thrust = self.flap_thrust(state);
         if decision.law != Law::Failsafe {
@@ -203,10 +225,22 @@ impl Controller {
                 Some(LawCfg::HybridTakeoff {
                     kappa,
                     release_flap,
+                    fall_back,
                     ..
                 }),
-            ) => match decision.est_mode {
-                PlantMode::FF => takeoff::climb_out(p, *kappa, phi_star, &state.pose, flap_thrust),
+            ) => match (decision.est_mode, fall_back) {
+                (PlantMode::FF, _) => {
+                    takeoff::climb_out(p, *kappa, phi_star, &state.pose, flap_thrust)
+                }
+                (_, Some(fb)) => takeoff::fall_back(
+                    p,
+                    *kappa,
+                    fb,
+                    self.fall_back,
+                    phi_star,
+                    state.pose.phi,
+                    state.u_m,
+                ),
                 _ if *release_flap => {
                     takeoff::hybrid_releasing(p, *kappa, phi_star, state.pose.phi, state.u_m)
                 }

@@ -9,6 +9,7 @@ use crate::RawCommand;
 use model::params::Params;
 use model::signals::Pose;
 use model::thresholds::{optimal_takeoff_flap, u_to};
+use scenario::FallBack;
 
 /// Naive ramp: u_c(t) = min(max, rate · t_phase), constant flap u_F.
 pub fn naive_ramp(rate: f64, max: f64, u_f: f64, t_phase: f64) -> RawCommand {
@@ -56,6 +57,63 @@ pub fn hybrid_releasing(
     if u_m_actual >= 0.98 * u_to(p, side(phi_star) * phi, optimal_takeoff_flap(p)) {
         c.u_f = 0.0;
     }
+    c
+}
+
+/// Stage of the fall-back take-off ([`fall_back`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FallBackStage {
+    /// Thrust between u_tn and u_to: the vehicle pivots up about the lower foot.
+    #[default]
+    Pivot,
+    /// Thrust command 0: the vehicle falls back towards the bump (φ̇ < 0 in the pivot frame).
+    Fall,
+    /// Thrust command u_M*: the vehicle lifts off while still rotating back towards level.
+    Rise,
+}
+
+/// The fall-back take-off's stage after a State at (φ, φ̇), all in the pivot frame of P1 (the
+/// mirror image for φ* < 0): Pivot → Fall once φ ≥ |φ*| + `pivot`, Fall → Rise once φ̇ ≤
+/// `rise_phid`. Stages only advance.
+pub fn fall_back_stage(
+    stage: FallBackStage,
+    cfg: &FallBack,
+    phi_star: f64,
+    phi: f64,
+    phid: f64,
+) -> FallBackStage {
+    let s = side(phi_star);
+    let mut next = stage;
+    if next == FallBackStage::Pivot && s * phi >= phi_star.abs() + cfg.pivot {
+        next = FallBackStage::Fall;
+    }
+    if next == FallBackStage::Fall && s * phid <= cfg.rise_phid {
+        next = FallBackStage::Rise;
+    }
+    next
+}
+
+/// Fall-back take-off (our variant of III-A for the mission; `law.fall_back`): pivot up about the
+/// lower foot at u_c = `pivot_thrust` · u_to(|φ*|, −ū_F) (between u_tn and u_to, (8)-(10)), cut
+/// the thrust so that the vehicle falls back towards the bump, and raise it to u_M* while it
+/// falls: F_Z reaches 0 with φ̇ < 0, so the vehicle leaves the ground already turning back
+/// towards level. The flap is side · (−ū_F), released once u_M ≥ 0.98 u_to(φ, −ū_F) as in
+/// [`hybrid_releasing`].
+pub fn fall_back(
+    p: &Params,
+    kappa: f64,
+    cfg: &FallBack,
+    stage: FallBackStage,
+    phi_star: f64,
+    phi: f64,
+    u_m_actual: f64,
+) -> RawCommand {
+    let mut c = hybrid_releasing(p, kappa, phi_star, phi, u_m_actual);
+    c.u_m = match stage {
+        FallBackStage::Pivot => cfg.pivot_thrust * u_to(p, phi_star.abs(), optimal_takeoff_flap(p)),
+        FallBackStage::Fall => 0.0,
+        FallBackStage::Rise => c.u_m,
+    };
     c
 }
 

@@ -152,6 +152,9 @@ pub enum LawCfg {
         /// (docs/model.md's TO scenarios keep u_F = u_F* throughout).
         #[serde(default)]
         release_flap: bool,
+        /// The fall-back take-off (docs/flight-quality.md); off when absent.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        fall_back: Option<FallBack>,
     },
     FreeFlight {
         #[serde(default)]
@@ -288,6 +291,7 @@ impl LawCfg {
                 kappa: d_kappa(),
                 eps_phi: d_eps_phi(),
                 release_flap: false,
+                fall_back: None,
             },
             Law::FreeFlight => LawCfg::FreeFlight {
                 reference: FfReference::default(),
@@ -340,4 +344,17 @@ mod tests {
             assert_eq!(parsed, cfg, "{text}");
         }
     }
+}
+
+/// The fall-back take-off of a hybrid take-off (`law.fall_back`, off when absent): pivot up,
+/// fall back towards the bump, lift off while rotating back (controller::takeoff::fall_back).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FallBack {
+    /// Pivot thrust command as a fraction of u_to(|phi*|, -u_F_max), in ]0, 1[.
+    pub pivot_thrust: f64,
+    /// Tilt above |phi*| (rad) at which the thrust is cut, in ]0, 0.5].
+    pub pivot: f64,
+    /// Pivot rate (rad/s, < 0: falling back) at which the thrust rises to u_M*.
+    pub rise_phid: f64,
 }

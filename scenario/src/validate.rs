@@ -51,6 +51,13 @@ pub enum SettingError {
     UntilMode { phase: String, mode: String },
     /// A free-flight phase's `reference.handover` is not a finite duration ≥ 0 s.
     Handover { phase: String, value: f64 },
+    /// A hybrid take-off's `law.fall_back.KEY` is out of its range.
+    FallBack {
+        phase: String,
+        key: &'static str,
+        value: f64,
+        range: &'static str,
+    },
 }
 
 impl fmt::Display for SettingError {
@@ -93,6 +100,15 @@ impl fmt::Display for SettingError {
             SettingError::Handover { phase, value } => write!(
                 f,
                 "phase `{phase}`: law.reference.handover = {value} s is not a duration >= 0 (0: no hand-over)"
+            ),
+            SettingError::FallBack {
+                phase,
+                key,
+                value,
+                range,
+            } => write!(
+                f,
+                "phase `{phase}`: law.fall_back.{key} = {value} is not {range}"
             ),
         }
     }
@@ -222,6 +238,13 @@ impl Scenario {
         }
         for phase in &self.phases {
             until_mode(phase)?;
+            if let crate::LawCfg::HybridTakeoff {
+                fall_back: Some(fb),
+                ..
+            } = &phase.law
+            {
+                check_fall_back(&phase.name, fb)?;
+            }
             if let crate::LawCfg::FreeFlight { reference, .. } = &phase.law {
                 let value = reference.handover_duration();
                 if !(value.is_finite() && value >= 0.0) {
@@ -233,6 +256,40 @@ impl Scenario {
             }
         }
         Ok(warnings)
+    }
+}
+
+/// The ranges of `law.fall_back`: pivot_thrust in ]0, 1[ (below u_to, so the vehicle pivots
+/// before it lifts off), pivot in ]0, 0.5] rad, rise_phid < 0 rad/s (rising while falling back).
+fn check_fall_back(phase: &str, fb: &crate::FallBack) -> Result<(), SettingError> {
+    let checks: [(&'static str, f64, bool, &'static str); 3] = [
+        (
+            "pivot_thrust",
+            fb.pivot_thrust,
+            fb.pivot_thrust > 0.0 && fb.pivot_thrust < 1.0,
+            "in ]0, 1[ (a fraction of u_to(phi*, -u_F_max))",
+        ),
+        (
+            "pivot",
+            fb.pivot,
+            fb.pivot > 0.0 && fb.pivot <= 0.5,
+            "in ]0, 0.5] rad",
+        ),
+        (
+            "rise_phid",
+            fb.rise_phid,
+            fb.rise_phid.is_finite() && fb.rise_phid < 0.0,
+            "a finite rate < 0 rad/s (the thrust rises while the vehicle falls back)",
+        ),
+    ];
+    match checks.into_iter().find(|c| !c.2) {
+        Some((key, value, _, range)) => Err(SettingError::FallBack {
+            phase: phase.to_string(),
+            key,
+            value,
+            range,
+        }),
+        None => Ok(()),
     }
 }
 
