@@ -176,6 +176,50 @@ mod tests {
         }
     }
 
+    const FB: FallBack = FallBack {
+        pivot_thrust: 0.88,
+        pivot: 0.04,
+        rise_phid: -0.4,
+    };
+
+    #[test]
+    fn fall_back_pivots_falls_and_rises_mirrored() {
+        use FallBackStage::*;
+        let p = Params::default();
+        // (φ, φ̇) on P1 and the stage each one leads to from the previous.
+        let path = [
+            (0.25, 0.0, Pivot),
+            (0.289, 0.5, Pivot),
+            (0.29, 0.6, Fall),
+            (0.29, -0.39, Fall),
+            (0.28, -0.4, Rise),
+            (0.30, 0.5, Rise),
+        ];
+        for s in [1.0, -1.0] {
+            let mut stage = Pivot;
+            for (phi, phid, want) in path {
+                stage = fall_back_stage(stage, &FB, s * 0.25, s * phi, s * phid);
+                assert_eq!(stage, want, "side {s} phi {phi} phid {phid}");
+            }
+        }
+        // Pivot thrust 0.88 u_to(0.25, −ū_F) = 0.88 · 7.8541 N; Fall 0; Rise u_M*.
+        let c = fall_back(&p, 1.6, &FB, Pivot, 0.25, 0.25, 0.0);
+        assert!((c.u_m - 0.88 * 7.8541).abs() < 1e-3, "{}", c.u_m);
+        assert_eq!(c.u_f, -p.u_F_max);
+        assert_eq!(fall_back(&p, 1.6, &FB, Fall, 0.25, 0.27, 3.0).u_m, 0.0);
+        let rise = fall_back(&p, 1.6, &FB, Rise, 0.25, 0.26, 5.0);
+        assert_eq!(rise.u_m, u_m_star(&p, 1.6, 0.25));
+        for stage in [Pivot, Fall, Rise] {
+            for u in [5.0, 7.9] {
+                let (c, m) = (
+                    fall_back(&p, 1.6, &FB, stage, 0.25, 0.26, u),
+                    fall_back(&p, 1.6, &FB, stage, -0.25, -0.26, u),
+                );
+                assert_eq!((m.u_m, m.u_f), (c.u_m, -c.u_f), "{stage:?} u {u}");
+            }
+        }
+    }
+
     #[test]
     fn ramp_saturates_at_max() {
         assert_eq!(naive_ramp(6.0, 13.0, 0.0, 1.0).u_m, 6.0);

@@ -538,4 +538,33 @@ mod tests {
         let e = s.with_overrides(&["vehicle.m=abc".into()]).unwrap_err();
         assert!(e.to_string().contains("vehicle.m"), "{e}");
     }
+
+    #[test]
+    fn fall_back_keys_are_validated_by_name() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/mission.toml"
+        ))
+        .unwrap();
+        let s = Scenario::from_toml(&text, "mission.toml").unwrap();
+        s.validate().unwrap();
+        for (set, key) in [
+            ("phase.0.law.fall_back.pivot_thrust=1.0", "pivot_thrust = 1"),
+            ("phase.0.law.fall_back.pivot_thrust=0", "pivot_thrust = 0"),
+            ("phase.0.law.fall_back.pivot=0.6", "pivot = 0.6"),
+            ("phase.0.law.fall_back.pivot=-0.01", "pivot = -0.01"),
+            ("phase.0.law.fall_back.rise_phid=0.2", "rise_phid = 0.2"),
+        ] {
+            let bad = s.with_overrides(&[set.into()]).unwrap();
+            let e = bad.validate().unwrap_err().to_string();
+            assert!(
+                e.starts_with("phase `take-off`: law.fall_back.") && e.contains(key),
+                "{set}: {e}"
+            );
+        }
+        let e = s
+            .with_overrides(&["phase.0.law.fall_back.pivot_thrust=abc".into()])
+            .unwrap_err();
+        assert!(e.to_string().contains("fall_back.pivot_thrust"), "{e}");
+    }
 }

@@ -30,7 +30,7 @@ fn figures(r: &Run, s: &scenario::Scenario) -> MissionFigures {
     q.mission()
 }
 
-/// Every bound but the lateral excursion (`lateral_excursion_after_liftoff`, ignored: not met).
+/// Every bound but the lateral excursion (`lateral_excursion_after_liftoff`).
 fn mission_within_bounds(sets: &[&str]) -> MissionFigures {
     let s = load("mission", sets);
     let r = run(&s);
@@ -58,12 +58,9 @@ fn mission_within_bounds(sets: &[&str]) -> MissionFigures {
     f
 }
 
-/// Not met, and out of reach of any law after lift-off: at lift-off the vehicle is tilted
-/// 0.25 rad, the flap turns it back at most at k_τ u_M ū_F / J ≈ 17 rad/s², and turning back
-/// adds the flap force to the drift; the best bang-bang turn-back from the lift-off state drifts
-/// 0.107-0.124 m (`lift_off_state_needs_more_than_a_decimetre`, docs/flight-quality.md).
+/// The mission's fall-back take-off (`law.fall_back`) lifts off rotating back towards level, so
+/// the lateral drift after lift-off stays within 0.1 m.
 #[test]
-#[ignore = "lateral excursion 0.135 m (default), 0.130 m (m + 10 %), 0.145 m (m - 10 %) against the 0.1 m bound; from these lift-off states the flap's authority allows no less than 0.107-0.124 m"]
 fn lateral_excursion_after_liftoff() {
     for sets in [&[][..], &["vehicle.m=0.88"], &["vehicle.m=0.72"]] {
         let f = mission_within_bounds(sets);
@@ -71,11 +68,12 @@ fn lateral_excursion_after_liftoff() {
     }
 }
 
-/// The lateral bound against what the flap allows: from the lift-off state of the chain run, the
-/// best bang-bang turn-back (model::turn_back, full thrust, brake tilt up to the lift-off tilt
-/// + 0.02 rad) still drifts more than 0.1 m, and less than the mission flies.
+/// The lift-off state of the fall-back take-off: the vehicle leaves the ground rotating back
+/// towards level (φ̇ < 0 at φ > 0), above the bump's tilt (it never fell back onto it), and
+/// the best bang-bang turn-back (model::turn_back, full thrust, brake tilt up to the lift-off
+/// tilt + 0.02 rad) from there needs less than 0.1 m.
 #[test]
-fn lift_off_state_needs_more_than_a_decimetre() {
+fn lift_off_rotating_back_towards_level() {
     for sets in [&[][..], &["vehicle.m=0.88"], &["vehicle.m=0.72"]] {
         let s = load("mission", sets);
         let r = run(&s);
@@ -94,8 +92,16 @@ fn lift_off_state_needs_more_than_a_decimetre() {
             lo.out.pose.phi.abs() + 0.02,
         );
         let flown = figures(&r, &s).lateral_excursion_2s;
-        println!("{sets:?}: least {least:.4} m, flown {flown:.4} m");
-        assert!(least > 0.1 && least < flown, "{sets:?}: {least} vs {flown}");
+        println!(
+            "{sets:?}: lift-off phi {:.4} rad, phid {:.4} rad/s, xd {:.4} m/s; least {least:.4} m, flown {flown:.4} m",
+            lo.out.pose.phi, lo.out.pose.phid, lo.out.pose.xd
+        );
+        assert!(
+            lo.out.pose.phi > 0.25 && lo.out.pose.phid < 0.0,
+            "{sets:?}: {:?}",
+            lo.out.pose
+        );
+        assert!(least < 0.1, "{sets:?}: {least} vs {flown}");
     }
 }
 
