@@ -21,7 +21,11 @@ fn check_mirror(name: &str, variant: &[&str]) {
     let plus = run(&load(name, &sets));
     sets.push("initial.phi=-0.25");
     let minus = run(&load(name, &sets));
-    let what = format!("{name} {variant:?}");
+    check_mirrored_runs(&plus, &minus, &format!("{name} {variant:?}"));
+}
+
+/// `minus` is the mirror image of `plus`.
+fn check_mirrored_runs(plus: &Run, minus: &Run, what: &str) {
     assert_eq!(plus.mode_names(), minus.mode_names(), "{what}");
     for (a, b) in plus.modes.iter().zip(&minus.modes) {
         assert!(
@@ -49,7 +53,7 @@ fn check_mirror(name: &str, variant: &[&str]) {
             .map(|e| (e.kind.name(), e.t))
             .collect::<Vec<_>>()
     };
-    let (ka, kb) = (kinds(&plus), kinds(&minus));
+    let (ka, kb) = (kinds(plus), kinds(minus));
     assert_eq!(ka.len(), kb.len(), "{what}: {ka:?} vs {kb:?}");
     for (a, b) in ka.iter().zip(&kb) {
         assert!(
@@ -100,6 +104,52 @@ fn take_offs_mirrored_variant_c() {
 fn take_offs_mirrored_variant_p() {
     for name in TAKEOFFS {
         check_mirror(name, &["model.plant=P", "model.controller=P"]);
+    }
+}
+
+/// The mission's fall-back take-off (`law.fall_back`) on TO2 hybrid, both variants: mirrored with
+/// `initial.phi = -0.25`, and it lifts off (L, ToL, FF) rotating back towards level.
+#[test]
+fn fall_back_take_off_mirrored() {
+    for variant in [&[][..], &["model.plant=P", "model.controller=P"]] {
+        let mut sets = variant.to_vec();
+        let with_fall_back = |sets: &[&str]| {
+            let mut s = load("to2-hybrid", sets);
+            match &mut s.phases[0].law {
+                scenario::LawCfg::HybridTakeoff {
+                    fall_back,
+                    release_flap,
+                    ..
+                } => {
+                    *release_flap = true;
+                    *fall_back = Some(scenario::FallBack {
+                        pivot_thrust: 0.88,
+                        pivot: 0.04,
+                        rise_phid: -0.4,
+                    });
+                }
+                other => panic!("to2-hybrid's first phase is {other:?}"),
+            }
+            s.validate().expect("valid");
+            run(&s)
+        };
+        let plus = with_fall_back(&sets);
+        sets.push("initial.phi=-0.25");
+        let minus = with_fall_back(&sets);
+        let what = format!("to2-hybrid fall-back {variant:?}");
+        assert_eq!(
+            plus.mode_names(),
+            ["L", "ToL", "FF"],
+            "{what}: {:?}",
+            plus.modes
+        );
+        let lo = plus
+            .samples
+            .iter()
+            .find(|x| x.out.mode == model::signals::PlantMode::FF)
+            .expect("lifts off");
+        assert!(lo.out.pose.phid < 0.0, "{what}: {:?}", lo.out.pose);
+        check_mirrored_runs(&plus, &minus, &what);
     }
 }
 
