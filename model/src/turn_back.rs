@@ -130,8 +130,8 @@ mod tests {
     #[test]
     fn a_quarter_radian_lift_off_drifts_more_than_a_decimetre() {
         // The lift-off state of the plain hybrid take-off (mission, κ = 1.3, no fall_back, default
-        // parameters): φ = 0.2535 rad,
-        // φ̇ = 0.213 rad/s, ẋ = 0.043 m/s, u_M = 8.137 N; the bound allows |φ| ≤ 0.2735 rad.
+        // parameters): φ = 0.2535 rad, φ̇ = 0.213 rad/s, ẋ = 0.043 m/s, u_M = 8.137 N; the bound
+        // allows |φ| ≤ 0.2735 rad.
         let p = Params::default();
         let s = liftoff(0.2535, 0.0427, 0.213);
         let e = least_turn_back_excursion(&p, &MotorModel::NOMINAL, &s, 8.137, 0.2735);
