@@ -194,3 +194,29 @@ fn a_run_not_on_a_terminal_prints_progress_lines() {
         "{lines:?}"
     );
 }
+
+#[test]
+fn bad_fall_back_values_are_refused_by_key() {
+    let mission = scenario("mission.toml");
+    for (set, needles) in [
+        (
+            "phase.0.law.fall_back.pivot=0.7",
+            &["law.fall_back.pivot = 0.7", "]0, 0.5]"][..],
+        ),
+        (
+            "phase.0.law.fall_back.pivot_thrust=1.5",
+            &["law.fall_back.pivot_thrust = 1.5", "]0, 1["],
+        ),
+        (
+            "phase.0.law.fall_back.rise_phid=0.3",
+            &["law.fall_back.rise_phid = 0.3", "< 0"],
+        ),
+        ("phase.0.law.fall_back.rise=-1", &["unknown field `rise`"]),
+    ] {
+        assert_refused(
+            "cli_fall_back",
+            &[&mission, "--no-bridge", "--set", set],
+            needles,
+        );
+    }
+}
