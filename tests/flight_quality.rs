@@ -228,6 +228,34 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
     close("min_foot_clearance_m", lowest);
     close("final_touchdown_t_s", t[last_touchdown]);
     close("final_touchdown_speed_m_s", zd[last_touchdown].abs());
+    // The mission's flight bounds, on the trace of the real processes (supervisor/tests/
+    // flight_bounds.rs asserts them with parameter variations on the in-process chain).
+    assert!(
+        max_phi <= phi[lo].abs() + 0.02,
+        "max |phi| in FF {max_phi} vs lift-off {}",
+        phi[lo]
+    );
+    assert!(
+        lateral <= 0.1,
+        "lateral excursion in the 2 s after lift-off: {lateral} m"
+    );
+    assert!(
+        lowest >= 0.02,
+        "a foot within 2 cm of the ground while airborne: {lowest} m"
+    );
+    assert!(
+        zd[last_touchdown].abs() <= 0.35,
+        "final touchdown at {} m/s",
+        zd[last_touchdown]
+    );
+    let late_phi = (lo..rows.len())
+        .filter(|&i| mode[i] == "FF" && t[i] >= t[lo] + 0.5 - 1e-9)
+        .map(|i| phi[i].abs())
+        .fold(0.0f64, f64::max);
+    assert!(
+        late_phi <= 0.15,
+        "|phi| {late_phi} rad from 0.5 s after lift-off on"
+    );
     let line = format!(
         "  mission: lift-off {:.3} s at {:.3} rad, max |phi| in FF {max_phi:.3} rad, lateral 2 s \
          {lateral:.3} m, lowest foot {lowest:.3} m, final touchdown {:.3} m/s",
