@@ -90,6 +90,8 @@ pub struct RunArgs {
     /// Restart this process if it dies (only `controller`); it rejoins at the current step.
     #[arg(long, value_name = "PROCESS", value_parser = parse_restartable)]
     pub restart_on_failure: Vec<String>,
+    #[command(flatten)]
+    pub remote: crate::remote::RemoteArgs,
 }
 
 fn parse_restartable(s: &str) -> Result<String, String> {

@@ -2,6 +2,7 @@
 //! check a scenario's derived quantities, and benchmark the bus.
 
 mod args;
+mod attach;
 mod bench;
 mod check;
 mod children;
@@ -13,6 +14,7 @@ mod output;
 mod plan;
 mod pmqos;
 mod record;
+mod remote;
 mod report;
 mod run;
 mod stats;
@@ -38,6 +40,8 @@ enum Command {
     Run(args::RunArgs),
     /// Print a scenario's derived quantities and Proposition 2's conditions.
     Check(args::CheckArgs),
+    /// Take a run's controller seat over zenoh from this host (see `dfav run --remote`).
+    Attach(attach::AttachArgs),
     /// Measure the transport floor, the closed loop and lockstep throughput side by side.
     Bench(bench::BenchArgs),
     /// (internal) One process of the benchmark's raw iceoryx2 chain.
@@ -53,6 +57,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(args).map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
+        Command::Attach(args) => attach::attach(args),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),
         Command::PmQosGuard(args) => pmqos::guard(args),

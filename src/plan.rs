@@ -27,6 +27,8 @@ pub enum PlanError {
     WallReference(String),
     /// `--run-id` is not a valid run id.
     RunId(protocol::RunIdError),
+    /// `--remote`, `--zenoh-listen` or `--zenoh-config` cannot work as given.
+    Remote(String),
 }
 
 impl fmt::Display for PlanError {
@@ -44,6 +46,7 @@ impl fmt::Display for PlanError {
                 "wall reference refused: {text} (use --force to run anyway)"
             ),
             PlanError::RunId(e) => write!(f, "{e}"),
+            PlanError::Remote(why) => write!(f, "{why}"),
         }
     }
 }
@@ -94,6 +97,7 @@ impl Plan {
         if args.rt {
             apply_rt_preset(&mut args);
         }
+        crate::remote::check(&args.remote, &args.inject).map_err(PlanError::Remote)?;
         let (scenario, origin) = resolve_scenario(&args.scenario)?;
         refuse_bad_wall_reference(&scenario, args.force)?;
         let out = args
@@ -175,7 +179,10 @@ fn processes(args: &RunArgs, plan: &Plan) -> Vec<ProcessPlan> {
     };
     let mut v = vec![
         one("supervisor", "dfav-supervisor", vec![]),
-        one("controller", "dfav-controller", vec![]),
+        crate::remote::controller_process(
+            &args.remote,
+            one("controller", "dfav-controller", vec![]),
+        ),
     ];
     let mut expect = vec!["supervisor", "controller", "recorder"];
     let mut flow = vec!["recorder"];

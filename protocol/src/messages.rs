@@ -4,6 +4,7 @@
 //! every message starts with a [`Header`]. A Python/C subscriber can read them with a struct of the
 //! same layout; the `type_name` is what iceoryx2 matches when a port connects.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use model::signals::{
@@ -57,7 +58,7 @@ impl std::error::Error for Invalid {}
 
 /// Common header: protocol version, sequence number and CLOCK_MONOTONIC publish stamp.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 pub struct Header {
     pub protocol: u32,
     pub _pad: u32,
@@ -80,7 +81,7 @@ impl Header {
 
 /// An event located inside a plant step.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 pub struct EventMsg {
     pub kind: u32,
     pub _pad: u32,
@@ -136,7 +137,7 @@ pub mod chain_flags {
 /// Timing of the step that produced a State, measured by the plant from the Command's stamps.
 /// Nanoseconds; -1 when not measured (no command received for that step).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 pub struct StepTiming {
     /// State k published -> received by the supervisor.
     pub hop_state_ns: i64,
@@ -173,7 +174,7 @@ impl Default for StepTiming {
 
 /// State k: published by the plant at t_k.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dfav::State/v3")]
 pub struct StateMsg {
     pub header: Header,
@@ -362,7 +363,7 @@ impl StateMsg {
 
 /// Mode k: published by the supervisor after State k.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dfav::Mode/v1")]
 pub struct ModeMsg {
     pub header: Header,
@@ -440,7 +441,7 @@ impl ModeMsg {
 
 /// Command k: published by the controller after Mode k; carries the stamps of the whole chain.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dfav::Command/v3")]
 pub struct CommandMsg {
     pub header: Header,
@@ -581,7 +582,7 @@ pub mod life {
 
 /// Liveness and progress of one process (one heartbeat service per role).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dfav::Heartbeat/v1")]
 pub struct HeartbeatMsg {
     pub header: Header,

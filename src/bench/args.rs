@@ -57,6 +57,10 @@ pub struct BenchArgs {
     /// own work adds; without it (the default) the floor is the bare three-process chain.
     #[arg(long)]
     pub floor_observer: bool,
+    /// Only the controller's seat over zenoh on loopback (realtime 1 kHz): the loop beside the
+    /// local one and beside a raw zenoh round trip of the same payloads (docs/remote.md).
+    #[arg(long)]
+    pub remote: bool,
     /// Write the whole table as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,

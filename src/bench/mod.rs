@@ -23,6 +23,7 @@ mod launch;
 mod measure;
 mod options;
 mod procfs;
+mod remote;
 mod setup;
 mod table;
 mod targets;
@@ -44,6 +45,9 @@ use targets::evaluate_targets;
 use values::{finite, med, num};
 
 pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
+    if a.remote {
+        return remote::bench_remote(&a);
+    }
     let repeat = a.repeat.max(1);
     let setups_at = |rate: f64| {
         a.waits

@@ -1,0 +1,199 @@
+//! `dfav attach controller`: take a run's controller seat from another host. Waits for the sim
+//! side to answer (up to `--timeout`), fetches the run's description (run id, timing mode,
+//! resolved scenario), makes an iceoryx2 domain of its own, starts the stock dfav-controller in
+//! it and relays (`crate::remote`) until the run ends.
+
+use crate::domain::{self, Domain};
+use crate::info::RunInfo;
+use crate::link::{self, Role as LinkRole};
+use crate::{keys, remote, GatewayError};
+use bus::process::StopFlag;
+use bus::{clock, WaitStrategy};
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::time::Duration;
+use zenoh::{Session, Wait};
+
+#[derive(Clone, Debug)]
+pub struct AttachOptions {
+    pub connect: Vec<String>,
+    pub run_id: Option<String>,
+    /// The iceoryx2 domain's name (default `attach-<pid>`).
+    pub domain: Option<String>,
+    pub timeout: Duration,
+    pub config_file: Option<PathBuf>,
+    /// The remote controller's wait strategy.
+    pub wait: WaitStrategy,
+    /// More arguments for the remote controller (`--cpu 1`, `--fifo 80`).
+    pub controller_args: Vec<String>,
+}
+
+/// Attach, run the remote seat, and return once the run is over.
+pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
+    // Checked before anything runs: a bad value is a usage error (exit 2).
+    for ep in &opts.connect {
+        link::check_endpoint(ep, "--zenoh-connect")?;
+    }
+    if opts.connect.is_empty() {
+        return Err(GatewayError::Usage {
+            flag: "--zenoh-connect",
+            why: "give the sim side's endpoint, e.g. tcp/127.0.0.1:7447".into(),
+        });
+    }
+    if let Some(id) = &opts.run_id {
+        protocol::validate_run_id(id).map_err(|e| GatewayError::Usage {
+            flag: "--run-id",
+            why: e.to_string(),
+        })?;
+    }
+    let name = opts
+        .domain
+        .clone()
+        .unwrap_or_else(|| format!("attach-{}", std::process::id()));
+    domain::validate_name(&name)?;
+    let config = link::config(&LinkRole::Connect(opts.connect.clone()), opts.config_file.as_deref())?;
+    let uid = nix::unistd::geteuid().as_raw();
+    let dom = Domain::create(&name, &std::env::temp_dir(), uid)?;
+    // Before any thread exists (zenoh's come with the session): this process and its controller
+    // use the domain's iceoryx2 location.
+    std::env::set_var(bus::location::CONFIG_ENV, &dom.config_file);
+    let stop = StopFlag::install();
+    let deadline = clock::now_ns() + opts.timeout.as_nanos() as u64;
+    let session = open_when_reachable(config, opts, deadline, &stop)?;
+    let info = fetch(&session, opts, deadline, &stop)?;
+    eprintln!(
+        "dfav-gateway: attached to run {} ({}), iceoryx2 domain {} ({})",
+        info.run_id,
+        info.mode.name(),
+        dom.name,
+        dom.dir.display()
+    );
+    let scenario_file = dom.scenario_file();
+    std::fs::write(&scenario_file, &info.scenario).map_err(|e| GatewayError::Io {
+        path: scenario_file.clone(),
+        why: e.to_string(),
+    })?;
+    let mut controller = start_controller(&info, opts, &scenario_file)?;
+    let relayed = remote::relay(&session, &info, &mut controller, opts.wait, &stop);
+    let ended = end_controller(&mut controller, relayed.is_ok());
+    let _ = session.close().wait();
+    relayed?;
+    ended
+}
+
+/// A client session, retried until the sim side listens or `deadline` passes.
+fn open_when_reachable(
+    config: zenoh::Config,
+    opts: &AttachOptions,
+    deadline: u64,
+    stop: &StopFlag,
+) -> Result<Session, GatewayError> {
+    loop {
+        match zenoh::open(config.clone()).wait() {
+            Ok(s) => return Ok(s),
+            Err(e) if clock::now_ns() > deadline || stop.stopped() => {
+                return Err(GatewayError::Timeout {
+                    waiting: format!("for {} to accept ({e})", opts.connect.join(", ")),
+                    seconds: opts.timeout.as_secs_f64(),
+                })
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(200)),
+        }
+    }
+}
+
+/// The run's description from the sim side's queryable, asked again until it answers.
+fn fetch(
+    session: &Session,
+    opts: &AttachOptions,
+    deadline: u64,
+    stop: &StopFlag,
+) -> Result<RunInfo, GatewayError> {
+    let key = match &opts.run_id {
+        Some(id) => keys::run_info(id),
+        None => keys::ANY_RUN_INFO.to_string(),
+    };
+    loop {
+        let replies = session
+            .get(&key)
+            .timeout(Duration::from_millis(1000))
+            .wait()
+            .map_err(|e| GatewayError::zenoh(format!("query {key}"), e))?;
+        let mut runs: Vec<RunInfo> = vec![];
+        while let Ok(reply) = replies.recv() {
+            let Ok(sample) = reply.result() else { continue };
+            let bytes = sample.payload().to_bytes();
+            let text = std::str::from_utf8(&bytes)
+                .map_err(|_| GatewayError::Protocol("the run's description is not UTF-8".into()))?;
+            let info = RunInfo::from_json(text)?;
+            if !runs.iter().any(|r| r.run_id == info.run_id) {
+                runs.push(info);
+            }
+        }
+        match runs.len() {
+            1 => return Ok(runs.remove(0)),
+            0 => {}
+            _ => {
+                let ids: Vec<&str> = runs.iter().map(|r| r.run_id.as_str()).collect();
+                return Err(GatewayError::Usage {
+                    flag: "--run-id",
+                    why: format!("several runs answer ({}): name one", ids.join(", ")),
+                });
+            }
+        }
+        if stop.stopped() {
+            return Err(GatewayError::Stopped);
+        }
+        if clock::now_ns() > deadline {
+            return Err(GatewayError::Timeout {
+                waiting: format!("for a run to answer on {key}"),
+                seconds: opts.timeout.as_secs_f64(),
+            });
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// The stock controller, from the folder this binary is in, on the domain's bus.
+fn start_controller(
+    info: &RunInfo,
+    opts: &AttachOptions,
+    scenario_file: &std::path::Path,
+) -> Result<Child, GatewayError> {
+    let exe = std::env::current_exe().map_err(|e| GatewayError::Io {
+        path: PathBuf::from("/proc/self/exe"),
+        why: e.to_string(),
+    })?;
+    let path = exe.with_file_name("dfav-controller");
+    Command::new(&path)
+        .args(["--run-id", &info.run_id, "--scenario"])
+        .arg(scenario_file)
+        .args(["--mode", info.mode.name(), "--wait", &opts.wait.name()])
+        .arg("--die-with-parent")
+        .args(&opts.controller_args)
+        .spawn()
+        .map_err(|e| GatewayError::Io {
+            path,
+            why: format!("cannot start the controller: {e}"),
+        })
+}
+
+/// Wait for the controller after the run (it ends at the terminal step), or end it.
+fn end_controller(controller: &mut Child, run_ended: bool) -> Result<(), GatewayError> {
+    if run_ended {
+        for _ in 0..100 {
+            if let Ok(Some(status)) = controller.try_wait() {
+                return if status.success() {
+                    Ok(())
+                } else {
+                    Err(GatewayError::Gone(format!("the controller ended with {status}")))
+                };
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    let pid = nix::unistd::Pid::from_raw(controller.id() as i32);
+    let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
+    let _ = controller.wait();
+    Ok(())
+}

@@ -1,0 +1,31 @@
+//! dfav gateway: the controller's seat of a run carried over zenoh, so that the controller (or
+//! any zenoh client: a board running zenoh-pico, a Python script) can sit on another host.
+//!
+//! Two halves, one per host (docs/remote.md):
+//!
+//! - **sim side** ([`seat`], `dfav-gateway seat`, started by `dfav run --remote controller`):
+//!   takes the controller's seat on the run's iceoryx2 bus (subscribes State and Mode, publishes
+//!   Command and the controller's heartbeat, exactly as dfav-controller does) and relays the seat
+//!   over zenoh; it also answers a queryable with the run id and the resolved scenario;
+//! - **remote side** ([`remote`], [`attach`], `dfav attach controller`): fetches the run, makes
+//!   an iceoryx2 domain of its own, runs the stock dfav-controller there and plays the plant and
+//!   the supervisor for it, relaying State and Mode from zenoh and its Commands back.
+//!
+//! The payloads are the wire structs' bytes ([`wire`]), under the key expressions of [`keys`];
+//! [`link`] builds the zenoh sessions (nothing listens unless told, no multicast, no gossip).
+
+#[cfg(target_endian = "big")]
+compile_error!("the zenoh payloads are the little-endian layout of the wire structs (docs/remote.md)");
+
+pub mod attach;
+pub mod domain;
+pub mod error;
+pub mod floor;
+pub mod info;
+pub mod keys;
+pub mod link;
+pub mod remote;
+pub mod seat;
+pub mod wire;
+
+pub use error::GatewayError;

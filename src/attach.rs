@@ -1,0 +1,32 @@
+//! `dfav attach controller --zenoh-connect ENDPOINT ...`: take a run's controller seat from
+//! another host (docs/remote.md). The remote side is the gateway's: this command runs
+//! `dfav-gateway attach` from the folder of the dfav binaries, in this process's place.
+
+use crate::children;
+use clap::Args;
+use std::os::unix::process::CommandExt;
+use std::process::ExitCode;
+
+#[derive(Args, Clone, Debug)]
+pub struct AttachArgs {
+    /// The seat and the options of `dfav-gateway attach`: controller --zenoh-connect ENDPOINT
+    /// [--run-id ID] [--domain NAME] [--timeout S] [--zenoh-config FILE] [--wait W].
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, required = true)]
+    pub args: Vec<String>,
+}
+
+pub fn attach(a: AttachArgs) -> Result<ExitCode, String> {
+    let bin = children::bin_dir().map_err(|e| e.to_string())?;
+    let gateway = bin.join("dfav-gateway");
+    if !gateway.exists() {
+        return Err(format!(
+            "{} not found (build the workspace: cargo build --workspace)",
+            gateway.display()
+        ));
+    }
+    let e = std::process::Command::new(&gateway)
+        .arg("attach")
+        .args(&a.args)
+        .exec();
+    Err(format!("cannot start {}: {e}", gateway.display()))
+}

@@ -1,0 +1,85 @@
+//! `dfav run --remote controller --zenoh-listen ENDPOINT`: the controller's seat served over
+//! zenoh. The launcher starts `dfav-gateway seat` in place of dfav-controller, under the name
+//! `controller`, so that the watch, the report, `--restart-on-failure` and the plant's failsafe
+//! treat it as the controller (docs/remote.md). This module checks the flags and makes that
+//! process's plan; the gateway crate does the rest.
+
+use crate::inject::Fault;
+use crate::plan::ProcessPlan;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Clone, Debug, Default)]
+pub struct RemoteArgs {
+    /// Serve this seat over zenoh instead of running its process here (only `controller`);
+    /// take it from the other host with `dfav attach controller` (docs/remote.md).
+    #[arg(long, value_name = "SEAT", value_parser = ["controller"])]
+    pub remote: Option<String>,
+    /// zenoh endpoint the seat is served on, e.g. tcp/127.0.0.1:7447 (repeatable; required with
+    /// --remote; nothing else listens).
+    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// zenoh configuration file (JSON5) for the seat: TLS, access control, timeouts.
+    #[arg(long = "zenoh-config", value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// The flags of a remote seat that cannot work, and why.
+pub fn check(remote: &RemoteArgs, faults: &[Fault]) -> Result<(), String> {
+    if remote.remote.is_none() {
+        if !remote.zenoh_listen.is_empty() || remote.zenoh_config.is_some() {
+            return Err(
+                "--zenoh-listen / --zenoh-config: only with --remote controller (nothing is served over zenoh otherwise)"
+                    .into(),
+            );
+        }
+        return Ok(());
+    }
+    if remote.zenoh_listen.is_empty() {
+        return Err(
+            "--remote controller needs --zenoh-listen ENDPOINT (where the seat is served, e.g. tcp/127.0.0.1:7447; nothing listens unless told)"
+                .into(),
+        );
+    }
+    for ep in &remote.zenoh_listen {
+        let ok = ep
+            .split_once('/')
+            .is_some_and(|(proto, addr)| !proto.is_empty() && !addr.is_empty());
+        if !ok {
+            return Err(format!(
+                "--zenoh-listen {ep}: not a zenoh endpoint such as tcp/127.0.0.1:7447"
+            ));
+        }
+    }
+    if let Some(f) = &remote.zenoh_config {
+        std::fs::metadata(f).map_err(|e| format!("--zenoh-config {}: {e}", f.display()))?;
+    }
+    for fault in faults {
+        if matches!(fault, Fault::CorruptCommand { .. } | Fault::Mute { .. }) {
+            return Err(format!(
+                "--inject {fault:?}: with --remote controller the controller runs on the other host"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The controller's process of the plan, served by the gateway when the seat is remote.
+pub fn controller_process(remote: &RemoteArgs, local: ProcessPlan) -> ProcessPlan {
+    if remote.remote.is_none() {
+        return local;
+    }
+    let mut args = vec!["seat".to_string()];
+    args.extend(local.args);
+    for ep in &remote.zenoh_listen {
+        args.extend(["--zenoh-listen".into(), ep.clone()]);
+    }
+    if let Some(f) = &remote.zenoh_config {
+        args.extend(["--zenoh-config".into(), f.display().to_string()]);
+    }
+    ProcessPlan {
+        name: local.name,
+        binary: "dfav-gateway",
+        args,
+    }
+}
