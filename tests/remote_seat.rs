@@ -31,7 +31,14 @@ fn spawn_remote_run(out: &Path, id: &str, ep: &str, args: &[&str]) -> Child {
     dfav()
         .arg("run")
         .args(args)
-        .args(["--remote", "controller", "--zenoh-listen", ep, "--run-id", id])
+        .args([
+            "--remote",
+            "controller",
+            "--zenoh-listen",
+            ep,
+            "--run-id",
+            id,
+        ])
         .arg("--out")
         .arg(out)
         .stdout(Stdio::piped())
@@ -44,7 +51,14 @@ fn spawn_remote_run(out: &Path, id: &str, ep: &str, args: &[&str]) -> Child {
 fn spawn_attach(ep: &str, id: &str, domain: &str, log: &Path) -> Child {
     let err = std::fs::File::create(log).unwrap();
     dfav()
-        .args(["attach", "controller", "--zenoh-connect", ep, "--run-id", id])
+        .args([
+            "attach",
+            "controller",
+            "--zenoh-connect",
+            ep,
+            "--run-id",
+            id,
+        ])
         .args(["--domain", domain, "--timeout", "60"])
         .stdout(Stdio::null())
         .stderr(err)
@@ -123,7 +137,10 @@ fn lockstep_is_byte_identical(test: &str, file: &str) {
     let a = std::fs::read(local.join("trace.csv")).unwrap();
     let b = std::fs::read(remote.join("trace.csv")).unwrap();
     assert!(a.len() > 1000, "a real trace");
-    assert!(a == b, "trace.csv differs between the local and the remote seat ({test})");
+    assert!(
+        a == b,
+        "trace.csv differs between the local and the remote seat ({test})"
+    );
     assert_no_processes_of(&id);
 }
 
@@ -160,7 +177,10 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
     let attach = spawn_attach(&ep, &id, &format!("t-gwkill-{}", std::process::id()), &log);
     let o = wait_output(run, Duration::from_secs(120), "the remote run");
     let a = wait_child(attach, Duration::from_secs(30), "dfav attach");
-    assert!(!o.status.success(), "an unrecovered controller death exits non-zero");
+    assert!(
+        !o.status.success(),
+        "an unrecovered controller death exits non-zero"
+    );
     let r = report(&out);
     let f = r["reliability"]["failures"]
         .as_array()
@@ -170,7 +190,10 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
         .unwrap_or_else(|| panic!("no failure of the controller seat: {}", r["reliability"]))
         .clone();
     assert!(f["status"].as_str().unwrap().contains("SIGKILL"), "{f}");
-    assert_eq!(f["detected_by_plant"]["causes"][0], "controller dead", "{f}");
+    assert_eq!(
+        f["detected_by_plant"]["causes"][0], "controller dead",
+        "{f}"
+    );
     assert_eq!(f["detected_by_plant"]["delay_steps"], 0, "{f}");
     assert_eq!(spans(&r).len(), 1, "{}", r["reliability"]);
     // The remote side learns that the sim side went away and ends, with an error.
@@ -183,7 +206,12 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
 fn wait_for_line(log: &Path, needle: &str, limit: Duration) {
     let t0 = Instant::now();
     while !text(log).contains(needle) {
-        assert!(t0.elapsed() < limit, "no `{needle}` in {}: {}", log.display(), text(log));
+        assert!(
+            t0.elapsed() < limit,
+            "no `{needle}` in {}: {}",
+            log.display(),
+            text(log)
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -226,15 +254,25 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
     let r = report(&out);
     assert_eq!(r["completed"], true, "{}", r["reliability"]);
     let s = spans(&r);
-    assert!(!s.is_empty(), "the silent seat flew the failsafe: {}", r["reliability"]);
+    assert!(
+        !s.is_empty(),
+        "the silent seat flew the failsafe: {}",
+        r["reliability"]
+    );
     let (header, rows) = csv_rows(&out.join("timing.csv"));
     let last_span_end = s.last().unwrap()["to_step"].as_u64().unwrap() as usize;
-    assert!(last_span_end + 200 < rows.len(), "commands again after the rejoin: {s:?}");
+    assert!(
+        last_span_end + 200 < rows.len(),
+        "commands again after the rejoin: {s:?}"
+    );
     // The last steps fly the rejoined seat's commands: no failsafe, a loop time measured.
     let failsafe = column(&header, &rows, "failsafe");
     let loop_us = column(&header, &rows, "loop_us");
     let tail = rows.len() - 100..rows.len();
-    assert!(failsafe[tail.clone()].iter().all(|f| *f == 0.0), "failsafe at the end");
+    assert!(
+        failsafe[tail.clone()].iter().all(|f| *f == 0.0),
+        "failsafe at the end"
+    );
     assert!(
         loop_us[tail].iter().filter(|l| l.is_finite()).count() > 50,
         "the rejoined seat's commands arrive"

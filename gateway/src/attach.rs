@@ -51,7 +51,10 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
         .clone()
         .unwrap_or_else(|| format!("attach-{}", std::process::id()));
     domain::validate_name(&name)?;
-    let config = link::config(&LinkRole::Connect(opts.connect.clone()), opts.config_file.as_deref())?;
+    let config = link::config(
+        &LinkRole::Connect(opts.connect.clone()),
+        opts.config_file.as_deref(),
+    )?;
     let uid = nix::unistd::geteuid().as_raw();
     let dom = Domain::create(&name, &std::env::temp_dir(), uid)?;
     // Before any thread exists (zenoh's come with the session): this process and its controller
@@ -186,7 +189,9 @@ fn end_controller(controller: &mut Child, run_ended: bool) -> Result<(), Gateway
                 return if status.success() {
                     Ok(())
                 } else {
-                    Err(GatewayError::Gone(format!("the controller ended with {status}")))
+                    Err(GatewayError::Gone(format!(
+                        "the controller ended with {status}"
+                    )))
                 };
             }
             std::thread::sleep(Duration::from_millis(20));

@@ -91,11 +91,9 @@ mod tests {
     fn a_domain_is_an_iceoryx2_location_of_its_own() {
         let base = std::env::temp_dir().join(format!("dfav-domain-test-{}", std::process::id()));
         let d = Domain::create("t1", &base, 1000).unwrap();
-        let loc = bus::location::Location::resolve(
-            Some(d.config_file.clone().into_os_string()),
-            1000,
-        )
-        .unwrap();
+        let loc =
+            bus::location::Location::resolve(Some(d.config_file.clone().into_os_string()), 1000)
+                .unwrap();
         assert_eq!(loc.root(), d.dir.join("iox2"));
         assert_eq!(loc.prefix(), "dfd_t1_");
         let _ = std::fs::remove_dir_all(base);

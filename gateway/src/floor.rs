@@ -87,10 +87,12 @@ pub fn ping(
         .map_err(|e| GatewayError::zenoh("floor liveliness subscriber", e))?;
     let state_pub = loop_publisher(&session, keys::state(FLOOR_RUN))?;
     let mode_pub = loop_publisher(&session, keys::mode(FLOOR_RUN))?;
-    seat_rx.recv_timeout(timeout).map_err(|_| GatewayError::Timeout {
-        waiting: "for the floor's echo".into(),
-        seconds: timeout.as_secs_f64(),
-    })?;
+    seat_rx
+        .recv_timeout(timeout)
+        .map_err(|_| GatewayError::Timeout {
+            waiting: "for the floor's echo".into(),
+            seconds: timeout.as_secs_f64(),
+        })?;
     let h_ns = (1e9 / rate_hz).round() as u64;
     let mut floor = Floor {
         round_trips_ns: Vec::with_capacity(steps as usize),

@@ -30,10 +30,7 @@ impl RunInfo {
     pub fn from_json(text: &str) -> Result<RunInfo, GatewayError> {
         let bad = |why: String| GatewayError::Protocol(format!("the run's description: {why}"));
         let v: Value = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
-        let field = |name: &str| {
-            v.get(name)
-                .ok_or_else(|| bad(format!("no field `{name}`")))
-        };
+        let field = |name: &str| v.get(name).ok_or_else(|| bad(format!("no field `{name}`")));
         let run_id = field("run_id")?
             .as_str()
             .ok_or_else(|| bad("`run_id` is not a string".into()))?
@@ -51,7 +48,11 @@ impl RunInfo {
         let mode = match field("mode")?.as_str() {
             Some("lockstep") => TimingMode::Lockstep,
             Some("realtime") => TimingMode::Realtime,
-            other => return Err(bad(format!("`mode` {other:?} is neither lockstep nor realtime"))),
+            other => {
+                return Err(bad(format!(
+                    "`mode` {other:?} is neither lockstep nor realtime"
+                )))
+            }
         };
         let scenario = field("scenario")?
             .as_str()

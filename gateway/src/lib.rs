@@ -15,7 +15,9 @@
 //! [`link`] builds the zenoh sessions (nothing listens unless told, no multicast, no gossip).
 
 #[cfg(target_endian = "big")]
-compile_error!("the zenoh payloads are the little-endian layout of the wire structs (docs/remote.md)");
+compile_error!(
+    "the zenoh payloads are the little-endian layout of the wire structs (docs/remote.md)"
+);
 
 pub mod attach;
 pub mod domain;

@@ -106,13 +106,20 @@ mod tests {
     fn the_remote_side_is_a_client_that_listens_nowhere() {
         let c = config(&Role::Connect(vec!["tcp/127.0.0.1:7447".into()]), None).unwrap();
         assert_eq!(c.get_json("mode").unwrap(), "\"client\"");
-        assert_eq!(c.get_json("listen/endpoints").unwrap().replace(' ', ""), "[]");
+        assert_eq!(
+            c.get_json("listen/endpoints").unwrap().replace(' ', ""),
+            "[]"
+        );
     }
 
     #[test]
     fn a_bad_endpoint_names_its_flag() {
         let e = config(&Role::Listen(vec!["127.0.0.1:7447".into()]), None).unwrap_err();
-        assert!(e.to_string().starts_with("--zenoh-listen: `127.0.0.1:7447`"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("--zenoh-listen: `127.0.0.1:7447`"),
+            "{e}"
+        );
         assert_eq!(e.exit_code(), 2);
     }
 

@@ -146,13 +146,15 @@ fn run(cli: Cli) -> Result<(), GatewayError> {
                     why: format!("{rate}: a positive rate in Hz"),
                 });
             }
-            let f = gateway::floor::ping(&listen, None, rate, steps, seconds("--timeout", timeout)?)?;
+            let f =
+                gateway::floor::ping(&listen, None, rate, steps, seconds("--timeout", timeout)?)?;
             println!("{}", f.to_json());
             Ok(())
         }
-        Cmd::FloorEcho { connect, seconds: s } => {
-            gateway::floor::echo(&connect, None, seconds("--seconds", s)?.as_secs_f64())
-        }
+        Cmd::FloorEcho {
+            connect,
+            seconds: s,
+        } => gateway::floor::echo(&connect, None, seconds("--seconds", s)?.as_secs_f64()),
     }
 }
 

@@ -60,7 +60,9 @@ pub fn relay(
         let (ready_tx, ready_rx) = crossbeam_channel::bounded::<Result<(), GatewayError>>(1);
         let t = std::thread::Builder::new()
             .name("commands".into())
-            .spawn(move || forward_commands(&session, &run, wait, &terminal, &quit, &stop, ready_tx))
+            .spawn(move || {
+                forward_commands(&session, &run, wait, &terminal, &quit, &stop, ready_tx)
+            })
             .map_err(|e| GatewayError::Bus(format!("cannot start the command thread: {e}")))?;
         ready_rx
             .recv()
@@ -131,7 +133,11 @@ pub fn relay(
     let forwarded = commands
         .join()
         .map_err(|_| GatewayError::Bus("the command thread panicked".into()))?;
-    let end = if result.is_ok() { life::DONE } else { life::FAILED };
+    let end = if result.is_ok() {
+        life::DONE
+    } else {
+        life::FAILED
+    };
     let last = terminal.load(Ordering::Acquire);
     plant_hb.beat(end, last);
     supervisor_hb.beat(end, last);

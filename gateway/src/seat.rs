@@ -53,7 +53,11 @@ enum Down {
     /// Command k from the remote seat.
     Command(CommandMsg),
     /// Mode k (and State k) went out on zenoh at `at_ns`; `terminal`: it is the run's last step.
-    Forwarded { seq: u64, at_ns: u64, terminal: bool },
+    Forwarded {
+        seq: u64,
+        at_ns: u64,
+        terminal: bool,
+    },
     /// The remote seat's liveliness token appeared (true) or went away (false).
     Seat(bool),
     /// The plant is gone or a signal arrived: nothing left to relay.
@@ -68,7 +72,8 @@ pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
         path: args.scenario.clone(),
         why: e.to_string(),
     })?;
-    let sc = scenario::Scenario::load(&args.scenario).map_err(|e| GatewayError::Bus(e.to_string()))?;
+    let sc =
+        scenario::Scenario::load(&args.scenario).map_err(|e| GatewayError::Bus(e.to_string()))?;
     let h = 1.0 / args.rate.unwrap_or(sc.sim.rate);
     let info = RunInfo {
         run_id: args.run_id.clone(),

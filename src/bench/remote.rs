@@ -47,7 +47,12 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, 
     cmd.arg("run")
         .arg(scenario())
         .args(["--no-bridge", "--mode", "realtime", "--wait", wait])
-        .args(["--rate", &RATE.to_string(), "--duration", &duration.to_string()])
+        .args([
+            "--rate",
+            &RATE.to_string(),
+            "--duration",
+            &duration.to_string(),
+        ])
         .args(["--run-id", &run_id, "--json", "--out"])
         .arg(&out)
         .stdout(Stdio::null())
@@ -59,7 +64,14 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, 
     let mut attach = match endpoint {
         Some(ep) => Some(
             Command::new(&exe)
-                .args(["attach", "controller", "--zenoh-connect", ep, "--run-id", &run_id])
+                .args([
+                    "attach",
+                    "controller",
+                    "--zenoh-connect",
+                    ep,
+                    "--run-id",
+                    &run_id,
+                ])
                 .args(["--domain", &format!("bench-{t}"), "--wait", wait])
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
@@ -75,7 +87,11 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, 
     let text = std::fs::read_to_string(out.join("report.json")).map_err(|e| {
         format!(
             "loop run ({}): {e}: {}",
-            if endpoint.is_some() { "remote" } else { "local" },
+            if endpoint.is_some() {
+                "remote"
+            } else {
+                "local"
+            },
             String::from_utf8_lossy(&o.stderr).trim()
         )
     })?;
@@ -97,7 +113,13 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
     let gateway = bin("dfav-gateway")?;
     let ep = free_endpoint()?;
     let ping = Command::new(&gateway)
-        .args(["floor-ping", "--zenoh-listen", &ep, "--rate", &RATE.to_string()])
+        .args([
+            "floor-ping",
+            "--zenoh-listen",
+            &ep,
+            "--rate",
+            &RATE.to_string(),
+        ])
         .args(["--steps", &steps.to_string()])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -143,9 +165,8 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
         rows.push((local, remote, floor));
     }
     let lat = |r: &Value, p: &str| num(r, &["timing", "latency_us", "closed_loop", p]);
-    let m = |f: &dyn Fn(&(Value, Value, Value)) -> f64| {
-        med(&rows.iter().map(f).collect::<Vec<_>>())
-    };
+    let m =
+        |f: &dyn Fn(&(Value, Value, Value)) -> f64| med(&rows.iter().map(f).collect::<Vec<_>>());
     let figures = json!({
         "rate_hz": RATE,
         "duration_s": a.duration,
