@@ -60,7 +60,7 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, 
     if let Some(ep) = endpoint {
         cmd.args(["--remote", "controller", "--zenoh-listen", ep]);
     }
-    let mut run = cmd.spawn().map_err(|e| format!("dfav run: {e}"))?;
+    let run = cmd.spawn().map_err(|e| format!("dfav run: {e}"))?;
     let mut attach = match endpoint {
         Some(ep) => Some(
             Command::new(&exe)
