@@ -37,7 +37,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario end to end (default: the built-in mission).
-    Run(args::RunArgs),
+    Run(Box<args::RunArgs>),
     /// Print a scenario's derived quantities and Proposition 2's conditions.
     Check(args::CheckArgs),
     /// Take a run's controller seat over zenoh from this host (see `dfav run --remote`).
@@ -55,7 +55,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(args) => run::run(args).map_err(|e| e.to_string()),
+        Command::Run(args) => run::run(*args).map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
         Command::Attach(args) => attach::attach(args),
         Command::Bench(args) => bench::bench(args),
