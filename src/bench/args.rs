@@ -62,6 +62,10 @@ pub struct BenchArgs {
     /// venv's of scripts/setup-venv.sh when no path is given).
     #[arg(long, value_name = "PYTHON", num_args = 0..=1, default_missing_value = ".venv/bin/python")]
     pub python_seat: Option<PathBuf>,
+    /// Only the controller's seat over zenoh on loopback (realtime 1 kHz): the loop beside the
+    /// local one and beside a raw zenoh round trip of the same payloads (docs/remote.md).
+    #[arg(long)]
+    pub remote: bool,
     /// Write the whole table as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,

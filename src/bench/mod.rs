@@ -31,6 +31,7 @@ mod plot;
 mod procfs;
 mod progress;
 mod python_seat;
+mod remote;
 mod setup;
 mod table;
 mod targets;
@@ -53,6 +54,9 @@ use targets::evaluate_targets;
 use values::{finite, med, num};
 
 pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
+    if a.remote {
+        return remote::bench_remote(&a);
+    }
     let repeat = a.repeat.max(1);
     let setups_in = |rate: f64, mode: TimingMode| {
         a.waits
