@@ -113,7 +113,8 @@ impl Plan {
         if args.rt {
             apply_rt_placement(&mut args);
         }
-        crate::remote::check(&args.remote, &args.inject, &args.external).map_err(PlanError::Remote)?;
+        crate::remote::check(&args.remote, &args.inject, &args.external)
+            .map_err(PlanError::Remote)?;
         let mode = args.mode.unwrap_or(TimingMode::Lockstep);
         let (scenario, origin) = resolve_scenario(&args.scenario)?;
         refuse_bad_wall_reference(&scenario, args.force)?;

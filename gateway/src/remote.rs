@@ -30,6 +30,25 @@ enum Up {
     SimGone,
 }
 
+/// After this long without State or Mode, the relay asks whether the sim side's liveliness
+/// token is still there (a client whose router vanished is not always told of the token's end).
+const QUIET_CHECK: Duration = Duration::from_secs(1);
+
+/// Is the sim side's gateway of `run` still on the link (its liveliness token answers)?
+fn sim_side_alive(session: &Session, run: &str) -> Result<bool, GatewayError> {
+    let replies = session
+        .liveliness()
+        .get(keys::gateway_alive(run))
+        .timeout(Duration::from_millis(500))
+        .wait()
+        .map_err(|e| GatewayError::zenoh("liveliness query", e))?;
+    let mut alive = false;
+    while let Ok(reply) = replies.recv() {
+        alive |= reply.result().is_ok();
+    }
+    Ok(alive)
+}
+
 /// How long the remote controller may take to announce READY.
 const CONTROLLER_STARTUP: Duration = Duration::from_secs(30);
 
@@ -83,8 +102,13 @@ pub fn relay(
             .map_err(|e| GatewayError::zenoh("liveliness token", e))?;
         eprintln!("dfav-gateway: seat of run {run} taken (the controller is ready)");
         let mut last_state: Option<StateMsg> = None;
+        let mut quiet_since = clock::now_ns();
         loop {
-            match rx.recv_timeout(Duration::from_millis(100)) {
+            let got = rx.recv_timeout(Duration::from_millis(100));
+            if got.is_ok() {
+                quiet_since = clock::now_ns();
+            }
+            match got {
                 Ok(Up::State(s)) => {
                     states.send(&s)?;
                     last_state = Some(s);
@@ -116,6 +140,14 @@ pub fn relay(
                         return Err(GatewayError::Gone(format!(
                             "the controller ended ({status}) before the run did"
                         )));
+                    }
+                    if clock::now_ns() - quiet_since > QUIET_CHECK.as_nanos() as u64 {
+                        if !sim_side_alive(session, run)? {
+                            return Err(GatewayError::Gone(format!(
+                                "the sim side of run {run} went away (its liveliness token is gone)"
+                            )));
+                        }
+                        quiet_since = clock::now_ns();
                     }
                 }
             }
