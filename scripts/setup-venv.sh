@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Create (or reuse) the Python venv of the tests: the Rerun CLI (.venv/bin/rerun) and the dfav
-# package of python/ (the controller and supervisor seats, the log reader) with iceoryx2's binding.
+# package of python/ (the controller and supervisor seats, the log reader) with iceoryx2's and
+# zenoh's bindings.
 # Idempotent: does nothing when the right versions are already installed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RERUN_VERSION=0.36.3
-# iceoryx2's Python binding, which python/pyproject.toml pins too.
+# iceoryx2's and zenoh's Python bindings, which python/pyproject.toml pins too.
 ICEORYX2_VERSION=0.10.0
+ZENOH_VERSION=1.10.2
 if [ ! -x .venv/bin/python ]; then
     python3 -m venv .venv
 fi
@@ -15,6 +17,9 @@ if ! .venv/bin/python -c "import rerun, sys; sys.exit(rerun.__version__ != '$RER
 fi
 if ! .venv/bin/python -c "import importlib.metadata as m, sys; sys.exit(m.version('iceoryx2') != '$ICEORYX2_VERSION')" 2>/dev/null; then
     .venv/bin/python -m pip install --quiet "iceoryx2==$ICEORYX2_VERSION"
+fi
+if ! .venv/bin/python -c "import importlib.metadata as m, sys; sys.exit(m.version('eclipse-zenoh') != '$ZENOH_VERSION')" 2>/dev/null; then
+    .venv/bin/python -m pip install --quiet "eclipse-zenoh==$ZENOH_VERSION"
 fi
 # The dfav package: reinstalled when python/ changed since the last install (its files' hash).
 dfav_hash=$( (echo python/pyproject.toml; find python/dfav -name '*.py') | LC_ALL=C sort | xargs cat | sha256sum | cut -d' ' -f1)

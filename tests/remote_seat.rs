@@ -265,17 +265,28 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
         last_span_end + 200 < rows.len(),
         "commands again after the rejoin: {s:?}"
     );
-    // The last steps fly the rejoined seat's commands: no failsafe, a loop time measured.
+    // From the end of the failsafe to the end the plant flies the rejoined seat's commands: no
+    // failsafe on any step, and Commands applied up to the last steps. The terminal row has no
+    // Command in any realtime run (the run ends at its State), so its cells are empty. How many
+    // Commands are on time is the bench's business (docs/performance.md), not this test's.
     let failsafe = column(&header, &rows, "failsafe");
     let loop_us = column(&header, &rows, "loop_us");
-    let tail = rows.len() - 100..rows.len();
+    let terminal = rows.len() - 1;
     assert!(
-        failsafe[tail.clone()].iter().all(|f| *f == 0.0),
-        "failsafe at the end"
+        failsafe[terminal].is_nan() && loop_us[terminal].is_nan(),
+        "the terminal step has no Command"
+    );
+    let after = last_span_end + 1..terminal;
+    let failsafe_after: Vec<usize> = after.clone().filter(|&i| failsafe[i] != 0.0).collect();
+    assert!(
+        failsafe_after.is_empty(),
+        "failsafe after the rejoin at steps {failsafe_after:?}"
     );
     assert!(
-        loop_us[tail].iter().filter(|l| l.is_finite()).count() > 50,
-        "the rejoined seat's commands arrive"
+        loop_us[terminal - 100..terminal]
+            .iter()
+            .any(|l| l.is_finite()),
+        "the rejoined seat's commands arrive up to the end"
     );
     assert_no_processes_of(&id);
 }
@@ -295,4 +306,119 @@ fn remote_without_zenoh_listen_is_refused_with_exit_2() {
         err.contains("--remote controller needs --zenoh-listen ENDPOINT"),
         "{err}"
     );
+}
+
+/// The venv's Python with the dfav package and zenoh's binding; fails loudly without them.
+fn python() -> std::path::PathBuf {
+    let p = repo().join(".venv").join("bin").join("python");
+    let ok = p.exists()
+        && Command::new(&p)
+            .args(["-c", "import dfav, zenoh"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+    assert!(
+        ok,
+        "{} cannot import dfav and zenoh: run scripts/setup-venv.sh (it installs ./python and eclipse-zenoh)",
+        p.display()
+    );
+    p
+}
+
+/// A Python seat: `script` of the repository with `args`, its output kept.
+fn spawn_python(script: &str, args: &[&str]) -> Child {
+    Command::new(python())
+        .arg(repo().join(script))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("python starts")
+}
+
+/// The largest difference between two traces' numeric cells (same header, as many rows).
+fn largest_difference(a: &Path, b: &Path) -> f64 {
+    let (ha, ra) = trace(a);
+    let (hb, rb) = trace(b);
+    assert_eq!(ha, hb, "the same trace columns");
+    assert_eq!(ra.len(), rb.len(), "as many rows");
+    ra.iter()
+        .zip(&rb)
+        .flat_map(|(x, y)| x.iter().zip(y))
+        .map(|(x, y)| match (x.parse::<f64>(), y.parse::<f64>()) {
+            (Ok(x), Ok(y)) if x == y || (x.is_nan() && y.is_nan()) => 0.0,
+            (Ok(x), Ok(y)) => (x - y).abs(),
+            _ if x == y => 0.0,
+            _ => f64::INFINITY,
+        })
+        .fold(0.0, f64::max)
+}
+
+/// A Python client written only against `dfav.ZenohControllerSeat` and `reply`
+/// (examples/python/hover_zenoh.py) flies hover-step in lockstep over zenoh exactly as the same
+/// law in the local Python seat (examples/python/hover.py over iceoryx2): the traces are equal.
+#[test]
+fn python_zenoh_seat_flies_hover_step_as_the_local_python_seat() {
+    let local = out_dir("remote_seat_py_local");
+    let local_id = run_id("pylocal");
+    let run = dfav()
+        .args(["run", &scenario("hover-step.toml"), "--no-bridge"])
+        .args(["--external", "controller", "--run-id", &local_id, "--out"])
+        .arg(&local)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("dfav run starts");
+    let seat = spawn_python("examples/python/hover.py", &[&local_id]);
+    let seat = wait_output(seat, Duration::from_secs(300), "the local Python seat");
+    let run = wait_output(run, Duration::from_secs(60), "the local run");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        seat.status.success(),
+        "{}",
+        String::from_utf8_lossy(&seat.stderr)
+    );
+
+    let remote = out_dir("remote_seat_py_zenoh");
+    let (id, ep) = (run_id("pyzenoh"), endpoint(free_port()));
+    let run = spawn_remote_run(
+        &remote,
+        &id,
+        &ep,
+        &[&scenario("hover-step.toml"), "--no-bridge"],
+    );
+    let seat = spawn_python("examples/python/hover_zenoh.py", &[&id, &ep]);
+    let seat = wait_output(seat, Duration::from_secs(300), "the Python zenoh seat");
+    let run = wait_output(run, Duration::from_secs(60), "the remote run");
+    assert!(
+        run.status.success(),
+        "dfav run --remote failed: {}\nseat: {}",
+        String::from_utf8_lossy(&run.stderr),
+        String::from_utf8_lossy(&seat.stderr)
+    );
+    assert!(
+        seat.status.success(),
+        "{}",
+        String::from_utf8_lossy(&seat.stderr)
+    );
+    let r = report(&remote);
+    assert_eq!(r["completed"], true, "{}", r["reliability"]);
+    assert_eq!(r["steps"], 5001);
+    assert!(spans(&r).is_empty(), "no failsafe: {}", r["reliability"]);
+    let diff = largest_difference(&local, &remote);
+    assert_eq!(
+        diff, 0.0,
+        "the zenoh seat's trace differs from the local seat's by {diff}"
+    );
+    let a = std::fs::read(local.join("trace.csv")).unwrap();
+    let b = std::fs::read(remote.join("trace.csv")).unwrap();
+    assert!(a.len() > 1000, "a real trace");
+    assert!(
+        a == b,
+        "trace.csv differs between the local and the zenoh Python seat"
+    );
+    assert_no_processes_of(&id);
 }

@@ -38,8 +38,9 @@ enum Cmd {
         #[arg(long = "zenoh-config", value_name = "FILE")]
         config: Option<PathBuf>,
         /// Lockstep: how long Command k may take over the link before the step is reported
-        /// handled without it (the plant holds, then fails safe).
-        #[arg(long, default_value_t = 2000, value_name = "MS")]
+        /// handled without it (the plant holds, then fails safe); 0: as long as the remote seat
+        /// is present (its zenoh liveliness token).
+        #[arg(long, default_value_t = 0, value_name = "MS")]
         link_timeout_ms: u64,
         /// How long to wait for a remote seat before the run can start.
         #[arg(long, default_value_t = 60.0, value_name = "S")]
@@ -120,7 +121,7 @@ fn run(cli: Cli) -> Result<(), GatewayError> {
                 args: common,
                 listen,
                 config_file: config,
-                link_timeout: Duration::from_millis(link_timeout_ms.max(1)),
+                link_timeout: (link_timeout_ms > 0).then(|| Duration::from_millis(link_timeout_ms)),
                 startup: seconds("--startup-timeout", startup_timeout)?,
             };
             gateway::seat::serve(&opts)

@@ -34,6 +34,9 @@ enum Up {
 /// token is still there (a client whose router vanished is not always told of the token's end).
 const QUIET_CHECK: Duration = Duration::from_secs(1);
 
+/// How many liveliness queries in a row must go unanswered before the sim side counts as gone.
+const QUIET_CHECKS_TO_GIVE_UP: u32 = 3;
+
 /// Is the sim side's gateway of `run` still on the link (its liveliness token answers)?
 fn sim_side_alive(session: &Session, run: &str) -> Result<bool, GatewayError> {
     let replies = session
@@ -103,6 +106,7 @@ pub fn relay(
         eprintln!("dfav-gateway: seat of run {run} taken (the controller is ready)");
         let mut last_state: Option<StateMsg> = None;
         let mut quiet_since = clock::now_ns();
+        let mut unanswered = 0;
         loop {
             let got = rx.recv_timeout(Duration::from_millis(100));
             if got.is_ok() {
@@ -142,9 +146,16 @@ pub fn relay(
                         )));
                     }
                     if clock::now_ns() - quiet_since > QUIET_CHECK.as_nanos() as u64 {
-                        if !sim_side_alive(session, run)? {
+                        // One unanswered query is not the end: on a loaded host an answer can
+                        // take longer than the query's timeout (a slow lockstep step is quiet).
+                        unanswered = if sim_side_alive(session, run)? {
+                            0
+                        } else {
+                            unanswered + 1
+                        };
+                        if unanswered >= QUIET_CHECKS_TO_GIVE_UP {
                             return Err(GatewayError::Gone(format!(
-                                "the sim side of run {run} went away (its liveliness token is gone)"
+                                "the sim side of run {run} went away (its liveliness token did not answer {unanswered} queries in a row)"
                             )));
                         }
                         quiet_since = clock::now_ns();

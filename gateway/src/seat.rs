@@ -13,10 +13,12 @@
 //!
 //! Link loss. Realtime: a Command that does not come is late at the plant, which holds the last
 //! one and then flies its failsafe (the graduated watchdog), as for a silent controller. Lockstep:
-//! the plant waits for an alive controller however slow; so when Command k has not come within
-//! `--link-timeout-ms`, or at once while no remote seat is present (its liveliness token is
-//! gone), the downlink reports step k handled without a Command, exactly what a muted
-//! controller does: the plant counts it lost, holds, then fails safe. A remote seat that comes
+//! the plant waits for an alive controller however slow, and the gateway waits for Command k as
+//! long as the remote seat is present (its liveliness token, which zenoh withdraws when the
+//! seat's session closes or its lease expires on a link that went silent), or at most
+//! `--link-timeout-ms` when that is given; then, or at once while no remote seat is present,
+//! the downlink reports step k handled without a Command, exactly what a muted controller does:
+//! the plant counts it lost, holds, then fails safe. A remote seat that comes
 //! back (a new `dfav attach`) answers the next Mode: the plant's silence ends, as with a
 //! restarted controller.
 
@@ -41,8 +43,8 @@ pub struct SeatOptions {
     pub listen: Vec<String>,
     pub config_file: Option<PathBuf>,
     /// Lockstep: how long Command k may take over the link before step k is reported handled
-    /// without it.
-    pub link_timeout: Duration,
+    /// without it (`None`: as long as the remote seat is present).
+    pub link_timeout: Option<Duration>,
     /// How long to wait for a remote seat before the run can start.
     pub startup: Duration,
 }
@@ -303,7 +305,8 @@ fn downlink(
         // Before the first step: READY every 5 ms once a seat is there (the plant starts then).
         let wait_ns = match st.pending {
             _ if !st.started => 5_000_000,
-            Some((_, until)) => until.saturating_sub(now).max(1),
+            // Sliced, so that a signal is seen while Command k is awaited without a limit.
+            Some((_, until)) => until.saturating_sub(now).clamp(1, 50_000_000),
             None => 50_000_000,
         };
         match rx.recv_timeout(Duration::from_nanos(wait_ns)) {
@@ -342,9 +345,10 @@ fn downlink(
                         opts.link_timeout
                     } else {
                         // Realtime: the plant does not wait; only the terminal step is waited for.
-                        Duration::from_secs(1)
+                        Some(Duration::from_secs(1))
                     };
-                    st.pending = Some((seq, at_ns + limit.as_nanos() as u64));
+                    let until = limit.map_or(u64::MAX, |l| at_ns + l.as_nanos() as u64);
+                    st.pending = Some((seq, until));
                 }
             }
             Ok(Down::Seat(present)) => {
@@ -383,7 +387,7 @@ fn downlink(
                         if lockstep {
                             eprintln!(
                                 "dfav-gateway: Command {k} did not come within {} ms: step reported handled without it (the plant holds, then fails safe)",
-                                opts.link_timeout.as_millis()
+                                opts.link_timeout.unwrap_or_default().as_millis()
                             );
                             heartbeat.handled(k, args.mode);
                         }

@@ -5,6 +5,8 @@
             seat.reply(u_c=..., u_f=...)
 
 The run is started with `dfav run SCENARIO --external controller` (or `--external supervisor`).
+A run started with `--remote controller --zenoh-listen ENDPOINT` is flown from any host with
+`dfav.ZenohControllerSeat(run_id, connect=ENDPOINT)` (docs/remote.md), the same iteration.
 docs/protocol.md describes the messages and the step handshake; the structures are generated
 from the Rust types (`wire.py`, like include/dfav.h).
 """
@@ -12,7 +14,7 @@ from the Rust types (`wire.py`, like include/dfav.h).
 from . import wire
 from .errors import DfavError, ProtocolMismatch, RunEnded, RunNotFound, SeatTaken
 from .log import LogReader
-from .seat import ControllerSeat, SupervisorSeat
+from .seat import ControllerSeat, SupervisorSeat, ZenohControllerSeat
 from .transport import Iceoryx2Transport, iceoryx2_config
 from .wire import PROTOCOL_VERSION, Command, Heartbeat, Mode, Seat, State
 
@@ -26,6 +28,7 @@ __all__ = [
     "Seat",
     "ControllerSeat",
     "SupervisorSeat",
+    "ZenohControllerSeat",
     "LogReader",
     "Iceoryx2Transport",
     "iceoryx2_config",

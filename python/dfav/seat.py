@@ -239,6 +239,18 @@ class ControllerSeat(_Seat):
         self._after_reply(k)
 
 
+class ZenohControllerSeat(ControllerSeat):
+    """The controller's seat of a run served over zenoh (`dfav run SCENARIO --remote controller
+    --zenoh-listen ENDPOINT`), taken from any host that reaches ENDPOINT (`connect`, an endpoint
+    such as "tcp/192.0.2.1:7447" or a list of them). The same iteration and `reply` as
+    `ControllerSeat`; `timeout` bounds the wait for the sim side to accept and answer."""
+
+    def __init__(self, run_id, connect, timeout=30.0):
+        from .zenoh_transport import ZenohTransport
+
+        super().__init__(run_id, timeout, transport=ZenohTransport(run_id, connect, timeout))
+
+
 class SupervisorSeat(_Seat):
     """The supervisor's seat: iterating yields State k once per step (and the resample State
     of a contact inside a step), in order, and stops after the terminal step; `reply(...)`

@@ -1,8 +1,9 @@
 """The iceoryx2 transport of a seat: a run's node, its services and ports.
 
 The seat logic (seat.py) uses only `Transport`'s small interface: `join`, `claim`,
-`subscribe`, `publish`, `process_alive`, `close`. Another transport (a gateway over the network)
-implements the same methods and slots in with `ControllerSeat(run_id, transport=...)`.
+`subscribe`, `publish`, `process_alive`, `close`. The zenoh transport (zenoh_transport.py, the
+controller's seat served over the network) implements the same methods and slots in the same
+way (`ZenohControllerSeat`).
 """
 
 import ctypes
