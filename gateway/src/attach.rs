@@ -1,7 +1,8 @@
 //! `dfav attach controller`: take a run's controller seat from another host. Waits for the sim
 //! side to answer (up to `--timeout`), fetches the run's description (run id, timing mode,
-//! resolved scenario), makes an iceoryx2 domain of its own, starts the stock dfav-controller in
-//! it and relays (`crate::remote`) until the run ends.
+//! resolved scenario), makes an iceoryx2 domain of its own, makes the plant's and the
+//! supervisor's services there, starts the stock dfav-controller on them and relays
+//! (`crate::remote`) until the run ends.
 
 use crate::domain::{self, Domain};
 use crate::info::RunInfo;
@@ -76,9 +77,19 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
         path: scenario_file.clone(),
         why: e.to_string(),
     })?;
-    let mut controller = start_controller(&info, opts, &scenario_file)?;
-    let relayed = remote::relay(&session, &info, &mut controller, opts.wait, &stop);
-    let ended = end_controller(&mut controller, relayed.is_ok());
+    let mut controller = None;
+    let relayed = remote::relay(
+        &session,
+        &info,
+        &mut controller,
+        || start_controller(&info, opts, &scenario_file),
+        opts.wait,
+        &stop,
+    );
+    let ended = match controller.as_mut() {
+        Some(c) => end_controller(c, relayed.is_ok()),
+        None => Ok(()),
+    };
     close_within(session, SESSION_CLOSE);
     relayed?;
     ended

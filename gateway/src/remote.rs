@@ -55,12 +55,15 @@ fn sim_side_alive(session: &Session, run: &str) -> Result<bool, GatewayError> {
 /// How long the remote controller may take to announce READY.
 const CONTROLLER_STARTUP: Duration = Duration::from_secs(30);
 
-/// Relay run `info` between zenoh and this domain's controller (`controller`, already started)
-/// until the run's terminal step is relayed.
+/// Relay run `info` between zenoh and this domain's controller until the run's terminal step
+/// is relayed. The controller is started by `start` (into `controller`) once this side's
+/// services exist: a controller that came first would find none of them (it opens what the
+/// plant and the supervisor make).
 pub fn relay(
     session: &Session,
     info: &RunInfo,
-    controller: &mut Child,
+    controller: &mut Option<Child>,
+    start: impl FnOnce() -> Result<Child, GatewayError>,
     wait: WaitStrategy,
     stop: &StopFlag,
 ) -> Result<(), GatewayError> {
@@ -92,6 +95,7 @@ pub fn relay(
         t
     };
     let result = (|| {
+        let controller = controller.insert(start()?);
         wait_for_controller(
             &mut controller_watch,
             controller,
