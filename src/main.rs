@@ -3,6 +3,7 @@
 
 mod args;
 mod args_check;
+mod attach;
 mod bench;
 mod check;
 mod children;
@@ -16,6 +17,7 @@ mod plan;
 mod plot_font;
 mod pmqos;
 mod record;
+mod remote;
 mod report;
 mod run;
 mod seat;
@@ -56,12 +58,14 @@ struct Cli {
 enum Command {
     /// Run a scenario end to end (default: the built-in mission).
     #[command(after_help = EXIT_CODES)]
-    Run(args::RunArgs),
+    Run(Box<args::RunArgs>),
     /// Print a scenario's derived quantities and Proposition 2's conditions.
     #[command(after_help = EXIT_CODES)]
     Check(args::CheckArgs),
     /// Run a scenario over a grid or random draws of its parameters (docs/sweeps.md).
     Sweep(sweep::SweepArgs),
+    /// Take a run's controller seat over zenoh from this host (see `dfav run --remote`).
+    Attach(attach::AttachArgs),
     /// Measure the transport floor, the closed loop and lockstep throughput side by side.
     #[command(after_help = EXIT_CODES)]
     Bench(bench::BenchArgs),
@@ -76,9 +80,10 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse_from(args_check::join_connect_url(std::env::args_os().collect()));
     let result = match cli.command {
-        Command::Run(args) => run::run(args).map_err(|e| e.to_string()),
+        Command::Run(args) => run::run(*args).map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
         Command::Sweep(args) => sweep::sweep(args).map_err(|e| e.to_string()),
+        Command::Attach(args) => attach::attach(args),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),
         Command::PmQosGuard(args) => pmqos::guard(args),

@@ -36,6 +36,8 @@ pub enum PlanError {
     /// The command line breaks one of the launcher's conventions (contradictory flags, a bad
     /// `--pin` or value).
     Args(ArgsError),
+    /// `--remote`, `--zenoh-listen` or `--zenoh-config` cannot work as given.
+    Remote(String),
 }
 
 impl fmt::Display for PlanError {
@@ -54,6 +56,7 @@ impl fmt::Display for PlanError {
             ),
             PlanError::RunId(e) => write!(f, "{e}"),
             PlanError::Args(e) => write!(f, "{e}"),
+            PlanError::Remote(why) => write!(f, "{why}"),
         }
     }
 }
@@ -110,6 +113,8 @@ impl Plan {
         if args.rt {
             apply_rt_placement(&mut args);
         }
+        crate::remote::check(&args.remote, &args.inject, &args.external)
+            .map_err(PlanError::Remote)?;
         let mode = args.mode.unwrap_or(TimingMode::Lockstep);
         let (scenario, origin) = resolve_scenario(&args.scenario)?;
         refuse_bad_wall_reference(&scenario, args.force)?;
@@ -229,6 +234,13 @@ fn processes(args: &RunArgs, plan: &Plan) -> Vec<ProcessPlan> {
     .into_iter()
     .filter(|(role, _)| !args.external.contains(role))
     .map(|(role, binary)| one(role.name(), binary, vec![]))
+    .map(|p| {
+        if p.name == "controller" {
+            crate::remote::controller_process(&args.remote, p)
+        } else {
+            p
+        }
+    })
     .collect();
     let mut expect = vec!["supervisor", "controller", "recorder"];
     let mut flow = vec!["recorder"];
