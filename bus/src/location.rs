@@ -356,11 +356,19 @@ mod tests {
     #[test]
     fn every_origin_waits_at_least_the_creation_timeout() {
         assert_eq!(
-            Location::resolve(None, 0).unwrap().config().global.creation_timeout,
+            Location::resolve(None, 0)
+                .unwrap()
+                .config()
+                .global
+                .creation_timeout,
             CREATION_TIMEOUT
         );
         assert_eq!(
-            Location::resolve(None, 1000).unwrap().config().global.creation_timeout,
+            Location::resolve(None, 1000)
+                .unwrap()
+                .config()
+                .global
+                .creation_timeout,
             CREATION_TIMEOUT
         );
         let dir = temp_dir("timeout");
