@@ -202,7 +202,7 @@ impl CommandSource {
                     self.late.push(cmd);
                 }
                 Some(_) => {}
-                None if self.dead_peer().is_some() => break,
+                None if self.dead_peer(k).is_some() => break,
                 None => {}
             }
         }
@@ -305,7 +305,7 @@ impl CommandSource {
                 // Command k was published before the beat that reports it: it is lost.
                 return Ok(self.take_pending(k).unwrap_or(Input::Lost));
             }
-            if let Some(role) = self.dead_peer() {
+            if let Some(role) = self.dead_peer(k) {
                 return Ok(self.take_pending(k).unwrap_or(Input::PeerDead(role)));
             }
         }
@@ -337,7 +337,7 @@ impl CommandSource {
                 return Ok(input);
             }
         }
-        Ok(match self.dead_peer() {
+        Ok(match self.dead_peer(k) {
             Some(role) => Input::PeerDead(role),
             None => {
                 self.deadline_misses += 1;
@@ -389,12 +389,22 @@ impl CommandSource {
     }
 
     /// A dead controller or supervisor (iceoryx2 node state), remembered until it rejoins.
-    fn dead_peer(&mut self) -> Option<Role> {
-        for watch in [&self.controller, &self.supervisor] {
-            if !watch.alive() {
-                self.dead = Some(watch.role());
-                return self.dead;
-            }
+    /// A peer gone before it handled step `k`. The supervisor ends right after its terminal
+    /// Mode k (its DONE beat): the controller still owes Command k, so that exit is no death
+    /// for step k. A controller's DONE comes after its Command k, which is then in the buffer.
+    fn dead_peer(&mut self, k: u64) -> Option<Role> {
+        if self.dead.is_some() {
+            return self.dead;
+        }
+        if !self.controller.alive() {
+            self.dead = Some(Role::Controller);
+            return self.dead;
+        }
+        // No peer is known dead here, so a rejoin this poll may report changes nothing.
+        self.supervisor.poll();
+        if !self.supervisor.finished(k) && !self.supervisor.alive() {
+            self.dead = Some(Role::Supervisor);
+            return self.dead;
         }
         None
     }

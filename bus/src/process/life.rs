@@ -171,6 +171,8 @@ pub struct PeerWatch {
     pub step: Option<u64>,
     /// Pid of the peer's latest READY beat (a new pid: the peer was restarted).
     pub pid: u32,
+    /// Step of the peer's DONE beat: it handled that step, its last, and ends normally.
+    pub done: Option<u64>,
 }
 
 impl PeerWatch {
@@ -181,6 +183,7 @@ impl PeerWatch {
             run_id: bus.run_id().to_string(),
             step: None,
             pid: 0,
+            done: None,
         })
     }
 
@@ -197,9 +200,11 @@ impl PeerWatch {
                 joined = true;
                 self.pid = hb.pid;
                 self.step = None;
+                self.done = None;
             }
             if hb.life == life::DONE {
                 self.pid = hb.pid;
+                self.done = Some(hb.step);
             }
             if hb.life == life::RUNNING {
                 self.pid = hb.pid;
@@ -207,6 +212,12 @@ impl PeerWatch {
             }
         }
         joined
+    }
+
+    /// Did the peer end its run at step `k` or later (its DONE beat)? Then it published its
+    /// message of step k, and its exit is its normal end, not a death, as far as step k goes.
+    pub fn finished(&self, k: u64) -> bool {
+        self.done.is_some_and(|d| d >= k)
     }
 
     /// Has the peer reported step `k` as handled (its message for k was published or lost)?
