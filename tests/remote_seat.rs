@@ -13,6 +13,16 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// A TCP port nothing listens on right now (the kernel's pick).
+/// One run over zenoh at a time: six runs, each with its gateway, attach and zenoh sessions, at
+/// once on a 2-core machine leave a realtime debug loop too little of either core.
+static ONE_RUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_run_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_RUN_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
     l.local_addr().unwrap().port()
@@ -146,11 +156,13 @@ fn lockstep_is_byte_identical(test: &str, file: &str) {
 
 #[test]
 fn lockstep_w3_over_zenoh_is_byte_identical_to_a_local_run() {
+    let _one = one_run_at_a_time();
     lockstep_is_byte_identical("w3", "w3.toml");
 }
 
 #[test]
 fn lockstep_mission_over_zenoh_is_byte_identical_to_a_local_run() {
+    let _one = one_run_at_a_time();
     lockstep_is_byte_identical("mission", "mission.toml");
 }
 
@@ -163,6 +175,7 @@ fn spans(r: &Value) -> Vec<Value> {
 
 #[test]
 fn the_gateways_death_is_the_controllers_death_failsafe() {
+    let _one = one_run_at_a_time();
     let out = out_dir("remote_seat_gateway_killed");
     let (id, ep) = (run_id("gwkill"), endpoint(free_port()));
     let args = [
@@ -218,6 +231,7 @@ fn wait_for_line(log: &Path, needle: &str, limit: Duration) {
 
 #[test]
 fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
+    let _one = one_run_at_a_time();
     let out = out_dir("remote_seat_rejoin");
     let (id, ep) = (run_id("rejoin"), endpoint(free_port()));
     let domain = format!("t-rejoin-{}", std::process::id());
@@ -228,6 +242,10 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
         "realtime".into(),
         "--duration".into(),
         "6".into(),
+        // 4 ms periods: room for the debug build's round trip over zenoh on a loaded machine
+        // (the semantics under test, failsafe and rejoin, do not depend on the rate).
+        "--rate".into(),
+        "250".into(),
     ];
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = spawn_remote_run(&out, &id, &ep, &args);
@@ -358,6 +376,7 @@ fn largest_difference(a: &Path, b: &Path) -> f64 {
 /// law in the local Python seat (examples/python/hover.py over iceoryx2): the traces are equal.
 #[test]
 fn python_zenoh_seat_flies_hover_step_as_the_local_python_seat() {
+    let _one = one_run_at_a_time();
     let local = out_dir("remote_seat_py_local");
     let local_id = run_id("pylocal");
     let run = dfav()
