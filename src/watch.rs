@@ -254,6 +254,11 @@ impl Watch {
     /// it is found gone, or at once when the plant has ended.
     fn reap_external(&mut self) {
         let (step, t, ns) = (self.step(), self.sim_time(), bus::clock::now_ns());
+        // Read every seat's beats while it lives: a DONE sent just before the process exits must
+        // not be missed because its pid was found gone first.
+        for life in self.lives.iter_mut() {
+            life.said_done();
+        }
         for seat in &self.external {
             if !self.external_gone.iter().any(|g| g.0 == seat.pid) && !process_alive(seat.pid) {
                 self.external_gone
