@@ -125,7 +125,12 @@ fn lockstep_is_byte_identical(test: &str, file: &str) {
     let (id, ep) = (run_id(test), endpoint(free_port()));
     let run = spawn_remote_run(&remote, &id, &ep, &[&scenario(file), "--no-bridge"]);
     let log = remote.join("attach.log");
-    let attach = spawn_attach(&ep, &id, &format!("t-{test}-{}", std::process::id()), &log);
+    let attach = spawn_attach(
+        &ep,
+        &id,
+        &format!("t{}{}", &test[..2], std::process::id()),
+        &log,
+    );
     let o = wait_output(run, Duration::from_secs(300), "the remote run");
     let a = wait_child(attach, Duration::from_secs(30), "dfav attach");
     assert!(
@@ -187,7 +192,7 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = spawn_remote_run(&out, &id, &ep, &args);
     let log = out.join("attach.log");
-    let attach = spawn_attach(&ep, &id, &format!("t-gwkill-{}", std::process::id()), &log);
+    let attach = spawn_attach(&ep, &id, &format!("tgk{}", std::process::id()), &log);
     let o = wait_output(run, Duration::from_secs(120), "the remote run");
     let a = wait_child(attach, Duration::from_secs(30), "dfav attach");
     assert!(
@@ -234,7 +239,7 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
     let _one = one_run_at_a_time();
     let out = out_dir("remote_seat_rejoin");
     let (id, ep) = (run_id("rejoin"), endpoint(free_port()));
-    let domain = format!("t-rejoin-{}", std::process::id());
+    let domain = format!("trj{}", std::process::id());
     let args = [
         scenario("hover-step.toml"),
         "--no-bridge".into(),

@@ -7,8 +7,11 @@
 use crate::GatewayError;
 use std::path::{Path, PathBuf};
 
-/// Longest domain name.
-pub const MAX_NAME_LEN: usize = 32;
+/// Longest domain name. iceoryx2's event sockets live under the domain's root, and a Unix
+/// socket path has at most 108 bytes: with `/tmp/dfav-domain-uid0-NAME/iox2/` and the prefix
+/// `dfd_NAME_`, 19 characters still work and 20 do not (`ResourceCreationFailed`); 15 leaves
+/// room for uids of up to five digits.
+pub const MAX_NAME_LEN: usize = 15;
 
 /// A domain: its directory (the iceoryx2 configuration, the fetched scenario, iceoryx2's root).
 #[derive(Clone, Debug)]
@@ -18,7 +21,7 @@ pub struct Domain {
     pub config_file: PathBuf,
 }
 
-/// A name usable in a path and a file prefix: 1-32 characters of [A-Za-z0-9_-].
+/// A name usable in a path and a file prefix: 1-15 characters of [A-Za-z0-9_-].
 pub fn validate_name(name: &str) -> Result<(), GatewayError> {
     let ok = !name.is_empty()
         && name.len() <= MAX_NAME_LEN
@@ -81,7 +84,7 @@ mod tests {
     #[test]
     fn names() {
         assert!(validate_name("bench-1_a").is_ok());
-        for bad in ["", "a/b", "a b", &"x".repeat(33)] {
+        for bad in ["", "a/b", "a b", &"x".repeat(16)] {
             let e = validate_name(bad).unwrap_err();
             assert!(e.to_string().starts_with("--domain: "), "{e}");
         }

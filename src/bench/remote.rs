@@ -72,7 +72,12 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, 
                     "--run-id",
                     &run_id,
                 ])
-                .args(["--domain", &format!("bench-{t}"), "--wait", wait])
+                .args([
+                    "--domain",
+                    &format!("b{}", clock::now_ns() % 1_000_000_000),
+                    "--wait",
+                    wait,
+                ])
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
                 .spawn()
