@@ -14,20 +14,9 @@ use std::process::{Child, Command, Output, Stdio};
 
 const HOVER: &str = "hover-step.toml";
 
-/// The venv's Python with the dfav package; fails loudly without it.
+/// The venv's Python with the packages these tests need; fails loudly without them.
 fn python() -> PathBuf {
-    let p = repo().join(".venv").join("bin").join("python");
-    let ok = p.exists()
-        && Command::new(&p)
-            .args(["-c", "import dfav"])
-            .output()
-            .is_ok_and(|o| o.status.success());
-    assert!(
-        ok,
-        "{} cannot import dfav: run scripts/setup-venv.sh (it installs ./python)",
-        p.display()
-    );
-    p
+    common::venv_python("dfav")
 }
 
 fn run_id(test: &str) -> String {

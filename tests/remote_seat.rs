@@ -331,20 +331,9 @@ fn remote_without_zenoh_listen_is_refused_with_exit_2() {
     );
 }
 
-/// The venv's Python with the dfav package and zenoh's binding; fails loudly without them.
+/// The venv's Python with the packages these tests need; fails loudly without them.
 fn python() -> std::path::PathBuf {
-    let p = repo().join(".venv").join("bin").join("python");
-    let ok = p.exists()
-        && Command::new(&p)
-            .args(["-c", "import dfav, zenoh"])
-            .output()
-            .is_ok_and(|o| o.status.success());
-    assert!(
-        ok,
-        "{} cannot import dfav and zenoh: run scripts/setup-venv.sh (it installs ./python and eclipse-zenoh)",
-        p.display()
-    );
-    p
+    common::venv_python("dfav, zenoh")
 }
 
 /// A Python seat: `script` of the repository with `args`, its output kept.

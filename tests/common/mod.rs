@@ -158,3 +158,20 @@ pub fn assert_left_nothing(run_id: &str) {
         "iceoryx2 nodes left behind"
     );
 }
+
+/// The venv's Python (scripts/setup-venv.sh) if it imports `modules` (e.g. "dfav, zenoh");
+/// fails loudly otherwise, naming what to run.
+pub fn venv_python(modules: &str) -> PathBuf {
+    let p = repo().join(".venv").join("bin").join("python");
+    let ok = p.exists()
+        && Command::new(&p)
+            .args(["-c", &format!("import {modules}")])
+            .output()
+            .is_ok_and(|o| o.status.success());
+    assert!(
+        ok,
+        "{} cannot import {modules}: run scripts/setup-venv.sh (it installs ./python and eclipse-zenoh)",
+        p.display()
+    );
+    p
+}
