@@ -56,6 +56,28 @@ pub fn bin_dir() -> Result<PathBuf, SpawnError> {
         .ok_or(SpawnError::NoBinDir)
 }
 
+/// The viewer-bridge runs with one glibc malloc arena (`MALLOC_ARENA_MAX=1`). Rerun's file sink
+/// writes each recording segment from a thread of its own, started before the previous one ends;
+/// with glibc's default of up to 8 arenas per core, what one segment's writer freed (its footer
+/// manifest, its encoder's buffers) was not what the next one reused, and the bridge's RSS grew
+/// by about 4 MiB per segment; with one arena it stays flat (docs/performance.md, "Long runs").
+/// A `MALLOC_ARENA_MAX` already in the environment is left as it is.
+pub const BRIDGE_MALLOC_ARENAS: (&str, &str) = ("MALLOC_ARENA_MAX", "1");
+
+/// What `name`'s process gets in its environment besides the launcher's; `inherited` looks a
+/// variable up in the launcher's.
+fn process_env(
+    name: &str,
+    inherited: impl Fn(&str) -> Option<std::ffi::OsString>,
+) -> Vec<(&'static str, &'static str)> {
+    let (key, value) = BRIDGE_MALLOC_ARENAS;
+    if name == "viewer-bridge" && inherited(key).is_none() {
+        vec![(key, value)]
+    } else {
+        vec![]
+    }
+}
+
 /// Start `binary` with `args`; its stdout and stderr go to `log`.
 pub fn spawn(
     name: &'static str,
@@ -77,6 +99,7 @@ pub fn spawn(
         .map_err(|e| SpawnError::Log(log.to_path_buf(), e))?;
     let child = Command::new(&path)
         .args(args)
+        .envs(process_env(name, |k| std::env::var_os(k)))
         .stdin(Stdio::null())
         .stdout(Stdio::from(out))
         .stderr(Stdio::from(err))
@@ -168,5 +191,25 @@ pub fn end_all(procs: &mut [&mut Process], grace: Duration) {
     for p in procs.iter_mut().filter(|p| p.status.is_none()) {
         p.signal(nix::sys::signal::Signal::SIGKILL);
         let _ = p.child.wait().map(|s| p.status = Some(s));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{process_env, BRIDGE_MALLOC_ARENAS};
+
+    #[test]
+    fn the_bridge_alone_gets_one_malloc_arena_unless_the_user_chose() {
+        let unset = |_: &str| None;
+        assert_eq!(
+            process_env("viewer-bridge", unset),
+            vec![BRIDGE_MALLOC_ARENAS]
+        );
+        assert_eq!(BRIDGE_MALLOC_ARENAS, ("MALLOC_ARENA_MAX", "1"));
+        for other in ["plant", "supervisor", "controller"] {
+            assert!(process_env(other, unset).is_empty(), "{other}");
+        }
+        let chosen = |k: &str| (k == "MALLOC_ARENA_MAX").then(|| "4".into());
+        assert!(process_env("viewer-bridge", chosen).is_empty());
     }
 }

@@ -106,6 +106,13 @@ fn cyclictest(
     })
 }
 
+/// cyclictest at `rate` as a plain `dfav run` runs: SCHED_OTHER, no memory lock, on no core in
+/// particular, without PM QoS (the comparison of `dfav bench --remote`).
+pub(super) fn cyclictest_plain(rate: f64, duration: f64) -> Value {
+    let interval_us = (1e6 / rate).round() as u64;
+    cyclictest(interval_us, duration, 0, false, None, None)
+}
+
 /// cyclictest right before the loop, on the plant's core, with the loop's policy and PM QoS.
 pub(super) fn cyclictest_for(a: &BenchArgs, setups: &[Setup], rate: f64, duration: f64) -> Value {
     let interval_us = (1e6 / rate).round() as u64;

@@ -1,10 +1,13 @@
 //! `dfav bench --remote`: the controller's seat over zenoh on loopback (docs/remote.md) at
 //! 1 kHz realtime, beside the local loop and beside the floor, a raw zenoh round trip of the
 //! same payloads (`dfav-gateway floor-ping` / `floor-echo`: State k and Mode k out, Command k
-//! back, no iceoryx2, no controller), measured in the same run. Each repeat runs the three in
-//! turn, in a rotating order; the table shows medians.
+//! back, no iceoryx2, no controller), and beside cyclictest at the same rate (the machine's own
+//! late wake-ups), measured in the same run. Each repeat runs the four in turn, in a rotating
+//! order; the table shows medians, and where the loop's time goes (its hops on the sim side's
+//! bus; the rest is the link and the remote side).
 
 use super::args::BenchArgs;
+use super::cyclictest::cyclictest_plain;
 use super::values::{med, num};
 use bus::clock;
 use serde_json::{json, Value};
@@ -146,6 +149,10 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
         .ok_or_else(|| format!("floor: {}", String::from_utf8_lossy(&o.stderr).trim()))
 }
 
+/// One round: the local loop's report, the remote loop's report, the floor, cyclictest.
+#[derive(Default)]
+struct Round(Value, Value, Value, Value);
+
 /// The comparison: `--repeat` rounds of the local loop, the loop over zenoh and the floor.
 pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
     let wait = a.waits.first().cloned().unwrap_or_else(|| "event".into());
@@ -155,23 +162,32 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
         "dfav bench --remote: realtime {RATE} Hz, {} s each, {wait}, median of {repeat}; loopback, no placement",
         a.duration
     );
-    let mut rows: Vec<(Value, Value, Value)> = vec![];
+    let mut rows: Vec<Round> = vec![];
     for i in 0..repeat {
-        let mut local = Value::Null;
-        let mut remote = Value::Null;
-        let mut floor = Value::Null;
-        for turn in 0..3 {
-            match (turn + i) % 3 {
-                0 => local = loop_run(&wait, a.duration, None)?,
-                1 => remote = loop_run(&wait, a.duration, Some(&free_endpoint()?))?,
-                _ => floor = floor_run(steps, a.duration)?,
+        let mut r = Round::default();
+        for turn in 0..4 {
+            match (turn + i) % 4 {
+                0 => r.0 = loop_run(&wait, a.duration, None)?,
+                1 => r.1 = loop_run(&wait, a.duration, Some(&free_endpoint()?))?,
+                2 => r.2 = floor_run(steps, a.duration)?,
+                _ => r.3 = cyclictest_plain(RATE, a.duration),
             }
         }
-        rows.push((local, remote, floor));
+        rows.push(r);
     }
     let lat = |r: &Value, p: &str| num(r, &["timing", "latency_us", "closed_loop", p]);
-    let m =
-        |f: &dyn Fn(&(Value, Value, Value)) -> f64| med(&rows.iter().map(f).collect::<Vec<_>>());
+    let m = |f: &dyn Fn(&Round) -> f64| med(&rows.iter().map(f).collect::<Vec<_>>());
+    let hop = |r: &Value, name: &str| num(r, &["timing", "latency_us", name, "p50_us"]);
+    // The loop's p50 on the sim side's bus (State to the supervisor, its compute, Mode to the
+    // controller's seat, Command from the seat to the plant); the rest of the closed loop is the
+    // seat: the link and the remote side, or the local controller.
+    let on_bus = |r: &Value| {
+        hop(r, "hop_state_to_supervisor")
+            + hop(r, "supervisor_compute")
+            + hop(r, "hop_mode_to_controller")
+            + hop(r, "hop_command_to_plant")
+    };
+    let cyclic_ok = rows.iter().all(|r| r.3["available"] == true);
     let figures = json!({
         "rate_hz": RATE,
         "duration_s": a.duration,
@@ -187,16 +203,27 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
             "p99_us": m(&|r| lat(&r.1, "p99_us")),
             "deadline_misses": m(&|r| num(&r.1, &["timing", "deadline_misses"])),
             "completed": rows.iter().all(|r| r.1["completed"] == true),
+            "sim_bus_p50_us": m(&|r| on_bus(&r.1)),
+            "hop_mode_to_seat_p50_us": m(&|r| hop(&r.1, "hop_mode_to_controller")),
+            "hop_command_from_seat_p50_us": m(&|r| hop(&r.1, "hop_command_to_plant")),
         },
         "floor": {
             "p50_us": m(&|r| num(&r.2, &["p50_us"])),
             "p99_us": m(&|r| num(&r.2, &["p99_us"])),
             "misses": m(&|r| num(&r.2, &["misses"])),
         },
+        "cyclictest": {
+            "available": cyclic_ok,
+            "p50_us": m(&|r| num(&r.3, &["p50_us"])),
+            "p99_us": m(&|r| num(&r.3, &["p99_us"])),
+            "late_wakeups": m(&|r| num(&r.3, &["over_one_period"])),
+            "error": rows.iter().find_map(|r| r.3.get("error").cloned()),
+        },
         "runs": rows.iter().map(|r| json!({
             "local": {"p50_us": lat(&r.0, "p50_us"), "p99_us": lat(&r.0, "p99_us"), "misses": num(&r.0, &["timing", "deadline_misses"])},
             "remote": {"p50_us": lat(&r.1, "p50_us"), "p99_us": lat(&r.1, "p99_us"), "misses": num(&r.1, &["timing", "deadline_misses"])},
             "floor": r.2,
+            "cyclictest": {"p50_us": r.3["p50_us"], "p99_us": r.3["p99_us"], "late_wakeups": r.3["over_one_period"]},
         })).collect::<Vec<_>>(),
     });
     let ratio = num(&figures, &["remote", "p99_us"]) / num(&figures, &["floor", "p99_us"]);
@@ -216,6 +243,28 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
             num(&figures, &[key, misses])
         );
     }
+    if cyclic_ok {
+        println!(
+            "{:<28} {:>10.1} {:>10.1} {:>8}  (wake-up latency, late wake-ups)",
+            "cyclictest (SCHED_OTHER)",
+            num(&figures, &["cyclictest", "p50_us"]),
+            num(&figures, &["cyclictest", "p99_us"]),
+            num(&figures, &["cyclictest", "late_wakeups"])
+        );
+    } else {
+        println!(
+            "cyclictest: not available ({})",
+            figures["cyclictest"]["error"].as_str().unwrap_or("?")
+        );
+    }
+    println!(
+        "loop over zenoh, p50 {:.1} µs: sim side's bus {:.1} (Mode to the seat {:.1}, Command from it {:.1}), link and remote side {:.1}",
+        num(&figures, &["remote", "p50_us"]),
+        num(&figures, &["remote", "sim_bus_p50_us"]),
+        num(&figures, &["remote", "hop_mode_to_seat_p50_us"]),
+        num(&figures, &["remote", "hop_command_from_seat_p50_us"]),
+        num(&figures, &["remote", "p50_us"]) - num(&figures, &["remote", "sim_bus_p50_us"])
+    );
     println!("loop over zenoh / floor, p99: {ratio:.2} (target <= 1.3)");
     if let Some(path) = &a.json {
         write_json(path, &figures)?;
