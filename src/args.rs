@@ -115,6 +115,12 @@ pub struct RunArgs {
     pub restart_on_failure: Vec<String>,
     #[command(flatten)]
     pub remote: crate::remote::RemoteArgs,
+    /// (used by `dfav sweep`) Pre-start the run: start the recorder and the processes, held
+    /// at their start gate, before the scenario's overrides are known; then read them from
+    /// stdin, one `set PATH=VALUE` line each, and run at the line `go` (docs/sweeps.md,
+    /// "Start-up cost"). stdin ending without `go` ends everything with nothing run.
+    #[arg(long, hide = true)]
+    pub prestart: bool,
 }
 
 fn parse_segment_secs(s: &str) -> Result<f64, String> {

@@ -63,6 +63,27 @@ pub fn spawn(
     args: &[String],
     log: &Path,
 ) -> Result<Process, SpawnError> {
+    spawn_with(name, binary, args, log, Stdio::null())
+}
+
+/// [`spawn`] with stdin a pipe from the launcher: for a process held at its start gate
+/// (`--gate`), which [`Process::release`] opens.
+pub fn spawn_held(
+    name: &'static str,
+    binary: &str,
+    args: &[String],
+    log: &Path,
+) -> Result<Process, SpawnError> {
+    spawn_with(name, binary, args, log, Stdio::piped())
+}
+
+fn spawn_with(
+    name: &'static str,
+    binary: &str,
+    args: &[String],
+    log: &Path,
+    stdin: Stdio,
+) -> Result<Process, SpawnError> {
     let path = bin_dir()?.join(binary);
     if !path.exists() {
         return Err(SpawnError::NotFound(path));
@@ -77,7 +98,7 @@ pub fn spawn(
         .map_err(|e| SpawnError::Log(log.to_path_buf(), e))?;
     let child = Command::new(&path)
         .args(args)
-        .stdin(Stdio::null())
+        .stdin(stdin)
         .stdout(Stdio::from(out))
         .stderr(Stdio::from(err))
         .spawn()
@@ -131,6 +152,20 @@ impl Process {
     /// Start the same binary again with `args` (its log is appended to).
     pub fn respawn(&self, args: &[String]) -> Result<Process, SpawnError> {
         spawn(self.name, &self.binary, args, &self.log)
+    }
+
+    /// A process held at its start gate: write `go` to it (and close its stdin).
+    pub fn release(&mut self) -> std::io::Result<()> {
+        use std::io::Write;
+        match self.child.stdin.take() {
+            Some(mut stdin) => stdin.write_all(b"go\n"),
+            None => Ok(()),
+        }
+    }
+
+    /// A process held at its start gate: close its stdin without `go` (it ends, nothing run).
+    pub fn close_gate(&mut self) {
+        drop(self.child.stdin.take());
     }
 
     pub fn signal(&self, sig: nix::sys::signal::Signal) {

@@ -7,7 +7,7 @@ use crate::figures::Figures;
 use crate::flight_quality::FlightQualityFeed;
 use crate::plan::Plan;
 use crate::pmqos::Guard;
-use crate::record::{Progress, Recorder, Recording};
+use crate::record::{Progress, Recorder, RecorderPorts, Recording};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -57,9 +57,20 @@ impl From<SpawnError> for LaunchError {
 /// Make the run folder and its logs/ (without the logs of an earlier run), and write the
 /// resolved scenario the processes read.
 pub fn prepare_outputs(plan: &Plan) -> Result<(), LaunchError> {
-    let out = &plan.out;
-    std::fs::create_dir_all(plan.logs()).map_err(|e| LaunchError::Output(out.clone(), e))?;
-    remove_old_logs(&plan.logs());
+    prepare_run_folder(&plan.out)?;
+    write_scenario(plan)
+}
+
+/// Make the run folder `out` and its logs/, without the logs of an earlier run.
+pub fn prepare_run_folder(out: &Path) -> Result<(), LaunchError> {
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs).map_err(|e| LaunchError::Output(out.to_path_buf(), e))?;
+    remove_old_logs(&logs);
+    Ok(())
+}
+
+/// Write the resolved scenario the processes read (scenario.toml in the run folder).
+pub fn write_scenario(plan: &Plan) -> Result<(), LaunchError> {
     let scenario_file = plan.scenario_file();
     std::fs::write(&scenario_file, plan.scenario.to_toml())
         .map_err(|e| LaunchError::Output(scenario_file, e))
@@ -76,7 +87,12 @@ fn remove_old_logs(dir: &Path) {
 
 /// Pin the launcher (and so its recorder thread; children without their own --cpu inherit it).
 pub fn pin_launcher(plan: &Plan) {
-    if let Some(cpu) = plan.launcher_cpu {
+    pin_launcher_to(plan.launcher_cpu);
+}
+
+/// Pin the launcher to `cpu`, if one.
+pub fn pin_launcher_to(cpu: Option<usize>) {
+    if let Some(cpu) = cpu {
         if let Err(e) = bus::process::pin_to_cpu(cpu) {
             eprintln!("dfav: warning: --pin launcher={cpu} not applied: {e}");
         }
@@ -108,30 +124,84 @@ impl RecorderThread {
     }
 }
 
-/// The recorder runs in a thread of the launcher. iceoryx2 ports are not Send: it is built
-/// inside its thread, which reports back once it has joined the bus (so the plant finds it).
-pub fn start_recorder(
-    plan: &Plan,
-    progress: &Arc<Progress>,
-) -> Result<RecorderThread, LaunchError> {
-    let s = &plan.scenario;
-    let phase_names = s.phases.iter().map(|p| p.name.clone()).collect();
-    let figures = Figures::new(s);
-    let flight_quality = FlightQualityFeed::new(s);
+/// What the recorder takes from the scenario (given once the point of a pre-started run is
+/// known).
+pub struct RecorderSetup {
+    trace: PathBuf,
+    timing: PathBuf,
+    period_ns: u64,
+    phase_names: Vec<String>,
+    figures: Figures,
+    flight_quality: FlightQualityFeed,
+}
+
+impl RecorderSetup {
+    pub fn of(plan: &Plan) -> RecorderSetup {
+        let s = &plan.scenario;
+        RecorderSetup {
+            trace: plan.trace_file(),
+            timing: plan.timing_file(),
+            period_ns: (1e9 / s.sim.rate).round() as u64,
+            phase_names: s.phases.iter().map(|p| p.name.clone()).collect(),
+            figures: Figures::new(s),
+            flight_quality: FlightQualityFeed::new(s),
+        }
+    }
+}
+
+/// The recorder's thread, joined to the bus and waiting for its [`RecorderSetup`].
+pub struct HeldRecorder {
+    thread: JoinHandle<Option<Recording>>,
+    setup: std::sync::mpsc::Sender<RecorderSetup>,
+    ready: std::sync::mpsc::Receiver<Result<(), String>>,
+}
+
+impl HeldRecorder {
+    /// Hand over the setup; returns once trace.csv is open and the recorder announced READY.
+    pub fn release(self, setup: RecorderSetup) -> Result<RecorderThread, LaunchError> {
+        self.setup
+            .send(setup)
+            .map_err(|_| LaunchError::RecorderDied)?;
+        self.ready
+            .recv()
+            .map_err(|_| LaunchError::RecorderDied)?
+            .map_err(LaunchError::Recorder)?;
+        Ok(RecorderThread(self.thread))
+    }
+
+    /// No run after all: the thread leaves the bus and ends.
+    pub fn abandon(self) {
+        drop(self.setup);
+        let _ = self.thread.join();
+    }
+}
+
+/// The recorder runs in a thread of the launcher. iceoryx2 ports are not Send: they are built
+/// inside the thread, which reports back once it has joined the bus (so the plant finds it),
+/// then waits for its setup.
+pub fn hold_recorder(run_id: &str, progress: &Arc<Progress>) -> Result<HeldRecorder, LaunchError> {
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let (setup_tx, setup_rx) = std::sync::mpsc::channel::<RecorderSetup>();
     let p = Arc::clone(progress);
-    let (run_id, trace) = (plan.run_id.clone(), plan.trace_file());
-    let timing = plan.timing_file();
-    let period_ns = (1e9 / s.sim.rate).round() as u64;
+    let run_id = run_id.to_string();
     let thread = std::thread::spawn(move || {
+        let ports = match RecorderPorts::join(&run_id) {
+            Ok(ports) => ports,
+            Err(e) => {
+                let _ = ready_tx.send(Err(e));
+                return None;
+            }
+        };
+        let _ = ready_tx.send(Ok(()));
+        let setup = setup_rx.recv().ok()?;
         match Recorder::new(
-            &run_id,
-            &trace,
-            &timing,
-            period_ns,
-            phase_names,
-            figures,
-            flight_quality,
+            ports,
+            &setup.trace,
+            &setup.timing,
+            setup.period_ns,
+            setup.phase_names,
+            setup.figures,
+            setup.flight_quality,
         ) {
             Ok(recorder) => {
                 let _ = ready_tx.send(Ok(()));
@@ -147,7 +217,19 @@ pub fn start_recorder(
         .recv()
         .map_err(|_| LaunchError::RecorderDied)?
         .map_err(LaunchError::Recorder)?;
-    Ok(RecorderThread(thread))
+    Ok(HeldRecorder {
+        thread,
+        setup: setup_tx,
+        ready: ready_rx,
+    })
+}
+
+/// The recorder of `plan`, joined and set up.
+pub fn start_recorder(
+    plan: &Plan,
+    progress: &Arc<Progress>,
+) -> Result<RecorderThread, LaunchError> {
+    hold_recorder(&plan.run_id, progress)?.release(RecorderSetup::of(plan))
 }
 
 /// Start the plan's processes in order; `before_plant` runs just before the plant starts (the

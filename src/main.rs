@@ -16,6 +16,7 @@ mod output;
 mod plan;
 mod plot_font;
 mod pmqos;
+mod prestart;
 mod record;
 mod remote;
 mod report;

@@ -188,7 +188,15 @@ impl Plan {
             external_timeout,
             scenario,
         };
-        plan.processes = processes(&args, &plan);
+        plan.processes = processes(
+            &args,
+            &ProcessContext {
+                run_id: &plan.run_id,
+                out: &plan.out,
+                mode: plan.mode,
+                wait: plan.wait,
+            },
+        );
         Ok(plan)
     }
 
@@ -209,8 +217,92 @@ impl Plan {
     }
 }
 
+/// What the processes' arguments are made of: nothing of the scenario (the processes read it
+/// from the run folder), so a pre-started run ([`prestart_frame`]) starts them before it.
+struct ProcessContext<'a> {
+    run_id: &'a str,
+    out: &'a Path,
+    mode: TimingMode,
+    wait: WaitStrategy,
+}
+
+impl ProcessContext<'_> {
+    fn scenario_file(&self) -> PathBuf {
+        self.out.join("scenario.toml")
+    }
+}
+
+/// What a pre-started run (`dfav run --prestart`) starts before its point is known.
+#[derive(Debug)]
+pub struct PrestartFrame {
+    pub run_id: String,
+    pub out: PathBuf,
+    pub launcher_cpu: Option<usize>,
+    /// The processes with their arguments and `--gate` (so [`Plan::new`]'s, plus the gate).
+    pub processes: Vec<ProcessPlan>,
+}
+
+/// The flag a pre-started process gets (bus::process::ProcessArgs, `--gate`).
+pub const GATE_FLAG: &str = "--gate";
+
+/// The frame of `dfav run --prestart`. Its processes are started before the scenario is
+/// known, so nothing they are started with may depend on it: the run id and the run folder
+/// are given, the wait strategy is fixed, the mode is lockstep; the options a sweep does not
+/// use (a viewer-bridge, external or remote seats, restarts, fault injection) are refused,
+/// naming the flag.
+pub fn prestart_frame(args: &RunArgs) -> Result<PrestartFrame, PlanError> {
+    check_run_args(args, &online_cores()).map_err(PlanError::Args)?;
+    let refuse = |why: String| PlanError::Settings {
+        origin: "--prestart".into(),
+        why,
+    };
+    let WaitRequest::Fixed(wait) = args.wait else {
+        return Err(refuse(
+            "needs a fixed --wait (event, busy-poll, spin-then-wait): auto decides at the run's start"
+                .into(),
+        ));
+    };
+    let unsupported = [
+        ("--mode realtime", args.mode == Some(TimingMode::Realtime)),
+        ("--rt", args.rt),
+        ("no --no-bridge", !args.no_bridge),
+        ("--external", !args.external.is_empty()),
+        ("--remote", args.remote.remote.is_some()),
+        ("--restart-on-failure", !args.restart_on_failure.is_empty()),
+        ("--inject", !args.inject.is_empty()),
+        ("--json", args.json),
+    ];
+    if let Some((flag, _)) = unsupported.iter().find(|(_, given)| *given) {
+        return Err(refuse(format!(
+            "not with {flag} (a pre-started run is a lockstep run without a viewer-bridge, as a sweep's)"
+        )));
+    }
+    let (Some(out), Some(run_id)) = (args.out.clone(), args.run_id.clone()) else {
+        return Err(refuse("needs --out and --run-id".into()));
+    };
+    bus::validate_run_id(&run_id).map_err(PlanError::RunId)?;
+    let mut processes = processes(
+        args,
+        &ProcessContext {
+            run_id: &run_id,
+            out: &out,
+            mode: TimingMode::Lockstep,
+            wait,
+        },
+    );
+    for p in &mut processes {
+        p.args.push(GATE_FLAG.into());
+    }
+    Ok(PrestartFrame {
+        launcher_cpu: pinned_cpu(args.pin.as_deref(), "launcher"),
+        run_id,
+        out,
+        processes,
+    })
+}
+
 /// Supervisor, controller, bridge (unless `--no-bridge`) and plant, with their arguments.
-fn processes(args: &RunArgs, plan: &Plan) -> Vec<ProcessPlan> {
+fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
     let one = |name: &'static str, binary: &'static str, extra: Vec<String>| {
         // The bridge takes only the run id and the scenario besides its own options.
         let mut a = if name == "viewer-bridge" {
@@ -248,7 +340,7 @@ fn processes(args: &RunArgs, plan: &Plan) -> Vec<ProcessPlan> {
         v.push(one(
             "viewer-bridge",
             "dfav-viewer-bridge",
-            bridge_args(args, &plan.out),
+            bridge_args(args, plan.out),
         ));
         expect.push("viewer-bridge");
         flow.push("viewer-bridge");
@@ -266,10 +358,10 @@ fn processes(args: &RunArgs, plan: &Plan) -> Vec<ProcessPlan> {
     v
 }
 
-fn process_args(args: &RunArgs, plan: &Plan, role: &str) -> Vec<String> {
+fn process_args(args: &RunArgs, plan: &ProcessContext, role: &str) -> Vec<String> {
     let mut v = vec![
         "--run-id".into(),
-        plan.run_id.clone(),
+        plan.run_id.to_string(),
         "--scenario".into(),
         plan.scenario_file().display().to_string(),
         "--mode".into(),

@@ -260,10 +260,36 @@ u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_
 pub const TIMING_HEADER: &str = "seq,t,jitter_us,hop_state_us,supervisor_compute_us,hop_mode_us,\
 controller_compute_us,hop_command_us,loop_us,plant_compute_us,held,lost,failsafe,misses";
 
+/// The recorder's node and subscribers: they need nothing of the scenario (a pre-started run
+/// opens them before its point is known).
+pub struct RecorderPorts {
+    bus: Bus,
+    states: Receiver<StateMsg>,
+    modes: Receiver<ModeMsg>,
+    commands: Receiver<CommandMsg>,
+    heartbeat: Heartbeat,
+}
+
+impl RecorderPorts {
+    /// Join the run as the recorder. Call before the processes start.
+    pub fn join(run_id: &str) -> Result<RecorderPorts, String> {
+        let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
+        let buffer = bus::SUBSCRIBER_BUFFER;
+        let e = |e: bus::BusError| e.to_string();
+        Ok(RecorderPorts {
+            states: bus.log_state().and_then(|t| t.receiver_polled(buffer)).map_err(e)?,
+            modes: bus.log_mode().and_then(|t| t.receiver_polled(buffer)).map_err(e)?,
+            commands: bus.log_command().and_then(|t| t.receiver_polled(buffer)).map_err(e)?,
+            heartbeat: Heartbeat::new(&bus).map_err(e)?,
+            bus,
+        })
+    }
+}
+
 impl Recorder {
-    /// Join the run as the recorder and open trace.csv. Call before the processes start.
+    /// Open trace.csv and timing.csv and announce READY (the plant waits for it).
     pub fn new(
-        run_id: &str,
+        ports: RecorderPorts,
         trace_path: &std::path::Path,
         timing_path: &std::path::Path,
         period_ns: u64,
@@ -271,21 +297,13 @@ impl Recorder {
         figures: crate::figures::Figures,
         flight_quality: crate::flight_quality::FlightQualityFeed,
     ) -> Result<Recorder, String> {
-        let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
-        let buffer = bus::SUBSCRIBER_BUFFER;
-        let states = bus
-            .log_state()
-            .and_then(|t| t.receiver_polled(buffer))
-            .map_err(|e| e.to_string())?;
-        let modes = bus
-            .log_mode()
-            .and_then(|t| t.receiver_polled(buffer))
-            .map_err(|e| e.to_string())?;
-        let commands = bus
-            .log_command()
-            .and_then(|t| t.receiver_polled(buffer))
-            .map_err(|e| e.to_string())?;
-        let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+        let RecorderPorts {
+            bus,
+            states,
+            modes,
+            commands,
+            mut heartbeat,
+        } = ports;
         heartbeat.beat(life::READY, 0);
         let file = std::fs::File::create(trace_path)
             .map_err(|e| format!("{}: {e}", trace_path.display()))?;

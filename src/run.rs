@@ -3,7 +3,7 @@
 //! thread beside the watch) → report ([`crate::report`], pure) → outputs ([`crate::output`]).
 
 use crate::args::RunArgs;
-use crate::launch::{self, LaunchError};
+use crate::launch::{self, LaunchError, RecorderThread};
 use crate::output::{self, OutputError};
 use crate::plan::{Plan, PlanError};
 use crate::record::{Progress, Recording};
@@ -56,6 +56,9 @@ impl From<OutputError> for RunError {
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
+    if args.prestart {
+        return crate::prestart::run(args);
+    }
     let plan = Plan::new(args)?;
     let choice = &plan.wait_choice;
     if choice.requested == crate::wait_choice::WaitRequest::Auto {
@@ -78,8 +81,18 @@ pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
     drop(pm_qos);
     let (recording, mut outcome) = ran?;
     outcome.pm_qos = pm_qos_held;
+    finish(&plan, recording, outcome, started)
+}
+
+/// The report and the outputs of a run that is over (started at `started`), and its exit code.
+pub fn finish(
+    plan: &Plan,
+    recording: Recording,
+    mut outcome: WatchOutcome,
+    started: Instant,
+) -> Result<ExitCode, RunError> {
     outcome.wall = started.elapsed();
-    let report = report::report(&plan, &recording, &outcome);
+    let report = report::report(plan, &recording, &outcome);
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
     // A process that did not exit cleanly (killed, crashed, restarted) left its node's files;
@@ -104,7 +117,7 @@ fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
     let (procs, started) = launch::start_processes(plan, |procs| {
         seat::take_seats(plan, seats.as_mut(), &stop, procs).map(|taken| external = taken)
     });
-    let mut watch = Watch::new(
+    let watch = Watch::new(
         procs,
         &plan.faults,
         plan.restart_on_failure.clone(),
@@ -115,6 +128,27 @@ fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
         external,
         seats.as_mut().map(|s| s.take_lives()).unwrap_or_default(),
     );
+    let (recording, mut outcome) = watch_until_over(plan, watch, started, &progress, recorder, &stop);
+    drop(seats);
+    // Seats not taken: nothing ran. The processes started are ended; say why in one line.
+    if matches!(outcome.fatal, Some(Fatal::NotStarted(LaunchError::Seat(_)))) {
+        if let Some(Fatal::NotStarted(LaunchError::Seat(e))) = outcome.fatal.take() {
+            bus::cleanup_all_dead_nodes();
+            return Err(LaunchError::Seat(e));
+        }
+    }
+    Ok((recording?, outcome))
+}
+
+/// Watch the started processes until the run is over, end them and collect the recording.
+pub fn watch_until_over(
+    plan: &Plan,
+    mut watch: Watch,
+    started: Result<(), LaunchError>,
+    progress: &Arc<Progress>,
+    recorder: RecorderThread,
+    stop: &bus::process::StopFlag,
+) -> (Result<Recording, LaunchError>, WatchOutcome) {
     let on_terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress_line = match (on_terminal, plan.json) {
         (true, false) => ProgressLine::Rewritten,
@@ -124,25 +158,16 @@ fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
     let fatal = match started {
         Err(e) => Some(Fatal::NotStarted(e)),
         Ok(()) => watch.run(
-            &stop,
+            stop,
             progress_printer(progress_line, plan.scenario.duration),
         ),
     };
     if progress_line == ProgressLine::Rewritten {
         eprint!("\r{:40}\r", "");
     }
-    let mut outcome = watch.end(fatal);
+    let outcome = watch.end(fatal);
     progress.stop.store(true, Ordering::Relaxed);
-    let recording = recorder.finish()?;
-    drop(seats);
-    // Seats not taken: nothing ran. The processes started are ended; say why in one line.
-    if matches!(outcome.fatal, Some(Fatal::NotStarted(LaunchError::Seat(_)))) {
-        if let Some(Fatal::NotStarted(LaunchError::Seat(e))) = outcome.fatal.take() {
-            bus::cleanup_all_dead_nodes();
-            return Err(LaunchError::Seat(e));
-        }
-    }
-    Ok((recording, outcome))
+    (recorder.finish(), outcome)
 }
 
 /// How a run shows its progress on stderr.

@@ -65,9 +65,17 @@ fn run(cli: &Cli) -> Result<(), String> {
     let args = &cli.common;
     bus::process::report_options("dfav-controller", &args.apply_process_options());
     let stop = StopFlag::install();
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Controller).map_err(|e| e.to_string())?;
-    let mut node = ControllerNode::new(&bus, cli, &scenario)?;
+    // The ports need nothing of the scenario: a pre-started process opens them, then holds.
+    let ports = Ports::open(&bus)?;
+    if !args
+        .pass_gate("dfav-controller", &stop)
+        .map_err(|e| e.to_string())?
+    {
+        return Ok(());
+    }
+    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    let mut node = ControllerNode::new(ports, cli, &scenario)?;
     // Started mid-run (a restart): the first Mode that arrives is the step we rejoin at.
     let mut first = Some(announce_ready_until_first(
         &node.modes,
@@ -96,6 +104,30 @@ fn run(cli: &Cli) -> Result<(), String> {
         if done {
             return Ok(());
         }
+    }
+}
+
+/// The controller's ports.
+struct Ports {
+    states: Receiver<StateMsg>,
+    modes: Receiver<ModeMsg>,
+    commands: Sender<CommandMsg>,
+    heartbeat: Heartbeat,
+    supervisor: PeerWatch,
+    plant: PeerWatch,
+}
+
+impl Ports {
+    fn open(bus: &Bus) -> Result<Ports, String> {
+        let e = |e: BusError| e.to_string();
+        Ok(Ports {
+            states: bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?,
+            modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,
+            commands: bus.command().and_then(|t| t.sender()).map_err(e)?,
+            heartbeat: Heartbeat::new(bus).map_err(e)?,
+            supervisor: PeerWatch::new(bus, Role::Supervisor).map_err(e)?,
+            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+        })
     }
 }
 
@@ -129,20 +161,19 @@ struct ControllerNode {
 }
 
 impl ControllerNode {
-    fn new(bus: &Bus, cli: &Cli, scenario: &Scenario) -> Result<Self, String> {
-        let e = |e: BusError| e.to_string();
+    fn new(ports: Ports, cli: &Cli, scenario: &Scenario) -> Result<Self, String> {
         let h = 1.0 / cli.common.rate.unwrap_or(scenario.sim.rate);
         let period = Duration::from_secs_f64(h);
         let realtime = cli.common.mode == TimingMode::Realtime;
         Ok(ControllerNode {
             laws: Controller::new(scenario).map_err(|e| e.to_string())?,
             h,
-            states: bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?,
-            modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,
-            commands: bus.command().and_then(|t| t.sender()).map_err(e)?,
-            heartbeat: Heartbeat::new(bus).map_err(e)?,
-            supervisor: PeerWatch::new(bus, Role::Supervisor).map_err(e)?,
-            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+            states: ports.states,
+            modes: ports.modes,
+            commands: ports.commands,
+            heartbeat: ports.heartbeat,
+            supervisor: ports.supervisor,
+            plant: ports.plant,
             drop: Dropper::new(cli.common.drop_every),
             corrupt_at: cli.corrupt_command_at,
             mute: cli.mute,

@@ -110,22 +110,39 @@ pub struct CommandSource {
     rejected_commands: u64,
 }
 
+/// The ports of a [`CommandSource`]: opened before the scenario is read (a pre-started plant
+/// opens them, then holds at its gate).
+pub struct CommandPorts {
+    rx: Receiver<CommandMsg>,
+    controller: PeerWatch,
+    supervisor: PeerWatch,
+}
+
+impl CommandPorts {
+    pub fn open(bus: &Bus) -> Result<CommandPorts, String> {
+        let watch = |role| PeerWatch::new(bus, role).map_err(|e| e.to_string());
+        Ok(CommandPorts {
+            rx: bus
+                .command()
+                .and_then(|t| t.receiver(bus::LOOP_BUFFER))
+                .map_err(|e| e.to_string())?,
+            controller: watch(Role::Controller)?,
+            supervisor: watch(Role::Supervisor)?,
+        })
+    }
+}
+
 impl CommandSource {
     pub fn new(
-        bus: &Bus,
+        ports: CommandPorts,
         args: &ProcessArgs,
         scenario: &Scenario,
         await_restart: bool,
     ) -> Result<CommandSource, String> {
-        let rx = bus
-            .command()
-            .and_then(|t| t.receiver(bus::LOOP_BUFFER))
-            .map_err(|e| e.to_string())?;
-        let watch = |role| PeerWatch::new(bus, role).map_err(|e| e.to_string());
         Ok(CommandSource {
-            rx,
-            controller: watch(Role::Controller)?,
-            supervisor: watch(Role::Supervisor)?,
+            rx: ports.rx,
+            controller: ports.controller,
+            supervisor: ports.supervisor,
             mode: args.mode,
             wait: args.wait,
             slice: Duration::from_millis(args.lockstep_timeout_ms.max(1)),

@@ -10,7 +10,7 @@ mod pacing;
 use bus::process::{fail, Dropper, Heartbeat, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, StateMsg, StepLog};
 use clap::Parser;
-use commands::CommandSource;
+use commands::{CommandPorts, CommandSource};
 use pacing::{EndReason, FlowControl, RunState, StepClock};
 use plant::step_protocol::{self, Inputs};
 use plant::{setup, HybridPlant};
@@ -56,23 +56,30 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let args = &cli.common;
     bus::process::report_options("dfav-plant", &args.apply_process_options());
     let stop = StopFlag::install();
+    // The bus and the ports need nothing of the scenario: a pre-started plant opens them, then
+    // holds at its gate until the scenario is written.
+    let bus = Bus::join(&args.run_id, Role::Plant).map_err(|e| e.to_string())?;
+    let states = bus
+        .state()
+        .and_then(|t| t.sender())
+        .map_err(|e| e.to_string())?;
+    let command_ports = CommandPorts::open(&bus)?;
+    let log = StepLog::new(&bus).map_err(|e| e.to_string())?;
+    let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode, args.wait)?;
+    let heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+    if !args.pass_gate("dfav-plant", &stop).map_err(|e| e.to_string())? {
+        return Ok(EndReason::NotReleased);
+    }
+
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let rate = args.rate.unwrap_or(scenario.sim.rate);
     let h = 1.0 / rate;
     let steps = (cli.duration.unwrap_or(scenario.duration) * rate).round() as u64;
     let config = setup::plant_config(&scenario)?;
     let mut vehicle = HybridPlant::new(config, setup::initial_state(&scenario)?)?;
-
-    let bus = Bus::join(&args.run_id, Role::Plant).map_err(|e| e.to_string())?;
-    let states = bus
-        .state()
-        .and_then(|t| t.sender())
-        .map_err(|e| e.to_string())?;
-    let mut commands = CommandSource::new(&bus, args, &scenario, cli.await_restart)?;
-    let log = StepLog::new(&bus).map_err(|e| e.to_string())?;
+    let mut commands = CommandSource::new(command_ports, args, &scenario, cli.await_restart)?;
     let mut drop = Dropper::new(args.drop_every);
-    let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode, args.wait)?;
-    let mut heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?.paced(rate);
+    let mut heartbeat = heartbeat.paced(rate);
     heartbeat.beat(life::READY, 0);
     bus::process::wait_for_peers(&bus, &roles(&cli.expect)?, Duration::from_secs(30), &stop)
         .map_err(|e| e.to_string())?;

@@ -178,6 +178,8 @@ pub enum EndReason {
     /// The plant flew its failsafe (a peer is dead) down to the ground.
     FailsafeLanded,
     Signal,
+    /// Pre-started, and the start gate closed without `go` (`--gate`): no step was made.
+    NotReleased,
 }
 
 impl EndReason {
@@ -190,6 +192,7 @@ impl EndReason {
                 "failsafe landing (a peer is lost; the failsafe brought the vehicle down)".into()
             }
             EndReason::Signal => "stopped by a signal".into(),
+            EndReason::NotReleased => "not released at the start gate: nothing ran".into(),
         }
     }
 

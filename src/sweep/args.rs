@@ -26,6 +26,10 @@ pub struct SweepArgs {
     /// Keep every run's folder (DIR/runs/NNNNNN: trace.csv, report.json, logs).
     #[arg(long)]
     pub keep_runs: bool,
+    /// Start each point's run only when its turn comes (one cold `dfav run` per point), instead
+    /// of pre-starting it while the point before runs (docs/sweeps.md, "Start-up cost").
+    #[arg(long)]
+    pub no_prestart: bool,
 }
 
 #[derive(Subcommand, Clone, Debug)]

@@ -71,6 +71,8 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         iox2_config: sweep_iox2_config(&out),
         host: host_name(),
         wait: RunWait::choose(jobs),
+        // The viewer-bridge takes options of its own that a pre-started run does not hold.
+        prestart: !args.no_prestart && !spec.bridge,
     };
     eprintln!(
         "dfav sweep: {} point(s) of {}{}; {} to run, {} done already; {jobs} at once; results in {}",
@@ -84,14 +86,19 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         out.display()
     );
     eprintln!(
-        "dfav sweep: every run with --wait {}{} ({})",
+        "dfav sweep: every run with --wait {}{} ({}); {}",
         cfg.wait.wait,
         cfg.wait
             .pin
             .as_ref()
             .map(|p| format!(" --pin {p}"))
             .unwrap_or_default(),
-        cfg.wait.reason
+        cfg.wait.reason,
+        match (cfg.prestart, spec.bridge) {
+            (true, _) => "each run pre-started while the point before runs",
+            (false, true) => "each run started at its turn (runs with the viewer-bridge are not pre-started)",
+            (false, false) => "each run started at its turn (--no-prestart)",
+        }
     );
     let started = Instant::now();
     let (made, interrupted) = run_points(&spec, &cfg, &todo, jobs, &out)?;
@@ -156,20 +163,28 @@ fn run_points(
         for _ in 0..jobs.min(todo.len()) {
             let tx = tx.clone();
             let (stop, next, running) = (&stop, &next, &running);
-            scope.spawn(move || loop {
+            let take = move || {
                 if stop.load(Ordering::SeqCst) {
-                    return;
+                    return None;
                 }
-                let Some(p) = todo.get(next.fetch_add(1, Ordering::SeqCst)) else {
-                    return;
-                };
-                let values = p.values.iter().map(spec::cell_value).collect();
-                let record = runner::run_point(cfg, p.index, &spec.sets(p), values, running);
-                // A run the interrupt reached is not a result: --resume runs it again.
-                if stop.load(Ordering::SeqCst) || tx.send(record).is_err() {
-                    return;
-                }
-            });
+                todo.get(next.fetch_add(1, Ordering::SeqCst)).copied()
+            };
+            // A run the interrupt reached is not a result: --resume runs it again.
+            let keep = move |record| !stop.load(Ordering::SeqCst) && tx.send(record).is_ok();
+            if cfg.prestart {
+                scope.spawn(move || prestarted_worker(spec, cfg, running, stop, take, keep));
+            } else {
+                scope.spawn(move || {
+                    while let Some(p) = take() {
+                        let values = p.values.iter().map(spec::cell_value).collect();
+                        let record =
+                            runner::run_point(cfg, p.index, &spec.sets(p), values, running);
+                        if !keep(record) {
+                            return;
+                        }
+                    }
+                });
+            }
         }
         drop(tx);
         let mut forwarded = false;
@@ -198,6 +213,34 @@ fn run_points(
         return Err(e.into());
     }
     Ok((made, stop.load(Ordering::SeqCst)))
+}
+
+/// One worker of a sweep with pre-started runs: while point i runs, the run of the worker's
+/// next point is already started and held at its gates (docs/sweeps.md, "Start-up cost"). A
+/// pre-started run whose point does not come (an interrupt, a record not kept) is given up
+/// when it is dropped.
+fn prestarted_worker<'a>(
+    spec: &SweepSpec,
+    cfg: &RunnerConfig,
+    running: &Running,
+    stop: &AtomicBool,
+    take: impl Fn() -> Option<&'a Point>,
+    keep: impl Fn(PointRecord) -> bool,
+) {
+    let prestart = |p: &'a Point| (p, runner::prestart(cfg, p.index, running));
+    let mut pending = take().map(prestart);
+    while let Some((p, pre)) = pending.take() {
+        if stop.load(Ordering::SeqCst) {
+            return;
+        }
+        let values = p.values.iter().map(spec::cell_value).collect();
+        let record = runner::run_prestarted(cfg, p.index, pre, &spec.sets(p), values, || {
+            pending = take().map(prestart);
+        });
+        if !keep(record) {
+            return;
+        }
+    }
 }
 
 /// results.csv, summary.json and outcome.png of a folder's records.

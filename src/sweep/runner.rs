@@ -6,7 +6,7 @@ use super::report_json;
 use super::results::PointRecord;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -28,6 +28,9 @@ pub struct RunnerConfig {
     pub host: String,
     /// `--wait` (and `--pin`) of every run, decided once for the sweep ([`RunWait::choose`]).
     pub wait: RunWait,
+    /// Pre-start each point's run while the one before runs ([`prestart`]); false: one cold
+    /// `dfav run` per point (`--no-prestart`, or a sweep with the viewer-bridge).
+    pub prestart: bool,
 }
 
 /// The wait strategy of every run of a sweep, and the placement it holds with.
@@ -123,20 +126,7 @@ pub fn run_point(
 ) -> PointRecord {
     let dir = run_dir(&cfg.runs_dir, index);
     let started = Instant::now();
-    let mut record = PointRecord {
-        run: index,
-        values,
-        final_mode: String::new(),
-        exit: String::new(),
-        end: String::new(),
-        t_end: None,
-        steps: None,
-        events: BTreeMap::new(),
-        figures: BTreeMap::new(),
-        wall_time_s: 0.0,
-        wall_host: cfg.host.clone(),
-        wall_pid: 0,
-    };
+    let mut record = empty_record(cfg, index, values);
     match launch(cfg, index, sets, &dir, running) {
         Ok((pid, code)) => {
             record.wall_pid = pid;
@@ -151,6 +141,23 @@ pub fn run_point(
     record
 }
 
+fn empty_record(cfg: &RunnerConfig, index: usize, values: Vec<String>) -> PointRecord {
+    PointRecord {
+        run: index,
+        values,
+        final_mode: String::new(),
+        exit: String::new(),
+        end: String::new(),
+        t_end: None,
+        steps: None,
+        events: BTreeMap::new(),
+        figures: BTreeMap::new(),
+        wall_time_s: 0.0,
+        wall_host: cfg.host.clone(),
+        wall_pid: 0,
+    }
+}
+
 /// Start `dfav run` for the point and wait for it: its pid and exit code.
 fn launch(
     cfg: &RunnerConfig,
@@ -159,6 +166,124 @@ fn launch(
     dir: &Path,
     running: &Running,
 ) -> Result<(u32, Option<i32>), String> {
+    let mut cmd = run_command(cfg, index, dir)?;
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    cmd.stdin(Stdio::null());
+    let mut child = cmd
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", cfg.exe.display()))?;
+    let pid = child.id();
+    running.add(pid);
+    let status = child.wait();
+    running.remove(pid);
+    let status = status.map_err(|e| format!("waiting for dfav run: {e}"))?;
+    Ok((pid, status.code()))
+}
+
+/// A point's run started before its point is known (`dfav run --prestart`): its launcher and
+/// processes hold at their gates. [`run_prestarted`] hands it the point; dropped without one,
+/// it is given up: its stdin closes, it ends with nothing run, and its run folder is removed.
+pub struct Prestarted {
+    dir: PathBuf,
+    child: Option<Child>,
+    running: Running,
+}
+
+/// Pre-start the run of point `index` (its own run id and run folder, as every point's).
+pub fn prestart(cfg: &RunnerConfig, index: usize, running: &Running) -> Result<Prestarted, String> {
+    let dir = run_dir(&cfg.runs_dir, index);
+    let mut cmd = run_command(cfg, index, &dir)?;
+    cmd.arg("--prestart").stdin(Stdio::piped());
+    let child = cmd
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", cfg.exe.display()))?;
+    running.add(child.id());
+    Ok(Prestarted {
+        dir,
+        child: Some(child),
+        running: running.clone(),
+    })
+}
+
+/// Hand the pre-started run of point `index` its point, call `next` (the sweep pre-starts the
+/// next point's run there, so that it starts while this one runs) and wait for the run; as
+/// [`run_point`] otherwise. The wall time is from the hand-over to the run's end: what the
+/// point adds to the sweep.
+pub fn run_prestarted(
+    cfg: &RunnerConfig,
+    index: usize,
+    pre: Result<Prestarted, String>,
+    sets: &[String],
+    values: Vec<String>,
+    next: impl FnOnce(),
+) -> PointRecord {
+    let started = Instant::now();
+    let mut record = empty_record(cfg, index, values);
+    let mut pre = match pre {
+        Ok(mut pre) => pre.release(sets).map(|()| pre),
+        Err(why) => Err(why),
+    };
+    next();
+    let ended = pre.as_mut().map_err(|e| e.clone()).and_then(|p| p.wait());
+    match ended {
+        Ok((pid, code)) => {
+            record.wall_pid = pid;
+            read_outcome(&mut record, &run_dir(&cfg.runs_dir, index), code);
+        }
+        Err(why) => record.exit = why,
+    }
+    record.wall_time_s = started.elapsed().as_secs_f64();
+    if pre.is_ok() && !cfg.keep_runs {
+        let _ = std::fs::remove_dir_all(run_dir(&cfg.runs_dir, index));
+    }
+    record
+}
+
+impl Prestarted {
+    /// Write the point (`set PATH=VALUE` lines, then `go`) and close the launcher's stdin.
+    fn release(&mut self, sets: &[String]) -> Result<(), String> {
+        use std::io::Write;
+        if let Some(bad) = sets.iter().find(|s| s.contains('\n')) {
+            return Err(format!("error: --set {bad:?}: a value with a line break"));
+        }
+        let mut text: String = sets.iter().map(|s| format!("set {s}\n")).collect();
+        text.push_str("go\n");
+        let child = self.child.as_mut().ok_or("the pre-started run is gone")?;
+        let mut stdin = child.stdin.take().ok_or("the pre-started run has no stdin")?;
+        // A launcher that died while held reads nothing: its exit says why.
+        let _ = stdin.write_all(text.as_bytes());
+        Ok(())
+    }
+
+    /// Wait for the run to end: its pid and exit code.
+    fn wait(&mut self) -> Result<(u32, Option<i32>), String> {
+        let mut child = self.child.take().ok_or("the pre-started run is gone")?;
+        let pid = child.id();
+        let status = child.wait();
+        self.running.remove(pid);
+        let status = status.map_err(|e| format!("waiting for dfav run: {e}"))?;
+        Ok((pid, status.code()))
+    }
+}
+
+impl Drop for Prestarted {
+    /// Given up (never released, or released and not waited for): close its stdin, wait for
+    /// it to end, remove its run folder.
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            drop(child.stdin.take());
+            let _ = child.wait();
+            self.running.remove(child.id());
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+/// `dfav run` of point `index` in `dir` (made afresh, with run.stdout and run.stderr), the
+/// sweep's options, without the point's `--set`s.
+fn run_command(cfg: &RunnerConfig, index: usize, dir: &Path) -> Result<Command, String> {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let file = |name: &str| {
@@ -167,9 +292,6 @@ fn launch(
     };
     let mut cmd = Command::new(&cfg.exe);
     cmd.arg("run").arg(&cfg.scenario);
-    for s in sets {
-        cmd.arg("--set").arg(s);
-    }
     if !cfg.bridge {
         cmd.arg("--no-bridge");
     }
@@ -181,22 +303,13 @@ fn launch(
         .arg(dir)
         .arg("--run-id")
         .arg(format!("{}-{index}", cfg.tag))
-        .stdin(Stdio::null())
         .stdout(file("run.stdout")?)
         .stderr(file("run.stderr")?);
     if let Some(c) = &cfg.iox2_config {
         cmd.env(bus::location::CONFIG_ENV, c);
     }
     std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-    let mut child = cmd
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", cfg.exe.display()))?;
-    let pid = child.id();
-    running.add(pid);
-    let status = child.wait();
-    running.remove(pid);
-    let status = status.map_err(|e| format!("waiting for dfav run: {e}"))?;
-    Ok((pid, status.code()))
+    Ok(cmd)
 }
 
 /// Fill the record from the run folder: report.json if there is one, else the run's error.

@@ -36,13 +36,21 @@ fn main() -> ExitCode {
 fn run(args: &ProcessArgs) -> Result<(), String> {
     bus::process::report_options("dfav-supervisor", &args.apply_process_options());
     let stop = StopFlag::install();
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
+    // The ports need nothing of the scenario: a pre-started process opens them, then holds.
+    let ports = Ports::open(&bus)?;
+    if !args
+        .pass_gate("dfav-supervisor", &stop)
+        .map_err(|e| e.to_string())?
+    {
+        return Ok(());
+    }
+    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     let mut node = SupervisorNode::new(
-        &bus,
+        ports,
         args,
         Supervisor::new(&scenario).map_err(|e| e.to_string())?,
-    )?;
+    );
     let silence = args.peer_wait_slice();
     let mut first = Some(announce_ready_until_first(
         &node.states,
@@ -73,6 +81,26 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
     }
 }
 
+/// The supervisor's ports.
+struct Ports {
+    states: Receiver<StateMsg>,
+    modes: Sender<ModeMsg>,
+    heartbeat: Heartbeat,
+    plant: PeerWatch,
+}
+
+impl Ports {
+    fn open(bus: &Bus) -> Result<Ports, String> {
+        let e = |e: BusError| e.to_string();
+        Ok(Ports {
+            states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
+            modes: bus.mode().and_then(|t| t.sender()).map_err(e)?,
+            heartbeat: Heartbeat::new(bus).map_err(e)?,
+            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+        })
+    }
+}
+
 /// The supervisor's ports and what it holds between steps.
 struct SupervisorNode {
     automaton: Supervisor,
@@ -89,14 +117,13 @@ struct SupervisorNode {
 }
 
 impl SupervisorNode {
-    fn new(bus: &Bus, args: &ProcessArgs, automaton: Supervisor) -> Result<Self, String> {
-        let e = |e: BusError| e.to_string();
-        Ok(SupervisorNode {
+    fn new(ports: Ports, args: &ProcessArgs, automaton: Supervisor) -> Self {
+        SupervisorNode {
             automaton,
-            states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
-            modes: bus.mode().and_then(|t| t.sender()).map_err(e)?,
-            heartbeat: Heartbeat::new(bus).map_err(e)?,
-            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+            states: ports.states,
+            modes: ports.modes,
+            heartbeat: ports.heartbeat,
+            plant: ports.plant,
             drop: Dropper::new(args.drop_every),
             last_seq: None,
             held: Decision {
@@ -105,7 +132,7 @@ impl SupervisorNode {
             },
             rejected_states: 0,
             timing: args.mode,
-        })
+        }
     }
 
     /// State k: decide and publish Mode k. Returns true once the terminal state is handled.

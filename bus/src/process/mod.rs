@@ -4,14 +4,17 @@
 //!   fault-injection dropper and the one-line failure exit;
 //! - [`life`]: signals, heartbeats, the watch of a peer, waiting for peers to be ready;
 //! - [`rt`]: real-time options (core pinning, SCHED_FIFO, mlockall, PM QoS);
+//! - [`gate`]: the start gate of a pre-started process (`--gate`);
 //! - [`crate::yield_order`]: busy-poll on one shared core, kept in the loop's round-robin order.
 //!
 //! It uses the transport (`Bus`, `Sender`, `Receiver`) and never the other way round.
 
+pub mod gate;
 pub mod life;
 pub mod rt;
 pub mod yield_order;
 
+pub use gate::*;
 pub use life::*;
 pub use rt::*;
 
@@ -70,6 +73,11 @@ pub struct ProcessArgs {
     /// (plant: state, supervisor: mode, controller: command). 0: never.
     #[arg(long, default_value_t = 0)]
     pub drop_every: u64,
+    /// Pre-started (set by `dfav run --prestart`): join the bus and open the ports, then hold
+    /// until the line `go` on stdin before reading the scenario and applying the real-time
+    /// options; stdin ending without `go` ends the process with nothing run.
+    #[arg(long)]
+    pub gate: bool,
 }
 
 /// Realtime: how long the supervisor and the controller wait for their next message before they

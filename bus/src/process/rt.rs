@@ -99,7 +99,8 @@ impl RtOptions {
 }
 
 impl ProcessArgs {
-    /// Apply --die-with-parent and the real-time options. Failures are reported, not fatal.
+    /// Apply --die-with-parent and the real-time options (with `--gate`, those once the gate
+    /// opens: [`ProcessArgs::pass_gate`]). Failures are reported, not fatal.
     pub fn apply_process_options(&self) -> Vec<OptionOutcome> {
         let mut out = vec![];
         if self.die_with_parent {
@@ -114,7 +115,9 @@ impl ProcessArgs {
                 r.map(|_| String::new()).map_err(|e| RtError::new("", e)),
             ));
         }
-        out.extend(self.rt.apply());
+        if !self.gate {
+            out.extend(self.rt.apply());
+        }
         out
     }
 }
