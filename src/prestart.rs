@@ -38,9 +38,10 @@ enum Point {
 }
 
 pub fn run(mut args: RunArgs) -> Result<ExitCode, RunError> {
+    // First: a signal from here on gives the run up cleanly.
+    let stop = StopFlag::install();
     let frame = prestart_frame(&args)?;
     launch::pin_launcher_to(frame.launcher_cpu);
-    let stop = StopFlag::install();
     launch::prepare_run_folder(&frame.out)?;
     bus::cleanup_all_dead_nodes();
     let progress = Arc::new(Progress::default());
@@ -199,6 +200,10 @@ fn read_point(stop: &StopFlag) -> Point {
     });
     loop {
         match rx.recv_timeout(Duration::from_millis(10)) {
+            // A signal and the end of stdin together (a parent that ends): the signal says why.
+            Ok(Point::Closed) | Err(mpsc::RecvTimeoutError::Disconnected) if stop.stopped() => {
+                return Point::Stopped
+            }
             Ok(point) => return point,
             Err(mpsc::RecvTimeoutError::Disconnected) => return Point::Closed,
             Err(mpsc::RecvTimeoutError::Timeout) if stop.stopped() => return Point::Stopped,

@@ -116,6 +116,12 @@ fn run(cli: Cli) -> Result<(), GatewayError> {
             link_timeout_ms,
             startup_timeout,
         } => {
+            if common.gate {
+                return Err(GatewayError::Usage {
+                    flag: "--gate",
+                    why: "a seat gateway is not pre-started (only the plant, supervisor and controller of `dfav run --prestart` are)".into(),
+                });
+            }
             bus::process::report_options("dfav-gateway", &common.apply_process_options());
             let opts = SeatOptions {
                 args: common,

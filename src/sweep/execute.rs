@@ -228,19 +228,28 @@ fn prestarted_worker<'a>(
     keep: impl Fn(PointRecord) -> bool,
 ) {
     let prestart = |p: &'a Point| (p, runner::prestart(cfg, p.index, running));
+    let remove = |done: Option<usize>| {
+        if let Some(i) = done.filter(|_| !cfg.keep_runs) {
+            let _ = std::fs::remove_dir_all(runner::run_dir(&cfg.runs_dir, i));
+        }
+    };
     let mut pending = take().map(prestart);
+    let mut done = None;
     while let Some((p, pre)) = pending.take() {
         if stop.load(Ordering::SeqCst) {
-            return;
+            break;
         }
         let values = p.values.iter().map(spec::cell_value).collect();
         let record = runner::run_prestarted(cfg, p.index, pre, &spec.sets(p), values, || {
             pending = take().map(prestart);
+            remove(done.take());
         });
+        done = Some(p.index);
         if !keep(record) {
-            return;
+            break;
         }
     }
+    remove(done);
 }
 
 /// results.csv, summary.json and outcome.png of a folder's records.

@@ -208,9 +208,11 @@ pub fn prestart(cfg: &RunnerConfig, index: usize, running: &Running) -> Result<P
 }
 
 /// Hand the pre-started run of point `index` its point, call `next` (the sweep pre-starts the
-/// next point's run there, so that it starts while this one runs) and wait for the run; as
-/// [`run_point`] otherwise. The wall time is from the hand-over to the run's end: what the
-/// point adds to the sweep.
+/// next point's run there, so that it starts while this one runs, and removes the folder of
+/// the point before) and wait for the run; as [`run_point`] otherwise, but the run folder is
+/// left for the caller to remove (after the next point's hand-over, off the sweep's critical
+/// path). The wall time is from the hand-over to the run's end: what the point adds to the
+/// sweep.
 pub fn run_prestarted(
     cfg: &RunnerConfig,
     index: usize,
@@ -235,9 +237,6 @@ pub fn run_prestarted(
         Err(why) => record.exit = why,
     }
     record.wall_time_s = started.elapsed().as_secs_f64();
-    if pre.is_ok() && !cfg.keep_runs {
-        let _ = std::fs::remove_dir_all(run_dir(&cfg.runs_dir, index));
-    }
     record
 }
 

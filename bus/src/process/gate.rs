@@ -21,6 +21,9 @@ pub enum GateExit {
     Closed,
 }
 
+/// What a held process writes to its log once its ports are open and it waits at the gate.
+pub const HELD_LINE: &str = "ports open, held at the start gate";
+
 /// How often a wait at the gate looks at the stop flag.
 const STOP_CHECK: Duration = Duration::from_millis(10);
 
@@ -58,6 +61,7 @@ impl ProcessArgs {
         if !self.gate {
             return Ok(true);
         }
+        eprintln!("{process}: {HELD_LINE}");
         match hold_at_gate(stop)? {
             GateExit::Released => {
                 super::report_options(process, &self.rt.apply());
