@@ -1,17 +1,25 @@
 #!/usr/bin/env bash
-# Sweep throughput and per-run start-up cost (docs/performance.md, "Sweeps"):
-#   - runs/s of a sweep of N identical TO1 hybrid runs (scenarios/to1-hybrid.toml) with --jobs 1
-#     and --jobs 2;
-#   - the start-up cost of a run: the median wall time of a one-step TO1 run (spawn of dfav run
-#     and its plant, supervisor and controller, iceoryx2 set-up, teardown) against the median
-#     wall time of a whole TO1 run, with the sweep's iceoryx2 root on tmpfs (its default) and
-#     with iceoryx2's default root /tmp/iceoryx2 (on this machine's disk).
-# Usage: scripts/sweep-bench.sh [N]   (default N = 40). DFAV_BIN: the dfav binary
+# Sweep throughput and per-point start-up cost (docs/performance.md, "Sweeps"), for the
+# sweep's two ways of starting runs: pre-started (the default: each point's run is started and
+# held while the point before runs) and cold (`--no-prestart`: one `dfav run` per point, started
+# at its turn):
+#   - runs/s of a sweep of N identical TO1 hybrid runs (scenarios/to1-hybrid.toml) with
+#     --jobs 1 and --jobs 2;
+#   - the same for N one-step TO1 runs (duration=0.001: the run's start-up and end and one
+#     step);
+#   - start-up / TO1: the sweep's wall time per point with one-step runs against its wall time
+#     per point with whole TO1 runs (what a point's start-up adds to the sweep), and, for the
+#     cold runs, the same ratio of the median runs (the launcher's spawn to its exit).
+# Each sweep is run R times, the configurations taking turns; the figures are the medians of the
+# R repetitions. With DISK=1 also the cold runs with iceoryx2's default root /tmp/iceoryx2 (on
+# this machine's disk) instead of the sweep's tmpfs root.
+# Usage: scripts/sweep-bench.sh [N] [R]   (default N = 40, R = 3). DFAV_BIN: the dfav binary
 # (default target/release/dfav).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
 n=${1:-40}
+reps=${2:-3}
 bin=${DFAV_BIN:-$repo/target/release/dfav}
 [ -x "$bin" ] || { echo "sweep-bench: no $bin (cargo build --release --workspace --bins)" >&2; exit 1; }
 export IOX2_LOG_LEVEL=Error
@@ -24,23 +32,67 @@ points() {
         "$repo/scenarios/to1-hybrid.toml" "$1" "$n"
 }
 points '' >"$work/to1.toml"
-points '"duration=0.001"' >"$work/startup.toml"
+points '"duration=0.001"' >"$work/one-step.toml"
 printf '[global]\nroot-path = "/tmp/iceoryx2/"\nprefix = "iox2_"\n' >"$work/disk-root.toml"
 
 field() { sed -nE "s/^ *\"$2\": ([0-9.e+-]+),?$/\1/p" "$1/summary.json"; }
-sweep() { # NAME SWEEP JOBS [env...]
-    local name=$1 file=$2 jobs=$3
-    shift 3
-    env "$@" "$bin" sweep "$file" --out "$work/$name" --jobs "$jobs" 2>/dev/null
-    printf '%-34s runs/s %-8.3f median run %.3f s\n' "$name (--jobs $jobs)" \
-        "$(field "$work/$name" wall_runs_per_s)" "$(field "$work/$name" wall_run_time_s_median)"
-}
 
-echo "sweep-bench: $n runs each, $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
-sweep to1-jobs1 "$work/to1.toml" 1
-sweep to1-jobs2 "$work/to1.toml" 2
-sweep startup-tmpfs "$work/startup.toml" 1
-sweep to1-disk-root "$work/to1.toml" 1 DFAV_IOX2_CONFIG="$work/disk-root.toml"
-sweep startup-disk-root "$work/startup.toml" 1 DFAV_IOX2_CONFIG="$work/disk-root.toml"
-ratio() { awk -v a="$(field "$work/$1" wall_run_time_s_median)" -v b="$(field "$work/$2" wall_run_time_s_median)" 'BEGIN { printf "%.0f %%", 100 * a / b }'; }
-echo "start-up / TO1 run (medians): tmpfs root $(ratio startup-tmpfs to1-jobs1), disk root $(ratio startup-disk-root to1-disk-root)"
+# NAME SWEEP JOBS FLAG [env...]: every configuration the bench runs.
+configs=(
+    "pre-to1-j1 to1 1 -"
+    "pre-to1-j2 to1 2 -"
+    "pre-one-j1 one-step 1 -"
+    "pre-one-j2 one-step 2 -"
+    "cold-to1-j1 to1 1 --no-prestart"
+    "cold-to1-j2 to1 2 --no-prestart"
+    "cold-one-j1 one-step 1 --no-prestart"
+    "cold-one-j2 one-step 2 --no-prestart"
+)
+if [ "${DISK:-0}" = 1 ]; then
+    configs+=("disk-cold-to1-j1 to1 1 --no-prestart" "disk-cold-one-j1 one-step 1 --no-prestart")
+fi
+
+echo "sweep-bench: $n runs per sweep, $reps repetitions, $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
+for r in $(seq 1 "$reps"); do
+    for c in "${configs[@]}"; do
+        read -r name file jobs flag <<<"$c"
+        out="$work/$name-$r"
+        args=("$work/$file.toml" --out "$out" --jobs "$jobs")
+        [ "$flag" = - ] || args+=("$flag")
+        if [[ $name == disk-* ]]; then
+            DFAV_IOX2_CONFIG="$work/disk-root.toml" "$bin" sweep "${args[@]}" 2>/dev/null
+        else
+            "$bin" sweep "${args[@]}" 2>/dev/null
+        fi
+        echo "$name $(field "$out" wall_runs_per_s) $(field "$out" wall_run_time_s_median)" >>"$work/figures"
+        rm -rf "$out/points" "$out/runs"
+    done
+    echo "sweep-bench: repetition $r done, load average $(cut -d' ' -f1-3 /proc/loadavg)"
+done
+
+# The median of column COL (2: runs/s, 3: median run) of NAME's repetitions.
+median() {
+    awk -v name="$1" -v col="$2" '$1 == name { print $col }' "$work/figures" | sort -g |
+        awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else print (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
+}
+printf '%-18s %12s %14s %14s  %s\n' sweep "runs/s" "ms per point" "median run ms" "(runs/s of each repetition)"
+for c in "${configs[@]}"; do
+    read -r name _ <<<"$c"
+    rate=$(median "$name" 2)
+    printf '%-18s %12.2f %14.1f %14.1f  (%s)\n' "$name" "$rate" "$(awk -v r="$rate" 'BEGIN { print 1000 / r }')" \
+        "$(awk -v m="$(median "$name" 3)" 'BEGIN { print 1000 * m }')" \
+        "$(awk -v name="$name" '$1 == name { printf "%s%.2f", sep, $2; sep = " " }' "$work/figures")"
+done
+# Start-up / TO1: per point, one-step sweep against TO1 sweep (the medians' ratio).
+per_point_ratio() {
+    awk -v one="$(median "$1" 2)" -v to1="$(median "$2" 2)" 'BEGIN { printf "%.0f %%", 100 * to1 / one }'
+}
+run_ratio() {
+    awk -v one="$(median "$1" 3)" -v to1="$(median "$2" 3)" 'BEGIN { printf "%.0f %%", 100 * one / to1 }'
+}
+echo "start-up / TO1, sweep wall time per point: pre-started --jobs 1 $(per_point_ratio pre-one-j1 pre-to1-j1), --jobs 2 $(per_point_ratio pre-one-j2 pre-to1-j2); cold --jobs 1 $(per_point_ratio cold-one-j1 cold-to1-j1), --jobs 2 $(per_point_ratio cold-one-j2 cold-to1-j2)"
+echo "start-up / TO1, median runs (cold, --jobs 1): $(run_ratio cold-one-j1 cold-to1-j1)"
+if [ "${DISK:-0}" = 1 ]; then
+    echo "disk root, cold --jobs 1: per point $(per_point_ratio disk-cold-one-j1 disk-cold-to1-j1), median runs $(run_ratio disk-cold-one-j1 disk-cold-to1-j1)"
+fi
+echo "sweep-bench: load average at the end $(cut -d' ' -f1-3 /proc/loadavg)"

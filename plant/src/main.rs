@@ -7,7 +7,7 @@
 mod commands;
 mod pacing;
 
-use bus::process::{fail, Dropper, Heartbeat, ProcessArgs, StopFlag};
+use bus::process::{fail, Dropper, Heartbeat, PeersReady, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, StateMsg, StepLog};
 use clap::Parser;
 use commands::{CommandPorts, CommandSource};
@@ -67,6 +67,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let log = StepLog::new(&bus).map_err(|e| e.to_string())?;
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode, args.wait)?;
     let heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
+    let peers = PeersReady::open(&bus, &roles(&cli.expect)?).map_err(|e| e.to_string())?;
     if !args.pass_gate("dfav-plant", &stop).map_err(|e| e.to_string())? {
         return Ok(EndReason::NotReleased);
     }
@@ -81,7 +82,8 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut drop = Dropper::new(args.drop_every);
     let mut heartbeat = heartbeat.paced(rate);
     heartbeat.beat(life::READY, 0);
-    bus::process::wait_for_peers(&bus, &roles(&cli.expect)?, Duration::from_secs(30), &stop)
+    peers
+        .wait(Duration::from_secs(30), &stop)
         .map_err(|e| e.to_string())?;
     states.update_connections();
     log.update_connections();

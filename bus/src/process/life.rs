@@ -256,45 +256,68 @@ pub fn wait_for_peers(
     timeout: Duration,
     stop: &StopFlag,
 ) -> Result<(), BusError> {
-    let receivers = roles
-        .iter()
-        .map(|r| {
-            bus.heartbeat(*r)
-                .and_then(|t| t.receiver(4))
-                .map(|rx| (*r, rx))
+    PeersReady::open(bus, roles)?.wait(timeout, stop)
+}
+
+/// The heartbeat subscribers [`wait_for_peers`] reads, opened ahead: a pre-started plant opens
+/// them before its start gate, so that each peer's first READY after the gate reaches it
+/// directly (a subscriber that joins after a beat gets it only at the peer's next one).
+pub struct PeersReady {
+    receivers: Vec<(Role, Receiver<HeartbeatMsg>)>,
+    run_id: String,
+}
+
+impl PeersReady {
+    pub fn open(bus: &Bus, roles: &[Role]) -> Result<PeersReady, BusError> {
+        let receivers = roles
+            .iter()
+            .map(|r| {
+                bus.heartbeat(*r)
+                    .and_then(|t| t.receiver(4))
+                    .map(|rx| (*r, rx))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PeersReady {
+            receivers,
+            run_id: bus.run_id().to_string(),
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let deadline = clock::now_ns() + timeout.as_nanos() as u64;
-    let mut ready = vec![false; roles.len()];
-    while !ready.iter().all(|r| *r) {
-        for (i, (_, rx)) in receivers.iter().enumerate() {
-            while let Some(hb) = rx.try_recv()? {
-                if hb.life >= life::READY {
-                    ready[i] = true;
+    }
+
+    /// Wait until every role has published a READY (or later) heartbeat.
+    pub fn wait(&self, timeout: Duration, stop: &StopFlag) -> Result<(), BusError> {
+        let deadline = clock::now_ns() + timeout.as_nanos() as u64;
+        let mut ready = vec![false; self.receivers.len()];
+        while !ready.iter().all(|r| *r) {
+            for (i, (_, rx)) in self.receivers.iter().enumerate() {
+                while let Some(hb) = rx.try_recv()? {
+                    if hb.life >= life::READY {
+                        ready[i] = true;
+                    }
                 }
             }
+            if stop.stopped() {
+                return Err(BusError::Stopped {
+                    waiting: "while waiting for peers",
+                });
+            }
+            if clock::now_ns() > deadline {
+                let missing: Vec<&'static str> = self
+                    .receivers
+                    .iter()
+                    .zip(&ready)
+                    .filter(|(_, r)| !**r)
+                    .map(|((role, _), _)| role.name())
+                    .collect();
+                return Err(BusError::PeersNotReady {
+                    missing,
+                    seconds: timeout.as_secs_f64(),
+                    run_id: self.run_id.clone(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(1));
         }
-        if stop.stopped() {
-            return Err(BusError::Stopped {
-                waiting: "while waiting for peers",
-            });
-        }
-        if clock::now_ns() > deadline {
-            let missing: Vec<&'static str> = roles
-                .iter()
-                .zip(&ready)
-                .filter(|(_, r)| !**r)
-                .map(|(role, _)| role.name())
-                .collect();
-            return Err(BusError::PeersNotReady {
-                missing,
-                seconds: timeout.as_secs_f64(),
-                run_id: bus.run_id().to_string(),
-            });
-        }
-        std::thread::sleep(Duration::from_millis(1));
+        Ok(())
     }
-    Ok(())
 }
 
 /// Before the first sample: announce READY every few milliseconds (a heartbeat subscriber that
