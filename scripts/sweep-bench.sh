@@ -60,11 +60,13 @@ for r in $(seq 1 "$reps"); do
         args=("$work/$file.toml" --out "$out" --jobs "$jobs")
         [ "$flag" = - ] || args+=("$flag")
         if [[ $name == disk-* ]]; then
-            DFAV_IOX2_CONFIG="$work/disk-root.toml" "$bin" sweep "${args[@]}" 2>/dev/null
+            DFAV_IOX2_CONFIG="$work/disk-root.toml" "$bin" sweep "${args[@]}" 2>"$work/stderr"
         else
-            "$bin" sweep "${args[@]}" 2>/dev/null
+            "$bin" sweep "${args[@]}" 2>"$work/stderr"
         fi
-        echo "$name $(field "$out" wall_runs_per_s) $(field "$out" wall_run_time_s_median)" >>"$work/figures"
+        # The wait strategy the sweep chose (--jobs 1: busy-poll on a quiet machine).
+        wait=$(sed -nE 's/.*every run with --wait ([a-z-]+).*/\1/p' "$work/stderr")
+        echo "$name $(field "$out" wall_runs_per_s) $(field "$out" wall_run_time_s_median) $wait" >>"$work/figures"
         rm -rf "$out/points" "$out/runs"
     done
     echo "sweep-bench: repetition $r done, load average $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -75,13 +77,13 @@ median() {
     awk -v name="$1" -v col="$2" '$1 == name { print $col }' "$work/figures" | sort -g |
         awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else print (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
 }
-printf '%-18s %12s %14s %14s  %s\n' sweep "runs/s" "ms per point" "median run ms" "(runs/s of each repetition)"
+printf '%-18s %12s %14s %14s  %s\n' sweep "runs/s" "ms per point" "median run ms" "(runs/s and --wait of each repetition)"
 for c in "${configs[@]}"; do
     read -r name _ <<<"$c"
     rate=$(median "$name" 2)
     printf '%-18s %12.2f %14.1f %14.1f  (%s)\n' "$name" "$rate" "$(awk -v r="$rate" 'BEGIN { print 1000 / r }')" \
         "$(awk -v m="$(median "$name" 3)" 'BEGIN { print 1000 * m }')" \
-        "$(awk -v name="$name" '$1 == name { printf "%s%.2f", sep, $2; sep = " " }' "$work/figures")"
+        "$(awk -v name="$name" '$1 == name { printf "%s%.2f %s", sep, $2, $4; sep = ", " }' "$work/figures")"
 done
 # Start-up / TO1: per point, one-step sweep against TO1 sweep (the medians' ratio).
 per_point_ratio() {
@@ -92,6 +94,12 @@ run_ratio() {
 }
 echo "start-up / TO1, sweep wall time per point: pre-started --jobs 1 $(per_point_ratio pre-one-j1 pre-to1-j1), --jobs 2 $(per_point_ratio pre-one-j2 pre-to1-j2); cold --jobs 1 $(per_point_ratio cold-one-j1 cold-to1-j1), --jobs 2 $(per_point_ratio cold-one-j2 cold-to1-j2)"
 echo "start-up / TO1, median runs (cold, --jobs 1): $(run_ratio cold-one-j1 cold-to1-j1)"
+# What is left of a pre-started point's start-up on the critical path: its released one-step
+# run (hand-over to exit) against the TO1 sweep's wall time per point.
+critical() {
+    awk -v one="$(median "$1" 3)" -v to1="$(median "$2" 2)" 'BEGIN { printf "%.0f %%", 100 * one * to1 }'
+}
+echo "pre-started: released one-step run / TO1 wall time per point: --jobs 1 $(critical pre-one-j1 pre-to1-j1), --jobs 2 $(critical pre-one-j2 pre-to1-j2)"
 if [ "${DISK:-0}" = 1 ]; then
     echo "disk root, cold --jobs 1: per point $(per_point_ratio disk-cold-one-j1 disk-cold-to1-j1), median runs $(run_ratio disk-cold-one-j1 disk-cold-to1-j1)"
 fi

@@ -46,23 +46,27 @@ pub fn run(mut args: RunArgs) -> Result<ExitCode, RunError> {
     bus::cleanup_all_dead_nodes();
     let progress = Arc::new(Progress::default());
     let recorder = launch::hold_recorder(&frame.run_id, &progress)?;
-    let mut procs = match start_held(&frame) {
-        Ok(procs) => procs,
-        Err((mut procs, e)) => {
-            give_up(&mut procs, recorder);
-            return Err(e.into());
-        }
-    };
+    let (mut procs, started) = start_held(&frame);
+    if let Err(e) = started {
+        give_up(&mut procs, recorder);
+        return Err(e.into());
+    }
     let sets = match read_point(&stop) {
         Point::Sets(sets) => sets,
         Point::Closed => {
             give_up(&mut procs, recorder);
-            eprintln!("dfav: pre-started run {}: no point came; nothing ran", frame.run_id);
+            eprintln!(
+                "dfav: pre-started run {}: no point came; nothing ran",
+                frame.run_id
+            );
             return Ok(ExitCode::SUCCESS);
         }
         Point::Stopped => {
             give_up(&mut procs, recorder);
-            eprintln!("dfav: pre-started run {}: stopped by a signal before its point; nothing ran", frame.run_id);
+            eprintln!(
+                "dfav: pre-started run {}: stopped by a signal before its point; nothing ran",
+                frame.run_id
+            );
             return Ok(ExitCode::from(1));
         }
         Point::Bad(line) => {
@@ -86,7 +90,7 @@ pub fn run(mut args: RunArgs) -> Result<ExitCode, RunError> {
     }
     let recorder = recorder.release(RecorderSetup::of(&plan))?;
     let started_at = Instant::now();
-    let started = open_gates(&mut procs);
+    open_gates(&mut procs);
     let watch = Watch::new(
         procs,
         &plan.faults,
@@ -95,7 +99,7 @@ pub fn run(mut args: RunArgs) -> Result<ExitCode, RunError> {
         plan.scenario.sim.rate,
     );
     let (recording, outcome) =
-        run::watch_until_over(&plan, watch, started, &progress, recorder, &stop);
+        run::watch_until_over(&plan, watch, Ok(()), &progress, recorder, &stop);
     run::finish(&plan, recording?, outcome, started_at)
 }
 
@@ -135,28 +139,28 @@ fn refused(why: String) -> RunError {
     })
 }
 
-/// Start the frame's processes, each held at its gate (the plant last, as in every run).
-fn start_held(frame: &PrestartFrame) -> Result<Vec<Process>, (Vec<Process>, LaunchError)> {
+/// Start the frame's processes, each held at its gate (the plant last, as in every run). The
+/// ones that started are returned whatever happens; the error says which one could not start.
+fn start_held(frame: &PrestartFrame) -> (Vec<Process>, Result<(), LaunchError>) {
     let logs = frame.out.join("logs");
     let mut procs = vec![];
     for p in &frame.processes {
         let log = logs.join(format!("{}.log", p.name));
         match children::spawn_held(p.name, p.binary, &p.args, &log) {
             Ok(process) => procs.push(process),
-            Err(e) => return Err((procs, e.into())),
+            Err(e) => return (procs, Err(e.into())),
         }
     }
-    Ok(procs)
+    (procs, Ok(()))
 }
 
 /// Open every gate. A process that cannot be told (it died while held) is the watch's to see.
-fn open_gates(procs: &mut [Process]) -> Result<(), LaunchError> {
+fn open_gates(procs: &mut [Process]) {
     for p in procs.iter_mut() {
         if let Err(e) = p.release() {
             eprintln!("dfav: warning: {}: cannot open its start gate: {e}", p.name);
         }
     }
-    Ok(())
 }
 
 /// No run: close the gates, let the processes end (ended for good after [`END_GRACE`]), and
@@ -168,10 +172,7 @@ fn give_up(procs: &mut [Process], recorder: HeldRecorder) {
     let mut all: Vec<&mut Process> = procs.iter_mut().collect();
     children::end_all(&mut all, END_GRACE);
     recorder.abandon();
-    if procs
-        .iter()
-        .any(|p| p.status.is_none_or(|s| !s.success()))
-    {
+    if procs.iter().any(|p| p.status.is_none_or(|s| !s.success())) {
         bus::cleanup_all_dead_nodes();
     }
 }

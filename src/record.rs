@@ -277,9 +277,18 @@ impl RecorderPorts {
         let buffer = bus::SUBSCRIBER_BUFFER;
         let e = |e: bus::BusError| e.to_string();
         Ok(RecorderPorts {
-            states: bus.log_state().and_then(|t| t.receiver_polled(buffer)).map_err(e)?,
-            modes: bus.log_mode().and_then(|t| t.receiver_polled(buffer)).map_err(e)?,
-            commands: bus.log_command().and_then(|t| t.receiver_polled(buffer)).map_err(e)?,
+            states: bus
+                .log_state()
+                .and_then(|t| t.receiver_polled(buffer))
+                .map_err(e)?,
+            modes: bus
+                .log_mode()
+                .and_then(|t| t.receiver_polled(buffer))
+                .map_err(e)?,
+            commands: bus
+                .log_command()
+                .and_then(|t| t.receiver_polled(buffer))
+                .map_err(e)?,
             heartbeat: Heartbeat::new(&bus).map_err(e)?,
             bus,
         })

@@ -128,7 +128,8 @@ fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
         external,
         seats.as_mut().map(|s| s.take_lives()).unwrap_or_default(),
     );
-    let (recording, mut outcome) = watch_until_over(plan, watch, started, &progress, recorder, &stop);
+    let (recording, mut outcome) =
+        watch_until_over(plan, watch, started, &progress, recorder, &stop);
     drop(seats);
     // Seats not taken: nothing ran. The processes started are ended; say why in one line.
     if matches!(outcome.fatal, Some(Fatal::NotStarted(LaunchError::Seat(_)))) {

@@ -168,7 +168,11 @@ fn prestarted_rows_equal_cold_rows_and_single_runs_with_one_and_two_jobs() {
     assert_eq!(results(&pre2), rows, "pre-started --jobs 2 vs cold");
     let mode = rows[0].iter().position(|h| h == "final_mode").unwrap();
     let modes: Vec<&str> = rows[1..].iter().map(|r| r[mode].as_str()).collect();
-    assert_eq!(modes, ["FF", "FF", "ToL", "ToL"], "phi 0.2 lifts off, 0.25 aborts");
+    assert_eq!(
+        modes,
+        ["FF", "FF", "ToL", "ToL"],
+        "phi 0.2 lifts off, 0.25 aborts"
+    );
 
     // Each kept run's trace.csv is byte for byte a single `dfav run --set` of its point's.
     for (i, row) in rows[1..].iter().enumerate() {
@@ -202,7 +206,12 @@ fn prestarted(dir: &Path, iox2: &Path, run_id: &str) -> Child {
     dfav()
         .env("IOX2_LOG_LEVEL", "Error")
         .env("DFAV_IOX2_CONFIG", iox2)
-        .args(["run", &scenario("to1-hybrid.toml"), "--prestart", "--no-bridge"])
+        .args([
+            "run",
+            &scenario("to1-hybrid.toml"),
+            "--prestart",
+            "--no-bridge",
+        ])
         .args(["--wait", "event", "--run-id", run_id, "--out"])
         .arg(dir)
         .stdin(Stdio::piped())
@@ -218,7 +227,10 @@ fn wait_held(dir: &Path, child: &mut Child) {
         std::fs::read_to_string(dir.join("logs").join(format!("{name}.log")))
             .is_ok_and(|t| t.contains(HELD))
     };
-    while !["plant", "supervisor", "controller"].iter().all(|n| held(n)) {
+    while !["plant", "supervisor", "controller"]
+        .iter()
+        .all(|n| held(n))
+    {
         assert!(t0.elapsed() < Duration::from_secs(120), "not held in 120 s");
         assert!(child.try_wait().unwrap().is_none(), "dfav run ended early");
         std::thread::sleep(Duration::from_millis(10));
@@ -265,7 +277,10 @@ fn a_prestarted_run_without_its_point_ends_with_nothing_left() {
     drop(stdin);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("stopped by a signal before its point"), "{err}");
+    assert!(
+        err.contains("stopped by a signal before its point"),
+        "{err}"
+    );
     assert_eq!(processes_with(&format!("{id}-b")), Vec::<String>::new());
     assert_eq!(iceoryx2_leftovers(&root, &prefix), Vec::<String>::new());
 
@@ -279,7 +294,10 @@ fn a_prestarted_run_without_its_point_ends_with_nothing_left() {
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("dfav: error:") && err.contains("vehicle.m"), "{err}");
+    assert!(
+        err.contains("dfav: error:") && err.contains("vehicle.m"),
+        "{err}"
+    );
     assert_eq!(processes_with(&format!("{id}-c")), Vec::<String>::new());
     let left = iceoryx2_leftovers(&root, &prefix);
     remove_location(&root, &prefix);

@@ -68,7 +68,10 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode, args.wait)?;
     let heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
     let peers = PeersReady::open(&bus, &roles(&cli.expect)?).map_err(|e| e.to_string())?;
-    if !args.pass_gate("dfav-plant", &stop).map_err(|e| e.to_string())? {
+    if !args
+        .pass_gate("dfav-plant", &stop)
+        .map_err(|e| e.to_string())?
+    {
         return Ok(EndReason::NotReleased);
     }
 

@@ -96,7 +96,8 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         cfg.wait.reason,
         match (cfg.prestart, spec.bridge) {
             (true, _) => "each run pre-started while the point before runs",
-            (false, true) => "each run started at its turn (runs with the viewer-bridge are not pre-started)",
+            (false, true) =>
+                "each run started at its turn (runs with the viewer-bridge are not pre-started)",
             (false, false) => "each run started at its turn (--no-prestart)",
         }
     );

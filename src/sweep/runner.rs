@@ -250,7 +250,10 @@ impl Prestarted {
         let mut text: String = sets.iter().map(|s| format!("set {s}\n")).collect();
         text.push_str("go\n");
         let child = self.child.as_mut().ok_or("the pre-started run is gone")?;
-        let mut stdin = child.stdin.take().ok_or("the pre-started run has no stdin")?;
+        let mut stdin = child
+            .stdin
+            .take()
+            .ok_or("the pre-started run has no stdin")?;
         // A launcher that died while held reads nothing: its exit says why.
         let _ = stdin.write_all(text.as_bytes());
         Ok(())
