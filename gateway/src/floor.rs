@@ -134,16 +134,28 @@ pub fn ping(
     Ok(floor)
 }
 
-/// The echo: answer each Mode k with a Command k from the callback, until `seconds` pass.
+/// How often the echo tries again to reach a ping that does not listen yet.
+const ECHO_RETRY: Duration = Duration::from_millis(20);
+
+/// The echo: answer each Mode k with a Command k from the callback, until `seconds` pass. The
+/// ping is started at the same time and may not listen yet: a client session that cannot
+/// connect is opened again every [`ECHO_RETRY`] until it can, within `seconds`.
 pub fn echo(
     connect: &[String],
     config_file: Option<&Path>,
     seconds: f64,
 ) -> Result<(), GatewayError> {
-    let session = link::open(
-        link::config(&LinkRole::Connect(connect.to_vec()), config_file)?,
-        "for the floor's echo",
-    )?;
+    let config = link::config(&LinkRole::Connect(connect.to_vec()), config_file)?;
+    let until = std::time::Instant::now() + Duration::from_secs_f64(seconds);
+    let session = loop {
+        match link::open(config.clone(), "for the floor's echo") {
+            Ok(s) => break s,
+            Err(_) if std::time::Instant::now() + ECHO_RETRY < until => {
+                std::thread::sleep(ECHO_RETRY)
+            }
+            Err(e) => return Err(e),
+        }
+    };
     let command_pub = loop_publisher(&session, keys::command(FLOOR_RUN))?;
     let _state = session
         .declare_subscriber(keys::state(FLOOR_RUN))

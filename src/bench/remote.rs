@@ -137,16 +137,31 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
         .args(["floor-echo", "--zenoh-connect", &ep])
         .args(["--seconds", &(duration + 40.0).to_string()])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| format!("{}: {e}", gateway.display()))?;
     let o = ping.wait_with_output().map_err(|e| e.to_string())?;
     end_within(&mut echo, Duration::ZERO);
+    let echo_err = echo
+        .stderr
+        .take()
+        .map(|mut e| {
+            let mut text = String::new();
+            let _ = std::io::Read::read_to_string(&mut e, &mut text);
+            text
+        })
+        .unwrap_or_default();
     let text = String::from_utf8_lossy(&o.stdout);
     text.lines()
         .rev()
         .find_map(|l| serde_json::from_str::<Value>(l).ok())
-        .ok_or_else(|| format!("floor: {}", String::from_utf8_lossy(&o.stderr).trim()))
+        .ok_or_else(|| {
+            format!(
+                "floor: {} (the echo: {})",
+                String::from_utf8_lossy(&o.stderr).trim(),
+                echo_err.trim()
+            )
+        })
 }
 
 /// One round: the local loop's report, the remote loop's report, the floor, cyclictest.
@@ -178,14 +193,14 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
     let lat = |r: &Value, p: &str| num(r, &["timing", "latency_us", "closed_loop", p]);
     let m = |f: &dyn Fn(&Round) -> f64| med(&rows.iter().map(f).collect::<Vec<_>>());
     let hop = |r: &Value, name: &str| num(r, &["timing", "latency_us", name, "p50_us"]);
-    // The loop's p50 on the sim side's bus (State to the supervisor, its compute, Mode to the
-    // controller's seat, Command from the seat to the plant); the rest of the closed loop is the
-    // seat: the link and the remote side, or the local controller.
-    let on_bus = |r: &Value| {
-        hop(r, "hop_state_to_supervisor")
-            + hop(r, "supervisor_compute")
-            + hop(r, "hop_mode_to_controller")
-            + hop(r, "hop_command_to_plant")
+    // Where the closed loop's p50 goes, stage by stage, locally and over zenoh. On one host the
+    // stamps share one clock, so the two hops that cross the link (Mode to the controller,
+    // Command to the plant) carry it whole: gateway, zenoh, the remote side's relay and its bus.
+    let stages = |side: fn(&Round) -> &Value| -> Vec<Value> {
+        STAGES
+            .iter()
+            .map(|(name, _)| json!(m(&|r| hop(side(r), name))))
+            .collect()
     };
     let cyclic_ok = rows.iter().all(|r| r.3["available"] == true);
     let figures = json!({
@@ -203,9 +218,11 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
             "p99_us": m(&|r| lat(&r.1, "p99_us")),
             "deadline_misses": m(&|r| num(&r.1, &["timing", "deadline_misses"])),
             "completed": rows.iter().all(|r| r.1["completed"] == true),
-            "sim_bus_p50_us": m(&|r| on_bus(&r.1)),
-            "hop_mode_to_seat_p50_us": m(&|r| hop(&r.1, "hop_mode_to_controller")),
-            "hop_command_from_seat_p50_us": m(&|r| hop(&r.1, "hop_command_to_plant")),
+        },
+        "stages_p50_us": {
+            "names": STAGES.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
+            "local": stages(|r| &r.0),
+            "remote": stages(|r| &r.1),
         },
         "floor": {
             "p50_us": m(&|r| num(&r.2, &["p50_us"])),
@@ -257,19 +274,46 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
             figures["cyclictest"]["error"].as_str().unwrap_or("?")
         );
     }
-    println!(
-        "loop over zenoh, p50 {:.1} µs: sim side's bus {:.1} (Mode to the seat {:.1}, Command from it {:.1}), link and remote side {:.1}",
-        num(&figures, &["remote", "p50_us"]),
-        num(&figures, &["remote", "sim_bus_p50_us"]),
-        num(&figures, &["remote", "hop_mode_to_seat_p50_us"]),
-        num(&figures, &["remote", "hop_command_from_seat_p50_us"]),
-        num(&figures, &["remote", "p50_us"]) - num(&figures, &["remote", "sim_bus_p50_us"])
-    );
+    print_stages(&figures);
     println!("loop over zenoh / floor, p99: {ratio:.2} (target <= 1.3)");
     if let Some(path) = &a.json {
         write_json(path, &figures)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The closed loop's stages (report.json's names) and what each is, for the table.
+const STAGES: [(&str, &str); 6] = [
+    ("plant_compute", "plant compute"),
+    ("hop_state_to_supervisor", "State to the supervisor"),
+    ("supervisor_compute", "supervisor compute"),
+    ("hop_mode_to_controller", "Mode to the controller"),
+    ("controller_compute", "controller compute"),
+    ("hop_command_to_plant", "Command to the plant"),
+];
+
+/// The p50 of each stage locally and over zenoh, and the two link legs against the floor.
+fn print_stages(figures: &Value) {
+    let at = |side: &str, i: usize| {
+        figures["stages_p50_us"][side][i]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    };
+    println!("where the p50 goes        local µs   over zenoh µs");
+    for (i, (_, label)) in STAGES.iter().enumerate() {
+        println!(
+            "  {label:<24} {:>8.1} {:>14.1}",
+            at("local", i),
+            at("remote", i)
+        );
+    }
+    // Mode to the controller and Command to the plant are the legs that cross the link.
+    let legs = at("remote", 3) + at("remote", 5);
+    let floor = num(figures, &["floor", "p50_us"]);
+    println!(
+        "  the two link legs: {legs:.1} µs against the floor's round trip {floor:.1}: the relays (gateway, remote side) add {:.1}",
+        legs - floor
+    );
 }
 
 fn write_json(path: &Path, v: &Value) -> Result<(), String> {
