@@ -14,7 +14,8 @@ pub struct SweepArgs {
     /// Output folder (default: sweeps-out/<sweep file name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Runs at once (default: the number of cores).
+    /// Runs at once (default: 1 below 8 cores, where one busy-polling run beats several
+    /// event-waiting ones; from 8 cores, one per two cores).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
     pub jobs: Option<u32>,
     /// Run only the points with index mod N = I (0 <= I < N).

@@ -53,10 +53,9 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         .filter(|p| !done.iter().any(|r| r.run == p.index))
         .copied()
         .collect();
-    let jobs = args
-        .jobs
-        .map(|j| j as usize)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = args.jobs.map(|j| j as usize).unwrap_or_else(|| {
+        super::runner::default_jobs(std::thread::available_parallelism().map_or(1, |n| n.get()))
+    });
     let cfg = RunnerConfig {
         exe: std::env::current_exe()
             .map_err(|e| SweepError::Arg(format!("cannot find the dfav binary: {e}")))?,

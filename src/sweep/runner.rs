@@ -33,6 +33,24 @@ pub struct RunnerConfig {
     pub prestart: bool,
 }
 
+/// Fewer cores than this: one run at a time by default.
+const CORES_FOR_SEVERAL_JOBS: usize = 8;
+
+/// `--jobs` when it is not given. A lockstep run keeps its chain's core busy, and one run
+/// alone busy-polls while several runs wait by events ([`RunWait::choose`]): the full loop
+/// makes about 3 × the steps/s with busy-poll (86 k against 29 k, docs/performance.md), and on
+/// the 2-core machine one pre-started run at a time made more TO1 runs/s than two (14.3 against
+/// 10.8). Several event runs catch up with one busy-polling run at about three cores' worth of
+/// runs, so below [`CORES_FOR_SEVERAL_JOBS`] cores the default is one run; from there on, one
+/// run per two cores (each run's chain and its launcher).
+pub fn default_jobs(cores: usize) -> usize {
+    if cores < CORES_FOR_SEVERAL_JOBS {
+        1
+    } else {
+        cores / 2
+    }
+}
+
 /// The wait strategy of every run of a sweep, and the placement it holds with.
 #[derive(Debug, Clone)]
 pub struct RunWait {
@@ -351,8 +369,14 @@ fn read_outcome(record: &mut PointRecord, dir: &Path, code: Option<i32>) {
 
 #[cfg(test)]
 mod tests {
-    use super::RunWait;
+    use super::{default_jobs, RunWait};
     use bus::WaitStrategy;
+
+    #[test]
+    fn one_run_at_a_time_below_eight_cores_then_one_per_two_cores() {
+        let jobs: Vec<usize> = [1, 2, 4, 7, 8, 16, 64].map(default_jobs).to_vec();
+        assert_eq!(jobs, [1, 1, 1, 1, 4, 8, 32]);
+    }
 
     #[test]
     fn several_runs_at_once_wait_by_events_unpinned() {
