@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{dfav, out_dir, report, scenario};
+use common::{assert_sweep_ok, dfav, out_dir, report, scenario, sweep_results};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -23,39 +23,7 @@ fn to1_sweep(dir: &Path) -> PathBuf {
 }
 
 fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
-    let mut c = dfav();
-    c.arg("sweep").env("IOX2_LOG_LEVEL", "Error");
-    for a in args {
-        c.arg(a);
-    }
-    c.output().expect("dfav sweep runs")
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "dfav sweep failed: {}\nstderr: {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-/// results.csv as (header, rows) without the `wall_` columns.
-fn results(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(dir.join("results.csv")).expect("results.csv written");
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|i| !header[*i].starts_with("wall_"))
-        .collect();
-    let rows = lines
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            assert_eq!(cells.len(), header.len(), "unquoted row: {l}");
-            keep.iter().map(|i| cells[*i].to_string()).collect()
-        })
-        .collect();
-    (keep.iter().map(|i| header[*i].clone()).collect(), rows)
+    common::sweep(args, None)
 }
 
 fn cell<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
@@ -71,30 +39,34 @@ fn rows_equal_single_runs_shards_merge_to_the_whole_and_jobs_change_nothing() {
     let dir = out_dir("sweep_whole");
     let file = to1_sweep(&dir);
     let (whole, one_job) = (dir.join("whole"), dir.join("one-job"));
-    ok(&sweep(&[&file, &"--out", &whole, &"--jobs", &"2"]));
-    ok(&sweep(&[&file, &"--out", &one_job, &"--jobs", &"1"]));
+    assert_sweep_ok(&sweep(&[&file, &"--out", &whole, &"--jobs", &"2"]));
+    assert_sweep_ok(&sweep(&[&file, &"--out", &one_job, &"--jobs", &"1"]));
     let (s0, s1, merged) = (dir.join("s0"), dir.join("s1"), dir.join("merged"));
-    ok(&sweep(&[
+    assert_sweep_ok(&sweep(&[
         &file, &"--out", &s0, &"--shard", &"0/2", &"--jobs", &"1",
     ]));
-    ok(&sweep(&[
+    assert_sweep_ok(&sweep(&[
         &file, &"--out", &s1, &"--shard", &"1/2", &"--jobs", &"1",
     ]));
-    ok(&sweep(&[&"merge", &merged, &s0, &s1]));
+    assert_sweep_ok(&sweep(&[&"merge", &merged, &s0, &s1]));
 
-    let (header, rows) = results(&whole);
+    let (header, rows) = sweep_results(&whole);
     assert_eq!(rows.len(), 4);
     assert_eq!(
-        results(&one_job),
+        sweep_results(&one_job),
         (header.clone(), rows.clone()),
         "--jobs 1 vs 2"
     );
     assert_eq!(
-        results(&merged),
+        sweep_results(&merged),
         (header.clone(), rows.clone()),
         "shards merged vs whole"
     );
-    assert_eq!(results(&s0).1.len(), 2, "shard 0/2 has points 0 and 2");
+    assert_eq!(
+        sweep_results(&s0).1.len(),
+        2,
+        "shard 0/2 has points 0 and 2"
+    );
     assert!(whole.join("outcome.png").exists() && merged.join("outcome.png").exists());
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(whole.join("summary.json")).unwrap())
@@ -223,8 +195,8 @@ fn a_failing_point_is_a_row_and_the_sweep_goes_on() {
     );
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    ok(&sweep(&[&file, &"--out", &out, &"--jobs", &"1"]));
-    let (header, rows) = results(&out);
+    assert_sweep_ok(&sweep(&[&file, &"--out", &out, &"--jobs", &"1"]));
+    let (header, rows) = sweep_results(&out);
     assert_eq!(rows.len(), 2);
     let exit = cell(&header, &rows[0], "exit");
     assert!(
@@ -308,13 +280,13 @@ fn an_interrupted_sweep_stops_cleanly_and_resume_finishes_it() {
     );
 
     let o = sweep(&[&file, &"--out", &out, &"--resume", &"--jobs", &"2"]);
-    ok(&o);
+    assert_sweep_ok(&o);
     let after = run_pids(&out);
     assert_eq!(after.len(), 6);
     for k in &kept {
         assert!(after.contains(k), "finished point {} was run again", k.0);
     }
-    let (_, rows) = results(&out);
+    let (_, rows) = sweep_results(&out);
     assert_eq!(rows.len(), 6);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();

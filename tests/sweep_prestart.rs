@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{dfav, out_dir, scenario};
+use common::{assert_sweep_ok, dfav, out_dir, processes_with, scenario, sweep_results};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -80,59 +80,14 @@ fn remove_location(root: &Path, prefix: &str) {
     }
 }
 
-/// Live processes whose command line holds `needle` (a run id).
-fn processes_with(needle: &str) -> Vec<String> {
-    let mut v = vec![];
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
-        let state = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
-        let zombie = state
-            .rsplit_once(')')
-            .is_some_and(|(_, r)| r.trim_start().starts_with('Z'));
-        if cmd.contains(needle) && !zombie {
-            v.push(cmd);
-        }
-    }
-    v
-}
-
 fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>], iox2: &Path) -> Output {
-    let mut c = dfav();
-    c.arg("sweep")
-        .env("IOX2_LOG_LEVEL", "Error")
-        .env("DFAV_IOX2_CONFIG", iox2);
-    for a in args {
-        c.arg(a);
-    }
-    c.output().expect("dfav sweep runs")
+    common::sweep(args, Some(iox2))
 }
 
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "dfav sweep failed: {}\nstderr: {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-/// results.csv without the `wall_` columns.
+/// results.csv without the `wall_` columns, the header first.
 fn results(dir: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(dir.join("results.csv")).expect("results.csv written");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|i| !header[*i].starts_with("wall_"))
-        .collect();
-    std::iter::once(keep.iter().map(|i| header[*i].to_string()).collect())
-        .chain(lines.map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|i| cells[*i].to_string()).collect()
-        }))
-        .collect()
+    let (header, rows) = sweep_results(dir);
+    std::iter::once(header).chain(rows).collect()
 }
 
 #[test]
@@ -145,20 +100,20 @@ fn prestarted_rows_equal_cold_rows_and_single_runs_with_one_and_two_jobs() {
         &[&file, &"--out", &cold, &"--jobs", &"1", &"--no-prestart"],
         &iox2,
     );
-    ok(&o);
+    assert_sweep_ok(&o);
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("(--no-prestart)"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
     let o = sweep(&[&file, &"--out", &pre1, &"--jobs", &"1"], &iox2);
-    ok(&o);
+    assert_sweep_ok(&o);
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("pre-started"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    ok(&sweep(
+    assert_sweep_ok(&sweep(
         &[&file, &"--out", &pre2, &"--jobs", &"2", &"--keep-runs"],
         &iox2,
     ));

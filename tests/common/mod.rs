@@ -109,18 +109,64 @@ pub fn rerun_cli() -> Option<PathBuf> {
     }
 }
 
-/// Processes whose command line mentions `needle` (to find orphans).
+/// Live processes whose command line mentions `needle` (to find orphans); zombies (ended,
+/// not yet reaped by their parent) are not counted.
 pub fn processes_with(needle: &str) -> Vec<String> {
     let mut found = vec![];
     for entry in std::fs::read_dir("/proc").unwrap().flatten() {
         if let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) {
             let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
-            if cmd.contains(needle) && !cmd.contains("cargo") {
+            let stat = std::fs::read_to_string(entry.path().join("stat")).unwrap_or_default();
+            let zombie = stat
+                .rsplit_once(')')
+                .is_some_and(|(_, rest)| rest.trim_start().starts_with('Z'));
+            if cmd.contains(needle) && !cmd.contains("cargo") && !zombie {
                 found.push(cmd);
             }
         }
     }
     found
+}
+
+/// `dfav sweep ARGS` (iceoryx2's log at Error), with `DFAV_IOX2_CONFIG` = `iox2` if given.
+pub fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>], iox2: Option<&Path>) -> Output {
+    let mut c = dfav();
+    c.arg("sweep").env("IOX2_LOG_LEVEL", "Error");
+    if let Some(file) = iox2 {
+        c.env("DFAV_IOX2_CONFIG", file);
+    }
+    for a in args {
+        c.arg(a);
+    }
+    c.output().expect("dfav sweep runs")
+}
+
+/// Panics with the sweep's stderr unless it succeeded.
+pub fn assert_sweep_ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "dfav sweep failed: {}\nstderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// A sweep's results.csv as (header, rows) without the `wall_` columns.
+pub fn sweep_results(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(dir.join("results.csv")).expect("results.csv written");
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|i| !header[*i].starts_with("wall_"))
+        .collect();
+    let rows = lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), header.len(), "unquoted row: {l}");
+            keep.iter().map(|i| cells[*i].to_string()).collect()
+        })
+        .collect();
+    (keep.iter().map(|i| header[*i].clone()).collect(), rows)
 }
 
 /// Start `dfav run ARGS --run-id ID --out DIR` in the background (output discarded).
