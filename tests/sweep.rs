@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{assert_sweep_ok, dfav, out_dir, report, scenario, sweep_results};
+use common::{assert_sweep_ok, dfav, interrupt, out_dir, report, scenario, sweep_results};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -258,13 +258,7 @@ fn an_interrupted_sweep_stops_cleanly_and_resume_finishes_it() {
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
         std::thread::sleep(Duration::from_millis(20));
     }
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGINT,
-    )
-    .unwrap();
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (o, err) = interrupt(child);
     assert_eq!(o.status.code(), Some(130), "interrupted: {err}");
     assert!(err.contains("--resume"), "{err}");
     let kept = run_pids(&out);

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{assert_sweep_ok, dfav, out_dir, processes_with, scenario, sweep_results};
+use common::{assert_sweep_ok, dfav, interrupt, out_dir, processes_with, scenario, sweep_results};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -223,14 +223,8 @@ fn a_prestarted_run_without_its_point_ends_with_nothing_left() {
     wait_held(&run, &mut child);
     // stdin stays open: only the signal ends the wait.
     let stdin = child.stdin.take();
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGINT,
-    )
-    .unwrap();
-    let o = child.wait_with_output().unwrap();
+    let (o, err) = interrupt(child);
     drop(stdin);
-    let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
         err.contains("stopped by a signal before its point"),
@@ -306,13 +300,7 @@ fn an_interrupted_prestarted_sweep_leaves_no_process_file_or_run_folder() {
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
         std::thread::sleep(Duration::from_millis(5));
     }
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGINT,
-    )
-    .unwrap();
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (o, err) = interrupt(child);
     assert_eq!(o.status.code(), Some(130), "interrupted: {err}");
     assert!(kept() < 8, "the sweep stopped part-way");
     let runs: Vec<_> = std::fs::read_dir(out.join("runs"))

@@ -128,6 +128,18 @@ pub fn processes_with(needle: &str) -> Vec<String> {
     found
 }
 
+/// SIGINT to `child` (a dfav run or sweep), then its exit and output; the stderr as text.
+pub fn interrupt(child: std::process::Child) -> (Output, String) {
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    (o, err)
+}
+
 /// `dfav sweep ARGS` (iceoryx2's log at Error), with `DFAV_IOX2_CONFIG` = `iox2` if given.
 pub fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>], iox2: Option<&Path>) -> Output {
     let mut c = dfav();
