@@ -78,8 +78,8 @@ fn run(cli: &Cli) -> Result<(), String> {
     let mut node = ControllerNode::new(ports, cli, &scenario)?;
     // Started mid-run (a restart): the first Mode that arrives is the step we rejoin at.
     let mut first = Some(announce_ready_until_first(
-        &node.modes,
-        &mut node.heartbeat,
+        &node.ports.modes,
+        &mut node.ports.heartbeat,
         args.wait,
         &stop,
         STARTUP,
@@ -91,8 +91,9 @@ fn run(cli: &Cli) -> Result<(), String> {
             Some(m) => Some(m),
             None => {
                 let wait = node.order.wait(args.wait);
-                node.heartbeat
-                    .recv_beating(&node.modes, slice, wait)
+                node.ports
+                    .heartbeat
+                    .recv_beating(&node.ports.modes, slice, wait)
                     .map_err(|e| e.to_string())?
             }
         };
@@ -135,12 +136,7 @@ impl Ports {
 struct ControllerNode {
     laws: Controller,
     h: f64,
-    states: Receiver<StateMsg>,
-    modes: Receiver<ModeMsg>,
-    commands: Sender<CommandMsg>,
-    heartbeat: Heartbeat,
-    supervisor: PeerWatch,
-    plant: PeerWatch,
+    ports: Ports,
     drop: Dropper,
     corrupt_at: Option<f64>,
     /// Sim-time window [from, to) in which no Command is published (`--mute`).
@@ -168,12 +164,7 @@ impl ControllerNode {
         Ok(ControllerNode {
             laws: Controller::new(scenario).map_err(|e| e.to_string())?,
             h,
-            states: ports.states,
-            modes: ports.modes,
-            commands: ports.commands,
-            heartbeat: ports.heartbeat,
-            supervisor: ports.supervisor,
-            plant: ports.plant,
+            ports,
             drop: Dropper::new(cli.common.drop_every),
             corrupt_at: cli.corrupt_command_at,
             mute: cli.mute,
@@ -228,16 +219,19 @@ impl ControllerNode {
             t >= from - 0.5 * self.h && t < to - 0.5 * self.h
         });
         if terminal || (!self.drop.drop_this() && !muted) {
-            self.commands.send(&command).map_err(|e| e.to_string())?;
+            self.ports
+                .commands
+                .send(&command)
+                .map_err(|e| e.to_string())?;
         }
-        self.heartbeat.handled_deferred(k, self.timing);
+        self.ports.heartbeat.handled_deferred(k, self.timing);
         if terminal {
-            self.heartbeat.beat(life::DONE, k);
+            self.ports.heartbeat.beat(life::DONE, k);
         }
         if !terminal && mode.flags & chain_flags::MODE_LOST == 0 {
             // Off the loop's path (Command k is out): busy-poll may sleep here to draw the core's
             // round-robin again.
-            let last_poll = self.modes.last_empty_poll_ns();
+            let last_poll = self.ports.modes.last_empty_poll_ns();
             let action = self
                 .order
                 .after_command(mode.state_stamp_ns, last_poll, self.period_ns);
@@ -276,9 +270,10 @@ impl ControllerNode {
                 || (resample && s.header.seq == k && s.flags & bus::state_flags::RESAMPLE == 0)
         };
         while self.state.is_none_or(|s| behind(&s)) {
-            let next = match self.states.try_recv().map_err(|e| e.to_string())? {
+            let next = match self.ports.states.try_recv().map_err(|e| e.to_string())? {
                 Some(s) => Some(s),
                 None if clock::now_ns() < give_up => self
+                    .ports
                     .states
                     .recv_until(give_up, self.wait)
                     .map_err(|e| e.to_string())?,
@@ -306,11 +301,13 @@ impl ControllerNode {
     /// No Mode for a while. In lockstep, a Mode the supervisor reports published but that never
     /// arrived was lost: Command k is computed with the last decision.
     fn on_silence(&mut self, mode: TimingMode) -> Result<bool, String> {
-        self.supervisor.poll();
+        self.ports.supervisor.poll();
         let expected = self.mode.map_or(0, |m| m.header.seq + 1);
-        if mode == TimingMode::Lockstep && self.mode.is_some() && self.supervisor.handled(expected)
+        if mode == TimingMode::Lockstep
+            && self.mode.is_some()
+            && self.ports.supervisor.handled(expected)
         {
-            if let Some(m) = self.modes.try_recv().map_err(|e| e.to_string())? {
+            if let Some(m) = self.ports.modes.try_recv().map_err(|e| e.to_string())? {
                 return self.on_mode(&m);
             }
             eprintln!("dfav-controller: Mode {expected} lost; last decision held");
@@ -321,8 +318,8 @@ impl ControllerNode {
         }
         // The plant's heartbeat names its pid: then liveness is a /proc read, not iceoryx2's
         // Node::list (milliseconds and ~10 000 allocations, which a loaded VM can ill afford).
-        self.plant.poll();
-        if !self.plant.alive() {
+        self.ports.plant.poll();
+        if !self.ports.plant.alive() {
             eprintln!("dfav-controller: the plant is gone: nothing left to control");
             return Ok(true);
         }
