@@ -15,7 +15,6 @@ use crate::launch::{self, HeldRecorder, LaunchError, RecorderSetup};
 use crate::plan::{prestart_frame, Plan, PlanError, PrestartFrame};
 use crate::record::Progress;
 use crate::run::{self, RunError};
-use crate::watch::Watch;
 use bus::process::StopFlag;
 use std::io::BufRead;
 use std::process::ExitCode;
@@ -91,13 +90,7 @@ pub fn run(mut args: RunArgs) -> Result<ExitCode, RunError> {
     let recorder = recorder.release(RecorderSetup::of(&plan))?;
     let started_at = Instant::now();
     open_gates(&mut procs);
-    let watch = Watch::new(
-        procs,
-        &plan.faults,
-        plan.restart_on_failure.clone(),
-        Arc::clone(&progress),
-        plan.scenario.sim.rate,
-    );
+    let watch = run::watch_of(&plan, procs, &progress);
     let (recording, outcome) =
         run::watch_until_over(&plan, watch, Ok(()), &progress, recorder, &stop);
     run::finish(&plan, recording?, outcome, started_at)

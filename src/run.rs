@@ -107,6 +107,21 @@ pub fn finish(
     })
 }
 
+/// The watch of `plan`'s processes: its launcher-timed faults, its restarts, its rate.
+pub(crate) fn watch_of(
+    plan: &Plan,
+    procs: Vec<crate::children::Process>,
+    progress: &Arc<Progress>,
+) -> Watch {
+    Watch::new(
+        procs,
+        &plan.faults,
+        plan.restart_on_failure.clone(),
+        Arc::clone(progress),
+        plan.scenario.sim.rate,
+    )
+}
+
 /// Launch, watch until the run is over, end the processes and collect the recording.
 fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
     let progress = Arc::new(Progress::default());
@@ -117,14 +132,7 @@ fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
     let (procs, started) = launch::start_processes(plan, |procs| {
         seat::take_seats(plan, seats.as_mut(), &stop, procs).map(|taken| external = taken)
     });
-    let watch = Watch::new(
-        procs,
-        &plan.faults,
-        plan.restart_on_failure.clone(),
-        Arc::clone(&progress),
-        plan.scenario.sim.rate,
-    )
-    .with_external(
+    let watch = watch_of(plan, procs, &progress).with_external(
         external,
         seats.as_mut().map(|s| s.take_lives()).unwrap_or_default(),
     );
