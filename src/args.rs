@@ -38,7 +38,8 @@ pub struct RunArgs {
     /// realtime uses events up to 2 kHz (the period holds 5 x the event chain's closed-loop
     /// p99, 100 µs as measured by `dfav bench` on a 2-core VM) and busy-poll above, lockstep
     /// busy-poll (the fastest); busy-poll with the plant, supervisor and controller on the last
-    /// core (the launcher on core 0; an unpinned loop is pinned so) and without SCHED_FIFO,
+    /// CPU the run may use (the launcher on the first; an unpinned loop is pinned so) and
+    /// without SCHED_FIFO,
     /// events on one core or a split `--pin`. The choice and its reason are printed and in
     /// report.json (timing.wait); docs/performance.md, "Wait strategy by rate and mode".
     #[arg(long, default_value = "auto", value_parser = WaitRequest::parse)]

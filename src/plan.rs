@@ -119,18 +119,18 @@ impl Plan {
         let (scenario, origin) = resolve_scenario(&args.scenario)?;
         refuse_bad_wall_reference(&scenario, args.force)?;
         let placement = loop_placement(args.pin.as_deref());
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let machine = Machine::this_process();
         // Only auto looks at the load (the one read of /proc here, BUSY_SAMPLE long).
-        let loop_core_busy = (args.wait == WaitRequest::Auto && cores > 1)
-            .then(|| sample_core_busy(busy_poll_core(placement, cores), BUSY_SAMPLE))
+        let loop_core_busy = (args.wait == WaitRequest::Auto && machine.cores > 1)
+            .then(|| sample_core_busy(busy_poll_core(placement, &machine), BUSY_SAMPLE))
             .flatten();
         let wait_choice = choose_wait(
             args.wait,
             mode,
             scenario.sim.rate,
             Machine {
-                cores,
                 loop_core_busy,
+                ..machine
             },
             placement,
             EVENT_LOOP_P99_US,
@@ -464,15 +464,12 @@ fn external_settings(args: &RunArgs) -> Result<std::time::Duration, PlanError> {
     Ok(std::time::Duration::from_secs_f64(t))
 }
 
-/// `--rt`, its placement: realtime, the loop on the last core, the launcher and the bridge on
-/// core 0 (with one core, everything on it).
+/// `--rt`, its placement: realtime, the loop on the last CPU the run may use, the launcher and
+/// the bridge on the first (with one CPU, everything on it).
 fn apply_rt_placement(args: &mut RunArgs) {
     args.mode = Some(TimingMode::Realtime);
     if args.pin.is_none() {
-        let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
-        args.pin = Some(format!(
-            "plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0"
-        ));
+        args.pin = Some(Machine::this_process().busy_poll_pin());
     }
 }
 

@@ -38,10 +38,41 @@ pub const BUSY_SAMPLE: std::time::Duration = std::time::Duration::from_millis(40
 /// What the rule needs of the machine.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Machine {
+    /// How many CPUs the run may use (its affinity mask).
     pub cores: usize,
+    /// The lowest and the highest of those CPUs: the launcher's and the loop's under
+    /// busy-poll. In a cpuset such as {6, 7} (a Slurm task, a Kubernetes pod) they are 6 and 7,
+    /// not 0 and 1.
+    pub first_cpu: usize,
+    pub last_cpu: usize,
     /// The share of the loop's core (the pinned one, else the last) that other work used just
     /// before the run, 0–1 (None: not known, taken as idle).
     pub loop_core_busy: Option<f64>,
+}
+
+impl Machine {
+    /// The machine of `cpus` (lowest first, not empty: [`bus::process::allowed_cpus`]), its
+    /// load not yet known.
+    pub fn of(cpus: &[usize]) -> Machine {
+        Machine {
+            cores: cpus.len().max(1),
+            first_cpu: cpus.first().copied().unwrap_or(0),
+            last_cpu: cpus.last().copied().unwrap_or(0),
+            loop_core_busy: None,
+        }
+    }
+
+    /// The machine this process runs on ([`bus::process::allowed_cpus`]).
+    pub fn this_process() -> Machine {
+        Machine::of(&bus::process::allowed_cpus())
+    }
+
+    /// `--pin` of busy-poll's placement: the loop on the last CPU, the launcher and the bridge
+    /// on the first.
+    pub fn busy_poll_pin(&self) -> String {
+        let (first, last) = (self.first_cpu, self.last_cpu);
+        format!("plant={last},supervisor={last},controller={last},launcher={first},viewer-bridge={first}")
+    }
 }
 
 /// The share of `cpu`'s time spent busy (not idle, not waiting for I/O) over `over`, from
@@ -70,10 +101,10 @@ pub fn sample_core_busy(cpu: usize, over: std::time::Duration) -> Option<f64> {
 }
 
 /// The core the loop runs busy-poll on at `placement`: its pinned core, else the last.
-pub fn busy_poll_core(placement: LoopPlacement, cores: usize) -> usize {
+pub fn busy_poll_core(placement: LoopPlacement, machine: &Machine) -> usize {
     match placement {
         LoopPlacement::OneCore(c) => c,
-        _ => cores.saturating_sub(1),
+        _ => machine.last_cpu,
     }
 }
 
@@ -137,7 +168,8 @@ pub struct WaitChoice {
     pub chosen: WaitStrategy,
     pub reason: String,
     /// Busy-poll chosen for an unpinned loop: the placement it holds with
-    /// (`plant=N,supervisor=N,controller=N,launcher=0,viewer-bridge=0`, N the last core).
+    /// (`plant=N,supervisor=N,controller=N,launcher=F,viewer-bridge=F`, N the last allowed CPU,
+    /// F the first: [`Machine::busy_poll_pin`]).
     pub pin: Option<String>,
 }
 
@@ -206,8 +238,8 @@ pub fn choose_wait(
             None,
         );
     }
-    let last = cores - 1;
-    let core = busy_poll_core(placement, cores);
+    let (first, last) = (machine.first_cpu, machine.last_cpu);
+    let core = busy_poll_core(placement, &machine);
     if let Some(busy) = machine.loop_core_busy.filter(|&b| b > BUSY_LIMIT) {
         if placement != LoopPlacement::Split {
             return choice(
@@ -220,10 +252,8 @@ pub fn choose_wait(
     match placement {
         LoopPlacement::Unpinned => choice(
             WaitStrategy::BusyPoll,
-            format!("{why}: busy-poll, with the plant, supervisor and controller on core {last} and the launcher on core 0"),
-            Some(format!(
-                "plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0"
-            )),
+            format!("{why}: busy-poll, with the plant, supervisor and controller on core {last} and the launcher on core {first}"),
+            Some(machine.busy_poll_pin()),
         ),
         LoopPlacement::OneCore(c) => choice(
             WaitStrategy::BusyPoll,
@@ -266,8 +296,8 @@ mod tests {
 
     fn idle(cores: usize) -> Machine {
         Machine {
-            cores,
             loop_core_busy: Some(0.05),
+            ..Machine::of(&(0..cores).collect::<Vec<_>>())
         }
     }
 
@@ -367,8 +397,8 @@ mod tests {
     fn a_core_busy_with_other_work_gets_events() {
         for mode in [RT, LS] {
             let busy = Machine {
-                cores: 2,
                 loop_core_busy: Some(BUSY_LIMIT + 0.01),
+                ..Machine::of(&[0, 1])
             };
             let c = choose_wait(
                 WaitRequest::Auto,
@@ -380,10 +410,7 @@ mod tests {
             );
             assert_eq!(c.chosen, WaitStrategy::Event);
             assert!(c.reason.contains("core 1 was 51 % busy"), "{}", c.reason);
-            let unknown = Machine {
-                cores: 2,
-                loop_core_busy: None,
-            };
+            let unknown = Machine::of(&[0, 1]);
             let c = choose_wait(
                 WaitRequest::Auto,
                 mode,
@@ -394,8 +421,48 @@ mod tests {
             );
             assert_eq!(c.chosen, WaitStrategy::BusyPoll, "unknown: taken as idle");
         }
-        assert_eq!(busy_poll_core(LoopPlacement::Unpinned, 4), 3);
-        assert_eq!(busy_poll_core(LoopPlacement::OneCore(2), 4), 2);
+        let four = Machine::of(&[0, 1, 2, 3]);
+        assert_eq!(busy_poll_core(LoopPlacement::Unpinned, &four), 3);
+        assert_eq!(busy_poll_core(LoopPlacement::OneCore(2), &four), 2);
+    }
+
+    #[test]
+    fn busy_poll_is_placed_on_the_cpus_the_run_may_use() {
+        // A cpuset of CPUs 6 and 7 (a Slurm task, a Kubernetes pod): the loop on 7, the
+        // launcher on 6, never on CPUs outside the set.
+        let task = Machine::of(&[6, 7]);
+        assert_eq!((task.cores, task.first_cpu, task.last_cpu), (2, 6, 7));
+        let c = choose_wait(
+            WaitRequest::Auto,
+            LS,
+            1000.0,
+            task,
+            LoopPlacement::Unpinned,
+            EVENT_LOOP_P99_US,
+        );
+        assert_eq!(c.chosen, WaitStrategy::BusyPoll, "{}", c.reason);
+        assert_eq!(
+            c.pin.as_deref(),
+            Some("plant=7,supervisor=7,controller=7,launcher=6,viewer-bridge=6")
+        );
+        assert!(
+            c.reason.contains("on core 7 and the launcher on core 6"),
+            "{}",
+            c.reason
+        );
+        assert_eq!(busy_poll_core(LoopPlacement::Unpinned, &task), 7);
+        // One allowed CPU, whatever its number: no second core for the launcher.
+        let one = Machine::of(&[5]);
+        assert_eq!((one.cores, one.first_cpu, one.last_cpu), (1, 5, 5));
+        let c = choose_wait(
+            WaitRequest::Auto,
+            LS,
+            1000.0,
+            one,
+            LoopPlacement::Unpinned,
+            EVENT_LOOP_P99_US,
+        );
+        assert_eq!(c.chosen, WaitStrategy::Event, "{}", c.reason);
     }
 
     #[test]

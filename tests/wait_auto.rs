@@ -10,8 +10,22 @@ use common::*;
 
 const HOVER: &str = "hover-step.toml";
 
+/// The CPUs this test (and the dfav it starts) may run on, lowest first.
+fn allowed_cpus() -> Vec<usize> {
+    let set = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).unwrap();
+    (0..nix::sched::CpuSet::count())
+        .filter(|&c| set.is_set(c).unwrap_or(false))
+        .collect()
+}
+
 fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
+    allowed_cpus().len()
+}
+
+/// Busy-poll's placement: the loop on the last allowed CPU, the launcher on the first.
+fn first_and_last() -> (usize, usize) {
+    let cpus = allowed_cpus();
+    (cpus[0], cpus[cpus.len() - 1])
 }
 
 /// What auto chose where busy-poll is the answer, checked against its reason: busy-poll with two
@@ -22,8 +36,11 @@ fn assert_busy_poll_where_it_holds(w: &serde_json::Value) {
     let loaded = reason.contains("% busy with other work");
     if cores() >= 2 && !loaded {
         assert_eq!(w["chosen"], "busy-poll", "{w}");
-        let last = cores() - 1;
-        assert!(reason.contains(&format!("core {last}")), "{w}");
+        let (first, last) = first_and_last();
+        assert!(
+            reason.contains(&format!("core {last} and the launcher on core {first}")),
+            "{w}"
+        );
     } else {
         assert_eq!(w["chosen"], "event", "{w}");
         assert!(w["pin"].is_null(), "{w}");
@@ -49,10 +66,10 @@ fn the_default_wait_is_chosen_by_mode_and_rate_and_reported() {
     assert_eq!(r["wait_strategy"], w["chosen"]);
     assert!(w["reason"].as_str().unwrap().starts_with("lockstep"), "{w}");
     if w["chosen"] == "busy-poll" {
-        let last = cores() - 1;
+        let (first, last) = first_and_last();
         assert_eq!(
             w["pin"],
-            format!("plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0")
+            format!("plant={last},supervisor={last},controller={last},launcher={first},viewer-bridge={first}")
         );
     }
     assert!(

@@ -21,10 +21,7 @@ pub(super) const JITTER_OVER_CYCLICTEST: f64 = 1.2;
 /// The machine as the bench sees it: its cores, the loop's core taken as idle (the bench
 /// measures each strategy on whatever load there is, and says so in its figures).
 fn machine() -> Machine {
-    Machine {
-        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        loop_core_busy: None,
-    }
+    Machine::this_process()
 }
 
 /// Where the bench's `--placement` puts the plant, the supervisor and the controller.

@@ -80,10 +80,10 @@ impl RunWait {
                 reason: format!("{jobs} runs at once share the cores"),
             };
         }
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let machine = Machine::this_process();
         let placement = LoopPlacement::Unpinned;
-        let loop_core_busy = (cores > 1)
-            .then(|| sample_core_busy(busy_poll_core(placement, cores), BUSY_SAMPLE))
+        let loop_core_busy = (machine.cores > 1)
+            .then(|| sample_core_busy(busy_poll_core(placement, &machine), BUSY_SAMPLE))
             .flatten();
         // Lockstep: the rate does not enter the rule (it is the realtime budget's).
         let choice = choose_wait(
@@ -91,8 +91,8 @@ impl RunWait {
             bus::process::TimingMode::Lockstep,
             1000.0,
             Machine {
-                cores,
                 loop_core_busy,
+                ..machine
             },
             placement,
             EVENT_LOOP_P99_US,
@@ -389,15 +389,16 @@ mod tests {
     fn one_run_at_a_time_gets_a_strategy_dfav_run_accepts_with_its_placement() {
         let w = RunWait::choose(1);
         let parsed = WaitStrategy::parse(&w.wait).expect("a --wait value");
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         match parsed {
-            // Busy-poll holds only with the loop on one core and the launcher on core 0.
+            // Busy-poll holds only with the loop on one core and the launcher on another: the
+            // last and the first CPU this process may use.
             WaitStrategy::BusyPoll => {
-                let last = cores - 1;
+                let cpus = bus::process::allowed_cpus();
+                let (first, last) = (cpus[0], cpus[cpus.len() - 1]);
                 assert_eq!(
                     w.pin.as_deref(),
                     Some(
-                        format!("plant={last},supervisor={last},controller={last},launcher=0,viewer-bridge=0")
+                        format!("plant={last},supervisor={last},controller={last},launcher={first},viewer-bridge={first}")
                             .as_str()
                     ),
                     "{}",

@@ -190,6 +190,23 @@ pub fn pin_to_cpu(cpu: usize) -> Result<String, RtError> {
     Ok(String::new())
 }
 
+/// The CPUs this process may run on (its affinity mask: all online CPUs, or the set a cpuset,
+/// `taskset`, Slurm or Kubernetes gave it), lowest first; 0..available_parallelism if the mask
+/// cannot be read.
+pub fn allowed_cpus() -> Vec<usize> {
+    let from_mask = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0))
+        .ok()
+        .map(|set| {
+            (0..nix::sched::CpuSet::count())
+                .filter(|&c| set.is_set(c).unwrap_or(false))
+                .collect::<Vec<_>>()
+        })
+        .filter(|cpus| !cpus.is_empty());
+    from_mask.unwrap_or_else(|| {
+        (0..std::thread::available_parallelism().map_or(1, |n| n.get())).collect()
+    })
+}
+
 /// SCHED_FIFO at `prio` through `chrt` semantics; this build uses the rlimit check and reports.
 pub fn set_fifo(prio: i32) -> Result<String, RtError> {
     if !(1..=99).contains(&prio) {
