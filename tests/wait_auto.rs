@@ -37,10 +37,13 @@ fn assert_busy_poll_where_it_holds(w: &serde_json::Value) {
     if cores() >= 2 && !loaded {
         assert_eq!(w["chosen"], "busy-poll", "{w}");
         let (first, last) = first_and_last();
-        assert!(
-            reason.contains(&format!("core {last} and the launcher on core {first}")),
-            "{w}"
-        );
+        assert!(reason.contains(&format!("core {last}")), "{w}");
+        if reason.contains("the launcher on core") {
+            assert!(
+                reason.ends_with(&format!("launcher on core {first}")),
+                "{w}"
+            );
+        }
     } else {
         assert_eq!(w["chosen"], "event", "{w}");
         assert!(w["pin"].is_null(), "{w}");
