@@ -10,21 +10,14 @@ use common::*;
 
 const HOVER: &str = "hover-step.toml";
 
-/// The CPUs this test (and the dfav it starts) may run on, lowest first.
-fn allowed_cpus() -> Vec<usize> {
-    let set = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).unwrap();
-    (0..nix::sched::CpuSet::count())
-        .filter(|&c| set.is_set(c).unwrap_or(false))
-        .collect()
-}
-
+/// The CPUs this test (and the dfav it starts, which inherits its mask) may run on.
 fn cores() -> usize {
-    allowed_cpus().len()
+    bus::process::allowed_cpus().len()
 }
 
 /// Busy-poll's placement: the loop on the last allowed CPU, the launcher on the first.
 fn first_and_last() -> (usize, usize) {
-    let cpus = allowed_cpus();
+    let cpus = bus::process::allowed_cpus();
     (cpus[0], cpus[cpus.len() - 1])
 }
 
