@@ -122,6 +122,11 @@ pub struct RunArgs {
     /// "Start-up cost"). stdin ending without `go` ends everything with nothing run.
     #[arg(long, hide = true)]
     pub prestart: bool,
+    /// (used by `dfav sweep`) With --prestart: run point after point on the same processes,
+    /// each point `out DIR`, its `set` lines and `go` on stdin, each answered by a line
+    /// `done CODE more|last` on stdout (docs/sweeps.md, "Start-up cost").
+    #[arg(long, hide = true, requires = "prestart")]
+    pub resident: bool,
 }
 
 fn parse_segment_secs(s: &str) -> Result<f64, String> {

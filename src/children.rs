@@ -4,6 +4,7 @@ use std::fmt;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// Why a process could not be started.
@@ -42,10 +43,69 @@ pub struct Process {
     pub name: &'static str,
     pub child: Child,
     pub log: PathBuf,
-    pub status: Option<ExitStatus>,
+    /// How its part in the run ended, once it did.
+    pub status: Option<Ended>,
     /// Binary and arguments, to start it again (`--restart-on-failure`).
     pub binary: String,
     pub args: Vec<String>,
+    /// A resident process (`--resident`): its returns to the start gate.
+    resident: Option<Resident>,
+}
+
+/// How a process's part in a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ended {
+    /// It exited.
+    Exited(ExitStatus),
+    /// A resident process came back to its start gate: its run ended normally, and it holds
+    /// for the next one.
+    AtGate,
+}
+
+impl Ended {
+    /// Exit status 0, or back at the gate.
+    pub fn success(&self) -> bool {
+        match self {
+            Ended::Exited(s) => s.success(),
+            Ended::AtGate => true,
+        }
+    }
+
+    /// "exited with code 1", "killed by signal 9 (SIGKILL)", "back at its start gate".
+    pub fn describe(&self) -> String {
+        match self {
+            Ended::Exited(s) => describe(s),
+            Ended::AtGate => "back at its start gate".into(),
+        }
+    }
+}
+
+/// What a resident process says on its stdout, a line each, read by a thread of the launcher:
+/// `held` (bus::process::HELD_REPLY) each time it holds at its gate, `released`
+/// (bus::process::RELEASED_REPLY) each time the gate opened and it forgot the run before.
+struct Resident {
+    replies: mpsc::Receiver<bool>,
+    /// Holds and releases it said so far.
+    held: u64,
+    acknowledged: u64,
+    /// Runs it was released to.
+    released: u64,
+}
+
+impl Resident {
+    fn read(&mut self) {
+        while let Ok(held) = self.replies.try_recv() {
+            self.count(held);
+        }
+    }
+
+    fn count(&mut self, held: bool) {
+        if held {
+            self.held += 1;
+        } else {
+            self.acknowledged += 1;
+        }
+    }
 }
 
 /// Directory of the dfav binaries: beside the running `dfav` executable.
@@ -85,7 +145,7 @@ pub fn spawn(
     args: &[String],
     log: &Path,
 ) -> Result<Process, SpawnError> {
-    spawn_with(name, binary, args, log, Stdio::null())
+    spawn_with(name, binary, args, log, Stdio::null(), false)
 }
 
 /// [`spawn`] with stdin a pipe from the launcher: for a process held at its start gate
@@ -96,7 +156,42 @@ pub fn spawn_held(
     args: &[String],
     log: &Path,
 ) -> Result<Process, SpawnError> {
-    spawn_with(name, binary, args, log, Stdio::piped())
+    spawn_with(name, binary, args, log, Stdio::piped(), false)
+}
+
+/// [`spawn_held`] for a resident process (`--resident`): its stdout is a pipe too, on which it
+/// says each time it is back at its gate; [`Process::release_to`] gives it each run.
+pub fn spawn_resident(
+    name: &'static str,
+    binary: &str,
+    args: &[String],
+    log: &Path,
+) -> Result<Process, SpawnError> {
+    let mut p = spawn_with(name, binary, args, log, Stdio::piped(), true)?;
+    let (tx, replies) = mpsc::channel();
+    if let Some(stdout) = p.child.stdout.take() {
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::BufReader::new(stdout).lines() {
+                let Ok(line) = line else { return };
+                let reply = match line.as_str() {
+                    bus::process::HELD_REPLY => true,
+                    bus::process::RELEASED_REPLY => false,
+                    _ => continue,
+                };
+                if tx.send(reply).is_err() {
+                    return;
+                }
+            }
+        });
+    }
+    p.resident = Some(Resident {
+        replies,
+        held: 0,
+        acknowledged: 0,
+        released: 0,
+    });
+    Ok(p)
 }
 
 fn spawn_with(
@@ -105,6 +200,7 @@ fn spawn_with(
     args: &[String],
     log: &Path,
     stdin: Stdio,
+    stdout_piped: bool,
 ) -> Result<Process, SpawnError> {
     let path = bin_dir()?.join(binary);
     if !path.exists() {
@@ -122,7 +218,11 @@ fn spawn_with(
         .args(args)
         .envs(process_env(name, |k| std::env::var_os(k)))
         .stdin(stdin)
-        .stdout(Stdio::from(out))
+        .stdout(if stdout_piped {
+            Stdio::piped()
+        } else {
+            Stdio::from(out)
+        })
         .stderr(Stdio::from(err))
         .spawn()
         .map_err(|e| SpawnError::Start(path.clone(), e))?;
@@ -133,15 +233,22 @@ fn spawn_with(
         status: None,
         binary: binary.to_string(),
         args: args.to_vec(),
+        resident: None,
     })
 }
 
 impl Process {
-    /// Has it exited? (records the status once)
-    pub fn poll(&mut self) -> Option<ExitStatus> {
+    /// Has its part in the run ended: has it exited, or (a resident process) is it back at its
+    /// start gate after the run it was released to? (records the status once)
+    pub fn poll(&mut self) -> Option<Ended> {
         if self.status.is_none() {
             if let Ok(Some(s)) = self.child.try_wait() {
-                self.status = Some(s);
+                self.status = Some(Ended::Exited(s));
+            } else if let Some(r) = self.resident.as_mut() {
+                r.read();
+                if r.released > 0 && r.held > r.released {
+                    self.status = Some(Ended::AtGate);
+                }
             }
         }
         self.status
@@ -186,9 +293,65 @@ impl Process {
         }
     }
 
-    /// A process held at its start gate: close its stdin without `go` (it ends, nothing run).
+    /// A resident process held at its start gate: give it its next run, the scenario file to
+    /// run and the log its stderr goes to from now on (its stdin stays open for the run after).
+    pub fn release_to(&mut self, scenario: &Path, log: &Path) -> std::io::Result<()> {
+        use std::io::Write;
+        let Some(resident) = self.resident.as_mut() else {
+            return self.release();
+        };
+        let stdin = self.child.stdin.as_mut().ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::BrokenPipe, "its start gate is closed")
+        })?;
+        let text = format!(
+            "scenario {}\nlog {}\ngo\n",
+            scenario.display(),
+            log.display()
+        );
+        resident.released += 1;
+        self.log = log.to_path_buf();
+        self.status = None;
+        stdin.write_all(text.as_bytes())?;
+        stdin.flush()
+    }
+
+    /// A resident process just released ([`Process::release_to`]): wait up to `limit` for it to
+    /// say that it has forgotten the run before. False: it did not (it died, or is stuck; the
+    /// watch finds out which).
+    pub fn await_release(&mut self, limit: Duration) -> bool {
+        let Some(r) = self.resident.as_mut() else {
+            return true;
+        };
+        let until = Instant::now() + limit;
+        while r.acknowledged < r.released {
+            match r
+                .replies
+                .recv_timeout(until.saturating_duration_since(Instant::now()))
+            {
+                Ok(held) => r.count(held),
+                Err(_) => return false,
+            }
+        }
+        true
+    }
+
+    /// Has it exited (a resident process that did not come back to its gate)?
+    pub fn exited(&mut self) -> bool {
+        matches!(self.poll(), Some(Ended::Exited(_)))
+    }
+
+    fn at_gate(&self) -> bool {
+        self.status == Some(Ended::AtGate)
+    }
+
+    /// A process held at its start gate: close its stdin without `go` (it ends, nothing more
+    /// run). From here on only its exit ends it.
     pub fn close_gate(&mut self) {
         drop(self.child.stdin.take());
+        self.resident = None;
+        if self.at_gate() {
+            self.status = None;
+        }
     }
 
     pub fn signal(&self, sig: nix::sys::signal::Signal) {
@@ -225,7 +388,7 @@ pub fn end_all(procs: &mut [&mut Process], grace: Duration) {
     wait_all(procs, Duration::from_millis(1500));
     for p in procs.iter_mut().filter(|p| p.status.is_none()) {
         p.signal(nix::sys::signal::Signal::SIGKILL);
-        let _ = p.child.wait().map(|s| p.status = Some(s));
+        let _ = p.child.wait().map(|s| p.status = Some(Ended::Exited(s)));
     }
 }
 

@@ -10,7 +10,7 @@ use crate::pmqos::Guard;
 use crate::record::{Progress, Recorder, RecorderPorts, Recording};
 use std::fmt;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
 
 /// Why a run could not be launched, or its recording not collected.
@@ -24,8 +24,6 @@ pub enum LaunchError {
     RecorderDied,
     /// The recorder's thread panicked.
     RecorderPanicked,
-    /// The recorder never started (its error was reported when the run was launched).
-    RecorderNotStarted,
     /// A process could not be started.
     Spawn(SpawnError),
     /// The external seats were not taken (`--external`).
@@ -39,7 +37,6 @@ impl fmt::Display for LaunchError {
             LaunchError::Recorder(why) => write!(f, "{why}"),
             LaunchError::RecorderDied => write!(f, "the recorder thread died"),
             LaunchError::RecorderPanicked => write!(f, "the recorder thread panicked"),
-            LaunchError::RecorderNotStarted => write!(f, "the recorder could not start"),
             LaunchError::Spawn(e) => write!(f, "{e}"),
             LaunchError::Seat(e) => write!(f, "{e}"),
         }
@@ -111,21 +108,29 @@ pub fn hold_pm_qos(plan: &Plan) -> Option<Guard> {
     }
 }
 
-/// The recorder's thread; [`RecorderThread::finish`] hands over what it recorded.
-pub struct RecorderThread(JoinHandle<Option<Recording>>);
+/// The recorder at work on a run; [`RecorderThread::finish`] hands over what it recorded.
+pub struct RecorderThread {
+    held: HeldRecorder,
+}
 
 impl RecorderThread {
     /// Wait for the recorder (it stops at the terminal row, or when `Progress::stop` is set).
     pub fn finish(self) -> Result<Recording, LaunchError> {
-        self.0
-            .join()
-            .map_err(|_| LaunchError::RecorderPanicked)?
-            .ok_or(LaunchError::RecorderNotStarted)
+        self.finish_held().map(|(recording, _)| recording)
+    }
+
+    /// [`RecorderThread::finish`], and the recorder held again for another run (a resident
+    /// run's next point): its node and subscribers stay on the bus.
+    pub fn finish_held(self) -> Result<(Recording, HeldRecorder), LaunchError> {
+        match self.held.recording.recv() {
+            Ok(recording) => Ok((recording, self.held)),
+            Err(_) => Err(self.held.died()),
+        }
     }
 }
 
 /// What the recorder takes from the scenario (given once the point of a pre-started run is
-/// known).
+/// known), and the progress it shows the watch.
 pub struct RecorderSetup {
     trace: PathBuf,
     timing: PathBuf,
@@ -133,10 +138,11 @@ pub struct RecorderSetup {
     phase_names: Vec<String>,
     figures: Figures,
     flight_quality: FlightQualityFeed,
+    progress: Arc<Progress>,
 }
 
 impl RecorderSetup {
-    pub fn of(plan: &Plan) -> RecorderSetup {
+    pub fn of(plan: &Plan, progress: &Arc<Progress>) -> RecorderSetup {
         let s = &plan.scenario;
         RecorderSetup {
             trace: plan.trace_file(),
@@ -145,71 +151,99 @@ impl RecorderSetup {
             phase_names: s.phases.iter().map(|p| p.name.clone()).collect(),
             figures: Figures::new(s),
             flight_quality: FlightQualityFeed::new(s),
+            progress: Arc::clone(progress),
         }
     }
 }
 
-/// The recorder's thread, joined to the bus and waiting for its [`RecorderSetup`].
+/// The recorder's thread, joined to the bus and waiting for its [`RecorderSetup`]. Dropped, it
+/// leaves the bus and its thread ends.
 pub struct HeldRecorder {
-    thread: JoinHandle<Option<Recording>>,
-    setup: std::sync::mpsc::Sender<RecorderSetup>,
-    ready: std::sync::mpsc::Receiver<Result<(), String>>,
+    thread: Option<JoinHandle<()>>,
+    setup: Option<mpsc::Sender<RecorderSetup>>,
+    ready: mpsc::Receiver<Result<(), String>>,
+    recording: mpsc::Receiver<Recording>,
 }
 
 impl HeldRecorder {
     /// Hand over the setup; returns once trace.csv is open and the recorder announced READY.
     pub fn release(self, setup: RecorderSetup) -> Result<RecorderThread, LaunchError> {
-        self.setup
-            .send(setup)
-            .map_err(|_| LaunchError::RecorderDied)?;
-        self.ready
-            .recv()
-            .map_err(|_| LaunchError::RecorderDied)?
-            .map_err(LaunchError::Recorder)?;
-        Ok(RecorderThread(self.thread))
+        let sent = self.setup.as_ref().map(|tx| tx.send(setup).is_ok());
+        if sent != Some(true) {
+            return Err(self.died());
+        }
+        match self.ready.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(LaunchError::Recorder(e)),
+            Err(_) => return Err(self.died()),
+        }
+        Ok(RecorderThread { held: self })
     }
 
     /// No run after all: the thread leaves the bus and ends.
     pub fn abandon(self) {
-        drop(self.setup);
-        let _ = self.thread.join();
+        drop(self);
+    }
+
+    /// Why the recorder's thread is gone: it panicked, or it ended.
+    fn died(mut self) -> LaunchError {
+        drop(self.setup.take());
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Err(_)) => LaunchError::RecorderPanicked,
+            _ => LaunchError::RecorderDied,
+        }
+    }
+}
+
+impl Drop for HeldRecorder {
+    fn drop(&mut self) {
+        drop(self.setup.take());
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
     }
 }
 
 /// The recorder runs in a thread of the launcher. iceoryx2 ports are not Send: they are built
 /// inside the thread, which reports back once it has joined the bus (so the plant finds it),
-/// then waits for its setup.
-pub fn hold_recorder(run_id: &str, progress: &Arc<Progress>) -> Result<HeldRecorder, LaunchError> {
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-    let (setup_tx, setup_rx) = std::sync::mpsc::channel::<RecorderSetup>();
-    let p = Arc::clone(progress);
+/// then records one run for each setup it is given, on the same ports, until it is dropped.
+pub fn hold_recorder(run_id: &str) -> Result<HeldRecorder, LaunchError> {
+    let (ready_tx, ready_rx) = mpsc::channel();
+    let (setup_tx, setup_rx) = mpsc::channel::<RecorderSetup>();
+    let (recording_tx, recording_rx) = mpsc::channel();
     let run_id = run_id.to_string();
     let thread = std::thread::spawn(move || {
-        let ports = match RecorderPorts::join(&run_id) {
+        let mut ports = match RecorderPorts::join(&run_id) {
             Ok(ports) => ports,
             Err(e) => {
                 let _ = ready_tx.send(Err(e));
-                return None;
+                return;
             }
         };
         let _ = ready_tx.send(Ok(()));
-        let setup = setup_rx.recv().ok()?;
-        match Recorder::new(
-            ports,
-            &setup.trace,
-            &setup.timing,
-            setup.period_ns,
-            setup.phase_names,
-            setup.figures,
-            setup.flight_quality,
-        ) {
-            Ok(recorder) => {
-                let _ = ready_tx.send(Ok(()));
-                Some(recorder.run(p))
-            }
-            Err(e) => {
-                let _ = ready_tx.send(Err(e));
-                None
+        while let Ok(setup) = setup_rx.recv() {
+            let recorder = Recorder::new(
+                ports,
+                &setup.trace,
+                &setup.timing,
+                setup.period_ns,
+                setup.phase_names,
+                setup.figures,
+                setup.flight_quality,
+            );
+            match recorder {
+                Ok(recorder) => {
+                    let _ = ready_tx.send(Ok(()));
+                    let (recording, back) = recorder.run(setup.progress);
+                    ports = back;
+                    if recording_tx.send(recording).is_err() {
+                        return;
+                    }
+                }
+                Err((e, back)) => {
+                    let _ = ready_tx.send(Err(e));
+                    ports = *back;
+                }
             }
         }
     });
@@ -218,9 +252,10 @@ pub fn hold_recorder(run_id: &str, progress: &Arc<Progress>) -> Result<HeldRecor
         .map_err(|_| LaunchError::RecorderDied)?
         .map_err(LaunchError::Recorder)?;
     Ok(HeldRecorder {
-        thread,
-        setup: setup_tx,
+        thread: Some(thread),
+        setup: Some(setup_tx),
         ready: ready_rx,
+        recording: recording_rx,
     })
 }
 
@@ -229,7 +264,7 @@ pub fn start_recorder(
     plan: &Plan,
     progress: &Arc<Progress>,
 ) -> Result<RecorderThread, LaunchError> {
-    hold_recorder(&plan.run_id, progress)?.release(RecorderSetup::of(plan))
+    hold_recorder(&plan.run_id)?.release(RecorderSetup::of(plan, progress))
 }
 
 /// Start the plan's processes in order; `before_plant` runs just before the plant starts (the

@@ -238,12 +238,15 @@ pub struct PrestartFrame {
     pub run_id: String,
     pub out: PathBuf,
     pub launcher_cpu: Option<usize>,
-    /// The processes with their arguments and `--gate` (so [`Plan::new`]'s, plus the gate).
+    /// The processes with their arguments and `--gate` (so [`Plan::new`]'s, plus the gate, and
+    /// `--resident` for a resident run).
     pub processes: Vec<ProcessPlan>,
 }
 
 /// The flag a pre-started process gets (bus::process::ProcessArgs, `--gate`).
 pub const GATE_FLAG: &str = "--gate";
+/// The flag a resident run's processes get besides (`--resident`: back to the gate after each run).
+pub const RESIDENT_FLAG: &str = "--resident";
 
 /// The frame of `dfav run --prestart`. Its processes are started before the scenario is
 /// known, so nothing they are started with may depend on it: the run id and the run folder
@@ -292,6 +295,9 @@ pub fn prestart_frame(args: &RunArgs) -> Result<PrestartFrame, PlanError> {
     );
     for p in &mut processes {
         p.args.push(GATE_FLAG.into());
+        if args.resident {
+            p.args.push(RESIDENT_FLAG.into());
+        }
     }
     Ok(PrestartFrame {
         launcher_cpu: pinned_cpu(args.pin.as_deref(), "launcher"),

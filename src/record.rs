@@ -9,7 +9,8 @@ use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
 use model::signals::{flags, EventKind, Law, PlantMode};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -219,6 +220,28 @@ pub struct Progress {
     pub t_us: AtomicU64,
     pub terminal: AtomicBool,
     pub stop: AtomicBool,
+    /// The thread watching the run ([`Progress::watch_from_here`]): woken when the terminal
+    /// step is in, so that a short run's end is not found a whole watch period late.
+    watcher: std::sync::OnceLock<std::thread::Thread>,
+}
+
+impl Progress {
+    /// The calling thread watches the run: [`Progress::wait`] sleeps in it.
+    pub fn watch_from_here(&self) {
+        let _ = self.watcher.set(std::thread::current());
+    }
+
+    /// Sleep for at most `period`, less if the recorder gets the terminal step meanwhile.
+    pub fn wait(&self, period: Duration) {
+        std::thread::park_timeout(period);
+    }
+
+    fn terminal_reached(&self) {
+        self.terminal.store(true, Ordering::Relaxed);
+        if let Some(watcher) = self.watcher.get() {
+            watcher.unpark();
+        }
+    }
 }
 
 struct Row {
@@ -232,9 +255,9 @@ pub struct Recorder {
     modes: Receiver<ModeMsg>,
     commands: Receiver<CommandMsg>,
     heartbeat: Heartbeat,
-    trace: std::io::BufWriter<std::fs::File>,
+    trace: BufWriter<File>,
     /// timing.csv: the timing of every step, beside the trace (not deterministic, so not in it).
-    timing: std::io::BufWriter<std::fs::File>,
+    timing: BufWriter<File>,
     pending: BTreeMap<u64, Row>,
     orphans_mode: BTreeMap<u64, ModeMsg>,
     orphans_cmd: BTreeMap<u64, CommandMsg>,
@@ -295,8 +318,34 @@ impl RecorderPorts {
     }
 }
 
+impl RecorderPorts {
+    fn discard_queued(&self) -> Result<(), String> {
+        let e = |e: bus::BusError| e.to_string();
+        self.states.discard_queued().map_err(e)?;
+        self.modes.discard_queued().map_err(e)?;
+        self.commands.discard_queued().map_err(e)?;
+        Ok(())
+    }
+}
+
+/// trace.csv and timing.csv, created with their headers.
+fn open_outputs(
+    trace_path: &std::path::Path,
+    timing_path: &std::path::Path,
+) -> Result<(BufWriter<File>, BufWriter<File>), String> {
+    let file = File::create(trace_path).map_err(|e| format!("{}: {e}", trace_path.display()))?;
+    let mut trace = BufWriter::with_capacity(1 << 20, file);
+    writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
+    let file = File::create(timing_path).map_err(|e| format!("{}: {e}", timing_path.display()))?;
+    let mut timing = BufWriter::with_capacity(1 << 18, file);
+    writeln!(timing, "{TIMING_HEADER}").map_err(|e| e.to_string())?;
+    Ok((trace, timing))
+}
+
 impl Recorder {
-    /// Open trace.csv and timing.csv and announce READY (the plant waits for it).
+    /// Open trace.csv and timing.csv, throw away what a run before left in the subscribers (a
+    /// resident run's; the processes are held at their gates, nothing is published) and
+    /// announce READY (the plant waits for it). The ports come back with the error.
     pub fn new(
         ports: RecorderPorts,
         trace_path: &std::path::Path,
@@ -305,7 +354,14 @@ impl Recorder {
         phase_names: Vec<String>,
         figures: crate::figures::Figures,
         flight_quality: crate::flight_quality::FlightQualityFeed,
-    ) -> Result<Recorder, String> {
+    ) -> Result<Recorder, (String, Box<RecorderPorts>)> {
+        let (trace, timing) = match open_outputs(trace_path, timing_path) {
+            Ok(files) => files,
+            Err(e) => return Err((e, Box::new(ports))),
+        };
+        if let Err(e) = ports.discard_queued() {
+            return Err((e, Box::new(ports)));
+        }
         let RecorderPorts {
             bus,
             states,
@@ -314,14 +370,6 @@ impl Recorder {
             mut heartbeat,
         } = ports;
         heartbeat.beat(life::READY, 0);
-        let file = std::fs::File::create(trace_path)
-            .map_err(|e| format!("{}: {e}", trace_path.display()))?;
-        let mut trace = std::io::BufWriter::with_capacity(1 << 20, file);
-        writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
-        let file = std::fs::File::create(timing_path)
-            .map_err(|e| format!("{}: {e}", timing_path.display()))?;
-        let mut timing = std::io::BufWriter::with_capacity(1 << 18, file);
-        writeln!(timing, "{TIMING_HEADER}").map_err(|e| e.to_string())?;
         Ok(Recorder {
             timing,
             states,
@@ -368,8 +416,9 @@ impl Recorder {
         })
     }
 
-    /// Record until the terminal state's row is complete, or `progress.stop` is set.
-    pub fn run(mut self, progress: Arc<Progress>) -> Recording {
+    /// Record until the terminal state's row is complete, or `progress.stop` is set; the ports
+    /// come back for another run.
+    pub fn run(mut self, progress: Arc<Progress>) -> (Recording, RecorderPorts) {
         let mut terminal_at: Option<u64> = None;
         let mut last_beat = 0;
         let mut last_flush = clock::now_ns();
@@ -384,7 +433,13 @@ impl Recorder {
             // the recorder a context switch); the subscriber buffer covers far more than a sleep.
             let got_state = match self.states.try_recv() {
                 Ok(None) => {
-                    std::thread::sleep(Duration::from_millis(1));
+                    // Once the terminal State is in, its Mode and Command are µs away, and the
+                    // run's end waits for the recorder.
+                    std::thread::sleep(if terminal_at.is_some() {
+                        Duration::from_micros(100)
+                    } else {
+                        Duration::from_millis(1)
+                    });
                     self.states.try_recv()
                 }
                 other => other,
@@ -406,7 +461,7 @@ impl Recorder {
                 );
                 if self.rec.terminal_seen && terminal_at.is_none() {
                     terminal_at = Some(clock::now_ns());
-                    progress.terminal.store(true, Ordering::Relaxed);
+                    progress.terminal_reached();
                 }
             }
             // Flow control: report progress (the plant stays within a window of it in lockstep).
@@ -432,8 +487,14 @@ impl Recorder {
         let _ = self.timing.flush();
         self.heartbeat
             .beat(life::DONE, self.last_state_seq.unwrap_or(0));
-        let _ = &self.bus;
-        self.rec
+        let ports = RecorderPorts {
+            bus: self.bus,
+            states: self.states,
+            modes: self.modes,
+            commands: self.commands,
+            heartbeat: self.heartbeat,
+        };
+        (self.rec, ports)
     }
 
     fn drain(&mut self) {

@@ -88,9 +88,19 @@ pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
 pub fn finish(
     plan: &Plan,
     recording: Recording,
-    mut outcome: WatchOutcome,
+    outcome: WatchOutcome,
     started: Instant,
 ) -> Result<ExitCode, RunError> {
+    finish_code(plan, recording, outcome, started).map(ExitCode::from)
+}
+
+/// [`finish`], the exit code as a number: 0 the run was carried out, 1 it was not.
+pub fn finish_code(
+    plan: &Plan,
+    recording: Recording,
+    mut outcome: WatchOutcome,
+    started: Instant,
+) -> Result<u8, RunError> {
     outcome.wall = started.elapsed();
     let report = report::report(plan, &recording, &outcome);
     output::write_outputs(&plan.out, &report, &recording)?;
@@ -100,11 +110,7 @@ pub fn finish(
     if !outcome.external.is_empty() || !outcome.processes.iter().all(|p| p.exited_cleanly) {
         bus::cleanup_all_dead_nodes();
     }
-    Ok(if outcome.failure().is_none() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(u8::from(outcome.failure().is_some()))
 }
 
 /// The watch of `plan`'s processes: its launcher-timed faults, its restarts, its rate.
@@ -152,12 +158,26 @@ fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
 /// Watch the started processes until the run is over, end them and collect the recording.
 pub fn watch_until_over(
     plan: &Plan,
-    mut watch: Watch,
+    watch: Watch,
     started: Result<(), LaunchError>,
     progress: &Arc<Progress>,
     recorder: RecorderThread,
     stop: &bus::process::StopFlag,
 ) -> (Result<Recording, LaunchError>, WatchOutcome) {
+    let (outcome, _) = watch_to_end(plan, watch, started, progress, stop);
+    (recorder.finish(), outcome)
+}
+
+/// Watch the started processes until the run is over and end their part in it (a resident
+/// process is back at its gate, any other has exited); the recorder is told to stop. What the
+/// watch saw, and the processes.
+pub fn watch_to_end(
+    plan: &Plan,
+    mut watch: Watch,
+    started: Result<(), LaunchError>,
+    progress: &Arc<Progress>,
+    stop: &bus::process::StopFlag,
+) -> (WatchOutcome, Vec<crate::children::Process>) {
     let on_terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress_line = match (on_terminal, plan.json) {
         (true, false) => ProgressLine::Rewritten,
@@ -174,9 +194,9 @@ pub fn watch_until_over(
     if progress_line == ProgressLine::Rewritten {
         eprint!("\r{:40}\r", "");
     }
-    let outcome = watch.end(fatal);
+    let ended = watch.end(fatal);
     progress.stop.store(true, Ordering::Relaxed);
-    (recorder.finish(), outcome)
+    ended
 }
 
 /// How a run shows its progress on stderr.

@@ -341,14 +341,8 @@ pub fn take_seats(
     };
     host.wait_taken(&plan.run_id, plan.external_timeout, stop, || {
         procs.iter_mut().find_map(|p| {
-            p.poll().map(|status| {
-                format!(
-                    "{} (pid {}) {}",
-                    p.name,
-                    p.pid(),
-                    crate::children::describe(&status)
-                )
-            })
+            p.poll()
+                .map(|status| format!("{} (pid {}) {}", p.name, p.pid(), status.describe()))
         })
     })
     .map_err(crate::launch::LaunchError::Seat)

@@ -1,4 +1,4 @@
-//! The launcher's watch over a running run: every 5 ms (every 0.5 ms once the recorder has the
+//! The launcher's watch over a running run: every 5 ms (every 0.2 ms once the recorder has the
 //! terminal step, when the processes are about to end) it applies due fault injections, reaps
 //! children, decides what each death means, restarts a controller when asked to, and says when
 //! the run is over.
@@ -32,12 +32,12 @@ use std::time::{Duration, Instant};
 
 /// Restarts allowed per process.
 const MAX_RESTARTS: u32 = 3;
-/// Poll period of the watch loop.
+/// Poll period of the watch loop (the recorder wakes it early when the terminal step is in).
 const POLL: Duration = Duration::from_millis(5);
 /// Poll period once the recorder has the terminal step: the processes end within a few
 /// milliseconds, and each poll period the launcher sleeps past their end is start-up cost of the
 /// next run of a sweep.
-const END_POLL: Duration = Duration::from_micros(500);
+const END_POLL: Duration = Duration::from_micros(200);
 /// How long after an external seat's process is gone the launcher waits for the run's end
 /// before it counts that as a failure.
 const EXTERNAL_END_GRACE: Duration = Duration::from_millis(300);
@@ -318,6 +318,7 @@ impl Watch {
         stop: &bus::process::StopFlag,
         mut tick: impl FnMut(f64),
     ) -> Option<Fatal> {
+        self.progress.watch_from_here();
         loop {
             self.inject_due();
             if let Some(fatal) = self.reap() {
@@ -331,7 +332,7 @@ impl Watch {
             }
             tick(self.sim_time());
             let ending = self.progress.terminal.load(Ordering::Relaxed);
-            std::thread::sleep(if ending { END_POLL } else { POLL });
+            self.progress.wait(if ending { END_POLL } else { POLL });
         }
     }
 
@@ -454,7 +455,7 @@ impl Watch {
             status: p
                 .status
                 .as_ref()
-                .map(children::describe)
+                .map(children::Ended::describe)
                 .unwrap_or_default(),
             last_error: p.last_log_line("error"),
             detected_step: self.step(),
@@ -514,7 +515,9 @@ impl Watch {
     /// their own, after a fatal end none), then say what became of them. The viewer-bridge is
     /// told to stop (SIGTERM) after a fatal end and always gets [`BRIDGE_FLUSH_GRACE`], so the
     /// recording ends with the last step it received and its footer, however the run ended.
-    pub fn end(mut self, fatal: Option<Fatal>) -> WatchOutcome {
+    /// The processes come back with it (a resident run's, back at their gates, go on to the
+    /// next point).
+    pub fn end(mut self, fatal: Option<Fatal>) -> (WatchOutcome, Vec<Process>) {
         self.resume_stalled();
         let grace = if fatal.is_some() {
             Duration::from_millis(0)
@@ -550,7 +553,7 @@ impl Watch {
                 status: p
                     .status
                     .as_ref()
-                    .map(children::describe)
+                    .map(children::Ended::describe)
                     .unwrap_or_else(|| "unknown".into()),
                 log: p.log.clone(),
                 options: p.log_lines(": option "),
@@ -562,7 +565,7 @@ impl Watch {
             .find(|p| p.name == "plant")
             .and_then(|p| p.last_log_line("run ended:"))
             .and_then(|l| l.split("run ended: ").nth(1).map(str::to_string));
-        WatchOutcome {
+        let outcome = WatchOutcome {
             fatal,
             failures: self.failures,
             injections: self.planned,
@@ -572,7 +575,8 @@ impl Watch {
             pm_qos: None,
             wall: Duration::ZERO,
             external: self.external,
-        }
+        };
+        (outcome, self.procs)
     }
 }
 

@@ -15,6 +15,8 @@ use std::time::{Duration, Instant};
 
 /// The line a held process writes to its log (bus::process::HELD_LINE).
 const HELD: &str = "ports open, held at the start gate";
+/// The line a resident process writes to a run's log when it is back at its gate after it.
+const BACK_AT_GATE: &str = "back at the start gate, held for the next run";
 
 /// TO1 hybrid at 200 Hz for 1.2 s over two tilts and two motor time constants.
 fn to1_sweep(dir: &Path) -> PathBuf {
@@ -148,8 +150,33 @@ fn prestarted_rows_equal_cold_rows_and_single_runs_with_one_and_two_jobs() {
         let a = std::fs::read(kept.join("trace.csv")).expect("--keep-runs kept the run");
         let b = std::fs::read(single.join("trace.csv")).unwrap();
         assert!(a == b, "point {i}: trace.csv differs from the single run's");
+        // The run's own log: from its release to the plant's return to its gate.
         let log = std::fs::read_to_string(kept.join("logs").join("plant.log")).unwrap();
-        assert!(log.contains(HELD), "point {i} ran pre-started: {log}");
+        assert!(log.contains(BACK_AT_GATE), "point {i} ran resident: {log}");
+        assert!(
+            !log.contains(HELD),
+            "point {i}: only its own run's lines: {log}"
+        );
+        assert_eq!(log.matches("run ended: ").count(), 1, "point {i}: {log}");
+    }
+    // --jobs 1: one resident run (one launcher) made every point; --jobs 2: two.
+    for (out, launchers) in [(&pre1, 1), (&pre2, 2)] {
+        let raw = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        let header: Vec<&str> = raw.lines().next().unwrap().split(',').collect();
+        let pid = header.iter().position(|h| *h == "wall_pid").unwrap();
+        let mut pids: Vec<&str> = raw
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(pid).unwrap())
+            .collect();
+        pids.sort();
+        pids.dedup();
+        assert_eq!(
+            pids.len(),
+            launchers,
+            "{}: launchers {pids:?}",
+            out.display()
+        );
     }
     let left = iceoryx2_leftovers(&root, &prefix);
     remove_location(&root, &prefix);

@@ -556,6 +556,18 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Receiver<T> {
         Ok(n)
     }
 
+    /// Throw away every buffered sample and pending wake-up: what is left of a run before (a
+    /// resident process, `--resident`, does it at its gate, when no peer publishes).
+    pub fn discard_queued(&self) -> Result<u64, BusError> {
+        let n = self.drain(|_| {})?;
+        if let Some(wake) = &self.wake {
+            wake.listener
+                .try_wait(|_| {})
+                .map_err(|e| bus_err(format!("service {}/ev: drain failed: {e:?}", self.name)))?;
+        }
+        Ok(n)
+    }
+
     /// Wait for the next sample until `deadline_ns` (CLOCK_MONOTONIC). `None`: the deadline passed.
     pub fn recv_until(&self, deadline_ns: u64, wait: WaitStrategy) -> Result<Option<T>, BusError> {
         // A polled receiver (no listener) polls whatever the strategy: `block_until` falls back.

@@ -61,27 +61,40 @@ fn main() -> ExitCode {
     }
 }
 
+/// Every run the gate opens to (one, unless `--resident`).
 fn run(cli: &Cli) -> Result<(), String> {
     let args = &cli.common;
     bus::process::report_options("dfav-controller", &args.apply_process_options());
     let stop = StopFlag::install();
     let bus = Bus::join(&args.run_id, Role::Controller).map_err(|e| e.to_string())?;
     // The ports need nothing of the scenario: a pre-started process opens them, then holds.
-    let ports = Ports::open(&bus)?;
-    if !args
-        .pass_gate("dfav-controller", &stop)
+    let mut ports = Ports::open(&bus)?;
+    let mut gate = args.gate();
+    while let Some(opened) = gate
+        .pass("dfav-controller", args, &stop, || ports.reset())
         .map_err(|e| e.to_string())?
     {
-        return Ok(());
+        ports = run_once(cli, &opened.scenario, ports, &stop)?;
     }
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// One run of `scenario` on `ports`, to its terminal step; the ports for the next.
+fn run_once(
+    cli: &Cli,
+    scenario: &std::path::Path,
+    ports: Ports,
+    stop: &StopFlag,
+) -> Result<Ports, String> {
+    let args = &cli.common;
+    let scenario = Scenario::load(scenario).map_err(|e| e.to_string())?;
     let mut node = ControllerNode::new(ports, cli, &scenario)?;
     // Started mid-run (a restart): the first Mode that arrives is the step we rejoin at.
     let mut first = Some(announce_ready_until_first(
         &node.ports.modes,
         &mut node.ports.heartbeat,
         args.wait,
-        &stop,
+        stop,
         STARTUP,
     )?);
     let slice = args.peer_wait_slice();
@@ -103,7 +116,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             None => node.on_silence(args.mode)?,
         };
         if done {
-            return Ok(());
+            return Ok(node.ports);
         }
     }
 }
@@ -129,6 +142,17 @@ impl Ports {
             supervisor: PeerWatch::new(bus, Role::Supervisor).map_err(e)?,
             plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
         })
+    }
+}
+
+impl Ports {
+    /// Forget what is left of the run before (nothing publishes while this one is held).
+    fn reset(&mut self) -> Result<(), String> {
+        let e = |e: BusError| e.to_string();
+        self.states.discard_queued().map_err(e)?;
+        self.modes.discard_queued().map_err(e)?;
+        self.supervisor.reset().map_err(e)?;
+        self.plant.reset().map_err(e)
     }
 }
 

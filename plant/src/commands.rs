@@ -132,7 +132,26 @@ impl CommandPorts {
     }
 }
 
+impl CommandPorts {
+    /// Forget the run before (a resident plant's next run, `--resident`).
+    pub fn reset(&mut self) -> Result<(), String> {
+        let e = |e: bus::BusError| e.to_string();
+        self.rx.discard_queued().map_err(e)?;
+        self.controller.reset().map_err(e)?;
+        self.supervisor.reset().map_err(e)
+    }
+}
+
 impl CommandSource {
+    /// The ports back, for the next run of a resident plant.
+    pub fn into_ports(self) -> CommandPorts {
+        CommandPorts {
+            rx: self.rx,
+            controller: self.controller,
+            supervisor: self.supervisor,
+        }
+    }
+
     pub fn new(
         ports: CommandPorts,
         args: &ProcessArgs,

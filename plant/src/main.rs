@@ -8,13 +8,14 @@ mod commands;
 mod pacing;
 
 use bus::process::{fail, Dropper, Heartbeat, PeersReady, ProcessArgs, StopFlag};
-use bus::{life, state_flags, Bus, Role, StateMsg, StepLog};
+use bus::{life, state_flags, Bus, Role, Sender, StateMsg, StepLog};
 use clap::Parser;
 use commands::{CommandPorts, CommandSource};
 use pacing::{EndReason, FlowControl, RunState, StepClock};
 use plant::step_protocol::{self, Inputs};
 use plant::{setup, HybridPlant};
 use scenario::Scenario;
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -44,38 +45,89 @@ struct Cli {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
-        Ok(reason) => {
-            eprintln!("dfav-plant: run ended: {}", reason.describe());
-            ExitCode::SUCCESS
-        }
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail("dfav-plant", e),
     }
 }
 
-fn run(cli: &Cli) -> Result<EndReason, String> {
+/// The plant's ports: they need nothing of the scenario, so a pre-started plant opens them and
+/// then holds at its gate until the scenario is written; a resident one keeps them for its
+/// next run.
+struct Ports {
+    states: Sender<StateMsg>,
+    commands: CommandPorts,
+    log: StepLog,
+    flow: FlowControl,
+    heartbeat: Heartbeat,
+    peers: PeersReady,
+}
+
+impl Ports {
+    fn open(bus: &Bus, cli: &Cli) -> Result<Ports, String> {
+        let e = |e: bus::BusError| e.to_string();
+        let args = &cli.common;
+        Ok(Ports {
+            states: bus.state().and_then(|t| t.sender()).map_err(e)?,
+            commands: CommandPorts::open(bus)?,
+            log: StepLog::new(bus).map_err(e)?,
+            flow: FlowControl::new(bus, &roles(&cli.flow_control)?, args.mode, args.wait)?,
+            heartbeat: Heartbeat::new(bus).map_err(e)?,
+            peers: PeersReady::open(bus, &roles(&cli.expect)?).map_err(e)?,
+        })
+    }
+
+    /// Forget what is left of the run before (nothing publishes while this one is held).
+    fn reset(&mut self) -> Result<(), String> {
+        self.commands.reset()?;
+        self.flow.reset()?;
+        self.peers.reset().map_err(|e| e.to_string())
+    }
+}
+
+/// Every run the gate opens to (one, unless `--resident`), each logged with how it ended.
+fn run(cli: &Cli) -> Result<(), String> {
     let args = &cli.common;
     bus::process::report_options("dfav-plant", &args.apply_process_options());
     let stop = StopFlag::install();
-    // The bus and the ports need nothing of the scenario: a pre-started plant opens them, then
-    // holds at its gate until the scenario is written.
     let bus = Bus::join(&args.run_id, Role::Plant).map_err(|e| e.to_string())?;
-    let states = bus
-        .state()
-        .and_then(|t| t.sender())
-        .map_err(|e| e.to_string())?;
-    let command_ports = CommandPorts::open(&bus)?;
-    let log = StepLog::new(&bus).map_err(|e| e.to_string())?;
-    let mut flow = FlowControl::new(&bus, &roles(&cli.flow_control)?, args.mode, args.wait)?;
-    let heartbeat = Heartbeat::new(&bus).map_err(|e| e.to_string())?;
-    let peers = PeersReady::open(&bus, &roles(&cli.expect)?).map_err(|e| e.to_string())?;
-    if !args
-        .pass_gate("dfav-plant", &stop)
+    let mut ports = Ports::open(&bus, cli)?;
+    let mut gate = args.gate();
+    let mut runs = 0;
+    while let Some(opened) = gate
+        .pass("dfav-plant", args, &stop, || ports.reset())
         .map_err(|e| e.to_string())?
     {
-        return Ok(EndReason::NotReleased);
+        let (reason, back) = run_once(cli, &opened.scenario, ports, &stop)?;
+        eprintln!("dfav-plant: run ended: {}", reason.describe());
+        ports = back;
+        runs += 1;
     }
+    if runs == 0 {
+        eprintln!(
+            "dfav-plant: run ended: {}",
+            EndReason::NotReleased.describe()
+        );
+    }
+    Ok(())
+}
 
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+/// One run of `scenario` on `ports`: how it ended, and the ports for the next.
+fn run_once(
+    cli: &Cli,
+    scenario: &Path,
+    ports: Ports,
+    stop: &StopFlag,
+) -> Result<(EndReason, Ports), String> {
+    let args = &cli.common;
+    let Ports {
+        states,
+        commands: command_ports,
+        log,
+        mut flow,
+        heartbeat,
+        peers,
+    } = ports;
+    let scenario = Scenario::load(scenario).map_err(|e| e.to_string())?;
     let rate = args.rate.unwrap_or(scenario.sim.rate);
     let h = 1.0 / rate;
     let steps = (cli.duration.unwrap_or(scenario.duration) * rate).round() as u64;
@@ -86,7 +138,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
     let mut heartbeat = heartbeat.paced(rate);
     heartbeat.beat(life::READY, 0);
     peers
-        .wait(Duration::from_secs(30), &stop)
+        .wait(Duration::from_secs(30), stop)
         .map_err(|e| e.to_string())?;
     states.update_connections();
     log.update_connections();
@@ -112,7 +164,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         if end.is_some() {
             msg.flags |= state_flags::TERMINAL;
         }
-        flow.wait_for_readers(k, &stop)?;
+        flow.wait_for_readers(k, stop)?;
         // The terminal state is never dropped: every reader must learn that the run ended.
         let sent = end.is_some() || !drop.drop_this();
         if sent {
@@ -121,9 +173,9 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
         // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
         // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
         heartbeat.handled(k, args.mode);
-        let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, &stop)?;
+        let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, stop)?;
         if end.is_some() {
-            commands.await_terminal(k, TERMINAL_COMMAND_WAIT, &stop)?;
+            commands.await_terminal(k, TERMINAL_COMMAND_WAIT, stop)?;
         }
         // The loop's path ends here (Command k received): the step goes to the log services,
         // after any Command of an earlier step that came too late to apply.
@@ -132,7 +184,15 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             .map_err(|e| e.to_string())?;
         if let Some(reason) = end {
             heartbeat.beat(life::DONE, k);
-            return Ok(reason);
+            let ports = Ports {
+                states,
+                commands: commands.into_ports(),
+                log,
+                flow,
+                heartbeat,
+                peers,
+            };
+            return Ok((reason, ports));
         }
         // A wall contact inside the step: the control is resampled there (State k again, at
         // the contact, flagged RESAMPLE), and the step goes on with the inputs that come back.
@@ -144,7 +204,7 @@ fn run(cli: &Cli) -> Result<EndReason, String> {
             let mut msg = StateMsg::from_output(k, clock.publish_stamp(), at);
             msg.flags |= state_flags::RESAMPLE;
             states.send(&msg).map_err(|e| e.to_string())?;
-            let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, &stop)?;
+            let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, stop)?;
             log.late(commands.late()).map_err(|e| e.to_string())?;
             log.step(Some(&msg), commands.received())
                 .map_err(|e| e.to_string())?;

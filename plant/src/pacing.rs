@@ -127,6 +127,18 @@ impl FlowControl {
         })
     }
 
+    /// Forget the run before (a resident plant's next run): the readers' beats queued, their
+    /// progress and their end.
+    pub fn reset(&mut self) -> Result<(), String> {
+        for r in self.readers.iter_mut() {
+            r.rx.discard_queued().map_err(|e| e.to_string())?;
+            r.progress = 0;
+            r.pid = 0;
+            r.alive = true;
+        }
+        Ok(())
+    }
+
     /// Lockstep: wait until every live reader is within `WINDOW` steps of `k`. A reader that
     /// died (the bridge killed, say) is no longer waited for.
     pub fn wait_for_readers(&mut self, k: u64, stop: &StopFlag) -> Result<(), String> {

@@ -160,7 +160,7 @@ fn run_points(
     let mut made = 0;
     let mut save_error = None;
     std::thread::scope(|scope| {
-        for _ in 0..jobs.min(todo.len()) {
+        for worker in 0..jobs.min(todo.len()) {
             let tx = tx.clone();
             let (stop, next, running) = (&stop, &next, &running);
             let take = move || {
@@ -172,7 +172,7 @@ fn run_points(
             // A run the interrupt reached is not a result: --resume runs it again.
             let keep = move |record| !stop.load(Ordering::SeqCst) && tx.send(record).is_ok();
             if cfg.prestart {
-                scope.spawn(move || prestarted_worker(spec, cfg, running, stop, take, keep));
+                scope.spawn(move || resident_worker(spec, cfg, running, worker, take, keep));
             } else {
                 scope.spawn(move || {
                     while let Some(p) = take() {
@@ -215,41 +215,56 @@ fn run_points(
     Ok((made, stop.load(Ordering::SeqCst)))
 }
 
-/// One worker of a sweep with pre-started runs: while point i runs, the run of the worker's
-/// next point is already started and held at its gates (docs/sweeps.md, "Start-up cost"). A
-/// pre-started run whose point does not come (an interrupt, a record not kept) is given up
-/// when it is dropped.
-fn prestarted_worker<'a>(
+/// One worker of a sweep with a resident run: its launcher, recorder and processes are started
+/// once and run point after point (docs/sweeps.md, "Start-up cost"). A resident run that cannot
+/// take another point (a process of the run failed) is replaced by a new one for the next.
+fn resident_worker<'a>(
     spec: &SweepSpec,
     cfg: &RunnerConfig,
     running: &Running,
-    stop: &AtomicBool,
+    worker: usize,
     take: impl Fn() -> Option<&'a Point>,
     keep: impl Fn(PointRecord) -> bool,
 ) {
-    let prestart = |p: &'a Point| (p, runner::prestart(cfg, p.index, running));
-    let remove = |done: Option<usize>| {
-        if let Some(i) = done.filter(|_| !cfg.keep_runs) {
-            let _ = std::fs::remove_dir_all(runner::run_dir(&cfg.runs_dir, i));
+    // Run folders are removed by a thread of the worker's, while the next point runs.
+    let (remove, removals) = mpsc::channel::<PathBuf>();
+    let remover = std::thread::spawn(move || {
+        for dir in removals {
+            let _ = std::fs::remove_dir_all(dir);
         }
-    };
-    let mut pending = take().map(prestart);
-    let mut done = None;
-    while let Some((p, pre)) = pending.take() {
-        if stop.load(Ordering::SeqCst) {
-            break;
-        }
+    });
+    let mut generation = 0;
+    let mut resident = None;
+    while let Some(p) = take() {
         let values = p.values.iter().map(spec::cell_value).collect();
-        let record = runner::run_prestarted(cfg, p.index, pre, &spec.sets(p), values, || {
-            pending = take().map(prestart);
-            remove(done.take());
+        let run = resident.get_or_insert_with(|| {
+            generation += 1;
+            runner::start_resident(cfg, worker, generation, running)
         });
-        done = Some(p.index);
+        let record = match run {
+            Ok(run) => {
+                let (record, goes_on) = run.run_point(cfg, p.index, &spec.sets(p), values);
+                if !goes_on {
+                    resident = None;
+                }
+                record
+            }
+            Err(why) => {
+                let why = why.clone();
+                resident = None;
+                runner::failed_record(cfg, p.index, values, why)
+            }
+        };
+        if !cfg.keep_runs {
+            let _ = remove.send(runner::run_dir(&cfg.runs_dir, p.index));
+        }
         if !keep(record) {
             break;
         }
     }
-    remove(done);
+    drop(resident);
+    drop(remove);
+    let _ = remover.join();
 }
 
 /// results.csv, summary.json and outcome.png of a folder's records.

@@ -28,7 +28,7 @@ pub struct RunnerConfig {
     pub host: String,
     /// `--wait` (and `--pin`) of every run, decided once for the sweep ([`RunWait::choose`]).
     pub wait: RunWait,
-    /// Pre-start each point's run while the one before runs ([`prestart`]); false: one cold
+    /// Run the points of each worker on one resident run ([`start_resident`]); false: one cold
     /// `dfav run` per point (`--no-prestart`, or a sweep with the viewer-bridge).
     pub prestart: bool,
 }
@@ -159,6 +159,19 @@ pub fn run_point(
     record
 }
 
+/// The record of point `index` whose run could not start: `why` in `exit`.
+pub fn failed_record(
+    cfg: &RunnerConfig,
+    index: usize,
+    values: Vec<String>,
+    why: String,
+) -> PointRecord {
+    PointRecord {
+        exit: why,
+        ..empty_record(cfg, index, values)
+    }
+}
+
 fn empty_record(cfg: &RunnerConfig, index: usize, values: Vec<String>) -> PointRecord {
     PointRecord {
         run: index,
@@ -184,7 +197,7 @@ fn launch(
     dir: &Path,
     running: &Running,
 ) -> Result<(u32, Option<i32>), String> {
-    let mut cmd = run_command(cfg, index, dir)?;
+    let mut cmd = run_command(cfg, &index.to_string(), dir)?;
     for s in sets {
         cmd.arg("--set").arg(s);
     }
@@ -200,110 +213,141 @@ fn launch(
     Ok((pid, status.code()))
 }
 
-/// A point's run started before its point is known (`dfav run --prestart`): its launcher and
-/// processes hold at their gates. [`run_prestarted`] hands it the point; dropped without one,
-/// it is given up: its stdin closes, it ends with nothing run, and its run folder is removed.
-pub struct Prestarted {
+/// A worker's resident run (`dfav run --prestart --resident`): a launcher with its recorder and
+/// processes, started once and kept from one point to the next: each point is handed over on
+/// its stdin and answered on its stdout (docs/sweeps.md, "Start-up cost"). Dropped, its stdin
+/// closes: it ends its processes and exits, and its folder is removed.
+pub struct ResidentRun {
+    child: Child,
+    /// None once closed.
+    stdin: Option<std::process::ChildStdin>,
+    replies: std::io::BufReader<std::process::ChildStdout>,
+    /// The worker's own folder (the logs of its processes until their first point).
     dir: PathBuf,
-    child: Option<Child>,
     running: Running,
 }
 
-/// Pre-start the run of point `index` (its own run id and run folder, as every point's).
-pub fn prestart(cfg: &RunnerConfig, index: usize, running: &Running) -> Result<Prestarted, String> {
-    let dir = run_dir(&cfg.runs_dir, index);
-    let mut cmd = run_command(cfg, index, &dir)?;
-    cmd.arg("--prestart").stdin(Stdio::piped());
-    let child = cmd
+/// Start the resident run of worker `worker` (its `generation`-th: a worker whose run could not
+/// go on starts another). Its run id is its own, as every run's.
+pub fn start_resident(
+    cfg: &RunnerConfig,
+    worker: usize,
+    generation: usize,
+    running: &Running,
+) -> Result<ResidentRun, String> {
+    let name = format!("w{worker}-{generation}");
+    let dir = cfg.runs_dir.join(&name);
+    let mut cmd = run_command(cfg, &name, &dir)?;
+    cmd.arg("--prestart")
+        .arg("--resident")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped());
+    let mut child = cmd
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", cfg.exe.display()))?;
     running.add(child.id());
-    Ok(Prestarted {
+    let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
+        let _ = child.kill();
+        let _ = child.wait();
+        running.remove(child.id());
+        return Err("the resident run has no stdin or stdout".into());
+    };
+    Ok(ResidentRun {
+        child,
+        stdin: Some(stdin),
+        replies: std::io::BufReader::new(stdout),
         dir,
-        child: Some(child),
         running: running.clone(),
     })
 }
 
-/// Hand the pre-started run of point `index` its point, call `next` (the sweep pre-starts the
-/// next point's run there, so that it starts while this one runs, and removes the folder of
-/// the point before) and wait for the run; as [`run_point`] otherwise, but the run folder is
-/// left for the caller to remove (after the next point's hand-over, off the sweep's critical
-/// path). The wall time is from the hand-over to the run's end: what the point adds to the
-/// sweep.
-pub fn run_prestarted(
-    cfg: &RunnerConfig,
-    index: usize,
-    pre: Result<Prestarted, String>,
-    sets: &[String],
-    values: Vec<String>,
-    next: impl FnOnce(),
-) -> PointRecord {
-    let started = Instant::now();
-    let mut record = empty_record(cfg, index, values);
-    let mut pre = match pre {
-        Ok(mut pre) => pre.release(sets).map(|()| pre),
-        Err(why) => Err(why),
-    };
-    next();
-    let ended = pre.as_mut().map_err(|e| e.clone()).and_then(|p| p.wait());
-    match ended {
-        Ok((pid, code)) => {
-            record.wall_pid = pid;
-            read_outcome(&mut record, &run_dir(&cfg.runs_dir, index), code);
-        }
-        Err(why) => record.exit = why,
+impl ResidentRun {
+    /// Run point `index` with `sets` (as [`run_point`] does with a run of its own): its record,
+    /// and whether this resident run can take another point. The run folder is left for the
+    /// caller to remove (off the sweep's critical path).
+    pub fn run_point(
+        &mut self,
+        cfg: &RunnerConfig,
+        index: usize,
+        sets: &[String],
+        values: Vec<String>,
+    ) -> (PointRecord, bool) {
+        let dir = run_dir(&cfg.runs_dir, index);
+        let started = Instant::now();
+        let mut record = empty_record(cfg, index, values);
+        record.wall_pid = self.child.id();
+        let goes_on = match self.hand_over(&dir, sets) {
+            Ok((code, goes_on)) => {
+                read_outcome(&mut record, &dir, Some(code));
+                goes_on
+            }
+            Err(why) => {
+                record.exit = why;
+                false
+            }
+        };
+        record.wall_time_s = started.elapsed().as_secs_f64();
+        (record, goes_on)
     }
-    record.wall_time_s = started.elapsed().as_secs_f64();
-    record
-}
 
-impl Prestarted {
-    /// Write the point (`set PATH=VALUE` lines, then `go`) and close the launcher's stdin.
-    fn release(&mut self, sets: &[String]) -> Result<(), String> {
-        use std::io::Write;
+    /// Write the point (`out DIR`, `set PATH=VALUE` lines, `go`) and read the reply
+    /// (`done CODE more|last`): the run's exit code and whether another point may follow.
+    fn hand_over(&mut self, dir: &Path, sets: &[String]) -> Result<(i32, bool), String> {
+        use std::io::{BufRead, Write};
         if let Some(bad) = sets.iter().find(|s| s.contains('\n')) {
             return Err(format!("error: --set {bad:?}: a value with a line break"));
         }
-        let mut text: String = sets.iter().map(|s| format!("set {s}\n")).collect();
+        let _ = std::fs::remove_dir_all(dir);
+        let mut text = format!("out {}\n", dir.display());
+        text.extend(sets.iter().map(|s| format!("set {s}\n")));
         text.push_str("go\n");
-        let child = self.child.as_mut().ok_or("the pre-started run is gone")?;
-        let mut stdin = child
+        let mut reply = String::new();
+        let stdin = self
             .stdin
-            .take()
-            .ok_or("the pre-started run has no stdin")?;
-        // A launcher that died while held reads nothing: its exit says why.
-        let _ = stdin.write_all(text.as_bytes());
-        Ok(())
+            .as_mut()
+            .ok_or("the resident run's stdin is closed")?;
+        let read = stdin
+            .write_all(text.as_bytes())
+            .and_then(|()| stdin.flush())
+            .and_then(|()| self.replies.read_line(&mut reply));
+        let parsed = reply
+            .trim_end()
+            .strip_prefix("done ")
+            .and_then(|r| r.split_once(' '))
+            .and_then(|(code, more)| Some((code.parse().ok()?, more == "more")));
+        match (read, parsed) {
+            (Ok(_), Some(answer)) => Ok(answer),
+            _ => Err(self.why_gone()),
+        }
     }
 
-    /// Wait for the run to end: its pid and exit code.
-    fn wait(&mut self) -> Result<(u32, Option<i32>), String> {
-        let mut child = self.child.take().ok_or("the pre-started run is gone")?;
-        let pid = child.id();
-        let status = child.wait();
-        self.running.remove(pid);
-        let status = status.map_err(|e| format!("waiting for dfav run: {e}"))?;
-        Ok((pid, status.code()))
-    }
-}
-
-impl Drop for Prestarted {
-    /// Given up (never released, or released and not waited for): close its stdin, wait for
-    /// it to end, remove its run folder.
-    fn drop(&mut self) {
-        if let Some(mut child) = self.child.take() {
-            drop(child.stdin.take());
-            let _ = child.wait();
-            self.running.remove(child.id());
-            let _ = std::fs::remove_dir_all(&self.dir);
+    /// The resident launcher did not answer: it ended (how, from its exit status).
+    fn why_gone(&mut self) -> String {
+        match self.child.wait() {
+            Ok(status) => match status.code() {
+                Some(c) => {
+                    format!("error: dfav run (resident) exited with code {c} without a report")
+                }
+                None => "error: dfav run (resident) was killed by a signal".into(),
+            },
+            Err(e) => format!("error: waiting for dfav run (resident): {e}"),
         }
     }
 }
 
-/// `dfav run` of point `index` in `dir` (made afresh, with run.stdout and run.stderr), the
-/// sweep's options, without the point's `--set`s.
-fn run_command(cfg: &RunnerConfig, index: usize, dir: &Path) -> Result<Command, String> {
+impl Drop for ResidentRun {
+    /// No more points: close its stdin, wait for it to end, remove its folder.
+    fn drop(&mut self) {
+        drop(self.stdin.take());
+        let _ = self.child.wait();
+        self.running.remove(self.child.id());
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// `dfav run` with run id `<tag>-<name>` in `dir` (made afresh, with run.stdout and
+/// run.stderr), the sweep's options, without a point's `--set`s.
+fn run_command(cfg: &RunnerConfig, name: &str, dir: &Path) -> Result<Command, String> {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let file = |name: &str| {
@@ -322,7 +366,7 @@ fn run_command(cfg: &RunnerConfig, index: usize, dir: &Path) -> Result<Command, 
     cmd.arg("--out")
         .arg(dir)
         .arg("--run-id")
-        .arg(format!("{}-{index}", cfg.tag))
+        .arg(format!("{}-{name}", cfg.tag))
         .stdout(file("run.stdout")?)
         .stderr(file("run.stderr")?);
     if let Some(c) = &cfg.iox2_config {

@@ -33,19 +33,31 @@ fn main() -> ExitCode {
     }
 }
 
+/// Every run the gate opens to (one, unless `--resident`).
 fn run(args: &ProcessArgs) -> Result<(), String> {
     bus::process::report_options("dfav-supervisor", &args.apply_process_options());
     let stop = StopFlag::install();
     let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
     // The ports need nothing of the scenario: a pre-started process opens them, then holds.
-    let ports = Ports::open(&bus)?;
-    if !args
-        .pass_gate("dfav-supervisor", &stop)
+    let mut ports = Ports::open(&bus)?;
+    let mut gate = args.gate();
+    while let Some(opened) = gate
+        .pass("dfav-supervisor", args, &stop, || ports.reset())
         .map_err(|e| e.to_string())?
     {
-        return Ok(());
+        ports = run_once(args, &opened.scenario, ports, &stop)?;
     }
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// One run of `scenario` on `ports`, to its terminal state; the ports for the next.
+fn run_once(
+    args: &ProcessArgs,
+    scenario: &std::path::Path,
+    ports: Ports,
+    stop: &StopFlag,
+) -> Result<Ports, String> {
+    let scenario = Scenario::load(scenario).map_err(|e| e.to_string())?;
     let mut node = SupervisorNode::new(
         ports,
         args,
@@ -56,7 +68,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
         &node.states,
         &mut node.heartbeat,
         args.wait,
-        &stop,
+        stop,
         STARTUP,
     )?);
 
@@ -76,7 +88,7 @@ fn run(args: &ProcessArgs) -> Result<(), String> {
             continue;
         };
         if node.on_state(&state)? {
-            return Ok(());
+            return Ok(node.into_ports());
         }
     }
 }
@@ -98,6 +110,15 @@ impl Ports {
             heartbeat: Heartbeat::new(bus).map_err(e)?,
             plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
         })
+    }
+}
+
+impl Ports {
+    /// Forget what is left of the run before (nothing publishes while this one is held).
+    fn reset(&mut self) -> Result<(), String> {
+        let e = |e: BusError| e.to_string();
+        self.states.discard_queued().map_err(e)?;
+        self.plant.reset().map_err(e)
     }
 }
 
@@ -132,6 +153,15 @@ impl SupervisorNode {
             },
             rejected_states: 0,
             timing: args.mode,
+        }
+    }
+
+    fn into_ports(self) -> Ports {
+        Ports {
+            states: self.states,
+            modes: self.modes,
+            heartbeat: self.heartbeat,
+            plant: self.plant,
         }
     }
 

@@ -216,6 +216,16 @@ impl PeerWatch {
 
     /// Did the peer end its run at step `k` or later (its DONE beat)? Then it published its
     /// message of step k, and its exit is its normal end, not a death, as far as step k goes.
+    /// Forget the run before (a resident process's next run): its beats queued, its peer's pid,
+    /// progress and end.
+    pub fn reset(&mut self) -> Result<(), BusError> {
+        self.rx.discard_queued()?;
+        self.step = None;
+        self.pid = 0;
+        self.done = None;
+        Ok(())
+    }
+
     pub fn finished(&self, k: u64) -> bool {
         self.done.is_some_and(|d| d >= k)
     }
@@ -262,6 +272,10 @@ pub fn wait_for_peers(
 /// The heartbeat subscribers [`wait_for_peers`] reads, opened ahead: a pre-started plant opens
 /// them before its start gate, so that each peer's first READY after the gate reaches it
 /// directly (a subscriber that joins after a beat gets it only at the peer's next one).
+/// How often [`PeersReady::wait`] looks at the beats: each poll period it sleeps past the last
+/// READY is start-up cost of every run (a sweep's point, on a resident run, starts in a few ms).
+const READY_POLL: Duration = Duration::from_micros(100);
+
 pub struct PeersReady {
     receivers: Vec<(Role, Receiver<HeartbeatMsg>)>,
     run_id: String,
@@ -281,6 +295,15 @@ impl PeersReady {
             receivers,
             run_id: bus.run_id().to_string(),
         })
+    }
+
+    /// Throw away the beats of the run before (a resident process's next run): a DONE or
+    /// RUNNING beat still queued would count as ready.
+    pub fn reset(&self) -> Result<(), BusError> {
+        for (_, rx) in &self.receivers {
+            rx.discard_queued()?;
+        }
+        Ok(())
     }
 
     /// Wait until every role has published a READY (or later) heartbeat.
@@ -314,7 +337,7 @@ impl PeersReady {
                     run_id: self.run_id.clone(),
                 });
             }
-            std::thread::sleep(Duration::from_millis(1));
+            std::thread::sleep(READY_POLL);
         }
         Ok(())
     }

@@ -78,6 +78,11 @@ pub struct ProcessArgs {
     /// options; stdin ending without `go` ends the process with nothing run.
     #[arg(long)]
     pub gate: bool,
+    /// With `--gate`: come back to the gate after each run that ended normally and hold for the
+    /// next one, ports open (`dfav sweep`'s workers keep their processes so from point to
+    /// point); each hold writes `held` on stdout.
+    #[arg(long, requires = "gate")]
+    pub resident: bool,
 }
 
 /// Realtime: how long the supervisor and the controller wait for their next message before they

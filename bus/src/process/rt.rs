@@ -100,7 +100,7 @@ impl RtOptions {
 
 impl ProcessArgs {
     /// Apply --die-with-parent and the real-time options (with `--gate`, those once the gate
-    /// opens: [`ProcessArgs::pass_gate`]). Failures are reported, not fatal.
+    /// opens: [`Gate::pass`](super::Gate::pass)). Failures are reported, not fatal.
     pub fn apply_process_options(&self) -> Vec<OptionOutcome> {
         let mut out = vec![];
         if self.die_with_parent {
