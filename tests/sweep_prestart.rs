@@ -339,3 +339,96 @@ fn an_interrupted_prestarted_sweep_leaves_no_process_file_or_run_folder() {
     remove_location(&root, &prefix);
     assert_eq!(left, Vec::<String>::new(), "iceoryx2 files left");
 }
+
+/// The pid of the process whose command line holds every one of `needles`.
+fn pid_of(needles: &[&str]) -> Option<i32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+        let pid = e.file_name().to_string_lossy().parse().ok()?;
+        needles.iter().all(|n| cmd.contains(n)).then_some(pid)
+    })
+}
+
+#[test]
+fn a_resident_run_whose_plant_is_killed_costs_one_point_and_is_replaced() {
+    let dir = out_dir("sweep_resident_killed");
+    let (iox2, root, prefix) = own_iceoryx2(&dir, "kill");
+    let file = dir.join("ten.toml");
+    let text = format!(
+        "scenario = \"{}\"\nset = [\"duration=1.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.205, 0.21, 0.215, 0.22, 0.225, 0.23, 0.235, 0.24, 0.245]\n",
+        scenario("to1-hybrid.toml")
+    );
+    std::fs::write(&file, text).unwrap();
+    let cold = dir.join("cold");
+    assert_sweep_ok(&sweep(
+        &[&file, &"--out", &cold, &"--jobs", &"1", &"--no-prestart"],
+        &iox2,
+    ));
+    let out = dir.join("out");
+    let child = dfav()
+        .env("IOX2_LOG_LEVEL", "Error")
+        .env("DFAV_IOX2_CONFIG", &iox2)
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--jobs", "1"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let tag = format!("sw{}-", child.id());
+    let kept = || {
+        std::fs::read_dir(out.join("points"))
+            .map(|d| d.count())
+            .unwrap_or(0)
+    };
+    let t0 = Instant::now();
+    while kept() < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no point kept");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let plant = pid_of(&["dfav-plant", &format!("{tag}w0-1")]).expect("the resident plant");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(plant),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_sweep_ok(&o);
+    let (header, rows) = sweep_results(&out);
+    let (_, cold_rows) = sweep_results(&cold);
+    assert_eq!(rows.len(), 10, "every point has its row");
+    let exit = header.iter().position(|h| h == "exit").unwrap();
+    let failed: Vec<&Vec<String>> = rows.iter().filter(|r| r[exit] != "ok").collect();
+    assert_eq!(
+        failed.len(),
+        1,
+        "the point the plant died in, alone: {failed:?}"
+    );
+    assert!(failed[0][exit].contains("plant"), "{:?}", failed[0]);
+    for (row, cold_row) in rows.iter().zip(&cold_rows) {
+        if row[exit] == "ok" {
+            assert_eq!(row, cold_row, "a point after the kill equals its cold run");
+        }
+    }
+    // The worker's next resident run took the points after the failed one.
+    let raw = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let names: Vec<&str> = raw.lines().next().unwrap().split(',').collect();
+    let pid = names.iter().position(|h| *h == "wall_pid").unwrap();
+    let mut launchers: Vec<&str> = raw
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(pid).unwrap())
+        .collect();
+    launchers.dedup();
+    assert_eq!(
+        launchers.len(),
+        2,
+        "two resident runs, one after the other: {launchers:?}"
+    );
+    assert_eq!(processes_with(&tag), Vec::<String>::new(), "processes left");
+    let left = iceoryx2_leftovers(&root, &prefix);
+    remove_location(&root, &prefix);
+    assert_eq!(left, Vec::<String>::new(), "iceoryx2 files left");
+}
