@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # Sweep throughput and per-point start-up cost (docs/performance.md, "Sweeps"), for the
-# sweep's two ways of starting runs: pre-started (the default: each point's run is started and
-# held while the point before runs) and cold (`--no-prestart`: one `dfav run` per point, started
-# at its turn):
+# sweep's two ways of running points: resident (the default: each worker's launcher, recorder and
+# processes are started once and run point after point) and cold (`--no-prestart`: one
+# `dfav run` per point, started at its turn):
 #   - runs/s of a sweep of N identical TO1 hybrid runs (scenarios/to1-hybrid.toml) with
 #     --jobs 1 and --jobs 2;
 #   - the same for N one-step TO1 runs (duration=0.001: the run's start-up and end and one
 #     step);
 #   - start-up / TO1: the sweep's wall time per point with one-step runs against its wall time
 #     per point with whole TO1 runs (what a point's start-up adds to the sweep), and, for the
-#     cold runs, the same ratio of the median runs (the launcher's spawn to its exit).
+#     cold runs, the same ratio of the median runs (the launcher's spawn to its exit); for the
+#     resident runs, a point's median run is its hand-over to its reply.
 # Each sweep is run R times, the configurations taking turns; the figures are the medians of the
 # R repetitions. With DISK=1 also the cold runs with iceoryx2's default root /tmp/iceoryx2 (on
 # this machine's disk) instead of the sweep's tmpfs root.
@@ -39,10 +40,10 @@ field() { sed -nE "s/^ *\"$2\": ([0-9.e+-]+),?$/\1/p" "$1/summary.json"; }
 
 # NAME SWEEP JOBS FLAG [env...]: every configuration the bench runs.
 configs=(
-    "pre-to1-j1 to1 1 -"
-    "pre-to1-j2 to1 2 -"
-    "pre-one-j1 one-step 1 -"
-    "pre-one-j2 one-step 2 -"
+    "res-to1-j1 to1 1 -"
+    "res-to1-j2 to1 2 -"
+    "res-one-j1 one-step 1 -"
+    "res-one-j2 one-step 2 -"
     "cold-to1-j1 to1 1 --no-prestart"
     "cold-to1-j2 to1 2 --no-prestart"
     "cold-one-j1 one-step 1 --no-prestart"
@@ -92,14 +93,14 @@ per_point_ratio() {
 run_ratio() {
     awk -v one="$(median "$1" 3)" -v to1="$(median "$2" 3)" 'BEGIN { printf "%.0f %%", 100 * one / to1 }'
 }
-echo "start-up / TO1, sweep wall time per point: pre-started --jobs 1 $(per_point_ratio pre-one-j1 pre-to1-j1), --jobs 2 $(per_point_ratio pre-one-j2 pre-to1-j2); cold --jobs 1 $(per_point_ratio cold-one-j1 cold-to1-j1), --jobs 2 $(per_point_ratio cold-one-j2 cold-to1-j2)"
+echo "start-up / TO1, sweep wall time per point: resident --jobs 1 $(per_point_ratio res-one-j1 res-to1-j1), --jobs 2 $(per_point_ratio res-one-j2 res-to1-j2); cold --jobs 1 $(per_point_ratio cold-one-j1 cold-to1-j1), --jobs 2 $(per_point_ratio cold-one-j2 cold-to1-j2)"
 echo "start-up / TO1, median runs (cold, --jobs 1): $(run_ratio cold-one-j1 cold-to1-j1)"
-# What is left of a pre-started point's start-up on the critical path: its released one-step
-# run (hand-over to exit) against the TO1 sweep's wall time per point.
+# A resident point's one-step run (hand-over to reply) against the TO1 sweep's wall time per
+# point.
 critical() {
     awk -v one="$(median "$1" 3)" -v to1="$(median "$2" 2)" 'BEGIN { printf "%.0f %%", 100 * one * to1 }'
 }
-echo "pre-started: released one-step run / TO1 wall time per point: --jobs 1 $(critical pre-one-j1 pre-to1-j1), --jobs 2 $(critical pre-one-j2 pre-to1-j2)"
+echo "resident: one-step point (hand-over to reply) / TO1 wall time per point: --jobs 1 $(critical res-one-j1 res-to1-j1), --jobs 2 $(critical res-one-j2 res-to1-j2)"
 if [ "${DISK:-0}" = 1 ]; then
     echo "disk root, cold --jobs 1: per point $(per_point_ratio disk-cold-one-j1 disk-cold-to1-j1), median runs $(run_ratio disk-cold-one-j1 disk-cold-to1-j1)"
 fi

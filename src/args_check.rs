@@ -157,7 +157,7 @@ pub fn check_run_args(args: &RunArgs, cores: &[usize]) -> Result<(), ArgsError> 
 }
 
 /// `--pin role=core,...`: each role one of [`PIN_ROLES`], at most once, each core one of
-/// `cores` (the machine's online cores).
+/// `cores` (the CPUs this run may use, [`usable_cores`]).
 pub fn parse_pin<'a>(pin: &'a str, cores: &[usize]) -> Result<Vec<(&'a str, usize)>, ArgsError> {
     let refuse = |why: String| ArgsError::Value {
         flag: "--pin",
@@ -189,7 +189,7 @@ pub fn parse_pin<'a>(pin: &'a str, cores: &[usize]) -> Result<Vec<(&'a str, usiz
         };
         if !cores.contains(&core) {
             return Err(refuse(format!(
-                "core {core} (for {role}) does not exist on this machine; its cores are {}",
+                "core {core} (for {role}) is not a CPU this run may use (its CPUs: {})",
                 cores
                     .iter()
                     .map(usize::to_string)
@@ -202,30 +202,13 @@ pub fn parse_pin<'a>(pin: &'a str, cores: &[usize]) -> Result<Vec<(&'a str, usiz
     Ok(placed)
 }
 
-/// The machine's online cores (/sys/devices/system/cpu/online, "0-3,6"); if that cannot be
-/// read, 0..available_parallelism.
-pub fn online_cores() -> Vec<usize> {
-    std::fs::read_to_string("/sys/devices/system/cpu/online")
-        .ok()
-        .and_then(|text| parse_cpu_list(text.trim()))
-        .unwrap_or_else(|| {
-            (0..std::thread::available_parallelism().map_or(1, |n| n.get())).collect()
-        })
-}
-
-/// A kernel CPU list ("0-3,6") as core numbers; `None` if it is not one.
-pub fn parse_cpu_list(text: &str) -> Option<Vec<usize>> {
-    let mut cores = vec![];
-    for part in text.split(',') {
-        match part.split_once('-') {
-            Some((a, b)) => {
-                let (a, b): (usize, usize) = (a.parse().ok()?, b.parse().ok()?);
-                cores.extend(a..=b);
-            }
-            None => cores.push(part.parse().ok()?),
-        }
-    }
-    Some(cores)
+/// The CPUs this run may use: the affinity mask the launcher was started with (all online
+/// CPUs, or the set a cpuset, `taskset`, Slurm or Kubernetes gave it), read once, before the
+/// launcher pins itself (`--pin launcher=N` narrows its own mask, not the run's). A process
+/// pinned outside it could not be.
+pub fn usable_cores() -> Vec<usize> {
+    static CPUS: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
+    CPUS.get_or_init(bus::process::allowed_cpus).clone()
 }
 
 #[cfg(test)]
@@ -295,12 +278,5 @@ mod tests {
         ] {
             assert!(parse_pin(bad, &cores).is_err(), "{bad}");
         }
-    }
-
-    #[test]
-    fn cpu_lists_parse() {
-        assert_eq!(parse_cpu_list("0-3,6"), Some(vec![0, 1, 2, 3, 6]));
-        assert_eq!(parse_cpu_list("0"), Some(vec![0]));
-        assert_eq!(parse_cpu_list("a"), None);
     }
 }

@@ -5,7 +5,7 @@
 //! sample of the loop core's load from /proc/stat) is the only I/O here.
 
 use crate::args::{RunArgs, ScenarioArgs};
-use crate::args_check::{check_run_args, online_cores, ArgsError};
+use crate::args_check::{check_run_args, usable_cores, ArgsError};
 use crate::inject::Fault;
 use crate::wait_choice::{
     busy_poll_core, choose_wait, fifo_unsuitable, sample_core_busy, LoopPlacement, Machine,
@@ -109,7 +109,7 @@ pub struct Plan {
 impl Plan {
     /// Decide and validate everything a run needs.
     pub fn new(mut args: RunArgs) -> Result<Plan, PlanError> {
-        check_run_args(&args, &online_cores()).map_err(PlanError::Args)?;
+        check_run_args(&args, &usable_cores()).map_err(PlanError::Args)?;
         if args.rt {
             apply_rt_placement(&mut args);
         }
@@ -254,7 +254,7 @@ pub const RESIDENT_FLAG: &str = "--resident";
 /// use (a viewer-bridge, external or remote seats, restarts, fault injection) are refused,
 /// naming the flag.
 pub fn prestart_frame(args: &RunArgs) -> Result<PrestartFrame, PlanError> {
-    check_run_args(args, &online_cores()).map_err(PlanError::Args)?;
+    check_run_args(args, &usable_cores()).map_err(PlanError::Args)?;
     let refuse = |why: String| PlanError::Settings {
         origin: "--prestart".into(),
         why,

@@ -136,41 +136,37 @@ fn serve(
             return Err(refused(format!("cannot keep stdout for the replies: {e}")));
         }
     };
-    let mut recorder = Some(recorder);
+    let mut recorder = recorder;
     loop {
         let (out, sets) = match points.next(stop) {
             Point::Sets(Some(out), sets) => (out, sets),
             Point::Sets(None, _) => {
                 let why = "a point without its `out DIR` line".to_string();
-                return no_point(Point::Bad(why), frame, &mut procs, recorder.take().unwrap());
+                return no_point(Point::Bad(why), frame, &mut procs, recorder);
             }
-            other => return no_point(other, frame, &mut procs, recorder.take().unwrap()),
+            other => return no_point(other, frame, &mut procs, recorder),
         };
-        let code = match redirect_output(&out) {
-            Ok(()) => {
-                let held = recorder
-                    .take()
-                    .expect("the recorder is held between points");
-                let (code, back) = run_point(&args, frame, &mut procs, held, out, sets, stop);
-                recorder = back;
-                code
-            }
+        let (code, back) = match redirect_output(&out) {
+            Ok(()) => run_point(&args, frame, &mut procs, recorder, out, sets, stop),
             Err(e) => {
                 eprintln!("dfav: error: {e}");
-                2
+                (2, Some(recorder))
             }
         };
         let _ = std::io::Write::flush(&mut std::io::stdout());
-        let goes_on =
-            recorder.is_some() && !stop.stopped() && !procs.iter_mut().any(Process::exited);
+        let goes_on = back.is_some() && !stop.stopped() && !procs.iter_mut().any(Process::exited);
         let reply = format!("done {code} {}\n", if goes_on { "more" } else { "last" });
-        if std::io::Write::write_all(&mut replies, reply.as_bytes()).is_err() || !goes_on {
-            if let Some(held) = recorder.take() {
+        let answered = std::io::Write::write_all(&mut replies, reply.as_bytes()).is_ok();
+        match back {
+            Some(held) if goes_on && answered => recorder = held,
+            Some(held) => {
                 give_up(&mut procs, held);
-            } else {
-                end_processes(&mut procs);
+                return Ok(ExitCode::from(code));
             }
-            return Ok(ExitCode::from(code));
+            None => {
+                end_processes(&mut procs);
+                return Ok(ExitCode::from(code));
+            }
         }
     }
 }

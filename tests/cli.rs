@@ -111,7 +111,7 @@ fn pin_is_validated() {
         &["--pin", "plant=4096"],
         &[
             "--pin",
-            "core 4096 (for plant) does not exist on this machine",
+            "core 4096 (for plant) is not a CPU this run may use (its CPUs: ",
         ],
     );
     assert_refused(

@@ -1,5 +1,5 @@
 //! Pre-started runs end to end (real `dfav run --prestart`s, real processes over real
-//! iceoryx2): a sweep's rows with pre-started runs equal its rows with cold runs
+//! iceoryx2): a sweep's rows with resident runs equal its rows with cold runs
 //! (`--no-prestart`) with `--jobs` 1 and 2, each point's trace.csv equals a single
 //! `dfav run --set` of the point, and a pre-started run that never gets its point (its stdin
 //! closed, a signal, an interrupted sweep) ends with nothing left: no process, no iceoryx2
@@ -111,7 +111,7 @@ fn prestarted_rows_equal_cold_rows_and_single_runs_with_one_and_two_jobs() {
     let o = sweep(&[&file, &"--out", &pre1, &"--jobs", &"1"], &iox2);
     assert_sweep_ok(&o);
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("pre-started"),
+        String::from_utf8_lossy(&o.stderr).contains("one resident run"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -121,8 +121,8 @@ fn prestarted_rows_equal_cold_rows_and_single_runs_with_one_and_two_jobs() {
     ));
     let rows = results(&cold);
     assert_eq!(rows.len(), 5, "a header and 4 points: {rows:?}");
-    assert_eq!(results(&pre1), rows, "pre-started --jobs 1 vs cold");
-    assert_eq!(results(&pre2), rows, "pre-started --jobs 2 vs cold");
+    assert_eq!(results(&pre1), rows, "resident --jobs 1 vs cold");
+    assert_eq!(results(&pre2), rows, "resident --jobs 2 vs cold");
     let mode = rows[0].iter().position(|h| h == "final_mode").unwrap();
     let modes: Vec<&str> = rows[1..].iter().map(|r| r[mode].as_str()).collect();
     assert_eq!(

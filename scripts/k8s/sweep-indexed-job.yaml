@@ -28,7 +28,7 @@ spec:
             - >-
               exec dfav sweep /opt/dfav/sweeps/to1-takeoff-map.toml
               --out /results/shard-${JOB_COMPLETION_INDEX}
-              --shard ${JOB_COMPLETION_INDEX}/8 --jobs 2 --resume
+              --shard ${JOB_COMPLETION_INDEX}/8 --resume
           env:
             - name: IOX2_LOG_LEVEL
               value: Error

@@ -18,5 +18,6 @@ fi
 n=$((SLURM_ARRAY_TASK_MAX + 1))
 i=$SLURM_ARRAY_TASK_ID
 export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
-exec "${DFAV_BIN:-dfav}" sweep "$sweep" --out "$root/shard-$i" --shard "$i/$n" \
-    --jobs "${SLURM_CPUS_PER_TASK:-1}" --resume
+# No --jobs: the sweep chooses it from the CPUs the task may use (its affinity mask), as it
+# places busy-polling runs on them (docs/sweeps.md, "What a point is").
+exec "${DFAV_BIN:-dfav}" sweep "$sweep" --out "$root/shard-$i" --shard "$i/$n" --resume

@@ -70,7 +70,7 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         iox2_config: sweep_iox2_config(&out),
         host: host_name(),
         wait: RunWait::choose(jobs),
-        // The viewer-bridge takes options of its own that a pre-started run does not hold.
+        // The viewer-bridge takes options of its own that a resident run does not hold.
         prestart: !args.no_prestart && !spec.bridge,
     };
     eprintln!(
@@ -94,9 +94,9 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
             .unwrap_or_default(),
         cfg.wait.reason,
         match (cfg.prestart, spec.bridge) {
-            (true, _) => "each run pre-started while the point before runs",
+            (true, _) => "each worker runs its points on one resident run (its launcher and processes started once)",
             (false, true) =>
-                "each run started at its turn (runs with the viewer-bridge are not pre-started)",
+                "each run started at its turn (runs with the viewer-bridge are not resident)",
             (false, false) => "each run started at its turn (--no-prestart)",
         }
     );
