@@ -78,7 +78,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub run_id: Option<String>,
     /// Pin processes to cores: "plant=0,supervisor=1,controller=1,viewer-bridge=1,launcher=1"
-    /// (each role at most once, each core one this machine has).
+    /// (each role at most once, each core one of the CPUs this run may use).
     #[arg(long)]
     pub pin: Option<String>,
     /// Realtime with the placement `dfav bench` measures (docs/performance.md): implies

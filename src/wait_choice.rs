@@ -234,7 +234,7 @@ pub fn choose_wait(
     if cores < 2 {
         return choice(
             WaitStrategy::Event,
-            format!("{why}, but busy-poll needs a second core for the launcher and this machine has {cores}: events"),
+            format!("{why}, but busy-poll needs a second core for the launcher and this run may use {cores} CPU(s): events"),
             None,
         );
     }
