@@ -364,7 +364,7 @@ mod tests {
         for mode in [RT, LS] {
             let one = auto(mode, 10000.0, 1, LoopPlacement::Unpinned);
             assert_eq!(one.chosen, WaitStrategy::Event);
-            assert!(one.reason.contains("has 1"), "{}", one.reason);
+            assert!(one.reason.contains("may use 1 CPU(s)"), "{}", one.reason);
             let split = auto(mode, 10000.0, 2, LoopPlacement::Split);
             assert_eq!(split.chosen, WaitStrategy::Event);
             assert!(split.reason.contains("--pin"), "{}", split.reason);
