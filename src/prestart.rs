@@ -210,23 +210,37 @@ fn run_point(
     if let Err(e) = prepared {
         return (error(e.into()), Some(recorder));
     }
-    let progress = Arc::new(Progress::default());
-    let thread = match recorder.release(RecorderSetup::of(&plan, &progress)) {
-        Ok(thread) => thread,
-        Err(e) => return (error(e.into()), None),
-    };
+    // The plant first: every READY beat of the run (the recorder's, the supervisor's, the
+    // controller's) must come after it forgot the run before.
     let started_at = Instant::now();
-    // The plant first: the others' READY beats must come after it forgot the run before.
     let logs = plan.logs();
     let (plant, others): (Vec<&mut Process>, Vec<&mut Process>) =
         procs.iter_mut().partition(|p| p.name == "plant");
-    for p in plant.into_iter().chain(others) {
+    let release = |p: &mut Process| {
         let log = logs.join(format!("{}.log", p.name));
-        if let Err(e) = p.release_to(&plan.scenario_file(), &log) {
+        let opened = p.release_to(&plan.scenario_file(), &log);
+        if let Err(e) = &opened {
             eprintln!("dfav: warning: {}: cannot open its start gate: {e}", p.name);
-        } else if p.name == "plant" && !p.await_release(RELEASE_LIMIT) {
+        }
+        opened.is_ok()
+    };
+    for p in plant {
+        if release(p) && !p.await_release(RELEASE_LIMIT) {
             eprintln!("dfav: warning: the plant did not say it opened its start gate");
         }
+    }
+    let progress = Arc::new(Progress::default());
+    let thread = match recorder.release(RecorderSetup::of(&plan, &progress)) {
+        Ok(thread) => thread,
+        Err(e) => {
+            // The plant waits for a recorder that will not come: end the run's processes.
+            let mut all: Vec<&mut Process> = procs.iter_mut().collect();
+            children::end_all(&mut all, Duration::ZERO);
+            return (error(e.into()), None);
+        }
+    };
+    for p in others {
+        release(p);
     }
     let watch = run::watch_of(&plan, std::mem::take(procs), &progress);
     let (outcome, back) = run::watch_to_end(&plan, watch, Ok(()), &progress, stop);
