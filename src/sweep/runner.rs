@@ -39,8 +39,8 @@ const CORES_FOR_SEVERAL_JOBS: usize = 8;
 /// `--jobs` when it is not given. A lockstep run keeps its chain's core busy, and one run
 /// alone busy-polls while several runs wait by events ([`RunWait::choose`]): the full loop
 /// makes about 3 × the steps/s with busy-poll (86 k against 29 k, docs/performance.md), and on
-/// the 2-core machine one resident run at a time made more TO1 runs/s than two (21.1 against
-/// 13.8). Several event runs catch up with one busy-polling run at about three cores' worth of
+/// the 2-core machine one resident run at a time made more TO1 runs/s than two (25.0 against
+/// 16.9). Several event runs catch up with one busy-polling run at about three cores' worth of
 /// runs, so below [`CORES_FOR_SEVERAL_JOBS`] cores the default is one run; from there on, one
 /// run per two cores (each run's chain and its launcher).
 pub fn default_jobs(cores: usize) -> usize {
