@@ -84,7 +84,7 @@ impl Ended {
 /// `held` (bus::process::HELD_REPLY) each time it holds at its gate, `released`
 /// (bus::process::RELEASED_REPLY) each time the gate opened and it forgot the run before.
 struct Resident {
-    replies: mpsc::Receiver<bool>,
+    replies: mpsc::Receiver<GateReply>,
     /// Holds and releases it said so far.
     held: u64,
     acknowledged: u64,
@@ -92,18 +92,23 @@ struct Resident {
     released: u64,
 }
 
+/// A line of a resident process on its stdout.
+enum GateReply {
+    Held,
+    Released,
+}
+
 impl Resident {
     fn read(&mut self) {
-        while let Ok(held) = self.replies.try_recv() {
-            self.count(held);
+        while let Ok(reply) = self.replies.try_recv() {
+            self.count(reply);
         }
     }
 
-    fn count(&mut self, held: bool) {
-        if held {
-            self.held += 1;
-        } else {
-            self.acknowledged += 1;
+    fn count(&mut self, reply: GateReply) {
+        match reply {
+            GateReply::Held => self.held += 1,
+            GateReply::Released => self.acknowledged += 1,
         }
     }
 }
@@ -175,8 +180,8 @@ pub fn spawn_resident(
             for line in std::io::BufReader::new(stdout).lines() {
                 let Ok(line) = line else { return };
                 let reply = match line.as_str() {
-                    bus::process::HELD_REPLY => true,
-                    bus::process::RELEASED_REPLY => false,
+                    bus::process::HELD_REPLY => GateReply::Held,
+                    bus::process::RELEASED_REPLY => GateReply::Released,
                     _ => continue,
                 };
                 if tx.send(reply).is_err() {
@@ -328,7 +333,7 @@ impl Process {
                 .replies
                 .recv_timeout(until.saturating_duration_since(Instant::now()))
             {
-                Ok(held) => r.count(held),
+                Ok(reply) => r.count(reply),
                 Err(_) => return false,
             }
         }
