@@ -365,7 +365,7 @@ impl Process {
 }
 
 /// "exited with code 1", "killed by signal 9 (SIGKILL)".
-pub fn describe(status: &ExitStatus) -> String {
+fn describe(status: &ExitStatus) -> String {
     if let Some(code) = status.code() {
         format!("exited with code {code}")
     } else if let Some(sig) = status.signal() {

@@ -24,7 +24,6 @@ use crate::plan::{prestart_frame, Plan, PlanError, PrestartFrame};
 use crate::record::Progress;
 use crate::run::{self, RunError};
 use bus::process::StopFlag;
-use std::io::BufRead;
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -350,7 +349,7 @@ fn end_processes(procs: &mut [Process]) {
     }
 }
 
-/// stdin, a line at a time, read by a thread of its own (so that a signal is seen at once).
+/// stdin, a line at a time ([`bus::process::stdin_lines`]).
 struct PointLines {
     lines: mpsc::Receiver<String>,
     resident: bool,
@@ -358,17 +357,8 @@ struct PointLines {
 
 impl PointLines {
     fn new(resident: bool) -> PointLines {
-        let (tx, rx) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in std::io::stdin().lock().lines() {
-                let Ok(line) = line else { return };
-                if tx.send(line).is_err() {
-                    return;
-                }
-            }
-        });
         PointLines {
-            lines: rx,
+            lines: bus::process::stdin_lines(),
             resident,
         }
     }

@@ -302,11 +302,21 @@ mod tests {
     }
 
     fn auto(mode: TimingMode, rate: f64, cores: usize, placement: LoopPlacement) -> WaitChoice {
+        auto_on(mode, rate, idle(cores), placement)
+    }
+
+    /// `--wait auto` on `machine`.
+    fn auto_on(
+        mode: TimingMode,
+        rate: f64,
+        machine: Machine,
+        placement: LoopPlacement,
+    ) -> WaitChoice {
         choose_wait(
             WaitRequest::Auto,
             mode,
             rate,
-            idle(cores),
+            machine,
             placement,
             EVENT_LOOP_P99_US,
         )
@@ -432,14 +442,7 @@ mod tests {
         // launcher on 6, never on CPUs outside the set.
         let task = Machine::of(&[6, 7]);
         assert_eq!((task.cores, task.first_cpu, task.last_cpu), (2, 6, 7));
-        let c = choose_wait(
-            WaitRequest::Auto,
-            LS,
-            1000.0,
-            task,
-            LoopPlacement::Unpinned,
-            EVENT_LOOP_P99_US,
-        );
+        let c = auto_on(LS, 1000.0, task, LoopPlacement::Unpinned);
         assert_eq!(c.chosen, WaitStrategy::BusyPoll, "{}", c.reason);
         assert_eq!(
             c.pin.as_deref(),
@@ -454,14 +457,7 @@ mod tests {
         // One allowed CPU, whatever its number: no second core for the launcher.
         let one = Machine::of(&[5]);
         assert_eq!((one.cores, one.first_cpu, one.last_cpu), (1, 5, 5));
-        let c = choose_wait(
-            WaitRequest::Auto,
-            LS,
-            1000.0,
-            one,
-            LoopPlacement::Unpinned,
-            EVENT_LOOP_P99_US,
-        );
+        let c = auto_on(LS, 1000.0, one, LoopPlacement::Unpinned);
         assert_eq!(c.chosen, WaitStrategy::Event, "{}", c.reason);
     }
 

@@ -5,9 +5,12 @@
 
 mod common;
 
-use common::{assert_sweep_ok, dfav, interrupt, out_dir, report, scenario, sweep_results};
+use common::{
+    assert_sweep_ok, dfav, interrupt, out_dir, points_kept, report, scenario, spawn_sweep,
+    sweep_results,
+};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
 /// TO1 hybrid at 200 Hz for 1.2 s: phi = 0.2 lifts off (FF), phi = 0.25 aborts (ToL at the
@@ -237,23 +240,10 @@ fn an_interrupted_sweep_stops_cleanly_and_resume_finishes_it() {
     );
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dfav"))
-        .env("IOX2_LOG_LEVEL", "Error")
-        .arg("sweep")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .args(["--jobs", "1"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_sweep(&file, &out, "1", None);
     // Interrupt once the first point is kept (points are written only when finished).
     let t0 = Instant::now();
-    while std::fs::read_dir(out.join("points"))
-        .map(|d| d.count())
-        .unwrap_or(0)
-        == 0
-    {
+    while points_kept(&out) == 0 {
         assert!(t0.elapsed() < Duration::from_secs(300), "no point finished");
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
         std::thread::sleep(Duration::from_millis(20));

@@ -7,10 +7,13 @@
 
 mod common;
 
-use common::{assert_sweep_ok, dfav, interrupt, out_dir, processes_with, scenario, sweep_results};
+use common::{
+    assert_sweep_ok, dfav, interrupt, out_dir, points_kept, processes_with, scenario, spawn_sweep,
+    sweep_results, wall_pids,
+};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// The line a held process writes to its log (bus::process::HELD_LINE).
@@ -161,14 +164,7 @@ fn prestarted_rows_equal_cold_rows_and_single_runs_with_one_and_two_jobs() {
     }
     // --jobs 1: one resident run (one launcher) made every point; --jobs 2: two.
     for (out, launchers) in [(&pre1, 1), (&pre2, 2)] {
-        let raw = std::fs::read_to_string(out.join("results.csv")).unwrap();
-        let header: Vec<&str> = raw.lines().next().unwrap().split(',').collect();
-        let pid = header.iter().position(|h| *h == "wall_pid").unwrap();
-        let mut pids: Vec<&str> = raw
-            .lines()
-            .skip(1)
-            .map(|l| l.split(',').nth(pid).unwrap())
-            .collect();
+        let mut pids = wall_pids(out);
         pids.sort();
         pids.dedup();
         assert_eq!(
@@ -292,17 +288,7 @@ fn an_interrupted_prestarted_sweep_leaves_no_process_file_or_run_folder() {
     );
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dfav"))
-        .env("IOX2_LOG_LEVEL", "Error")
-        .env("DFAV_IOX2_CONFIG", &iox2)
-        .arg("sweep")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .args(["--jobs", "1"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_sweep(&file, &out, "1", Some(&iox2));
     let tag = format!("sw{}-", child.id());
     // Interrupt once a point is kept and the run of a later point is held at its gate.
     let t0 = Instant::now();
@@ -317,11 +303,7 @@ fn an_interrupted_prestarted_sweep_leaves_no_process_file_or_run_folder() {
                         .is_ok_and(|t| t.contains(HELD))
             })
     };
-    let kept = || {
-        std::fs::read_dir(out.join("points"))
-            .map(|d| d.count())
-            .unwrap_or(0)
-    };
+    let kept = || points_kept(&out);
     while kept() == 0 || !held_run() {
         assert!(t0.elapsed() < Duration::from_secs(300), "no held run seen");
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
@@ -366,23 +348,9 @@ fn a_resident_run_whose_plant_is_killed_costs_one_point_and_is_replaced() {
         &iox2,
     ));
     let out = dir.join("out");
-    let child = dfav()
-        .env("IOX2_LOG_LEVEL", "Error")
-        .env("DFAV_IOX2_CONFIG", &iox2)
-        .arg("sweep")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .args(["--jobs", "1"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_sweep(&file, &out, "1", Some(&iox2));
     let tag = format!("sw{}-", child.id());
-    let kept = || {
-        std::fs::read_dir(out.join("points"))
-            .map(|d| d.count())
-            .unwrap_or(0)
-    };
+    let kept = || points_kept(&out);
     let t0 = Instant::now();
     while kept() < 2 {
         assert!(t0.elapsed() < Duration::from_secs(120), "no point kept");
@@ -413,14 +381,7 @@ fn a_resident_run_whose_plant_is_killed_costs_one_point_and_is_replaced() {
         }
     }
     // The worker's next resident run took the points after the failed one.
-    let raw = std::fs::read_to_string(out.join("results.csv")).unwrap();
-    let names: Vec<&str> = raw.lines().next().unwrap().split(',').collect();
-    let pid = names.iter().position(|h| *h == "wall_pid").unwrap();
-    let mut launchers: Vec<&str> = raw
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').nth(pid).unwrap())
-        .collect();
+    let mut launchers = wall_pids(&out);
     launchers.dedup();
     assert_eq!(
         launchers.len(),

@@ -153,6 +153,46 @@ pub fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>], iox2: Option<&Path>) -> Outpu
     c.output().expect("dfav sweep runs")
 }
 
+/// Start `dfav sweep FILE --out OUT --jobs JOBS` in the background (iceoryx2's log at Error,
+/// stderr piped), with `DFAV_IOX2_CONFIG` = `iox2` if given.
+pub fn spawn_sweep(
+    file: &Path,
+    out: &Path,
+    jobs: &str,
+    iox2: Option<&Path>,
+) -> std::process::Child {
+    let mut c = dfav();
+    c.arg("sweep").env("IOX2_LOG_LEVEL", "Error");
+    if let Some(config) = iox2 {
+        c.env("DFAV_IOX2_CONFIG", config);
+    }
+    c.arg(file)
+        .arg("--out")
+        .arg(out)
+        .args(["--jobs", jobs])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("dfav sweep starts")
+}
+
+/// How many points a sweep writing into `out` has kept so far (points/ holds finished ones).
+pub fn points_kept(out: &Path) -> usize {
+    std::fs::read_dir(out.join("points"))
+        .map(|d| d.count())
+        .unwrap_or(0)
+}
+
+/// The `wall_pid` column of a sweep's results.csv, in point order: the launcher of each point.
+pub fn wall_pids(out: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(out.join("results.csv")).expect("results.csv written");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let pid = header.iter().position(|h| *h == "wall_pid").unwrap();
+    lines
+        .map(|l| l.split(',').nth(pid).unwrap().to_string())
+        .collect()
+}
+
 /// Panics with the sweep's stderr unless it succeeded.
 pub fn assert_sweep_ok(o: &Output) {
     assert!(

@@ -104,7 +104,7 @@ impl Gate {
             let mut out = std::io::stdout().lock();
             let _ = writeln!(out, "{HELD_REPLY}").and_then(|()| out.flush());
         }
-        let lines = self.lines.get_or_insert_with(read_stdin_lines);
+        let lines = self.lines.get_or_insert_with(stdin_lines);
         let mut run = GateRun {
             scenario: self.default_scenario.clone(),
         };
@@ -182,13 +182,15 @@ fn redirect_stderr(path: &std::path::Path) -> Result<(), BusError> {
         .map_err(|e| BusError::Other(format!("start gate: log {}: {e}", path.display())))
 }
 
-/// stdin's lines through a channel; the channel ends with stdin. The thread ends with it.
-fn read_stdin_lines() -> mpsc::Receiver<String> {
+/// stdin's lines (without their line ends) through a channel, read by a thread of their own so that
+/// a wait for the next one can also watch for a signal (std retries a read that a signal
+/// interrupted); the channel ends with stdin, and so does the thread.
+pub fn stdin_lines() -> mpsc::Receiver<String> {
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
         for line in std::io::stdin().lock().lines() {
             let Ok(line) = line else { return };
-            if tx.send(line.trim_end().to_string()).is_err() {
+            if tx.send(line).is_err() {
                 return;
             }
         }
