@@ -7,7 +7,7 @@ mod common;
 
 use common::{
     assert_sweep_ok, dfav, interrupt, out_dir, points_kept, report, scenario, spawn_sweep,
-    sweep_results,
+    sweep_results, to1_sweep_file,
 };
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -16,13 +16,7 @@ use std::time::{Duration, Instant};
 /// TO1 hybrid at 200 Hz for 1.2 s: phi = 0.2 lifts off (FF), phi = 0.25 aborts (ToL at the
 /// horizon). The motor time constant is drawn at random (two samples).
 fn to1_sweep(dir: &Path) -> PathBuf {
-    let file = dir.join("to1.toml");
-    let text = format!(
-        "scenario = \"{}\"\nset = [\"duration=1.2\", \"sim.rate=200.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.25]\n[random]\nsamples = 2\nseed = 11\n\"motor.tau_up\" = {{ dist = \"uniform\", min = 0.1, max = 0.3 }}\n",
-        scenario("to1-hybrid.toml")
-    );
-    std::fs::write(&file, text).unwrap();
-    file
+    to1_sweep_file(dir, "to1.toml", "set = [\"duration=1.2\", \"sim.rate=200.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.25]\n[random]\nsamples = 2\nseed = 11\n\"motor.tau_up\" = { dist = \"uniform\", min = 0.1, max = 0.3 }\n")
 }
 
 fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
@@ -142,9 +136,7 @@ fn rows_equal_single_runs_shards_merge_to_the_whole_and_jobs_change_nothing() {
 }
 
 fn refused(dir: &Path, name: &str, body: &str, key: &str) {
-    let file = dir.join(format!("{name}.toml"));
-    let text = format!("scenario = \"{}\"\n{body}", scenario("to1-hybrid.toml"));
-    std::fs::write(&file, text).unwrap();
+    let file = to1_sweep_file(dir, &format!("{name}.toml"), body);
     let out = dir.join(name);
     let o = sweep(&[&file, &"--out", &out]);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -191,12 +183,11 @@ fn bad_sweep_files_are_refused_before_any_run_naming_the_key() {
 #[test]
 fn a_failing_point_is_a_row_and_the_sweep_goes_on() {
     let dir = out_dir("sweep_failing_point");
-    let file = dir.join("f.toml");
-    let text = format!(
-        "scenario = \"{}\"\nset = [\"duration=0.2\", \"sim.rate=200.0\"]\n[grid]\n\"vehicle.m\" = [-1.0, 0.9]\n",
-        scenario("to1-hybrid.toml")
+    let file = to1_sweep_file(
+        &dir,
+        "f.toml",
+        "set = [\"duration=0.2\", \"sim.rate=200.0\"]\n[grid]\n\"vehicle.m\" = [-1.0, 0.9]\n",
     );
-    std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
     assert_sweep_ok(&sweep(&[&file, &"--out", &out, &"--jobs", &"1"]));
     let (header, rows) = sweep_results(&out);
@@ -233,12 +224,7 @@ fn run_pids(out: &Path) -> Vec<(String, String)> {
 #[test]
 fn an_interrupted_sweep_stops_cleanly_and_resume_finishes_it() {
     let dir = out_dir("sweep_resume");
-    let file = dir.join("r.toml");
-    let text = format!(
-        "scenario = \"{}\"\nset = [\"duration=0.3\", \"sim.rate=200.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.21, 0.22, 0.23, 0.24, 0.25]\n",
-        scenario("to1-hybrid.toml")
-    );
-    std::fs::write(&file, text).unwrap();
+    let file = to1_sweep_file(&dir, "r.toml", "set = [\"duration=0.3\", \"sim.rate=200.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.21, 0.22, 0.23, 0.24, 0.25]\n");
     let out = dir.join("out");
     let mut child = spawn_sweep(&file, &out, "1", None);
     // Interrupt once the first point is kept (points are written only when finished).

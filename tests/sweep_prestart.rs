@@ -9,7 +9,7 @@ mod common;
 
 use common::{
     assert_sweep_ok, dfav, interrupt, out_dir, points_kept, processes_with, scenario, spawn_sweep,
-    sweep_results, wall_pids,
+    sweep_results, to1_sweep_file, wall_pids,
 };
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -23,13 +23,7 @@ const BACK_AT_GATE: &str = "back at the start gate, held for the next run";
 
 /// TO1 hybrid at 200 Hz for 1.2 s over two tilts and two motor time constants.
 fn to1_sweep(dir: &Path) -> PathBuf {
-    let file = dir.join("to1.toml");
-    let text = format!(
-        "scenario = \"{}\"\nset = [\"duration=1.2\", \"sim.rate=200.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.25]\n\"motor.tau_up\" = [0.15, 0.25]\n",
-        scenario("to1-hybrid.toml")
-    );
-    std::fs::write(&file, text).unwrap();
-    file
+    to1_sweep_file(dir, "to1.toml", "set = [\"duration=1.2\", \"sim.rate=200.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.25]\n\"motor.tau_up\" = [0.15, 0.25]\n")
 }
 
 /// An iceoryx2 location of the test's own (root on tmpfs, a prefix of its own), so that what
@@ -280,13 +274,8 @@ fn a_prestarted_run_without_its_point_ends_with_nothing_left() {
 fn an_interrupted_prestarted_sweep_leaves_no_process_file_or_run_folder() {
     let dir = out_dir("sweep_prestart_interrupt");
     let (iox2, root, prefix) = own_iceoryx2(&dir, "intr");
-    let file = dir.join("long.toml");
     // Whole TO1 runs at 1 kHz: long enough that the next point's run is held for a while.
-    let text = format!(
-        "scenario = \"{}\"\nset = [\"duration=1.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.21, 0.22, 0.23, 0.24, 0.25, 0.26, 0.27]\n",
-        scenario("to1-hybrid.toml")
-    );
-    std::fs::write(&file, text).unwrap();
+    let file = to1_sweep_file(&dir, "long.toml", "set = [\"duration=1.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.21, 0.22, 0.23, 0.24, 0.25, 0.26, 0.27]\n");
     let out = dir.join("out");
     let mut child = spawn_sweep(&file, &out, "1", Some(&iox2));
     let tag = format!("sw{}-", child.id());
@@ -336,12 +325,7 @@ fn pid_of(needles: &[&str]) -> Option<i32> {
 fn a_resident_run_whose_plant_is_killed_costs_one_point_and_is_replaced() {
     let dir = out_dir("sweep_resident_killed");
     let (iox2, root, prefix) = own_iceoryx2(&dir, "kill");
-    let file = dir.join("ten.toml");
-    let text = format!(
-        "scenario = \"{}\"\nset = [\"duration=1.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.205, 0.21, 0.215, 0.22, 0.225, 0.23, 0.235, 0.24, 0.245]\n",
-        scenario("to1-hybrid.toml")
-    );
-    std::fs::write(&file, text).unwrap();
+    let file = to1_sweep_file(&dir, "ten.toml", "set = [\"duration=1.0\"]\n[grid]\n\"initial.phi\" = [0.2, 0.205, 0.21, 0.215, 0.22, 0.225, 0.23, 0.235, 0.24, 0.245]\n");
     let cold = dir.join("cold");
     assert_sweep_ok(&sweep(
         &[&file, &"--out", &cold, &"--jobs", &"1", &"--no-prestart"],

@@ -140,13 +140,28 @@ pub fn interrupt(child: std::process::Child) -> (Output, String) {
     (o, err)
 }
 
-/// `dfav sweep ARGS` (iceoryx2's log at Error), with `DFAV_IOX2_CONFIG` = `iox2` if given.
-pub fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>], iox2: Option<&Path>) -> Output {
+/// `dfav sweep` with iceoryx2's log at Error and `DFAV_IOX2_CONFIG` = `iox2` if given.
+fn sweep_command(iox2: Option<&Path>) -> Command {
     let mut c = dfav();
     c.arg("sweep").env("IOX2_LOG_LEVEL", "Error");
-    if let Some(file) = iox2 {
-        c.env("DFAV_IOX2_CONFIG", file);
+    if let Some(config) = iox2 {
+        c.env("DFAV_IOX2_CONFIG", config);
     }
+    c
+}
+
+/// Write the sweep file DIR/NAME over scenarios/to1-hybrid.toml: its `scenario` line, then
+/// `body`.
+pub fn to1_sweep_file(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let file = dir.join(name);
+    let text = format!("scenario = \"{}\"\n{body}", scenario("to1-hybrid.toml"));
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+/// `dfav sweep ARGS` (iceoryx2's log at Error), with `DFAV_IOX2_CONFIG` = `iox2` if given.
+pub fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>], iox2: Option<&Path>) -> Output {
+    let mut c = sweep_command(iox2);
     for a in args {
         c.arg(a);
     }
@@ -161,12 +176,8 @@ pub fn spawn_sweep(
     jobs: &str,
     iox2: Option<&Path>,
 ) -> std::process::Child {
-    let mut c = dfav();
-    c.arg("sweep").env("IOX2_LOG_LEVEL", "Error");
-    if let Some(config) = iox2 {
-        c.env("DFAV_IOX2_CONFIG", config);
-    }
-    c.arg(file)
+    sweep_command(iox2)
+        .arg(file)
         .arg("--out")
         .arg(out)
         .args(["--jobs", jobs])
