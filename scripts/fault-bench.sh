@@ -19,8 +19,8 @@ repeats="${1:-5}"
 hover_secs="${2:-60}"
 bin="${DFAV_BIN:-$root/target/release/dfav}"
 if [ ! -x "$bin" ]; then
-    echo "fault-bench: building the release binaries (a first build takes about 10 minutes)" >&2
-    cargo build --release --workspace --manifest-path "$root/Cargo.toml"
+    echo "fault-bench: building the release binaries (a first build takes about 8 minutes)" >&2
+    "$root/scripts/build.sh" mission
 fi
 out="${FAULT_BENCH_OUT:-$root/runs/fault-bench-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$out"

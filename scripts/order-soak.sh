@@ -19,7 +19,7 @@ out="${OUT_DIR:-$(mktemp -d /tmp/dfav-order-soak.XXXXXX)}"
 mkdir -p "$out"
 export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
 if [ ! -x "$bin" ]; then
-    echo "order-soak.sh: $bin not found (cargo build --release --workspace, or set DFAV_BIN)" >&2
+    echo "order-soak.sh: $bin not found (scripts/build.sh mission, or set DFAV_BIN)" >&2
     exit 2
 fi
 echo "order-soak.sh: $runs runs of ${seconds} s per rate ($rates), $bin, in $out; $(uptime)"

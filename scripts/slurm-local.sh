@@ -6,7 +6,7 @@
 # (scripts/slurm/sweep-merge.sbatch), runs the same sweep locally, and compares the two
 # results.csv without their wall_ columns. Exits non-zero if they differ or anything fails.
 #
-# DFAV_BIN: the dfav binary (default target/release/dfav, else target/debug/dfav; its process
+# DFAV_BIN: the dfav binary (default target/release/dfav; its process
 # binaries beside it). STATE: where the cluster's files go (default /tmp/dfav-slurm-local).
 # The daemons this script starts are stopped when it ends.
 set -euo pipefail
@@ -16,10 +16,10 @@ say() { echo "slurm-local: $*" >&2; }
 die() { say "$*"; exit 1; }
 
 if [ -z "${DFAV_BIN:-}" ]; then
-    if [ -x target/release/dfav ]; then DFAV_BIN=$repo/target/release/dfav; else DFAV_BIN=$repo/target/debug/dfav; fi
+    DFAV_BIN=$repo/target/release/dfav
 fi
 DFAV_BIN=$(cd "$(dirname "$DFAV_BIN")" && pwd)/$(basename "$DFAV_BIN")
-[ -x "$DFAV_BIN" ] || die "no dfav binary at $DFAV_BIN (cargo build --workspace --bins, or set DFAV_BIN)"
+[ -x "$DFAV_BIN" ] || die "no dfav binary at $DFAV_BIN (scripts/build.sh mission, or set DFAV_BIN)"
 export DFAV_BIN IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
 [ "$(id -u)" = 0 ] || die "run as root: it installs packages and starts slurmctld, slurmd and munged"
 

@@ -39,7 +39,7 @@ shift $(( $# > 2 ? 2 : $# )) || true
 warmup="${WARMUP:-60}"
 bin="${DFAV_BIN:-$root/target/release/dfav}"
 rerun="${RERUN:-$root/.venv/bin/rerun}"
-[ -x "$bin" ] || cargo build --quiet --release --workspace --manifest-path "$root/Cargo.toml"
+[ -x "$bin" ] || "$root/scripts/build.sh" mission --quiet
 run_id="soak$$"
 mkdir -p "$out"
 

@@ -22,7 +22,7 @@ repo=$(pwd)
 n=${1:-40}
 reps=${2:-3}
 bin=${DFAV_BIN:-$repo/target/release/dfav}
-[ -x "$bin" ] || { echo "sweep-bench: no $bin (cargo build --release --workspace --bins)" >&2; exit 1; }
+[ -x "$bin" ] || { echo "sweep-bench: no $bin (scripts/build.sh mission)" >&2; exit 1; }
 export IOX2_LOG_LEVEL=Error
 work=$(mktemp -d /tmp/dfav-sweep-bench.XXXXXX)
 trap 'rm -rf "$work"' EXIT

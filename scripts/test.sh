@@ -1,19 +1,29 @@
 #!/usr/bin/env bash
 # Run every dfav test: prepares the Rerun CLI venv the recording tests use, then the whole
 # workspace's tests (unit, property and end-to-end over real processes and shared memory).
+#
+# One build: the tests run on the release artifacts `./dfav run` builds (scripts/build.sh), so
+# after `./dfav run` only the test harnesses and the zenoh gateway are compiled. Every test
+# binary runs even when one fails (--no-fail-fast); the script fails if any did.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-venv.sh
-# The workspace's debug build takes a few GB; a full disk makes the linker die with SIGBUS
-# ("ld terminated with signal 7"), which says nothing about the cause. Say it up front.
+# A full disk makes the linker die with SIGBUS ("ld terminated with signal 7"), which says
+# nothing about the cause. Say it up front.
 free_kb=$(df -Pk . | awk 'NR==2 {print $4}')
 if [ "${free_kb:-0}" -lt 4000000 ]; then
     echo "scripts/test.sh: only $((free_kb / 1024)) MB free on $(df -P . | awk 'NR==2 {print $6}'); the build needs about 4 GB" >&2
 fi
-# CI builds once from clean: incremental caches would only double the disk used.
-if [ -n "${CI:-}" ]; then export CARGO_INCREMENTAL=0; fi
 export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
-# The end-to-end tests start the process binaries of every crate (dfav-plant, dfav-controller, ...):
-# `cargo test` alone builds only the binaries of the package under test, so build them all first.
-cargo build --workspace --bins
-cargo test --workspace --all-targets "$@"
+# The end-to-end tests start the process binaries (dfav-plant, dfav-gateway, ...) from
+# target/release, beside the dfav they run: build them all first. The gateway has a cargo
+# invocation of its own, and so have its tests (scripts/build.sh says why).
+scripts/build.sh mission
+scripts/build.sh gateway
+failed=0
+cargo test --release --workspace --exclude gateway --all-targets --no-fail-fast "$@" || failed=1
+cargo test --release -p gateway --all-targets --no-fail-fast "$@" || failed=1
+if [ "$failed" -ne 0 ]; then
+    echo "scripts/test.sh: some tests failed (see above)" >&2
+fi
+exit "$failed"

@@ -16,14 +16,7 @@ pub struct AttachArgs {
 }
 
 pub fn attach(a: AttachArgs) -> Result<ExitCode, String> {
-    let bin = children::bin_dir().map_err(|e| e.to_string())?;
-    let gateway = bin.join("dfav-gateway");
-    if !gateway.exists() {
-        return Err(format!(
-            "{} not found (build the workspace: cargo build --workspace)",
-            gateway.display()
-        ));
-    }
+    let gateway = children::built(children::GATEWAY).map_err(|e| e.to_string())?;
     let e = std::process::Command::new(&gateway)
         .arg("attach")
         .args(&a.args)

@@ -28,8 +28,9 @@ impl fmt::Display for SpawnError {
             SpawnError::NoBinDir => write!(f, "cannot locate the dfav binaries"),
             SpawnError::NotFound(path) => write!(
                 f,
-                "{} not found (build the workspace: cargo build --workspace)",
-                path.display()
+                "{} not found (build it: {})",
+                path.display(),
+                build_command(path)
             ),
             SpawnError::Log(path, e) => write!(f, "{}: {e}", path.display()),
             SpawnError::Start(path, e) => write!(f, "cannot start {}: {e}", path.display()),
@@ -110,6 +111,29 @@ impl Resident {
             GateReply::Held => self.held += 1,
             GateReply::Released => self.acknowledged += 1,
         }
+    }
+}
+
+/// The command that builds `binary` (scripts/build.sh: the gateway is built apart from the
+/// mission's binaries; `./dfav` builds either when a command needs it).
+pub fn build_command(binary: &Path) -> &'static str {
+    if binary.file_name().is_some_and(|n| n == GATEWAY) {
+        "scripts/build.sh gateway; ./dfav builds it on first use of --remote or attach"
+    } else {
+        "scripts/build.sh mission; ./dfav builds it on first use"
+    }
+}
+
+/// The zenoh gateway's binary: the controller's seat of `--remote`, and `dfav attach`.
+pub const GATEWAY: &str = "dfav-gateway";
+
+/// `binary` beside the running `dfav`, or why it is not there.
+pub fn built(binary: &str) -> Result<PathBuf, SpawnError> {
+    let path = bin_dir()?.join(binary);
+    if path.exists() {
+        Ok(path)
+    } else {
+        Err(SpawnError::NotFound(path))
     }
 }
 
@@ -207,10 +231,7 @@ fn spawn_with(
     stdin: Stdio,
     stdout_piped: bool,
 ) -> Result<Process, SpawnError> {
-    let path = bin_dir()?.join(binary);
-    if !path.exists() {
-        return Err(SpawnError::NotFound(path));
-    }
+    let path = built(binary)?;
     let out = std::fs::OpenOptions::new()
         .create(true)
         .append(true)

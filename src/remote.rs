@@ -60,6 +60,8 @@ pub fn check(remote: &RemoteArgs, faults: &[Fault], external: &[bus::Role]) -> R
     if let Some(f) = &remote.zenoh_config {
         std::fs::metadata(f).map_err(|e| format!("--zenoh-config {}: {e}", f.display()))?;
     }
+    crate::children::built(crate::children::GATEWAY)
+        .map_err(|e| format!("--remote controller: {e}"))?;
     for fault in faults {
         if matches!(fault, Fault::CorruptCommand { .. } | Fault::Mute { .. }) {
             return Err(format!(
@@ -85,7 +87,7 @@ pub fn controller_process(remote: &RemoteArgs, local: ProcessPlan) -> ProcessPla
     }
     ProcessPlan {
         name: local.name,
-        binary: "dfav-gateway",
+        binary: crate::children::GATEWAY,
         args,
     }
 }

@@ -2,7 +2,7 @@
 """Fly scenarios/hover-step.toml from Python: the free-flight law of controller/src/free_flight.rs
 (flatness feed-forward plus PD feedback, W3's gains) in float64, in dfav's controller seat.
 
-    target/debug/dfav run scenarios/hover-step.toml --external controller --run-id hover1 &
+    ./dfav run scenarios/hover-step.toml --external controller --run-id hover1 &
     .venv/bin/python examples/python/hover.py hover1
 
 The vehicle parameters are the defaults of the model crate (hover-step.toml changes none); the

@@ -3,7 +3,7 @@
 controller's seat of a run served by another host (or this one), with nothing of dfav here but
 the Python package.
 
-    target/debug/dfav run scenarios/hover-step.toml --remote controller \\
+    ./dfav run scenarios/hover-step.toml --remote controller \\
         --zenoh-listen tcp/127.0.0.1:7447 --run-id hover1 &
     .venv/bin/python examples/python/hover_zenoh.py hover1 tcp/127.0.0.1:7447
 """

@@ -24,11 +24,6 @@ fn free_endpoint() -> Result<String, String> {
     Ok(format!("tcp/127.0.0.1:{port}"))
 }
 
-fn bin(name: &str) -> Result<PathBuf, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    Ok(exe.with_file_name(name))
-}
-
 fn scenario() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios")
@@ -118,7 +113,7 @@ fn end_within(child: &mut Child, limit: Duration) {
 
 /// The floor: `steps` paced round trips of the loop's payloads over zenoh on loopback.
 fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
-    let gateway = bin("dfav-gateway")?;
+    let gateway = crate::children::built(crate::children::GATEWAY).map_err(|e| e.to_string())?;
     let ep = free_endpoint()?;
     let ping = Command::new(&gateway)
         .args([

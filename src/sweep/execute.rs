@@ -464,7 +464,7 @@ mod tests {
         let file = sweep_iox2_config(&dir).expect("a config file");
         let text = std::fs::read_to_string(&file).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
-        // The runs read it through bus::location (iceoryx2's own parser; tests/sweep.rs runs
+        // The runs read it through bus::location (iceoryx2's own parser; tests/e2e/sweep.rs runs
         // with it): here, what it says.
         let config: toml::Value = toml::from_str(&text).expect("TOML");
         let global = &config["global"];

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A controller seat for the end-to-end tests (tests/hil_seat.rs): examples/python/hover.py's law,
+"""A controller seat for the end-to-end tests (tests/e2e/hil_seat.rs): examples/python/hover.py's law,
 with one misbehaviour chosen on the command line. Prints one line at the end: "flew N steps", or
 the name of the dfav exception it got and its message.
 

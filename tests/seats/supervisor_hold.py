@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A supervisor seat for tests/hil_seat.rs: holds free flight at (x, z) = (0, 1) with the
+"""A supervisor seat for tests/e2e/hil_seat.rs: holds free flight at (x, z) = (0, 1) with the
 free-flight law (phase 0 from t = 0), the decision the built-in supervisor takes for
 hover-step before its x step starts at 1 s. Prints "decided N steps" at the end.
 

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The one build of dfav: the release profile of Cargo.toml, which `./dfav` runs and
+# scripts/test.sh tests (tests run on the same artifacts; nothing is compiled twice).
+#
+#   scripts/build.sh mission [CARGO ARGS]   the launcher and the mission's processes: dfav,
+#                                           dfav-plant, dfav-supervisor, dfav-controller,
+#                                           dfav-viewer-bridge (what `./dfav run` needs)
+#   scripts/build.sh gateway [CARGO ARGS]   the zenoh gateway, dfav-gateway (`--remote`,
+#                                           `dfav attach`, `dfav bench --remote`)
+#
+# The two are separate cargo invocations on purpose. Cargo unifies the features of shared
+# dependencies over the packages one invocation selects, and zenoh turns on features of crates
+# Rerun uses too (serde_json, bitflags, futures-util, tokio-util, ...): built together, the
+# gateway would change the mission's dependency graph, and every build of one after the other
+# would recompile much of Rerun. Built apart, each keeps its own artifacts in target/release.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+what="${1:-}"
+shift || true
+case "$what" in
+    mission) packages=(-p dfav -p plant -p supervisor -p controller -p viewer-bridge) ;;
+    gateway) packages=(-p gateway) ;;
+    *)
+        echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2
+        exit 2
+        ;;
+esac
+exec cargo build --release --bins --manifest-path "$root/Cargo.toml" "${packages[@]}" "$@"
