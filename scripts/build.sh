@@ -12,12 +12,7 @@
 # dependencies over the packages one invocation selects, and zenoh turns on features of crates
 # Rerun uses too (serde_json, bitflags, futures-util, tokio-util, ...): built together, the
 # gateway would change the mission's dependency graph, and every build of one after the other
-# would recompile much of Rerun. Built apart, the two graphs share their common crates because
-# workspace-hack/ (a dependency of bus, which both contain) gives those crates one feature set.
-# To check it after a dependency changes, compare the features of the common crates of
-#   cargo tree -e normal,build --prefix none -f '{p}|{f}' -p gateway
-#   cargo tree -e normal,build --prefix none -f '{p}|{f}' -p dfav -p plant -p supervisor -p controller -p viewer-bridge
-# and add what differs to workspace-hack/Cargo.toml.
+# would recompile much of Rerun. Built apart, each keeps its own artifacts in target/release.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
