@@ -96,8 +96,16 @@ fn trace_bytes(out: &Path) -> Vec<u8> {
 }
 
 fn baseline(test: &str) -> Vec<u8> {
+    baseline_with(test, &[])
+}
+
+/// [`baseline`] with `extra` arguments after the scenario.
+fn baseline_with(test: &str, extra: &[&str]) -> Vec<u8> {
     let out = out_dir(&format!("reliability_baseline_{test}"));
-    run_ok(&out, &[&scenario(HOVER), "--no-bridge"]);
+    let hover = scenario(HOVER);
+    let mut args = vec![hover.as_str(), "--no-bridge"];
+    args.extend_from_slice(extra);
+    run_ok(&out, &args);
     trace_bytes(&out)
 }
 
@@ -382,11 +390,16 @@ fn killed_controller_in_realtime_is_detected_within_three_periods() {
 fn a_foreign_publisher_is_refused_and_the_run_is_unaffected() {
     let out = out_dir("reliability_foreign");
     let id = run_id("foreign");
+    // Long enough that the intruder joins while the run is live: the 5 s hover takes about
+    // 0.2 s in lockstep with the release build, 60 s about 2 s.
+    const LONGER: [&str; 2] = ["--duration", "60"];
     let child = dfav()
         .args([
             "run",
             &scenario(HOVER),
             "--no-bridge",
+            LONGER[0],
+            LONGER[1],
             "--run-id",
             &id,
             "--out",
@@ -419,7 +432,7 @@ fn a_foreign_publisher_is_refused_and_the_run_is_unaffected() {
     drop(intruder);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
-        trace_bytes(&out) == baseline("foreign"),
+        trace_bytes(&out) == baseline_with("foreign", &LONGER),
         "the intruder changed the run"
     );
 }
