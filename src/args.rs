@@ -100,8 +100,9 @@ pub struct RunArgs {
     /// Print the report as JSON on stdout at the end instead of the summary.
     #[arg(long)]
     pub json: bool,
-    /// Fault injection (repeatable): kill:PROCESS@T, stall:PROCESS@T:MS, corrupt-command@T,
-    /// drop:SERVICE:N, order-stuck (see README, "Failures and failsafes").
+    /// Fault injection (repeatable): kill:PROCESS@T, stall:PROCESS@T:MS, mute:controller@T:MS,
+    /// corrupt-command@T, drop:SERVICE:N (SERVICE: state, mode or command), order-stuck (see
+    /// README, "Failures and failsafes", and docs/faults.md).
     #[arg(long = "inject", value_name = "FAULT", value_parser = Fault::parse)]
     pub inject: Vec<Fault>,
     /// Leave this seat free for a process you start yourself (`controller`, `supervisor`;

@@ -1,10 +1,12 @@
 //! Why the plant flew its failsafe over a step: the state flag bits the plant sets
-//! (`bus::state_flags`), as a type. report.json names each cause by [`FailsafeCause::name`].
+//! (`bus::state_flags`) in a State flagged `FAILSAFE`, as a type. report.json names each cause by
+//! [`FailsafeCause::name`]; a failsafe span lists every cause of its steps.
 
 use serde::{Serialize, Serializer};
 use std::fmt;
 
-/// One reason the plant applied its failsafe instead of the controller's Command.
+/// One reason the plant applied its failsafe instead of the controller's Command (or, for
+/// [`FailsafeCause::CommandRejected`], a Command it rejected while the failsafe flew).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FailsafeCause {
     /// The plant found the controller dead (`CONTROLLER_LOST`).
@@ -13,7 +15,10 @@ pub enum FailsafeCause {
     SupervisorDead,
     /// No fresh Command for longer than watchdog.failsafe_ms (`PEER_SILENT`).
     ChainSilent,
-    /// The Command failed the plant's validation (`INPUT_REJECTED`).
+    /// A Command k came during the failsafe and was not applied (`INPUT_REJECTED`: it failed the
+    /// plant's check, was flagged rejected, or its seq was ahead of the step). A rejected Command
+    /// counts as lost and never engages the failsafe by itself (the silence it adds to does, past
+    /// watchdog.failsafe_ms), so this cause only comes beside another one.
     CommandRejected,
 }
 

@@ -19,17 +19,23 @@ pub struct RemoteArgs {
     /// --remote; nothing else listens).
     #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
     pub zenoh_listen: Vec<String>,
-    /// zenoh configuration file (JSON5) for the seat: TLS, access control, timeouts.
+    /// zenoh configuration file (JSON5) for the seat: authentication (user/password, mutual
+    /// TLS), access control, timeouts (docs/remote.md).
     #[arg(long = "zenoh-config", value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// Serve a non-loopback --zenoh-listen endpoint without authentication: anyone who
+    /// reaches the port can claim the seat (refused without this flag).
+    #[arg(long = "zenoh-insecure")]
+    pub zenoh_insecure: bool,
 }
 
 /// The flags of a remote seat that cannot work, and why.
 pub fn check(remote: &RemoteArgs, faults: &[Fault], external: &[bus::Role]) -> Result<(), String> {
     if remote.remote.is_none() {
-        if !remote.zenoh_listen.is_empty() || remote.zenoh_config.is_some() {
+        if !remote.zenoh_listen.is_empty() || remote.zenoh_config.is_some() || remote.zenoh_insecure
+        {
             return Err(
-                "--zenoh-listen / --zenoh-config: only with --remote controller (nothing is served over zenoh otherwise)"
+                "--zenoh-listen / --zenoh-config / --zenoh-insecure: only with --remote controller (nothing is served over zenoh otherwise)"
                     .into(),
             );
         }
@@ -60,8 +66,9 @@ pub fn check(remote: &RemoteArgs, faults: &[Fault], external: &[bus::Role]) -> R
     if let Some(f) = &remote.zenoh_config {
         std::fs::metadata(f).map_err(|e| format!("--zenoh-config {}: {e}", f.display()))?;
     }
-    crate::children::built(crate::children::GATEWAY)
+    let gateway = crate::children::built(crate::children::GATEWAY)
         .map_err(|e| format!("--remote controller: {e}"))?;
+    check_listen(&gateway, remote)?;
     for fault in faults {
         if matches!(fault, Fault::CorruptCommand { .. } | Fault::Mute { .. }) {
             return Err(format!(
@@ -70,6 +77,36 @@ pub fn check(remote: &RemoteArgs, faults: &[Fault], external: &[bus::Role]) -> R
         }
     }
     Ok(())
+}
+
+/// The gateway's own verdict on the endpoints and the configuration (`dfav-gateway
+/// check-listen`): a non-loopback endpoint without authentication is refused here, before
+/// anything starts, with the gateway's words.
+fn check_listen(gateway: &std::path::Path, remote: &RemoteArgs) -> Result<(), String> {
+    let mut cmd = std::process::Command::new(gateway);
+    cmd.arg("check-listen");
+    for ep in &remote.zenoh_listen {
+        cmd.args(["--zenoh-listen", ep]);
+    }
+    if let Some(f) = &remote.zenoh_config {
+        cmd.arg("--zenoh-config").arg(f);
+    }
+    if remote.zenoh_insecure {
+        cmd.arg("--zenoh-insecure");
+    }
+    let out = cmd
+        .output()
+        .map_err(|e| format!("--remote controller: cannot run dfav-gateway check-listen: {e}"))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let said = String::from_utf8_lossy(&out.stderr);
+    let line = said
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("dfav-gateway check-listen failed");
+    Err(line.trim_start_matches("dfav-gateway: error: ").to_string())
 }
 
 /// The controller's process of the plan, served by the gateway when the seat is remote.
@@ -84,6 +121,9 @@ pub fn controller_process(remote: &RemoteArgs, local: ProcessPlan) -> ProcessPla
     }
     if let Some(f) = &remote.zenoh_config {
         args.extend(["--zenoh-config".into(), f.display().to_string()]);
+    }
+    if remote.zenoh_insecure {
+        args.push("--zenoh-insecure".into());
     }
     ProcessPlan {
         name: local.name,

@@ -25,6 +25,9 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Value {
         (None, None) => "completed".into(),
     };
     let mut reliability = reliability_json(plan, o, rec);
+    if let Some(seat) = remote_seat_json(plan) {
+        reliability["remote_seat"] = seat;
+    }
     reliability["watchdog"] = json!({
         "hold_ms": s.watchdog.hold_ms,
         "failsafe_ms": s.watchdog.failsafe_ms,
@@ -180,7 +183,7 @@ fn reliability_json(plan: &Plan, o: &WatchOutcome, rec: &Recording) -> Value {
         }).collect::<Vec<_>>(),
         "restart_on_failure": plan.restart_on_failure,
         "failsafe": {
-            "law": "model::failsafe, run in the plant: inputs off with a foot on the ground; in flight level attitude at hover thrust for 1 s, then descend at 0.3 m/s",
+            "law": "model::failsafe, run in the plant: inputs off with a foot on the ground; in flight the flap levels the attitude and the thrust holds a vertical speed, u_M = m (g + 4/s (zd_des - zd)) / max(cos(phi), 0.2) within [0, u_M max]: zd_des = 0 for 1 s (braking a climb with less than hover thrust), then descend at 0.3 m/s",
             "steps": h.failsafe_steps,
             "spans": h.failsafe_spans,
         },
@@ -194,6 +197,15 @@ fn reliability_json(plan: &Plan, o: &WatchOutcome, rec: &Recording) -> Value {
             "recorder_invalid": { "state": h.recorder_invalid[0], "mode": h.recorder_invalid[1], "command": h.recorder_invalid[2] },
         },
     })
+}
+
+/// report.json "reliability.remote_seat": who held the seat served over zenoh and what the
+/// sim side refused or ignored (the gateway's seat.json in the run folder), if it was served.
+fn remote_seat_json(plan: &Plan) -> Option<Value> {
+    let text = std::fs::read_to_string(plan.out.join("seat.json")).ok()?;
+    Some(
+        serde_json::from_str(&text).unwrap_or_else(|e| json!({"error": format!("seat.json: {e}")})),
+    )
 }
 
 /// Sim time of the first entry into L (landed) at or after `t0`.

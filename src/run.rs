@@ -102,9 +102,15 @@ pub fn finish_code(
     started: Instant,
 ) -> Result<u8, RunError> {
     outcome.wall = started.elapsed();
+    outcome.locate_failsafe(&recording.hygiene.failsafe_spans);
     let report = report::report(plan, &recording, &outcome);
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
+    // The summary's first line gives the plant's own end (a failsafe landing, the horizon):
+    // the failure, with the step at which the failsafe started for it, gets a line of its own.
+    if let (Some(_), Some(failure)) = (&outcome.plant_end, outcome.failure()) {
+        eprintln!("dfav: failure: {failure}");
+    }
     // A process that did not exit cleanly (killed, crashed, restarted) left its node's files;
     // so may an external seat's, whose exit status the launcher cannot read.
     if !outcome.external.is_empty() || !outcome.processes.iter().all(|p| p.exited_cleanly) {

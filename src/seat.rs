@@ -184,25 +184,45 @@ impl SeatHost {
         std::mem::take(&mut self.lives)
     }
 
-    /// The one line that says how to attach.
+    /// The one line that says how to attach: the run id, and for each free seat the iceoryx2
+    /// services a joiner claims it on, reads and publishes (docs/protocol.md), and the Python
+    /// package's seat that does all of it.
     pub fn attach_line(&self, run_id: &str, timeout: Duration) -> String {
+        use protocol::topic;
+        let service = |topic: &str| format!("\"{}\"", protocol::service_name(run_id, topic));
         let seats: Vec<String> = self
             .seats
             .iter()
-            .map(|s| match s.role {
-                Role::Supervisor => format!("dfav.SupervisorSeat(\"{run_id}\")"),
-                _ => format!("dfav.ControllerSeat(\"{run_id}\")"),
+            .map(|s| {
+                let (reads, publishes, python) = match s.role {
+                    Role::Supervisor => (service(topic::STATE), topic::MODE, "SupervisorSeat"),
+                    _ => (
+                        format!("{} and {}", service(topic::STATE), service(topic::MODE)),
+                        topic::COMMAND,
+                        "ControllerSeat",
+                    ),
+                };
+                format!(
+                    "{role}: claim {claim} (answer on {reply}), read {reads}, publish {out} (dfav.{python}(\"{run_id}\") does all this)",
+                    role = s.role.name(),
+                    claim = service(&protocol::seat_topic(s.role)),
+                    reply = service(&protocol::seat_reply_topic(s.role)),
+                    out = service(publishes),
+                )
             })
             .collect();
+        let roles: Vec<&str> = self.seats.iter().map(|s| s.role.name()).collect();
+        let example = if self.seats.iter().any(|s| s.role == Role::Controller) {
+            format!("e.g. .venv/bin/python examples/python/hover.py {run_id}; ")
+        } else {
+            String::new()
+        };
         format!(
-            "dfav: run {run_id} waits {} s for its external {}: attach with {} (e.g. .venv/bin/python examples/python/hover.py {run_id}; docs/protocol.md)",
+            "dfav: run {run_id}: waiting up to {} s for the external {} on iceoryx2 services {}: {} ({example}docs/protocol.md)",
             timeout.as_secs_f64(),
-            self.seats
-                .iter()
-                .map(|s| s.role.name())
-                .collect::<Vec<_>>()
-                .join(" and "),
-            seats.join(" and ")
+            roles.join(" and "),
+            service("..."),
+            seats.join("; "),
         )
     }
 
@@ -311,10 +331,44 @@ fn answer(seat: &mut Seat, claim: &SeatMsg) -> Result<(), SeatError> {
     Ok(())
 }
 
-/// The run's free seats, opened and announced (None: every seat is dfav's own).
+/// `--remote controller`: the one line that says where the seat is served over zenoh, and how
+/// to take it (None: no seat is served over zenoh). The endpoints are the gateway's
+/// `--zenoh-listen` arguments, as the plan passes them.
+pub fn remote_line(plan: &crate::plan::Plan) -> Option<String> {
+    let p = plan
+        .processes
+        .iter()
+        .find(|p| p.binary == crate::children::GATEWAY)?;
+    let listen: Vec<&str> = p
+        .args
+        .windows(2)
+        .filter(|w| w[0] == "--zenoh-listen")
+        .map(|w| w[1].as_str())
+        .collect();
+    let run_id = &plan.run_id;
+    let first = listen.first().copied().unwrap_or("ENDPOINT");
+    // A configured link (TLS, credentials) needs the other side's configuration too.
+    let config = if p.args.iter().any(|a| a == "--zenoh-config") {
+        " --zenoh-config FILE"
+    } else {
+        ""
+    };
+    Some(format!(
+        "dfav: run {run_id}: waiting for the {role}'s remote seat over zenoh, listening on {listen} (keys \"{prefix}...\"): take it with `dfav attach {role} --zenoh-connect {first}{config} --run-id {run_id}` or dfav.ZenohControllerSeat(\"{run_id}\", connect=\"{first}\") (docs/remote.md)",
+        role = p.name,
+        listen = listen.join(", "),
+        prefix = protocol::services::run_prefix(run_id),
+    ))
+}
+
+/// The run's free seats, opened and announced (None: every seat is dfav's own), and the seat
+/// served over zenoh announced.
 pub fn open_seats(
     plan: &crate::plan::Plan,
 ) -> Result<Option<SeatHost>, crate::launch::LaunchError> {
+    if let Some(line) = remote_line(plan) {
+        eprintln!("{line}");
+    }
     if plan.external.is_empty() {
         return Ok(None);
     }

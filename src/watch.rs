@@ -17,9 +17,10 @@
 //! ended normally is the normal end of the run.
 
 use crate::children::{self, Process};
+use crate::failsafe::FailsafeCause;
 use crate::inject::{Fault, Planned};
 use crate::launch::LaunchError;
-use crate::record::Progress;
+use crate::record::{FailsafeSpan, Progress};
 use crate::seat::{ExternalSeat, SeatLife};
 use bus::process::process_alive;
 use nix::sys::signal::Signal;
@@ -66,19 +67,32 @@ pub struct Failure {
     /// Pid of the restarted process.
     pub restarted_pid: Option<u32>,
     pub fatal: bool,
+    /// The step and sim time from which the plant's failsafe flew for this death, from the
+    /// plant's own record (filled in once the recording is in, [`WatchOutcome::locate_failsafe`]).
+    pub failsafe_from: Option<(u64, f64)>,
 }
 
 impl Failure {
+    /// The failure in one line. Once the recording is in, it names the step at which the
+    /// plant's failsafe started for it; until then (the warning printed when the launcher finds
+    /// the process gone) the step at which the launcher noticed, which in lockstep can be
+    /// hundreds of steps later (the plant flies the failsafe without waiting).
     pub fn describe(&self) -> String {
         let why = self
             .last_error
             .as_ref()
             .map(|l| format!(": {l}"))
             .unwrap_or_default();
-        format!(
-            "{} (pid {}) {} at step {} (t = {:.3} s){why}",
-            self.process, self.pid, self.status, self.detected_step, self.detected_t
-        )
+        match self.failsafe_from {
+            Some((step, t)) => format!(
+                "{} (pid {}) {}: the plant's failsafe flew from step {step} (t = {t:.3} s){why}",
+                self.process, self.pid, self.status
+            ),
+            None => format!(
+                "{} (pid {}) {}, noticed by the launcher at step {} (t = {:.3} s){why}",
+                self.process, self.pid, self.status, self.detected_step, self.detected_t
+            ),
+        }
     }
 
     /// Does this failure make the run "not carried out" (exit status 1)?
@@ -194,6 +208,23 @@ pub struct WatchOutcome {
 }
 
 impl WatchOutcome {
+    /// Name in each failure of a controller or a supervisor the step from which the plant's
+    /// failsafe flew for its death, from the recorded failsafe spans (`spans`, in step order):
+    /// the span flown for that death nearest to the launcher's detection, as report.json's
+    /// `failsafe_t`.
+    pub fn locate_failsafe(&mut self, spans: &[FailsafeSpan]) {
+        for f in &mut self.failures {
+            let Some(cause) = FailsafeCause::death_of(f.process) else {
+                continue;
+            };
+            f.failsafe_from = spans
+                .iter()
+                .filter(|sp| sp.causes.contains(&cause))
+                .min_by_key(|sp| sp.from_step.abs_diff(f.detected_step))
+                .map(|sp| (sp.from_step, sp.t_from));
+        }
+    }
+
     /// Why the run was not carried out: the fatal end, else every failure that counts and was
     /// not recovered. None: the run completed.
     pub fn failure(&self) -> Option<String> {
@@ -305,6 +336,7 @@ impl Watch {
                 injected_ns,
                 restarted_pid: None,
                 fatal: false,
+                failsafe_from: None,
             };
             eprintln!("dfav: warning: {}", failure.describe());
             self.failures.push(failure);
@@ -464,6 +496,7 @@ impl Watch {
             injected_ns,
             restarted_pid: None,
             fatal,
+            failsafe_from: None,
         }
     }
 
@@ -601,5 +634,77 @@ fn restart_args(args: &[String]) -> Vec<String> {
 fn signal_pid(pid: Option<u32>, sig: Signal) {
     if let Some(pid) = pid {
         let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), sig);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn span(from_step: u64, causes: Vec<FailsafeCause>) -> FailsafeSpan {
+        FailsafeSpan {
+            from_step,
+            to_step: from_step + 10,
+            t_from: from_step as f64 / 1000.0,
+            causes,
+            last_command_before: None,
+            detection_delay_steps: None,
+            flagged_stamp_ns: 0,
+        }
+    }
+
+    fn outcome_with(process: &'static str, detected_step: u64) -> WatchOutcome {
+        WatchOutcome {
+            fatal: None,
+            failures: vec![Failure {
+                process,
+                pid: 42,
+                status: "ended (external process: its pid is gone)".into(),
+                last_error: None,
+                detected_step,
+                detected_t: detected_step as f64 / 1000.0,
+                detected_ns: 0,
+                injected_ns: None,
+                restarted_pid: None,
+                fatal: false,
+                failsafe_from: None,
+            }],
+            injections: vec![],
+            processes: vec![],
+            bridge_summary: None,
+            plant_end: None,
+            pm_qos: None,
+            wall: Duration::ZERO,
+            external: vec![],
+        }
+    }
+
+    #[test]
+    fn the_failure_line_names_the_step_the_failsafe_started_at_not_the_launchers() {
+        // A seat gone at step 1000, noticed by the launcher at step 1494 (lockstep flew on).
+        let mut o = outcome_with("controller", 1494);
+        let live = o.failures[0].describe();
+        assert!(
+            live.contains("noticed by the launcher at step 1494"),
+            "{live}"
+        );
+        o.locate_failsafe(&[
+            span(300, vec![FailsafeCause::ChainSilent]),
+            span(1000, vec![FailsafeCause::ControllerDead]),
+        ]);
+        let line = o.failure().unwrap();
+        assert!(
+            line.contains("failsafe flew from step 1000 (t = 1.000 s)"),
+            "{line}"
+        );
+        assert!(!line.contains("1494"), "{line}");
+    }
+
+    #[test]
+    fn a_death_without_a_failsafe_keeps_the_launchers_step() {
+        let mut o = outcome_with("viewer-bridge", 700);
+        o.locate_failsafe(&[span(650, vec![FailsafeCause::ControllerDead])]);
+        assert_eq!(o.failures[0].failsafe_from, None);
+        assert!(o.failures[0].describe().contains("at step 700"));
     }
 }

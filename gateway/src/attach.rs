@@ -7,6 +7,7 @@
 use crate::domain::{self, Domain};
 use crate::info::RunInfo;
 use crate::link::{self, Role as LinkRole};
+use crate::owner::{Claim, Verdict};
 use crate::{keys, remote, GatewayError};
 use bus::process::StopFlag;
 use bus::{clock, WaitStrategy};
@@ -65,6 +66,14 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
     let deadline = clock::now_ns() + opts.timeout.as_nanos() as u64;
     let session = open_when_reachable(config, opts, deadline, &stop)?;
     let info = fetch(&session, opts, deadline, &stop)?;
+    let token = claim(
+        &session,
+        &info,
+        &format!(
+            "dfav attach (pid {}, iceoryx2 domain {name})",
+            std::process::id()
+        ),
+    )?;
     eprintln!(
         "dfav-gateway: attached to run {} ({}), iceoryx2 domain {} ({})",
         info.run_id,
@@ -81,6 +90,7 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
     let relayed = remote::relay(
         &session,
         &info,
+        &token,
         &mut controller,
         || start_controller(&info, opts, &scenario_file),
         opts.wait,
@@ -188,6 +198,36 @@ fn fetch(
         }
         std::thread::sleep(Duration::from_millis(200));
     }
+}
+
+/// Claim the run's controller seat ([`crate::owner`]): the seat token, or the sim side's
+/// refusal (another seat holds it).
+pub fn claim(session: &Session, info: &RunInfo, name: &str) -> Result<String, GatewayError> {
+    let key = keys::claim(&info.run_id);
+    let request = Claim {
+        protocol: protocol::PROTOCOL_VERSION,
+        name: name.to_string(),
+    };
+    let replies = session
+        .get(&key)
+        .payload(request.to_json())
+        .timeout(Duration::from_secs(5))
+        .wait()
+        .map_err(|e| GatewayError::zenoh(format!("query {key}"), e))?;
+    while let Ok(reply) = replies.recv() {
+        let Ok(sample) = reply.result() else { continue };
+        let text = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
+        return match Verdict::from_json(&text).map_err(|why| {
+            GatewayError::Protocol(format!("the answer to the claim on {key}: {why}"))
+        })? {
+            Verdict::Granted { token } => Ok(token),
+            Verdict::Refused { why } => Err(GatewayError::Refused(why)),
+        };
+    }
+    Err(GatewayError::Timeout {
+        waiting: format!("for the sim side to answer the claim on {key}"),
+        seconds: 5.0,
+    })
 }
 
 /// The stock controller, from the folder this binary is in, on the domain's bus.

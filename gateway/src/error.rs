@@ -23,6 +23,8 @@ pub enum GatewayError {
     Stopped,
     /// The other half went away.
     Gone(String),
+    /// The sim side refused the claim (another seat holds it; another protocol).
+    Refused(String),
 }
 
 impl GatewayError {
@@ -58,6 +60,7 @@ impl fmt::Display for GatewayError {
             GatewayError::Protocol(why) => write!(f, "{why}"),
             GatewayError::Stopped => write!(f, "stopped by a signal"),
             GatewayError::Gone(why) => write!(f, "{why}"),
+            GatewayError::Refused(why) => write!(f, "the seat was refused: {why}"),
         }
     }
 }

@@ -26,6 +26,7 @@ pub mod floor;
 pub mod info;
 pub mod keys;
 pub mod link;
+pub mod owner;
 pub mod remote;
 pub mod seat;
 pub mod wire;

@@ -45,6 +45,20 @@ enum Cmd {
         /// How long to wait for a remote seat before the run can start.
         #[arg(long, default_value_t = 60.0, value_name = "S")]
         startup_timeout: f64,
+        /// Serve a non-loopback endpoint without authentication (anyone who reaches it can
+        /// claim the seat).
+        #[arg(long = "zenoh-insecure")]
+        insecure: bool,
+    },
+    /// Check that the sim side could listen as given (endpoints, configuration, authentication
+    /// of non-loopback endpoints), without listening: what `dfav run --remote` asks first.
+    CheckListen {
+        #[arg(long = "zenoh-listen", value_name = "ENDPOINT", required = true)]
+        listen: Vec<String>,
+        #[arg(long = "zenoh-config", value_name = "FILE")]
+        config: Option<PathBuf>,
+        #[arg(long = "zenoh-insecure")]
+        insecure: bool,
     },
     /// The remote side: fetch a run over zenoh and run the stock controller in its seat.
     Attach(AttachCli),
@@ -107,6 +121,16 @@ fn seconds(flag: &'static str, s: f64) -> Result<Duration, GatewayError> {
         })
 }
 
+fn check_listen(
+    listen: &[String],
+    config: Option<&std::path::Path>,
+    insecure: bool,
+) -> Result<(), GatewayError> {
+    use gateway::link;
+    let c = link::config(&link::Role::Listen(listen.to_vec()), config)?;
+    link::check_listen_security(listen, &c, insecure)
+}
+
 fn run(cli: Cli) -> Result<(), GatewayError> {
     match cli.command {
         Cmd::Seat {
@@ -115,7 +139,9 @@ fn run(cli: Cli) -> Result<(), GatewayError> {
             config,
             link_timeout_ms,
             startup_timeout,
+            insecure,
         } => {
+            check_listen(&listen, config.as_deref(), insecure)?;
             if common.gate {
                 return Err(GatewayError::Usage {
                     flag: "--gate",
@@ -132,6 +158,11 @@ fn run(cli: Cli) -> Result<(), GatewayError> {
             };
             gateway::seat::serve(&opts)
         }
+        Cmd::CheckListen {
+            listen,
+            config,
+            insecure,
+        } => check_listen(&listen, config.as_deref(), insecure),
         Cmd::Attach(a) => gateway::attach::attach(&AttachOptions {
             connect: a.connect,
             run_id: a.run_id,

@@ -62,6 +62,7 @@ const CONTROLLER_STARTUP: Duration = Duration::from_secs(30);
 pub fn relay(
     session: &Session,
     info: &RunInfo,
+    token: &str,
     controller: &mut Option<Child>,
     start: impl FnOnce() -> Result<Child, GatewayError>,
     wait: WaitStrategy,
@@ -80,13 +81,14 @@ pub fn relay(
     let terminal = Arc::new(AtomicU64::new(u64::MAX));
     let quit = Arc::new(AtomicBool::new(false));
     let commands = {
-        let (session, run) = (session.clone(), run.clone());
+        let (session, run, token) = (session.clone(), run.clone(), token.to_string());
         let (terminal, quit, stop) = (Arc::clone(&terminal), Arc::clone(&quit), stop.clone());
         let (ready_tx, ready_rx) = crossbeam_channel::bounded::<Result<(), GatewayError>>(1);
         let t = std::thread::Builder::new()
             .name("commands".into())
             .spawn(move || {
-                forward_commands(&session, &run, wait, &terminal, &quit, &stop, ready_tx)
+                let keys = (run.as_str(), token.as_str());
+                forward_commands(&session, keys, wait, &terminal, &quit, &stop, ready_tx)
             })
             .map_err(|e| GatewayError::Bus(format!("cannot start the command thread: {e}")))?;
         ready_rx
@@ -104,7 +106,7 @@ pub fn relay(
         )?;
         let _token = session
             .liveliness()
-            .declare_token(keys::seat_alive(run))
+            .declare_token(keys::seat_alive_of(run, token))
             .wait()
             .map_err(|e| GatewayError::zenoh("liveliness token", e))?;
         eprintln!("dfav-gateway: seat of run {run} taken (the controller is ready)");
@@ -263,10 +265,13 @@ fn wait_for_controller(
     }
 }
 
-/// The command thread: each Command of this domain's controller, put on zenoh as it comes.
+/// The command thread: each Command of this domain's controller, put on zenoh as it comes on
+/// the holder's key; and, in lockstep, each of its heartbeats "step k handled" for a step it
+/// sent no Command k for (the sim side then knows it sent none; a beat right after Command k
+/// says nothing new and stays here).
 fn forward_commands(
     session: &Session,
-    run: &str,
+    (run, token): (&str, &str),
     wait: WaitStrategy,
     terminal: &AtomicU64,
     quit: &AtomicBool,
@@ -276,10 +281,12 @@ fn forward_commands(
     let setup = (|| {
         let bus = Bus::join(run, Role::Plant)?;
         let rx = bus.command()?.receiver(16)?;
-        let publisher = loop_publisher(session, keys::command(run))?;
-        Ok::<_, GatewayError>((bus, rx, publisher))
+        let beats = bus.heartbeat(Role::Controller)?.receiver_polled(64)?;
+        let publisher = loop_publisher(session, keys::command_of(run, token))?;
+        let beat_publisher = loop_publisher(session, keys::beat_of(run, token))?;
+        Ok::<_, GatewayError>((bus, rx, beats, publisher, beat_publisher))
     })();
-    let (_bus, rx, publisher) = match setup {
+    let (_bus, rx, beats, publisher, beat_publisher) = match setup {
         Ok(v) => {
             let _ = ready.send(Ok(()));
             v
@@ -289,17 +296,29 @@ fn forward_commands(
             return Ok(());
         }
     };
-    let slice = Duration::from_millis(50);
+    let slice = Duration::from_millis(5);
+    let mut last_command: Option<u64> = None;
     loop {
-        if let Some(c) = rx.recv_timeout(slice, wait)? {
+        let got = rx.recv_timeout(slice, wait)?;
+        if let Some(c) = got {
             publisher
                 .put(c.bytes())
                 .wait()
                 .map_err(|e| GatewayError::zenoh("put command", e))?;
+            last_command = Some(c.header.seq);
             if c.header.seq >= terminal.load(Ordering::Acquire) {
                 return Ok(());
             }
-        } else if quit.load(Ordering::Acquire) || stop.stopped() {
+        }
+        while let Some(hb) = beats.try_recv()? {
+            if hb.life == life::RUNNING && last_command.is_none_or(|c| hb.step > c) {
+                beat_publisher
+                    .put(hb.bytes())
+                    .wait()
+                    .map_err(|e| GatewayError::zenoh("put heartbeat", e))?;
+            }
+        }
+        if got.is_none() && (quit.load(Ordering::Acquire) || stop.stopped()) {
             return Ok(());
         }
     }

@@ -3,7 +3,7 @@
 //! reordered (docs/remote.md lists the offsets).
 
 use bytemuck::Pod;
-use protocol::{CommandMsg, ModeMsg, StateMsg};
+use protocol::{CommandMsg, HeartbeatMsg, ModeMsg, StateMsg};
 use std::fmt;
 
 /// A payload whose length is not the struct's size.
@@ -55,6 +55,10 @@ impl Payload for ModeMsg {
 
 impl Payload for CommandMsg {
     const WHAT: &'static str = "Command";
+}
+
+impl Payload for HeartbeatMsg {
+    const WHAT: &'static str = "Heartbeat";
 }
 
 #[cfg(test)]

@@ -1,6 +1,11 @@
-//! Failsafe (a peer is lost): level the attitude at hover thrust, then descend slowly; inputs off
-//! once a foot is on the ground. A pure function of the pose, so that the plant runs it without
-//! the controller, and the controller's own failsafe law is the same one.
+//! Failsafe (a peer is dead, or the chain silent past the watchdog): the flap levels the attitude
+//! (φ → 0) while the thrust holds a vertical speed, ż_des = 0 for [`FAILSAFE_HOLD`] s and then
+//! −[`FAILSAFE_DESCENT`] m/s: u_M = m (g + K_V (ż_des − ż)) / cos φ, K_V = 4 s⁻¹, cos φ no less
+//! than 0.2, saturated to [0, ū_M]; inputs off once a foot is on the ground. The thrust is hover
+//! thrust only once the vehicle is level at ż_des: engaged in a climb it brakes with less (none
+//! from ż ≥ g/K_V when level), engaged while sinking faster than ż_des it gives more. A pure
+//! function of the pose and of the time since it engaged, so that the plant runs it without the
+//! controller, and the controller's own failsafe law is the same one.
 //!
 //! With it the two helpers the controller's laws share with it: the attitude loop through the
 //! flap ([`attitude_flap`]) and the heights of the feet ([`foot_heights`]).
@@ -36,7 +41,8 @@ pub fn foot_heights(p: &Params, pose: &Pose) -> (f64, f64) {
     )
 }
 
-/// Seconds of level hover before the descent starts.
+/// Seconds during which the failsafe holds a vertical speed of 0 (it brakes to a hover) before
+/// the descent starts.
 pub const FAILSAFE_HOLD: f64 = 1.0;
 /// Descent speed after the hold (m/s).
 pub const FAILSAFE_DESCENT: f64 = 0.3;

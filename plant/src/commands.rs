@@ -8,7 +8,7 @@
 //! | Command k late (realtime) / lost (lockstep), silence ≤ watchdog.hold_ms | last command (zero-order) | COMMAND_HELD/LOST |
 //! | silence past watchdog.hold_ms               | last command (zero-order)    | COMMAND_HELD/LOST, PEER_SILENT |
 //! | silence from watchdog.failsafe_ms on        | failsafe                     | FAILSAFE, PEER_SILENT |
-//! | Command k invalid or flagged rejected       | failsafe (this step)         | FAILSAFE, INPUT_REJECTED |
+//! | Command k garbled, flagged rejected, or a Command of a step ahead | last command (as lost) | COMMAND_LOST, INPUT_REJECTED |
 //! | controller / supervisor process dead        | failsafe at once, until a valid command | FAILSAFE, CONTROLLER_LOST / SUPERVISOR_LOST |
 //!
 //! Lockstep waits for an alive peer however slow it is (deterministic), in slices of
@@ -46,8 +46,30 @@ enum Input {
     Late,
     /// Lockstep: the controller reported Command k sent, it never arrived.
     Lost,
-    Rejected(&'static str),
+    /// Command k came and is not applied: it counts as lost (held, then the watchdog).
+    Rejected(Rejection),
     PeerDead(Role),
+}
+
+/// Why a Command that came for step k is not applied.
+#[derive(Clone, Copy, Debug)]
+enum Rejection {
+    /// It fails the protocol's check (`CommandMsg::validate`): NaN, out of range, version...
+    Invalid(bus::Invalid),
+    /// Its sequence number is ahead of the step (no chain can answer a State not yet sent).
+    Ahead(u64),
+    /// The controller flagged it rejected (it could not compute on its inputs).
+    Upstream,
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejection::Invalid(why) => write!(f, "{why}"),
+            Rejection::Ahead(seq) => write!(f, "its seq {seq} is ahead of the step"),
+            Rejection::Upstream => f.write_str("the controller flagged it rejected"),
+        }
+    }
 }
 
 /// The plant's failsafe law and since when it is engaged.
@@ -244,7 +266,7 @@ impl CommandSource {
         }
         self.timing = timing;
         Ok(match got {
-            Some(input @ (Input::Command(_) | Input::Rejected(_))) => self.apply(input, pose, t),
+            Some(input @ (Input::Command(_) | Input::Rejected(_))) => self.apply(input, k, pose, t),
             _ => applied,
         })
     }
@@ -309,7 +331,7 @@ impl CommandSource {
             (TimingMode::Lockstep, Some(role)) => self.poll_while_dead(k, role, stop)?,
             (TimingMode::Realtime, _) => self.wait_realtime(k, clock)?,
         };
-        Ok(self.apply(input, pose, t))
+        Ok(self.apply(input, k, pose, t))
     }
 
     /// Read the peers' heartbeats (after each step): a process of a dead role that announced
@@ -401,25 +423,32 @@ impl CommandSource {
         None
     }
 
-    /// Command of step `k`: an input; of an earlier step: discarded (never applied out of order).
+    /// Command of step `k`: an input; of an earlier step (late, or a duplicate): discarded,
+    /// never applied out of order; of a later step: rejected (counts as Command k lost).
     fn classify(&mut self, cmd: CommandMsg, k: u64) -> Option<Input> {
-        if cmd.header.seq < k {
+        let seq = cmd.header.seq;
+        if seq < k {
             self.late_commands += 1;
             self.late.push(cmd);
+            if self.mode == TimingMode::Lockstep {
+                // Lockstep waited for every Command: one of an earlier step is a duplicate or
+                // an answer to the wrong Mode, never a slow one.
+                eprintln!("dfav-plant: step {k}: a Command of step {seq} came (a duplicate, or for a step already past): not applied");
+            }
             return None;
         }
-        if cmd.header.seq > k {
-            return None;
+        if seq > k {
+            return Some(Input::Rejected(Rejection::Ahead(seq)));
         }
         let received = clock::now_ns();
         self.timing = chain_timing(&cmd, received);
         self.received = Some(cmd);
         self.order = (cmd.steps_out_of_order, cmd.order_redraws);
         if let Err(why) = cmd.validate(self.u_m_max, self.u_f_max) {
-            return Some(Input::Rejected(why.as_str()));
+            return Some(Input::Rejected(Rejection::Invalid(why)));
         }
         if cmd.flags & chain_flags::REJECTED != 0 {
-            return Some(Input::Rejected("an upstream process rejected its input"));
+            return Some(Input::Rejected(Rejection::Upstream));
         }
         Some(Input::Command(cmd))
     }
@@ -446,7 +475,7 @@ impl CommandSource {
     }
 
     /// Turn what arrived into the inputs of the step, with the failsafe where the table says.
-    fn apply(&mut self, input: Input, pose: &Pose, t: f64) -> (f64, f64) {
+    fn apply(&mut self, input: Input, k: u64, pose: &Pose, t: f64) -> (f64, f64) {
         match input {
             Input::Command(cmd) => {
                 self.failsafe.release();
@@ -456,22 +485,21 @@ impl CommandSource {
                 self.held = (cmd.u_m_cmd, cmd.u_f);
                 return self.held;
             }
-            Input::Late | Input::Lost => {
-                self.step_flags |= if matches!(input, Input::Lost) {
-                    state_flags::COMMAND_LOST
-                } else {
-                    state_flags::COMMAND_HELD
+            Input::Late | Input::Lost | Input::Rejected(_) => {
+                self.step_flags |= match input {
+                    Input::Late => state_flags::COMMAND_HELD,
+                    Input::Lost => state_flags::COMMAND_LOST,
+                    _ => state_flags::COMMAND_LOST | state_flags::INPUT_REJECTED,
                 };
+                if let Input::Rejected(why) = input {
+                    self.rejected_commands += 1;
+                    eprintln!("dfav-plant: step {k} (t = {t:.4}): Command rejected ({why}): not applied, counted as lost (the last command is held)");
+                }
                 match self.watchdog.missed() {
                     Verdict::Fresh | Verdict::Hold => {}
                     Verdict::Silent => self.step_flags |= state_flags::PEER_SILENT,
                     Verdict::Failsafe => self.failsafe.engage(t, state_flags::PEER_SILENT),
                 }
-            }
-            Input::Rejected(why) => {
-                self.rejected_commands += 1;
-                eprintln!("dfav-plant: rejected a command at t = {t:.4}: {why}; failsafe");
-                self.failsafe.engage(t, state_flags::INPUT_REJECTED);
             }
             Input::PeerDead(role) => {
                 let cause = match role {

@@ -40,9 +40,11 @@
 //!
 //! **Rejection.** A receiver that finds its input invalid (the `validate` methods) does not use it:
 //! the supervisor holds its decision and flags Mode k `STATE_REJECTED`, the controller sends zero
-//! inputs flagged `MODE_REJECTED`; the plant never applies a Command that fails its own check or
-//! carries `chain_flags::REJECTED`, and flies its failsafe law for that step
-//! (`state_flags::FAILSAFE | INPUT_REJECTED`).
+//! inputs flagged `MODE_REJECTED`; the plant never applies a Command that fails its own check,
+//! carries `chain_flags::REJECTED` or has a `header.seq` ahead of the step. Such a Command k
+//! counts as lost (`state_flags::COMMAND_LOST | INPUT_REJECTED`): the last command is held and
+//! the watchdog counts the step, so the failsafe flies only once the misses in a row reach
+//! watchdog.failsafe_ms. A Command of a step already past is discarded at no cost.
 //!
 //! **End.** The State with `state_flags::TERMINAL` is the last one; every process then publishes
 //! its heartbeat `life::DONE`.

@@ -96,7 +96,8 @@ pub mod state_flags {
     pub const TERMINAL: u32 = 1 << 0;
     /// Command k-1 did not arrive in time: the previous command was held (realtime).
     pub const COMMAND_HELD: u32 = 1 << 1;
-    /// The plant applies its own failsafe law (controller lost or its command rejected).
+    /// The plant flies its own failsafe law: a peer is dead (CONTROLLER_LOST / SUPERVISOR_LOST) or
+    /// the chain was silent past watchdog.failsafe_ms (PEER_SILENT).
     pub const FAILSAFE: u32 = 1 << 2;
     /// The supervisor is lost (its node is dead): the plant applies its safe default.
     pub const SUPERVISOR_LOST: u32 = 1 << 3;
@@ -106,9 +107,12 @@ pub mod state_flags {
     /// last command is still held (alone), or the failsafe flies (with FAILSAFE, from
     /// watchdog.failsafe_ms on).
     pub const PEER_SILENT: u32 = 1 << 5;
-    /// Command k was rejected (non-finite, out of range) or flagged rejected upstream.
+    /// With COMMAND_LOST: a Command came for step k and was not applied (it failed
+    /// `CommandMsg::validate`, carried `chain_flags::REJECTED`, or its seq was ahead of the step).
     pub const INPUT_REJECTED: u32 = 1 << 6;
-    /// Command k was lost (the controller reported it sent, it never arrived): last one held.
+    /// No Command k was applied: the controller reported it sent and it never arrived
+    /// (lockstep), or it came and was rejected (with INPUT_REJECTED). The last one is held and
+    /// the watchdog counts the step.
     pub const COMMAND_LOST: u32 = 1 << 7;
     /// A contact inside step k (a wall impact at t = this State's t): the plant paused the step
     /// there and asks for Command k again, resampled at the contact. Same seq k as the State
@@ -119,10 +123,12 @@ pub mod state_flags {
 /// Flags a receiver adds to the message it publishes downstream (Mode.flags, Command.flags;
 /// the Command forwards the Mode's), above the supervisor's own flags (model::signals::flags).
 pub mod chain_flags {
-    /// The supervisor rejected State k (non-finite or unknown mode): the decision is held and
-    /// the plant applies its failsafe for this step.
+    /// The supervisor rejected State k (non-finite or unknown mode): the decision is held, and
+    /// the plant does not apply the Command k that carries the flag (Command k counts as lost:
+    /// the last command held, the watchdog counts the step).
     pub const STATE_REJECTED: u32 = 1 << 16;
-    /// The controller rejected Mode k or State k: zero inputs, the plant applies its failsafe.
+    /// The controller rejected Mode k or State k: it sends zero inputs with this flag, which the
+    /// plant does not apply (Command k counts as lost, as above).
     pub const MODE_REJECTED: u32 = 1 << 17;
     /// State k was lost on the way to the supervisor or the controller: the last one was used.
     pub const STATE_LOST: u32 = 1 << 18;

@@ -243,12 +243,16 @@ class ZenohControllerSeat(ControllerSeat):
     """The controller's seat of a run served over zenoh (`dfav run SCENARIO --remote controller
     --zenoh-listen ENDPOINT`), taken from any host that reaches ENDPOINT (`connect`, an endpoint
     such as "tcp/192.0.2.1:7447" or a list of them). The same iteration and `reply` as
-    `ControllerSeat`; `timeout` bounds the wait for the sim side to accept and answer."""
+    `ControllerSeat`; `timeout` bounds the wait for the sim side to accept and answer; `config`
+    is a zenoh JSON5 file (user/password, TLS certificates); `name` is how the seat is shown to
+    the sim side and to later claimants (default: "python seat (pid P on HOST)"). A seat held
+    by another claimant raises SeatTaken with the sim side's reason."""
 
-    def __init__(self, run_id, connect, timeout=30.0):
+    def __init__(self, run_id, connect, timeout=30.0, config=None, name=None):
         from .zenoh_transport import ZenohTransport
 
-        super().__init__(run_id, timeout, transport=ZenohTransport(run_id, connect, timeout))
+        transport = ZenohTransport(run_id, connect, timeout, config=config, name=name)
+        super().__init__(run_id, timeout, transport=transport)
 
 
 class SupervisorSeat(_Seat):

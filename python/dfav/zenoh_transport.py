@@ -6,20 +6,27 @@ It implements the interface seat.py uses (`join`, `claim`, `subscribe`, `publish
 
 - `dfav/<run-id>/run` (a queryable): the run's description (JSON: run id, protocol version,
   timing mode, scenario); the claim asks it and checks the protocol version;
-- `dfav/<run-id>/state`, `.../mode` (in) and `.../command` (out): the messages' bytes in the C
-  header's layout, little-endian;
+- `dfav/<run-id>/claim` (a queryable): the claim itself, JSON `{"protocol": N, "name": "..."}`;
+  the first claimant gets `{"granted": true, "token": T, "mode": ...}`, every later one
+  `{"granted": false, "why": "run R: the controller seat is held by NAME"}` (SeatTaken here);
+- `dfav/<run-id>/state`, `.../mode` (in) and `.../command/<T>` (out): the messages' bytes in the
+  C header's layout, little-endian;
+- `dfav/<run-id>/beat/<T>` (out, lockstep): this seat's heartbeat "step k handled" when it sent
+  no Command k (a beat right after Command k says nothing new and is not put);
 - `dfav/<run-id>/alive/gateway`: the sim side's liveliness token (its end is the run's end, as
   the plant's process is for a local seat);
-- `dfav/<run-id>/alive/seat`: this seat's liveliness token, declared at its first READY beat
-  (its subscribers exist then): the sim side's gateway starts the run when it appears.
+- `dfav/<run-id>/alive/seat/<T>`: this seat's liveliness token, declared at its first READY
+  beat (its subscribers exist then): the sim side's gateway starts the run when it appears, and
+  its end after the start is the seat's failure (the run fails safe at once).
 
-The seat's heartbeats stay on this side: the sim side's gateway beats for the seat on its own
-bus each time a Command arrives.
+The seat token T is the grant's secret: the sim side ignores (and counts) Commands on any other
+key.
 """
 
 import collections
 import ctypes
 import json
+import socket
 import threading
 import time
 
@@ -49,13 +56,14 @@ def key(run_id, topic):
     return f"{wire.SERVICE_PREFIX}{run_id}/{topic}"
 
 
-def client_config(connect):
+def client_config(connect, config_file=None):
     """A zenoh client configuration that connects to `connect` (an endpoint or a list), listens
-    nowhere and scouts neither by multicast nor by gossip (as `dfav attach`)."""
+    nowhere and scouts neither by multicast nor by gossip (as `dfav attach`); `config_file` (a
+    zenoh JSON5 file: user/password, TLS certificates) sets the rest."""
     endpoints = [connect] if isinstance(connect, str) else list(connect)
     if not endpoints:
         raise ValueError("connect: give the sim side's endpoint, e.g. tcp/127.0.0.1:7447")
-    config = zenoh.Config()
+    config = zenoh.Config.from_file(str(config_file)) if config_file is not None else zenoh.Config()
     config.insert_json5("mode", json.dumps("client"))
     config.insert_json5("connect/endpoints", json.dumps(endpoints))
     config.insert_json5("listen/endpoints", json.dumps([]))
@@ -97,44 +105,57 @@ class _Inbox:
 
 
 class _CommandOut:
-    """Puts each Command's bytes on `dfav/<run-id>/command`."""
+    """Puts each Command's bytes on `dfav/<run-id>/command/<token>`."""
 
-    def __init__(self, publisher):
+    def __init__(self, publisher, transport):
         self._publisher = publisher
-
-    def update_connections(self):
-        pass
-
-    def send(self, msg):
-        self._publisher.put(bytes(msg))
-
-
-class _SeatBeats:
-    """The seat's heartbeats: the first READY declares the seat's liveliness token (the sim side
-    starts the run when it sees it); the others stay here (the sim side beats for the seat)."""
-
-    def __init__(self, transport):
         self._transport = transport
 
     def update_connections(self):
         pass
 
     def send(self, msg):
+        self._publisher.put(bytes(msg))
+        self._transport._last_command = msg.header.seq
+
+
+class _SeatBeats:
+    """The seat's heartbeats: the first READY declares the seat's liveliness token (the sim side
+    starts the run when it sees it); a RUNNING beat for a step this seat sent no Command for goes
+    to `dfav/<run-id>/beat/<token>` (lockstep: the sim side then reports the step handled
+    without a Command, as the local bus does); the others stay here."""
+
+    def __init__(self, transport):
+        self._transport = transport
+        self._publisher = None
+
+    def update_connections(self):
+        pass
+
+    def send(self, msg):
+        t = self._transport
         if msg.life == wire.LIFE_READY:
-            self._transport._declare_seat()
+            t._declare_seat()
+        elif msg.life == wire.LIFE_RUNNING and msg.step != t._last_command:
+            if self._publisher is None:
+                self._publisher = t._loop_publisher(key(t.run_id, f"beat/{t._token}"))
+            self._publisher.put(bytes(msg))
 
 
 class ZenohTransport:
     """A seat's zenoh session with the sim side of run `run_id`, reached at `connect`."""
 
-    def __init__(self, run_id, connect, timeout=30.0):
+    def __init__(self, run_id, connect, timeout=30.0, config=None, name=None):
         self.run_id = run_id
-        self._config = client_config(connect)
+        self._config = client_config(connect, config)
+        self._name = name
         self._connect = connect
         self._timeout = timeout
         self._session = None
         self._keep = []
         self._seat_token = None
+        self._token = None
+        self._last_command = None
         self._sim = None
         self._sim_present = False
         self._unanswered = 0
@@ -176,15 +197,26 @@ class ZenohTransport:
         return any(r.ok is not None for r in replies)
 
     def claim(self, role_name, claim, timeout_s):
-        """The sim side's answer to the claim, from the run's description: granted when it
-        speaks this package's protocol version and no other remote seat is there."""
+        """The sim side's answer to the claim: granted (with the seat token) when the run speaks
+        this package's protocol version and no other remote seat holds the seat."""
         info = self._describe(timeout_s)
         if info.get("protocol") != claim.protocol:
             raise ProtocolMismatch(
                 f"run {self.run_id} speaks dfav protocol v{info.get('protocol')}, this package v{claim.protocol}"
             )
-        if self._alive_now("seat"):
-            raise SeatTaken(f"run {self.run_id}: another remote seat holds the {role_name} seat")
+        name = self._name or f"python seat (pid {claim.pid} on {socket.gethostname()})"
+        request = json.dumps({"protocol": claim.protocol, "name": name})
+        k = key(self.run_id, "claim")
+        verdict = None
+        for reply in self._session.get(k, payload=request, timeout=QUERY_TIMEOUT_S * 5):
+            if reply.ok is not None:
+                verdict = json.loads(reply.ok.payload.to_bytes().decode("utf-8"))
+                break
+        if verdict is None:
+            raise RunNotFound(f"run {self.run_id}: no answer to the claim on {k}")
+        if not verdict.get("granted"):
+            raise SeatTaken(verdict.get("why", f"run {self.run_id}: the {role_name} seat was refused"))
+        self._token = verdict["token"]
         reply = wire.Seat.from_buffer_copy(bytes(claim))
         reply.verdict = wire.SEAT_GRANTED
         reply.timing = wire.TIMING_REALTIME if info.get("mode") == "realtime" else wire.TIMING_LOCKSTEP
@@ -222,18 +254,21 @@ class ZenohTransport:
             return _SeatBeats(self)
         if topic != wire.TOPIC_COMMAND:
             raise ValueError(f"topic {topic} is not served over zenoh")
+        return _CommandOut(self._loop_publisher(key(self.run_id, f"{topic}/{self._token}")), self)
+
+    def _loop_publisher(self, k):
         publisher = self._session.declare_publisher(
-            key(self.run_id, topic),
+            k,
             congestion_control=zenoh.CongestionControl.BLOCK,
             priority=zenoh.Priority.REAL_TIME,
             express=True,
         )
         self._keep.append(publisher)
-        return _CommandOut(publisher)
+        return publisher
 
     def _declare_seat(self):
         if self._seat_token is None:
-            self._seat_token = self._session.liveliness().declare_token(key(self.run_id, "alive/seat"))
+            self._seat_token = self._session.liveliness().declare_token(key(self.run_id, f"alive/seat/{self._token}"))
 
     def process_alive(self, pid):
         """Is the sim side still there? Its liveliness token, asked again after a quiet second."""

@@ -1,7 +1,7 @@
 //! `dfav run --external ROLE`: a seat taken by a process the launcher did not start (the Python
 //! package `dfav` of python/, installed in .venv by scripts/setup-venv.sh), over real processes
 //! and real iceoryx2 shared memory. The Python law flies as the built-in one, a NaN reply is
-//! flown around, a dead seat gets the failsafe, a seat never taken is an error, a taken seat or
+//! held over as a lost Command, a dead seat gets the failsafe, a seat never taken is an error, a taken seat or
 //! another protocol version is refused, and the layouts of Rust, C and Python agree.
 
 use crate::common::*;
@@ -126,7 +126,7 @@ fn python_hover_flies_hover_step_in_lockstep_as_the_built_in_controller() {
 }
 
 #[test]
-fn a_nan_reply_is_rejected_and_flown_around_for_one_step() {
+fn a_nan_reply_is_rejected_and_counted_as_lost() {
     let (run, seat, out, id) = run_with_seat(
         "nan",
         &["--external", "controller"],
@@ -140,13 +140,8 @@ fn a_nan_reply_is_rejected_and_flown_around_for_one_step() {
         r["reliability"]["input_hygiene"]["plant_rejected_commands"],
         1
     );
-    let s = failsafe_spans(&r);
-    assert_eq!(s.len(), 1, "{s:?}");
-    assert_eq!(
-        (s[0]["from_step"].as_u64(), s[0]["to_step"].as_u64()),
-        (Some(1500), Some(1500))
-    );
-    assert_eq!(s[0]["causes"][0], "command rejected");
+    // Held over as a lost Command: one step is within the watchdog's hold, no failsafe.
+    assert!(failsafe_spans(&r).is_empty(), "{}", r["reliability"]);
     assert_left_nothing(&id);
 }
 

@@ -15,6 +15,7 @@ mod flight_quality;
 mod foundation;
 mod fuzz_scenarios;
 mod hil_seat;
+mod misbehaving_seats;
 mod multi_user;
 mod recording_end;
 mod reliability;

@@ -288,7 +288,7 @@ fn assert_left_nothing_but_the_recorder(id: &str) {
 }
 
 #[test]
-fn corrupt_command_is_rejected_counted_and_flown_over_by_the_failsafe_for_one_step() {
+fn corrupt_command_is_rejected_counted_and_held_over_as_a_lost_one() {
     let (o, r, out) = run_with(
         "corrupt",
         &["--no-bridge", "--inject", "corrupt-command@1.5"],
@@ -299,13 +299,21 @@ fn corrupt_command_is_rejected_counted_and_flown_over_by_the_failsafe_for_one_st
         r["reliability"]["input_hygiene"]["recorder_invalid"]["command"],
         1
     );
+    // Not applied, counted as lost: the last Command is held, one step is far below the
+    // watchdog's failsafe_ms, so no failsafe flies.
     let s = spans(&r);
-    assert_eq!(s.len(), 1, "{s:?}");
-    assert_eq!(
-        (s[0]["from_step"].as_u64(), s[0]["to_step"].as_u64()),
-        (Some(1500), Some(1500))
+    assert!(s.is_empty(), "{s:?}");
+    let log = std::fs::read_to_string(out.join("logs/plant.log")).unwrap();
+    let said: Vec<&str> = log
+        .lines()
+        .filter(|l| l.contains("Command rejected"))
+        .collect();
+    assert_eq!(said.len(), 1, "{log}");
+    assert!(
+        said[0].contains("step 1500") && said[0].contains("counted as lost"),
+        "{}",
+        said[0]
     );
-    assert_eq!(causes(&s[0]), ["command rejected"]);
     // Nothing propagated: every state the recorder saw is finite, and up to step 1500 the
     // trace is the clean run's, bit for bit.
     assert_eq!(

@@ -222,8 +222,12 @@ fn wait_for_line(log: &Path, needle: &str, limit: Duration) {
     }
 }
 
+/// The remote side killed mid-run: its seat is lost, which is the controller's failure (the
+/// failsafe at once, a failure entry naming the remote seat); with `--restart-on-failure
+/// controller` the launcher starts a new sim side, which a new attach claims, and the run
+/// flies its Commands to the end.
 #[test]
-fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
+fn remote_side_killed_is_a_failure_and_a_new_attach_rejoins_a_restarted_seat() {
     let _one = realtime_slot();
     let out = out_dir("remote_seat_rejoin");
     let (id, ep) = (run_id("rejoin"), endpoint(free_port()));
@@ -235,10 +239,12 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
         "realtime".into(),
         "--duration".into(),
         "6".into(),
-        // 4 ms periods: room for the debug build's round trip over zenoh on a loaded machine
-        // (the semantics under test, failsafe and rejoin, do not depend on the rate).
+        // 4 ms periods: room for the round trip over zenoh on a loaded machine (the semantics
+        // under test, failsafe and rejoin, do not depend on the rate).
         "--rate".into(),
         "250".into(),
+        "--restart-on-failure".into(),
+        "controller".into(),
     ];
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = spawn_remote_run(&out, &id, &ep, &args);
@@ -249,7 +255,6 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
     std::thread::sleep(Duration::from_millis(1200));
     first.kill().unwrap();
     first.wait().unwrap();
-    // Past the watchdog's failsafe_ms (200 ms of silence): the plant flies its failsafe.
     std::thread::sleep(Duration::from_millis(800));
     let second_log = out.join("attach-2.log");
     let second = spawn_attach(&ep, &id, &domain, &second_log);
@@ -264,12 +269,21 @@ fn remote_side_killed_fails_safe_and_a_new_attach_rejoins() {
     assert!(b.success(), "second attach: {}", text(&second_log));
     let r = report(&out);
     assert_eq!(r["completed"], true, "{}", r["reliability"]);
+    let f = &r["reliability"]["failures"][0];
+    assert_eq!(f["process"], "controller", "{}", r["reliability"]);
+    let why = f["last_error"].as_str().unwrap_or_default();
+    assert!(
+        why.contains("remote seat dfav attach") && why.contains("gone at step"),
+        "{f}"
+    );
+    assert!(f["restarted_pid"].as_u64().is_some(), "{f}");
     let s = spans(&r);
     assert!(
         !s.is_empty(),
-        "the silent seat flew the failsafe: {}",
+        "the lost seat flew the failsafe: {}",
         r["reliability"]
     );
+    assert_eq!(s[0]["causes"][0], "controller dead", "{s:?}");
     let (header, rows) = csv_rows(&out.join("timing.csv"));
     let last_span_end = s.last().unwrap()["to_step"].as_u64().unwrap() as usize;
     assert!(
