@@ -89,7 +89,7 @@ impl Failure {
                 self.process, self.pid, self.status
             ),
             None => format!(
-                "{} (pid {}) {}, noticed by the launcher at step {} (t = {:.3} s){why}",
+                "{} (pid {}) {}; noticed by the launcher at step {} (t = {:.3} s){why}",
                 self.process, self.pid, self.status, self.detected_step, self.detected_t
             ),
         }

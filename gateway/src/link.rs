@@ -83,8 +83,8 @@ pub const SEAT_ACL: &str = r#"{
                subjects: ["every-session"] }],
 }"#;
 
-/// Is every endpoint of `listen` either on the loopback interface (or a Unix socket) or
-/// authenticated by `c` (user/password with a dictionary, or TLS / QUIC with mutual TLS)?
+/// Is every endpoint of `listen` either on the loopback interface or authenticated by `c`
+/// (user/password with a dictionary, or a `tls/` endpoint with mutual TLS)?
 /// A sim side that anyone on the network can reach must know who connects: without that the
 /// listen is refused unless `insecure` (`--zenoh-insecure`).
 pub fn check_listen_security(
@@ -99,8 +99,8 @@ pub fn check_listen_security(
     for ep in listen {
         let (proto, rest) = ep.split_once('/').unwrap_or((ep, ""));
         let address = rest.split(['?', '#']).next().unwrap_or_default();
-        let local = proto.starts_with("unixsock") || proto == "unixpipe" || is_loopback(address);
-        let authenticated = usrpwd || (mtls && matches!(proto, "tls" | "quic"));
+        let local = is_loopback(address);
+        let authenticated = usrpwd || (mtls && proto == "tls");
         if local || authenticated || insecure {
             continue;
         }
@@ -220,12 +220,7 @@ mod tests {
     #[test]
     fn only_loopback_listens_without_authentication() {
         let plain = Config::default();
-        for ep in [
-            "tcp/127.0.0.1:7447",
-            "tcp/[::1]:7447",
-            "tcp/localhost:7447",
-            "unixsock-stream//tmp/dfav.sock",
-        ] {
+        for ep in ["tcp/127.0.0.1:7447", "tcp/[::1]:7447", "tcp/localhost:7447"] {
             check_listen_security(&[ep.into()], &plain, false)
                 .unwrap_or_else(|e| panic!("{ep}: {e}"));
         }

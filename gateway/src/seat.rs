@@ -437,6 +437,9 @@ struct DownState {
     terminal: Option<u64>,
 }
 
+/// How long the terminal Command may come after its seat's liveliness token went away.
+const TERMINAL_GRACE: Duration = Duration::from_millis(500);
+
 /// How the downlink ends: the run relayed to its end, or the seat lost.
 enum Ended {
     Done(u64),
@@ -574,6 +577,11 @@ fn relay_commands(
                 SeatEvent::Joined(name) => {
                     eprintln!("dfav-gateway: remote seat {name} joined");
                     st.seat = Some(name);
+                    if st.started {
+                        // A sim side started mid-run (a restart): the plant counts the
+                        // controller back once it announces READY.
+                        heartbeat.beat(life::READY, st.forwarded);
+                    }
                 }
                 SeatEvent::LeftBeforeStart(name) => {
                     eprintln!("dfav-gateway: remote seat {name} left before the run started: the seat is free again");
@@ -581,9 +589,16 @@ fn relay_commands(
                 }
                 SeatEvent::Lost(name) => {
                     st.seat = None;
-                    if let Some(t) = st.terminal {
-                        // It left after the run's last Mode: the run is over for it too.
-                        return Ok(Ended::Done(t));
+                    if st.terminal.is_some() {
+                        // It left after the run's last Mode: the run is over for it too. Its
+                        // last Command may still be on the way (zenoh sends the token's end
+                        // at a higher priority than the put before it): wait for it a while.
+                        let grace = clock::now_ns() + TERMINAL_GRACE.as_nanos() as u64;
+                        match st.pending {
+                            Some((k, until)) => st.pending = Some((k, until.min(grace))),
+                            None => return Ok(Ended::Done(st.forwarded)),
+                        }
+                        continue;
                     }
                     return Ok(Ended::SeatLost {
                         name,

@@ -21,6 +21,7 @@ mod recording_end;
 mod reliability;
 mod remote_seat;
 mod scenarios;
+mod seat_auth;
 mod step_protocol;
 mod sweep;
 mod sweep_prestart;

@@ -50,15 +50,6 @@ fn hygiene(r: &Value, counter: &str) -> u64 {
     r["reliability"]["input_hygiene"][counter].as_u64().unwrap()
 }
 
-fn causes(span: &Value) -> Vec<String> {
-    span["causes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| c.as_str().unwrap().to_string())
-        .collect()
-}
-
 fn rerun_verify(file: &Path, footers: bool) {
     let Some(rerun) = rerun_cli() else { return };
     let o = std::process::Command::new(rerun)
@@ -140,7 +131,20 @@ fn killed_controller_lockstep_plant_flies_failsafe_from_the_next_step() {
     // hover (1 s hold) or below (descent).
     let (header, rows) = trace(&r_out("kill_controller"));
     let phi = column(&header, &rows, "phi");
-    assert!(phi.iter().skip(from as usize).all(|p| p.abs() < 0.05));
+    // The kill lands at a step that varies (lockstep runs ahead of the launcher's clock), at
+    // whatever attitude the hover step had then: the failsafe never tilts the vehicle further,
+    // and has it level within 0.3 s.
+    let from = from as usize;
+    let at_kill = phi[from].abs().max(0.05);
+    assert!(
+        phi[from..].iter().all(|p| p.abs() <= at_kill + 0.01),
+        "the failsafe tilted the vehicle beyond {at_kill} rad"
+    );
+    let level_from = (from + 300).min(phi.len());
+    assert!(
+        phi[level_from..].iter().all(|p| p.abs() < 0.05),
+        "not level 0.3 s after step {from}"
+    );
     rerun_works(&run_id("kill_controller"));
 }
 
