@@ -274,8 +274,15 @@ pub struct Recorder {
 /// How often the trace is flushed to disk (rows are written whole: the file never ends inside one).
 const FLUSH_EVERY_NS: u64 = 200_000_000;
 
+/// trace.csv's columns. Row k is State k (t_k) with Mode k and Command k as the recorder received
+/// them (`u_M_cmd`, `u_F`, the controller's diagnostics), then what the plant applied over step
+/// k (from t_k to t_k+1, reported in State k+1): `applied_seq` (the Command the inputs came from;
+/// empty under the failsafe), `applied_u_M`, `applied_u_F` (after hold, failsafe and saturation;
+/// after a contact inside the step, the inputs of its last part) and `flags` (the State flags of
+/// step k, names joined by `|`). The last row has no step after it: its applied cells are empty.
 pub const TRACE_HEADER: &str = "t,seq,mode,est_mode,law,phase,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,\
-u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags";
+u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags,\
+applied_seq,applied_u_M,applied_u_F,flags";
 
 /// timing.csv: one row per step k, µs (empty: not measured). `jitter` is the plant's wake-up for
 /// step k minus its deadline; the hops, computes and loop are those of Command k; `held`, `lost`
@@ -585,10 +592,10 @@ impl Recorder {
             self.absorb(&row);
             // One write per row: the buffer only ever holds whole rows when it spills to disk.
             let mut line = Vec::with_capacity(512);
-            let _ = write_row(&mut line, &row);
+            let next = self.pending.get(&(k + 1)).map(|r| &r.state);
+            let _ = write_row(&mut line, &row, next);
             let _ = self.trace.write_all(&line);
             line.clear();
-            let next = self.pending.get(&(k + 1)).map(|r| &r.state);
             let _ = write_timing_row(&mut line, &row.state, next);
             let _ = self.timing.write_all(&line);
         }
@@ -739,7 +746,42 @@ fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventE
     }
 }
 
-fn write_row(w: &mut impl Write, row: &Row) -> std::io::Result<()> {
+/// The State flags that say what the plant applied over a step (not TERMINAL or RESAMPLE,
+/// which are about the State itself), by name.
+const APPLIED_FLAGS: [(u32, &str); 7] = [
+    (bus::state_flags::FAILSAFE, "FAILSAFE"),
+    (bus::state_flags::COMMAND_HELD, "COMMAND_HELD"),
+    (bus::state_flags::COMMAND_LOST, "COMMAND_LOST"),
+    (bus::state_flags::INPUT_REJECTED, "INPUT_REJECTED"),
+    (bus::state_flags::PEER_SILENT, "PEER_SILENT"),
+    (bus::state_flags::CONTROLLER_LOST, "CONTROLLER_LOST"),
+    (bus::state_flags::SUPERVISOR_LOST, "SUPERVISOR_LOST"),
+];
+
+/// `flags` as names joined by `|` (empty: none).
+pub fn applied_flag_names(flags: u32) -> String {
+    APPLIED_FLAGS
+        .iter()
+        .filter(|(bit, _)| flags & bit != 0)
+        .map(|(_, name)| *name)
+        .collect::<Vec<_>>()
+        .join("|")
+}
+
+/// The applied cells of a row: from State k+1, which reports what step k applied.
+fn write_applied(w: &mut impl Write, next: Option<&StateMsg>) -> std::io::Result<()> {
+    let Some(n) = next else {
+        return write!(w, ",,,");
+    };
+    let failsafe = n.flags & bus::state_flags::FAILSAFE != 0;
+    match n.applied_command_seq {
+        seq if !failsafe && seq != u64::MAX => write!(w, "{seq},")?,
+        _ => write!(w, ",")?,
+    }
+    write!(w, "{},{},{}", n.u_m_cmd, n.u_f, applied_flag_names(n.flags))
+}
+
+fn write_row(w: &mut impl Write, row: &Row, next: Option<&StateMsg>) -> std::io::Result<()> {
     let s = &row.state;
     let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
     let (est, law, phase, xr, zr, thr, br, sflags) = match &row.mode {
@@ -792,7 +834,9 @@ fn write_row(w: &mut impl Write, row: &Row) -> std::io::Result<()> {
         )?,
         None => write!(w, ",,,,,,,,")?,
     }
-    writeln!(w, "{sflags}")
+    write!(w, "{sflags},")?;
+    write_applied(w, next)?;
+    writeln!(w)
 }
 
 fn opt(v: f64) -> String {
@@ -800,5 +844,45 @@ fn opt(v: f64) -> String {
         String::new()
     } else {
         v.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn applied_flags_are_named_and_the_states_own_are_left_out() {
+        use bus::state_flags as sf;
+        assert_eq!(applied_flag_names(0), "");
+        assert_eq!(
+            applied_flag_names(sf::FAILSAFE | sf::CONTROLLER_LOST | sf::TERMINAL),
+            "FAILSAFE|CONTROLLER_LOST"
+        );
+        assert_eq!(
+            applied_flag_names(sf::COMMAND_LOST | sf::INPUT_REJECTED | sf::RESAMPLE),
+            "COMMAND_LOST|INPUT_REJECTED"
+        );
+    }
+
+    #[test]
+    fn a_row_says_what_the_next_state_reports_applied() {
+        let mut next = StateMsg::default();
+        next.applied_command_seq = 41;
+        next.u_m_cmd = 7.25;
+        next.u_f = -0.1;
+        let mut w = Vec::new();
+        write_applied(&mut w, Some(&next)).unwrap();
+        assert_eq!(String::from_utf8(w).unwrap(), "41,7.25,-0.1,");
+        next.flags = bus::state_flags::FAILSAFE | bus::state_flags::PEER_SILENT;
+        let mut w = Vec::new();
+        write_applied(&mut w, Some(&next)).unwrap();
+        assert_eq!(
+            String::from_utf8(w).unwrap(),
+            ",7.25,-0.1,FAILSAFE|PEER_SILENT"
+        );
+        let mut w = Vec::new();
+        write_applied(&mut w, None).unwrap();
+        assert_eq!(String::from_utf8(w).unwrap(), ",,,");
     }
 }

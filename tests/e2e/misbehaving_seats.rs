@@ -129,6 +129,16 @@ fn flown_rows(out: &Path) -> Vec<String> {
         .collect()
 }
 
+/// Row `k` of trace.csv: (applied_seq, applied_u_M, flags).
+fn applied(out: &Path, k: usize) -> (String, String, String) {
+    let (header, rows) = trace(out);
+    let at = |name: &str| {
+        let i = header.iter().position(|h| h == name).unwrap();
+        rows[k][i].clone()
+    };
+    (at("applied_seq"), at("applied_u_M"), at("flags"))
+}
+
 fn hygiene(r: &Value, field: &str) -> u64 {
     r["reliability"]["input_hygiene"][field]
         .as_u64()
@@ -159,6 +169,20 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
     assert_eq!(hygiene(&r, "commands_lost"), 1, "{}", r["reliability"]);
     assert_eq!(hygiene(&r, "plant_rejected_commands"), 0);
     let reference = flown_rows(&lost.out);
+    // The record says what the plant applied: over step 1500, Command 1499 held.
+    let (seq, u, flags) = applied(&lost.out, STEP as usize);
+    assert_eq!(
+        (seq.as_str(), flags.as_str()),
+        ("1499", "COMMAND_LOST"),
+        "{path:?}"
+    );
+    assert_eq!(
+        u,
+        applied(&lost.out, STEP as usize - 1).1,
+        "the held thrust"
+    );
+    let (seq, _, flags) = applied(&lost.out, STEP as usize + 1);
+    assert_eq!((seq.as_str(), flags.as_str()), ("1501", ""), "{path:?}");
     for kind in ["ahead", "past", "nan", "version"] {
         let f = fly(path, kind, &[], &["--misbehave", &at(kind)]);
         assert_flew(&f);
@@ -173,6 +197,14 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
             .filter(|l| l.contains(&format!("step {STEP}")))
             .collect();
         assert_eq!(mentions.len(), 1, "{path:?} {kind}: logged once: {log}");
+        let (seq, _, flags) = applied(&f.out, STEP as usize);
+        assert_eq!(seq, "1499", "{path:?} {kind}");
+        let expected = if kind == "past" {
+            "COMMAND_LOST"
+        } else {
+            "COMMAND_LOST|INPUT_REJECTED"
+        };
+        assert_eq!(flags, expected, "{path:?} {kind}");
         if kind == "past" {
             assert_eq!(
                 r["timing"]["late_commands"], 1,
@@ -203,6 +235,19 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
     }
     let clean = fly(path, "clean", &[], &[]);
     assert_flew(&clean);
+    // A clean run applied Command k over every step k, and the last row has no step after it.
+    let (header, rows) = trace(&clean.out);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (seq, applied_seq, flags) = (col("seq"), col("applied_seq"), col("flags"));
+    let last = rows.len() - 1;
+    for r in &rows[..last] {
+        assert_eq!(
+            (&r[applied_seq], r[flags].as_str()),
+            (&r[seq], ""),
+            "{path:?}: {r:?}"
+        );
+    }
+    assert_eq!(rows[last][applied_seq], "");
     let dup = fly(path, "duplicate", &[], &["--misbehave", &at("duplicate")]);
     assert_flew(&dup);
     assert!(
@@ -273,6 +318,13 @@ fn a_remote_seat_that_leaves_is_the_controllers_failure_from_that_step() {
     );
     assert_eq!(failure["detected_by_plant"]["delay_steps"], 0, "{failure}");
     assert!(failure["landed_t"].as_f64().is_some(), "{failure}");
+    // The record: from step 1000 on the failsafe's inputs, from no Command.
+    let (seq, _, flags) = applied(&f.out, 1000);
+    assert_eq!(
+        (seq.as_str(), flags.as_str()),
+        ("", "FAILSAFE|CONTROLLER_LOST")
+    );
+    assert_eq!(applied(&f.out, 999).0, "999");
     assert_eq!(
         r["reliability"]["remote_seat"]["holder"], "bench-seat-7",
         "{}",
