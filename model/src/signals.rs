@@ -188,7 +188,8 @@ pub enum Law {
     Wall = 5,
     Adaptive = 6,
     Land = 7,
-    /// Failsafe: level attitude at hover thrust, then descend (used when a peer is lost).
+    /// Failsafe: level attitude, vertical speed held at 0 for 1 s (braking a climb), then a
+    /// 0.3 m/s descent (`model::failsafe`; used when a peer is lost).
     Failsafe = 8,
 }
 
