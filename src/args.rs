@@ -128,6 +128,14 @@ pub struct RunArgs {
     /// `done CODE more|last` on stdout (docs/sweeps.md, "Start-up cost").
     #[arg(long, hide = true, requires = "prestart")]
     pub resident: bool,
+    /// (used by `dfav replay`) The controller's seat answers every step with the inputs this
+    /// trace.csv records as applied (docs/replay.md).
+    #[arg(long, hide = true, value_name = "TRACE_CSV")]
+    pub replay_inputs: Option<PathBuf>,
+    /// (used by `dfav replay --from T`) From the first step at or after T the stock controller
+    /// flies instead.
+    #[arg(long, hide = true, value_name = "T", requires = "replay_inputs")]
+    pub replay_from: Option<f64>,
 }
 
 fn parse_segment_secs(s: &str) -> Result<f64, String> {

@@ -19,6 +19,7 @@ mod pmqos;
 mod prestart;
 mod record;
 mod remote;
+mod replay;
 mod report;
 mod run;
 mod seat;
@@ -37,11 +38,15 @@ Exit codes:
      --restart-on-failure); `check`: every condition holds; `bench`: the table was printed
   1  `run`: the run ended with a failure: a process could not start, died, stalled or was
      killed, or the launcher got SIGINT/SIGTERM (the report and outputs are written and
-     say which); `check`: the scenario violates a condition (they are listed)
+     say which); `check`: the scenario violates a condition (they are listed); `replay`:
+     the replay differs from the run it replays (report.json `replay` says where), or its
+     run failed
   2  refused or not carried through, with a message on stderr: a bad command line (unknown
      or contradictory flags, bad values, --pin roles or cores), an unreadable or invalid
      scenario, a wall reference refused without --force, a run folder or recorder that
-     could not be set up, outputs that could not be written, a bench that could not measure";
+     could not be set up, outputs that could not be written, a bench that could not measure,
+     a run folder `replay` cannot fly exactly (another protocol or physics, a missing,
+     edited or gapped trace, a --from outside the run)";
 
 #[derive(Parser)]
 #[command(
@@ -65,6 +70,10 @@ enum Command {
     Check(args::CheckArgs),
     /// Run a scenario over a grid or random draws of its parameters (docs/sweeps.md).
     Sweep(sweep::SweepArgs),
+    /// Fly a finished run again from its folder, bit for bit, or a what-if from a time T
+    /// (docs/replay.md).
+    #[command(after_help = EXIT_CODES)]
+    Replay(replay::ReplayArgs),
     /// Take a run's controller seat over zenoh from this host (see `dfav run --remote`).
     Attach(attach::AttachArgs),
     /// Measure the transport floor, the closed loop and lockstep throughput side by side.
@@ -84,6 +93,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(*args).map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
         Command::Sweep(args) => sweep::sweep(args).map_err(|e| e.to_string()),
+        Command::Replay(args) => replay::replay(args).map_err(|e| e.to_string()),
         Command::Attach(args) => attach::attach(args),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),

@@ -331,7 +331,7 @@ fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
     ]
     .into_iter()
     .filter(|(role, _)| !args.external.contains(role))
-    .map(|(role, binary)| one(role.name(), binary, vec![]))
+    .map(|(role, binary)| one(role.name(), binary, replay_args(args, role)))
     .map(|p| {
         if p.name == "controller" {
             crate::remote::controller_process(&args.remote, p)
@@ -361,6 +361,18 @@ fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
         plant.push("--await-restart".into());
     }
     v.push(one("plant", "dfav-plant", plant));
+    v
+}
+
+/// `dfav replay`: the controller answers with the recorded inputs (up to `--replay-from`).
+fn replay_args(args: &RunArgs, role: bus::Role) -> Vec<String> {
+    let mut v = vec![];
+    if let (bus::Role::Controller, Some(trace)) = (role, &args.replay_inputs) {
+        v.extend(["--replay".into(), trace.display().to_string()]);
+        if let Some(t) = args.replay_from {
+            v.extend(["--replay-from".into(), t.to_string()]);
+        }
+    }
     v
 }
 

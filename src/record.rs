@@ -248,6 +248,9 @@ struct Row {
     state: StateMsg,
     mode: Option<ModeMsg>,
     command: Option<CommandMsg>,
+    /// Each contact inside the step: its instant and the inputs in force before it (from the
+    /// resample State the plant publishes there).
+    resamples: Vec<(f64, f64, f64)>,
 }
 
 pub struct Recorder {
@@ -275,14 +278,18 @@ pub struct Recorder {
 const FLUSH_EVERY_NS: u64 = 200_000_000;
 
 /// trace.csv's columns. Row k is State k (t_k) with Mode k and Command k as the recorder received
-/// them (`u_M_cmd`, `u_F`, the controller's diagnostics), then what the plant applied over step
+/// them (`u_M_cmd`, `u_F_cmd`, the controller's diagnostics; `u_M` and `u_F` are the State's,
+/// the plant's thrust and flap over the step into t_k), then what the plant applied over step
 /// k (from t_k to t_k+1, reported in State k+1): `applied_seq` (the Command the inputs came from;
 /// empty under the failsafe), `applied_u_M`, `applied_u_F` (after hold, failsafe and saturation;
 /// after a contact inside the step, the inputs of its last part) and `flags` (the State flags of
 /// step k, names joined by `|`). The last row has no step after it: its applied cells are empty.
+/// After a contact inside step k the applied inputs are those from the (last) contact on, and
+/// `resample_inputs` lists each contact as `t:u_M:u_F`, the inputs in force before it, joined by
+/// `;` (empty: no contact in the step). Together they are every input the plant integrated.
 pub const TRACE_HEADER: &str = "t,seq,mode,est_mode,law,phase,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,\
-u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags,\
-applied_seq,applied_u_M,applied_u_F,flags";
+u_M,u_M_cmd,u_F,u_F_cmd,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags,\
+applied_seq,applied_u_M,applied_u_F,flags,resample_inputs";
 
 /// timing.csv: one row per step k, µs (empty: not measured). `jitter` is the plant's wake-up for
 /// step k minus its deadline; the hops, computes and loop are those of Command k; `held`, `lost`
@@ -553,7 +560,11 @@ impl Recorder {
     fn on_state(&mut self, s: StateMsg) {
         let k = s.header.seq;
         if s.flags & bus::state_flags::RESAMPLE != 0 {
-            // State k again, at a contact inside step k: no row; kept for the contact figures.
+            // State k again, at a contact inside step k: no row of its own; the inputs in force
+            // up to it go into row k, and it is kept for the contact figures.
+            if let Some(row) = self.pending.get_mut(&k) {
+                row.resamples.push((s.t, s.u_m_cmd, s.u_f));
+            }
             self.contact_state = Some(s);
             return;
         }
@@ -578,6 +589,7 @@ impl Recorder {
                 state: s,
                 mode,
                 command,
+                resamples: vec![],
             },
         );
     }
@@ -821,8 +833,8 @@ fn write_row(w: &mut impl Write, row: &Row, next: Option<&StateMsg>) -> std::io:
         s.alpha, s.alphad, s.beta, s.betad, s.theta, s.thetad
     )?;
     match &row.command {
-        Some(c) => write!(w, "{},{},{},", s.u_m, c.u_m_cmd, c.u_f)?,
-        None => write!(w, "{},,{},", s.u_m, s.u_f)?,
+        Some(c) => write!(w, "{},{},{},{},", s.u_m, c.u_m_cmd, s.u_f, c.u_f)?,
+        None => write!(w, "{},,{},,", s.u_m, s.u_f)?,
     }
     write!(w, "{},{},{},{},", s.f_x, s.f_z, s.n_wall, s.n_ground)?;
     write!(w, "{},{},{},{},", opt(xr), opt(zr), opt(thr), opt(br))?;
@@ -836,6 +848,11 @@ fn write_row(w: &mut impl Write, row: &Row, next: Option<&StateMsg>) -> std::io:
     }
     write!(w, "{sflags},")?;
     write_applied(w, next)?;
+    write!(w, ",")?;
+    for (i, (t, u, f)) in row.resamples.iter().enumerate() {
+        let sep = if i == 0 { "" } else { ";" };
+        write!(w, "{sep}{t}:{u}:{f}")?;
+    }
     writeln!(w)
 }
 

@@ -59,6 +59,11 @@ pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
     if args.prestart {
         return crate::prestart::run(args);
     }
+    run_code(args).map(ExitCode::from)
+}
+
+/// [`run`] of a run that is not pre-started, the exit code as a number.
+pub fn run_code(args: RunArgs) -> Result<u8, RunError> {
     let plan = Plan::new(args)?;
     let choice = &plan.wait_choice;
     if choice.requested == crate::wait_choice::WaitRequest::Auto {
@@ -81,7 +86,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
     drop(pm_qos);
     let (recording, mut outcome) = ran?;
     outcome.pm_qos = pm_qos_held;
-    finish(&plan, recording, outcome, started)
+    finish_code(&plan, recording, outcome, started)
 }
 
 /// The report and the outputs of a run that is over (started at `started`), and its exit code.
@@ -103,7 +108,8 @@ pub fn finish_code(
 ) -> Result<u8, RunError> {
     outcome.wall = started.elapsed();
     outcome.locate_failsafe(&recording.hygiene.failsafe_spans);
-    let report = report::report(plan, &recording, &outcome);
+    let mut report = report::report(plan, &recording, &outcome);
+    report["record"] = crate::replay::record_json(&plan.out);
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
     // The summary's first line gives the plant's own end (a failsafe landing, the horizon):

@@ -14,6 +14,7 @@ use bus::{
     chain_flags, clock, life, Bus, BusError, CommandMsg, ModeMsg, Receiver, Role, Sender, StateMsg,
 };
 use clap::Parser;
+use controller::replay::{AppliedInputs, Replay};
 use controller::{Controller, LawClock};
 use model::signals::Law;
 use scenario::Scenario;
@@ -40,6 +41,15 @@ struct Cli {
     /// after `bus::yield_order::FALLBACK_STEPS` steps.
     #[arg(long)]
     order_stuck: bool,
+    /// Replay (`dfav replay`): answer each step with the inputs the plant applied in the run
+    /// whose trace.csv this is, instead of computing the law.
+    #[arg(long, value_name = "TRACE_CSV")]
+    replay: Option<std::path::PathBuf>,
+    /// What-if (`dfav replay --from T`): replay up to the last step before T, then fly the law.
+    /// The law computes on every step from the start, so its state (the wall law's λ̂, its
+    /// clocks) has followed the replayed run when it takes the seat.
+    #[arg(long, value_name = "T", requires = "replay")]
+    replay_from: Option<f64>,
 }
 
 fn parse_mute(s: &str) -> Result<(f64, f64), String> {
@@ -178,6 +188,8 @@ struct ControllerNode {
     mode: Option<ModeMsg>,
     /// The dt each law evaluation integrates over (shorter around a resample).
     law_clock: LawClock,
+    /// `--replay`: the recorded inputs that answer each Mode.
+    replay: Option<Replay>,
 }
 
 impl ControllerNode {
@@ -208,29 +220,62 @@ impl ControllerNode {
             state: None,
             mode: None,
             law_clock: LawClock::new(h),
+            replay: match &cli.replay {
+                None => None,
+                Some(f) => {
+                    let text = std::fs::read_to_string(f)
+                        .map_err(|e| format!("--replay {}: {e}", f.display()))?;
+                    let what = f.display().to_string();
+                    let inputs =
+                        AppliedInputs::from_trace(&text, &what).map_err(|e| e.to_string())?;
+                    Some(Replay::new(inputs, cli.replay_from))
+                }
+            },
         })
+    }
+
+    /// Command k: the law's, or under `--replay` the recorded inputs of the segment of step k
+    /// this Mode opens (a resampled Mode k: the next segment after a contact).
+    fn command_for(&mut self, mode: &ModeMsg, received: u64) -> CommandMsg {
+        let Some(replay) = self.replay.as_mut() else {
+            return self.computed(mode, received);
+        };
+        let k = mode.header.seq;
+        let (u_m_cmd, u_f) = replay.answer(k, mode.flags & chain_flags::RESAMPLE != 0);
+        let what_if = replay.what_if();
+        let mut command = if what_if {
+            self.computed(mode, received)
+        } else {
+            // State k still has to be read: the terminal step is known by it.
+            if let Err(why) = self.inputs_for(mode) {
+                eprintln!("dfav-controller: step {k}: {why} (replayed all the same)");
+            }
+            let a = model::signals::Actuation {
+                law: Law::from_u32(mode.law).unwrap_or(Law::Off),
+                ..Default::default()
+            };
+            CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &a)
+        };
+        let t = self.state.map_or(0.0, |s| s.t);
+        let replays = self
+            .replay
+            .as_ref()
+            .is_some_and(|r| r.replays_at(t, self.h));
+        if replays {
+            command.u_m_cmd = u_m_cmd;
+            command.u_f = u_f;
+            // The recorded run ended where it ended: the stock supervisor that follows the
+            // replay does not end it earlier (its own run may have had another supervisor).
+            command.flags &= !model::signals::flags::MISSION_DONE;
+        }
+        command
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
     fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
         let received = clock::now_ns();
         let k = mode.header.seq;
-        let mut command = match self.inputs_for(mode) {
-            Ok((state, extra)) => {
-                let resample = mode.flags & chain_flags::RESAMPLE != 0;
-                let dt = self.law_clock.dt(state.t, resample);
-                let actuation = self.laws.compute(&state.output(), &mode.decision(), dt);
-                let mut c =
-                    CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &actuation);
-                c.flags |= extra;
-                self.corrupt_if_due(&mut c, state.t);
-                c
-            }
-            Err(why) => {
-                eprintln!("dfav-controller: step {k}: {why}; zero inputs, flagged for the plant's failsafe");
-                rejected_command(k, mode, received)
-            }
-        };
+        let mut command = self.command_for(mode, received);
         command.steps_out_of_order = self.order.steps_out_of_order;
         command.order_redraws = self.order.redraws;
         command.order_flags = self.order.flags();
@@ -268,6 +313,27 @@ impl ControllerNode {
             }
         }
         Ok(terminal)
+    }
+
+    /// Command k from the control law (or a rejected one when Mode k or State k is unusable).
+    fn computed(&mut self, mode: &ModeMsg, received: u64) -> CommandMsg {
+        let k = mode.header.seq;
+        match self.inputs_for(mode) {
+            Ok((state, extra)) => {
+                let resample = mode.flags & chain_flags::RESAMPLE != 0;
+                let dt = self.law_clock.dt(state.t, resample);
+                let actuation = self.laws.compute(&state.output(), &mode.decision(), dt);
+                let mut c =
+                    CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &actuation);
+                c.flags |= extra;
+                self.corrupt_if_due(&mut c, state.t);
+                c
+            }
+            Err(why) => {
+                eprintln!("dfav-controller: step {k}: {why}; zero inputs, flagged for the plant's failsafe");
+                rejected_command(k, mode, received)
+            }
+        }
     }
 
     /// The State and the flags to compute Command k with: Mode k and State k both valid; a

@@ -24,6 +24,7 @@
 
 pub mod config;
 pub mod contact;
+pub mod fingerprint;
 pub mod hybrid;
 pub mod setup;
 pub mod step_protocol;

@@ -65,7 +65,7 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
     let z = column(&header, &rows, "z");
     let phi = column(&header, &rows, "phi");
     let zd = column(&header, &rows, "zd");
-    let u_f = column(&header, &rows, "u_F");
+    let u_f = column(&header, &rows, "u_F_cmd");
     let sat = column(&header, &rows, "sat");
     let x_r = column(&header, &rows, "x_r");
     let z_r = column(&header, &rows, "z_r");

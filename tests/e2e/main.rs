@@ -20,6 +20,7 @@ mod multi_user;
 mod recording_end;
 mod reliability;
 mod remote_seat;
+mod replay;
 mod scenarios;
 mod seat_auth;
 mod step_protocol;

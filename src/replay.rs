@@ -1,0 +1,578 @@
+//! `dfav replay RUN_DIR`: fly a finished run again, in lockstep, from its own folder: its
+//! resolved scenario (scenario.toml) and the inputs its plant applied (trace.csv). The seat is
+//! the stock controller process answering every step with the recorded inputs, so the plant,
+//! the recorder, the bridge and the report work as in any run; the supervisor follows along.
+//! Then the replay's trace is compared with the original's, plant column by plant column, and
+//! the verdict goes into the replay's report.json (`replay`).
+//!
+//! What-if (`--from T --controller stock`): the recorded inputs up to the last step before T,
+//! the stock controller from there, on the state the replay reached. Its law has computed on
+//! every step from the start, so its state (the wall law's λ̂) followed the replayed run.
+//!
+//! Before anything runs, a folder that cannot be replayed exactly is refused (exit 2): another
+//! protocol version, another physics (report.json `record.physics_fingerprint`), a trace that
+//! is missing, edited (`record.trace.fnv1a64`) or has gaps, a `--from` outside the run.
+
+use crate::args::RunArgs;
+use crate::run::RunError;
+use clap::{Args, Parser};
+use plant::fingerprint::{physics_fingerprint, Fnv1a};
+use serde_json::{json, Value};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Args, Clone, Debug)]
+pub struct ReplayArgs {
+    /// The run folder to fly again (it holds scenario.toml, trace.csv and report.json).
+    pub run: PathBuf,
+    /// Output folder (default: a new timestamped folder under ./runs/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// What-if: the recorded inputs up to the last step before T (seconds of simulated time),
+    /// then `--controller` flies, to the scenario's horizon.
+    #[arg(long, value_name = "T", requires = "controller")]
+    pub from: Option<f64>,
+    /// Who takes the controller's seat at `--from`: `stock`, the built-in controller (with the
+    /// built-in supervisor's Modes).
+    #[arg(long, value_name = "stock", value_parser = ["stock"], requires = "from")]
+    pub controller: Option<String>,
+    /// Do not start the viewer-bridge (no recording.rrd).
+    #[arg(long)]
+    pub no_bridge: bool,
+}
+
+/// Why a run folder cannot be replayed (exit 2, before anything runs).
+#[derive(Debug)]
+pub enum ReplayError {
+    /// A file of the run folder is missing, unreadable or not what a run writes.
+    File { path: PathBuf, why: String },
+    /// The run was recorded by a dfav that would not fly it the same way.
+    Incompatible { path: PathBuf, why: String },
+    /// `--from` is not a time of the run.
+    From(String),
+    /// The replay itself could not be carried through.
+    Run(RunError),
+}
+
+impl fmt::Display for ReplayError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ReplayError::File { path, why } | ReplayError::Incompatible { path, why } => {
+                write!(f, "{}: {why}", path.display())
+            }
+            ReplayError::From(why) => write!(f, "--from: {why}"),
+            ReplayError::Run(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ReplayError {}
+
+/// The plant columns of trace.csv: what the plant integrated and reported, compared byte for
+/// byte by a replay (the Command, Mode and timing columns come from the other processes).
+pub const PLANT_COLUMNS: [&str; 24] = [
+    "t",
+    "seq",
+    "mode",
+    "x",
+    "z",
+    "phi",
+    "xd",
+    "zd",
+    "phid",
+    "alpha",
+    "alphad",
+    "beta",
+    "betad",
+    "theta",
+    "thetad",
+    "u_M",
+    "u_F",
+    "F_X",
+    "F_Z",
+    "N",
+    "N_g",
+    "applied_u_M",
+    "applied_u_F",
+    "resample_inputs",
+];
+
+/// report.json `record`: what a replay needs to know it can fly this folder again: the
+/// protocol version, the physics fingerprint, and the checksum of trace.csv as written.
+pub fn record_json(out: &Path) -> Value {
+    let trace = out.join("trace.csv");
+    let checksum = std::fs::read(&trace).ok().map(|bytes| {
+        let mut h = Fnv1a::default();
+        h.bytes(&bytes);
+        json!({ "file": "trace.csv", "bytes": bytes.len(), "fnv1a64": hex(h.finish()) })
+    });
+    json!({
+        "protocol_version": protocol::PROTOCOL_VERSION,
+        "physics_fingerprint": hex(physics_fingerprint()),
+        "trace": checksum,
+    })
+}
+
+fn hex(v: u64) -> String {
+    format!("{v:016x}")
+}
+
+/// A run folder checked for replay.
+struct Original {
+    dir: PathBuf,
+    report: Value,
+    trace: String,
+    rate: f64,
+    last_seq: u64,
+    t_last: f64,
+}
+
+impl Original {
+    fn open(dir: &Path) -> Result<Original, ReplayError> {
+        let file = |name: &str| dir.join(name);
+        let read = |path: PathBuf| {
+            std::fs::read(&path).map_err(|e| ReplayError::File {
+                why: format!("{e} (a replay needs the run folder as `dfav run` wrote it)"),
+                path,
+            })
+        };
+        let report_path = file("report.json");
+        let report: Value =
+            serde_json::from_slice(&read(report_path.clone())?).map_err(|e| ReplayError::File {
+                path: report_path.clone(),
+                why: format!("not a report: {e}"),
+            })?;
+        let incompatible = |why: String| ReplayError::Incompatible {
+            path: report_path.clone(),
+            why,
+        };
+        let record = &report["record"];
+        if record.is_null() {
+            return Err(incompatible(
+                "no `record` section: the run was written by a dfav without replay".into(),
+            ));
+        }
+        let protocol = record["protocol_version"].as_u64();
+        if protocol != Some(u64::from(protocol::PROTOCOL_VERSION)) {
+            return Err(incompatible(format!(
+                "record.protocol_version is {}, this dfav speaks protocol {}",
+                record["protocol_version"],
+                protocol::PROTOCOL_VERSION
+            )));
+        }
+        let ours = hex(physics_fingerprint());
+        if record["physics_fingerprint"].as_str() != Some(ours.as_str()) {
+            return Err(incompatible(format!(
+                "record.physics_fingerprint is {}, this dfav's physics is {ours}: it would not integrate the run the same way",
+                record["physics_fingerprint"]
+            )));
+        }
+        let trace_path = file("trace.csv");
+        let bytes = read(trace_path.clone())?;
+        let mut h = Fnv1a::default();
+        h.bytes(&bytes);
+        let recorded = record["trace"]["fnv1a64"].as_str().unwrap_or("none");
+        if recorded != hex(h.finish()) {
+            return Err(ReplayError::Incompatible {
+                path: trace_path,
+                why: format!(
+                    "its checksum is {} where report.json's record.trace.fnv1a64 says {recorded}: the trace was edited or cut",
+                    hex(h.finish())
+                ),
+            });
+        }
+        let trace = String::from_utf8(bytes).map_err(|_| ReplayError::File {
+            path: trace_path.clone(),
+            why: "not UTF-8 text".into(),
+        })?;
+        let steps = trace_steps(&trace).map_err(|why| ReplayError::File {
+            path: trace_path.clone(),
+            why,
+        })?;
+        let rate = report["rate_hz"]
+            .as_f64()
+            .filter(|r| *r > 0.0)
+            .ok_or_else(|| incompatible(format!("rate_hz {} is not a rate", report["rate_hz"])))?;
+        let scenario = file("scenario.toml");
+        read(scenario.clone())?;
+        Ok(Original {
+            dir: dir.to_path_buf(),
+            report,
+            trace,
+            rate,
+            last_seq: steps.0,
+            t_last: steps.1,
+        })
+    }
+}
+
+/// The last step of a trace and its time; refused if a step is missing (the recorder lost it,
+/// so what the plant applied there is unknown).
+fn trace_steps(trace: &str) -> Result<(u64, f64), String> {
+    let mut lines = trace.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| format!("no column `{name}`"))
+    };
+    let (seq, t) = (col("seq")?, col("t")?);
+    let mut last: Option<(u64, f64)> = None;
+    for (i, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        let k: u64 = cells.get(seq).and_then(|c| c.parse().ok()).ok_or_else(|| {
+            format!(
+                "line {}: `{}` is not a step number",
+                i + 2,
+                cells.get(seq).unwrap_or(&"")
+            )
+        })?;
+        let time: f64 = cells
+            .get(t)
+            .and_then(|c| c.parse().ok())
+            .ok_or_else(|| format!("line {}: no time", i + 2))?;
+        let expected = last.map_or(0, |(j, _)| j + 1);
+        if k != expected {
+            return Err(format!(
+                "line {}: step {k} follows step {} (the recorder lost steps {expected}..{}): what the plant applied there is not recorded",
+                i + 2,
+                expected.saturating_sub(1),
+                k.saturating_sub(1)
+            ));
+        }
+        last = Some((k, time));
+    }
+    last.ok_or_else(|| "no steps".into())
+}
+
+/// `dfav replay`.
+pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
+    let original = Original::open(&args.run)?;
+    let h = 1.0 / original.rate;
+    if let Some(t) = args.from {
+        if !(t.is_finite() && (0.0..=original.t_last).contains(&t)) {
+            return Err(ReplayError::From(format!(
+                "{t} s is outside the run ({} ran from 0 to {} s)",
+                original.dir.display(),
+                original.t_last
+            )));
+        }
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}-replay-{}-{}",
+            crate::plan::utc_stamp(),
+            original
+                .dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            std::process::id()
+        ))
+    });
+    let code = crate::run::run_code(run_args(&args, &original, &out)?).map_err(ReplayError::Run)?;
+    let verdict = verdict(&args, &original, &out, h)?;
+    let exact = verdict["exact"].as_bool().unwrap_or(false);
+    let report_path = out.join("report.json");
+    let mut report: Value = std::fs::read(&report_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .ok_or_else(|| ReplayError::File {
+            path: report_path.clone(),
+            why: "the replay wrote no report".into(),
+        })?;
+    eprintln!("dfav: {}", verdict["summary"].as_str().unwrap_or(""));
+    report["replay"] = verdict;
+    let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
+    std::fs::write(&report_path, text).map_err(|e| ReplayError::File {
+        path: report_path,
+        why: e.to_string(),
+    })?;
+    Ok(ExitCode::from(u8::from(code != 0 || !exact)))
+}
+
+/// The `dfav run` of the replay.
+fn run_args(args: &ReplayArgs, o: &Original, out: &Path) -> Result<RunArgs, ReplayError> {
+    #[derive(Parser)]
+    struct Run {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+    let mut v: Vec<String> = vec![
+        "dfav replay".into(),
+        o.dir.join("scenario.toml").display().to_string(),
+        "--mode".into(),
+        "lockstep".into(),
+        "--out".into(),
+        out.display().to_string(),
+        "--replay-inputs".into(),
+        o.dir.join("trace.csv").display().to_string(),
+    ];
+    match args.from {
+        // A what-if flies to the scenario's horizon; a replay stops where the run stopped.
+        Some(t) => v.extend(["--replay-from".into(), t.to_string()]),
+        None => v.extend([
+            "--duration".into(),
+            (o.last_seq as f64 / o.rate).to_string(),
+        ]),
+    }
+    if args.no_bridge {
+        v.push("--no-bridge".into());
+    }
+    Run::try_parse_from(&v)
+        .map(|r| r.run)
+        .map_err(|e| ReplayError::From(format!("internal: {e}")))
+}
+
+/// The replay's verdict: the plant columns and the events, compared with the original's (up
+/// to the last step before `--from` for a what-if).
+fn verdict(args: &ReplayArgs, o: &Original, out: &Path, h: f64) -> Result<Value, ReplayError> {
+    let path = out.join("trace.csv");
+    let replayed = std::fs::read_to_string(&path).map_err(|e| ReplayError::File {
+        path: path.clone(),
+        why: format!("the replay's trace: {e}"),
+    })?;
+    let before = args.from.map(|t| t - 0.5 * h);
+    let c = compare(&o.trace, &replayed, before);
+    let report: Value = std::fs::read(out.join("report.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or(Value::Null);
+    let events_differ = first_event_difference(&o.report["events"], &report["events"], before);
+    let exact = c.difference.is_none() && events_differ.is_none();
+    let of = std::fs::canonicalize(&o.dir).unwrap_or_else(|_| o.dir.clone());
+    let what = match args.from {
+        Some(t) => format!(
+            "what-if of {} from t = {t} s (stock controller)",
+            of.display()
+        ),
+        None => format!("replay of {}", of.display()),
+    };
+    let summary = match (&c.difference, &events_differ) {
+        (None, None) => format!(
+            "{what}: exact: {} rows x {} plant columns and {} plant events byte for byte",
+            c.rows,
+            PLANT_COLUMNS.len(),
+            o.report["events"]
+                .as_array()
+                .map_or(0, |e| e.iter().filter(|e| e["source"] == "plant").count())
+        ),
+        (Some(d), _) => format!("{what}: NOT exact: {}", d["says"].as_str().unwrap_or("")),
+        (None, Some(e)) => format!("{what}: NOT exact: {e}"),
+    };
+    Ok(json!({
+        "of": of.display().to_string(),
+        "run_id": o.report["run_id"],
+        "timing_mode": o.report["timing_mode"],
+        "from": args.from,
+        "controller": args.controller,
+        "exact": exact,
+        "compared": {
+            "rows": c.rows,
+            "rows_original": c.rows_original,
+            "rows_replay": c.rows_replay,
+            "up_to_t": before,
+            "columns": PLANT_COLUMNS,
+            "events": true,
+        },
+        "first_difference": c.difference,
+        "event_difference": events_differ,
+        "summary": summary,
+    }))
+}
+
+/// How two traces compare on the plant columns.
+#[derive(Debug, PartialEq)]
+pub struct Comparison {
+    pub rows: usize,
+    pub rows_original: usize,
+    pub rows_replay: usize,
+    /// The first cell that differs (or the row count), as JSON.
+    pub difference: Option<Value>,
+}
+
+/// Compare the plant columns of two traces, every row (or, with `before`, the rows whose time
+/// is before it; then the replay must have them all). Pure.
+pub fn compare(original: &str, replay: &str, before: Option<f64>) -> Comparison {
+    let table = |text: &str| -> (Vec<String>, Vec<Vec<String>>) {
+        let mut lines = text.lines();
+        let header: Vec<String> = lines
+            .next()
+            .unwrap_or("")
+            .split(',')
+            .map(String::from)
+            .collect();
+        let rows = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let (ho, ro) = table(original);
+    let (hr, rr) = table(replay);
+    let t_col = ho.iter().position(|h| h == "t");
+    let in_scope = |row: &Vec<String>| match (before, t_col) {
+        (Some(b), Some(i)) => row
+            .get(i)
+            .and_then(|t| t.parse::<f64>().ok())
+            .is_some_and(|t| t < b),
+        _ => true,
+    };
+    let scoped: Vec<&Vec<String>> = ro.iter().filter(|r| in_scope(r)).collect();
+    let mut c = Comparison {
+        rows: 0,
+        rows_original: ro.len(),
+        rows_replay: rr.len(),
+        difference: None,
+    };
+    let cell = |h: &[String], row: &[String], name: &str| -> Option<String> {
+        h.iter()
+            .position(|x| x == name)
+            .and_then(|i| row.get(i).cloned())
+    };
+    for (i, orow) in scoped.iter().enumerate() {
+        let Some(rrow) = rr.get(i) else {
+            c.difference = Some(json!({
+                "row": i + 2,
+                "says": format!("the replay ended after {} rows, the original has {}", rr.len(), scoped.len()),
+            }));
+            return c;
+        };
+        for name in PLANT_COLUMNS {
+            let (a, b) = (cell(&ho, orow, name), cell(&hr, rrow, name));
+            if a != b {
+                let t = cell(&ho, orow, "t").unwrap_or_default();
+                c.difference = Some(json!({
+                    "row": i + 2,
+                    "t": t,
+                    "column": name,
+                    "original": a,
+                    "replay": b,
+                    "says": format!(
+                        "trace.csv line {}, t = {t}, column {name}: {} in the original, {} in the replay",
+                        i + 2,
+                        a.as_deref().unwrap_or("(none)"),
+                        b.as_deref().unwrap_or("(none)")
+                    ),
+                }));
+                return c;
+            }
+        }
+        c.rows += 1;
+    }
+    if before.is_none() && rr.len() != ro.len() {
+        c.difference = Some(json!({
+            "row": ro.len().min(rr.len()) + 2,
+            "says": format!("the original has {} rows, the replay {}", ro.len(), rr.len()),
+        }));
+    }
+    c
+}
+
+/// The first plant event (report.json `events` with `source` "plant": contacts, impacts,
+/// lift-offs) that differs, before `before` if given. The supervisor's events (an abort) are
+/// not the plant's: a replay's supervisor follows along and may decide otherwise.
+fn first_event_difference(original: &Value, replay: &Value, before: Option<f64>) -> Option<String> {
+    let empty = vec![];
+    let scope = |v: &Value| -> Vec<Value> {
+        v.as_array()
+            .unwrap_or(&empty)
+            .iter()
+            .filter(|e| e["source"] == "plant")
+            .filter(|e| before.is_none_or(|b| e["t"].as_f64().is_some_and(|t| t < b)))
+            .cloned()
+            .collect()
+    };
+    let (a, b) = (scope(original), scope(replay));
+    for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+        if x != y {
+            return Some(format!("event {i}: {x} in the original, {y} in the replay"));
+        }
+    }
+    (a.len() != b.len()).then(|| {
+        format!(
+            "the original has {} events, the replay {}",
+            a.len(),
+            b.len()
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "t,seq,mode,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,u_M,u_M_cmd,u_F,F_X,F_Z,N,N_g,applied_u_M,applied_u_F,flags,resample_inputs";
+
+    fn trace(rows: &[&str]) -> String {
+        let mut s = HEADER.to_string() + "\n";
+        for r in rows {
+            s += r;
+            s += "\n";
+        }
+        s
+    }
+
+    const ROW0: &str = "0,0,FF,0,1,0,0,0,0,0,0,0,0,0,0,7.5,7.5,0,0,7.5,0,0,7.5,0,,";
+    const ROW1: &str = "0.001,1,FF,0,1.0000001,0,0,0,0,0,0,0,0,0,0,7.5,7.5,0,0,7.5,0,0,,,,";
+
+    #[test]
+    fn identical_plant_columns_are_exact_whatever_the_other_columns_say() {
+        let a = trace(&[ROW0, ROW1]);
+        let b = trace(&[&ROW0.replace(",7.5,7.5,0,0", ",7.5,9.9,0,0"), ROW1]);
+        let c = compare(&a, &b, None);
+        assert_eq!(
+            (c.rows, c.difference),
+            (2, None),
+            "u_M_cmd is not a plant column"
+        );
+    }
+
+    #[test]
+    fn the_first_differing_cell_is_named() {
+        let a = trace(&[ROW0, ROW1]);
+        let b = trace(&[ROW0, &ROW1.replace("1.0000001", "1.0000002")]);
+        let d = compare(&a, &b, None).difference.unwrap();
+        assert_eq!(
+            (d["row"].as_u64(), d["column"].as_str()),
+            (Some(3), Some("z"))
+        );
+        let short = compare(&a, &trace(&[ROW0]), None).difference.unwrap();
+        assert!(short["says"]
+            .as_str()
+            .unwrap()
+            .contains("the replay ended after 1 rows"));
+    }
+
+    #[test]
+    fn a_what_if_is_compared_before_its_from_only() {
+        let a = trace(&[ROW0, ROW1]);
+        let b = trace(&[ROW0, &ROW1.replace("1.0000001", "5"), ROW1]);
+        let c = compare(&a, &b, Some(0.0005));
+        assert_eq!((c.rows, c.difference), (1, None));
+    }
+
+    #[test]
+    fn a_trace_with_a_lost_step_is_refused() {
+        assert_eq!(trace_steps(&trace(&[ROW0, ROW1])), Ok((1, 0.001)));
+        let gap = trace(&[ROW0, &ROW1.replace("0.001,1,", "0.002,2,")]);
+        let e = trace_steps(&gap).unwrap_err();
+        assert!(e.contains("step 2 follows step 0"), "{e}");
+    }
+
+    #[test]
+    fn events_are_compared_in_order() {
+        let a = json!([
+            {"kind": "impact", "t": 0.5, "source": "plant"},
+            {"kind": "lift", "t": 1.5, "source": "plant"}
+        ]);
+        let b = json!([
+            {"kind": "impact", "t": 0.5, "source": "plant"},
+            {"kind": "abort", "t": 0.7, "source": "supervisor"}
+        ]);
+        assert_eq!(first_event_difference(&a, &a, None), None);
+        assert!(first_event_difference(&a, &b, None).is_some());
+        assert_eq!(first_event_difference(&a, &b, Some(1.0)), None);
+    }
+}

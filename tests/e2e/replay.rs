@@ -1,0 +1,420 @@
+//! `dfav replay` over the real processes: a run is flown, then flown again from its folder, and
+//! the two trace.csv files are compared here, plant column by plant column, byte for byte (the
+//! replay's own verdict in report.json is checked too, but not relied on). Lockstep and
+//! realtime runs, faults and failsafe spans, a restarted controller, contacts inside a step, a
+//! run cut short by SIGINT, foreign seats that misbehave (Python, on the local bus and over
+//! zenoh: in misbehaving_seats.rs, which shares this file's checks); what-ifs twice; refusals.
+
+use crate::common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+/// The plant columns of trace.csv: what the plant integrated and reported.
+pub const PLANT_COLUMNS: [&str; 24] = [
+    "t",
+    "seq",
+    "mode",
+    "x",
+    "z",
+    "phi",
+    "xd",
+    "zd",
+    "phid",
+    "alpha",
+    "alphad",
+    "beta",
+    "betad",
+    "theta",
+    "thetad",
+    "u_M",
+    "u_F",
+    "F_X",
+    "F_Z",
+    "N",
+    "N_g",
+    "applied_u_M",
+    "applied_u_F",
+    "resample_inputs",
+];
+
+/// The plant columns of a run folder's trace, one string per row, exactly as written.
+pub fn plant_rows(out: &Path) -> Vec<String> {
+    let (header, rows) = trace(out);
+    let keep: Vec<usize> = PLANT_COLUMNS
+        .iter()
+        .map(|c| {
+            header
+                .iter()
+                .position(|h| h == c)
+                .unwrap_or_else(|| panic!("no column {c} in {}", out.display()))
+        })
+        .collect();
+    rows.iter()
+        .map(|r| {
+            keep.iter()
+                .map(|&i| r[i].as_str())
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+/// `dfav replay RUN --out OUT ARGS`.
+pub fn replay(run: &Path, out: &Path, args: &[&str]) -> Output {
+    let _ = std::fs::remove_dir_all(out);
+    dfav()
+        .arg("replay")
+        .arg(run)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .expect("dfav replay runs")
+}
+
+/// Replay `run` into `<run>_replay` and check that it is exact: exit 0, the verdict, and every
+/// plant column of every row compared here.
+pub fn assert_replays_exactly(run: &Path) -> Value {
+    let out = PathBuf::from(format!("{}_replay", run.display()));
+    let o = replay(run, &out, &["--no-bridge"]);
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "dfav replay {}: {said}",
+        run.display()
+    );
+    assert!(said.contains(": exact:"), "{said}");
+    let (a, b) = (plant_rows(run), plant_rows(&out));
+    assert!(a.len() > 1, "{} has a trace", run.display());
+    assert_eq!(a.len(), b.len(), "rows of {}", run.display());
+    if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
+        panic!(
+            "{}: row {i} differs\noriginal {}\nreplay   {}",
+            run.display(),
+            a[i],
+            b[i]
+        );
+    }
+    let r = report(&out);
+    let v = &r["replay"];
+    assert_eq!(v["exact"], true, "{v}");
+    assert_eq!(v["compared"]["rows"], a.len(), "{v}");
+    assert_eq!(v["run_id"], report(run)["run_id"], "{v}");
+    r
+}
+
+fn flags_column(out: &Path) -> Vec<String> {
+    let (header, rows) = trace(out);
+    let i = header.iter().position(|h| h == "flags").unwrap();
+    rows.iter().map(|r| r[i].clone()).collect()
+}
+
+#[test]
+fn a_lockstep_run_with_contacts_inside_steps_replays_exactly() {
+    let out = out_dir("replay_w3");
+    run_ok(&out, &[&scenario("w3.toml"), "--no-bridge"]);
+    let (header, rows) = trace(&out);
+    let i = header.iter().position(|h| h == "resample_inputs").unwrap();
+    let contacts = rows.iter().filter(|r| !r[i].is_empty()).count();
+    assert!(contacts > 0, "w3 has a contact inside a step");
+    let r = assert_replays_exactly(&out);
+    assert_eq!(r["completed"], true);
+}
+
+#[test]
+fn a_failsafe_span_and_a_restarted_controller_replay_exactly() {
+    let out = out_dir("replay_restart");
+    run_ok(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--inject",
+            "kill:controller@1",
+            "--restart-on-failure",
+            "controller",
+            "--inject",
+            "corrupt-command@0.5",
+            "--inject",
+            "drop:command:500",
+        ],
+    );
+    let flags = flags_column(&out);
+    assert!(
+        flags.iter().any(|f| f.contains("FAILSAFE")),
+        "a failsafe span"
+    );
+    assert!(
+        flags.iter().any(|f| f.contains("INPUT_REJECTED")),
+        "the corrupt Command"
+    );
+    assert_replays_exactly(&out);
+}
+
+#[test]
+fn a_run_the_failsafe_lands_replays_exactly() {
+    let out = out_dir("replay_kill");
+    let o = run(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--inject",
+            "kill:controller@1",
+        ],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = assert_replays_exactly(&out);
+    // The replay's own run is whole: its seat never died.
+    assert_eq!(
+        r["reliability"]["failures"].as_array().map_or(0, Vec::len),
+        0
+    );
+}
+
+#[test]
+fn a_realtime_run_with_stalls_and_misses_replays_exactly() {
+    let _slot = realtime_slot();
+    let out = out_dir("replay_realtime");
+    let o = run(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--mode",
+            "realtime",
+            "--duration",
+            "3",
+            "--inject",
+            "stall:controller@1:30",
+            "--inject",
+            "stall:supervisor@2:5",
+        ],
+    );
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code().is_some(), "{said}");
+    let flags = flags_column(&out);
+    assert!(
+        flags
+            .iter()
+            .any(|f| f.contains("COMMAND_HELD") || f.contains("COMMAND_LOST")),
+        "a stalled controller makes the plant hold: {said}"
+    );
+    let r = assert_replays_exactly(&out);
+    assert_eq!(r["replay"]["timing_mode"], "realtime");
+    assert_eq!(r["timing_mode"], "lockstep", "a replay flies in lockstep");
+}
+
+#[test]
+fn a_run_cut_short_by_sigint_replays_up_to_where_it_stopped() {
+    let _slot = realtime_slot();
+    let out = out_dir("replay_sigint");
+    let id = format!("replay-sigint-{}", std::process::id());
+    let child = spawn_run(
+        &out,
+        &id,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--mode",
+            "realtime",
+        ],
+    );
+    // Wait until the run is flying (rows in its trace), then cut it short.
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(out.join("trace.csv")).map_or(0, |t| t.lines().count()) < 500 {
+        assert!(t0.elapsed().as_secs() < 60, "the run never flew");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let (o, said) = interrupt(child);
+    assert_eq!(o.status.code(), Some(1), "{said}");
+    let steps = report(&out)["steps"].as_u64().unwrap();
+    assert!(steps < 5001, "cut short at {steps}");
+    assert_replays_exactly(&out);
+}
+
+#[test]
+fn a_what_if_matches_before_t_takes_over_from_t_and_is_the_same_twice() {
+    let out = out_dir("replay_whatif");
+    let o = run(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--inject",
+            "kill:controller@2.5",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "the failsafe lands the original");
+    let fly = |name: &str| {
+        let w = out.with_file_name(name);
+        let o = replay(
+            &out,
+            &w,
+            &["--no-bridge", "--from", "2", "--controller", "stock"],
+        );
+        let said = String::from_utf8_lossy(&o.stderr).into_owned();
+        (w, o, said)
+    };
+    let (a, oa, said) = fly("replay_whatif_a");
+    assert_eq!(oa.status.code(), Some(0), "{said}");
+    assert!(said.contains("what-if"), "{said}");
+    let (b, _, _) = fly("replay_whatif_b");
+    assert_eq!(
+        std::fs::read(a.join("trace.csv")).unwrap(),
+        std::fs::read(b.join("trace.csv")).unwrap(),
+        "two what-ifs with the same arguments are byte-identical"
+    );
+    let (orig, what_if) = (plant_rows(&out), plant_rows(&a));
+    let (header, rows) = trace(&out);
+    let t = header.iter().position(|h| h == "t").unwrap();
+    let before = rows
+        .iter()
+        .take_while(|r| r[t].parse::<f64>().unwrap() < 2.0 - 0.0005)
+        .count();
+    assert_eq!(before, 2000);
+    assert_eq!(orig[..before], what_if[..before], "identical before T");
+    assert_ne!(
+        orig[before..],
+        what_if[before..],
+        "the stock controller flies from T"
+    );
+    let r = report(&a);
+    assert_eq!(r["replay"]["exact"], true, "{}", r["replay"]);
+    // The stock controller flies the rest of the hover step: no failsafe, the horizon reached.
+    assert_eq!(r["completed"], true);
+    assert_eq!(what_if.len(), 5001);
+    assert!(flags_column(&a)[before..]
+        .iter()
+        .all(|f| !f.contains("FAILSAFE")));
+    let x = r["final_state"]["x"].as_f64().unwrap();
+    assert!((x - 0.5).abs() < 1e-2, "final x {x}");
+}
+
+#[test]
+fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
+    let out = out_dir("replay_refused");
+    run_ok(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--duration",
+            "0.5",
+        ],
+    );
+    let refused = |dir: &Path, args: &[&str], says: &[&str]| {
+        let o = replay(dir, &out.with_file_name("replay_refused_out"), args);
+        let said = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{said}");
+        for s in says {
+            assert!(said.contains(s), "`{s}` in: {said}");
+        }
+        assert!(
+            !out.with_file_name("replay_refused_out")
+                .join("trace.csv")
+                .exists(),
+            "nothing ran"
+        );
+    };
+    refused(
+        &out,
+        &["--from", "999", "--controller", "stock"],
+        &["--from", "999 s is outside the run"],
+    );
+    refused(
+        &out,
+        &["--from", "-1", "--controller", "stock"],
+        &["outside the run"],
+    );
+
+    let copy = |name: &str| {
+        let d = out.with_file_name(name);
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        for f in ["report.json", "trace.csv", "scenario.toml"] {
+            std::fs::copy(out.join(f), d.join(f)).unwrap();
+        }
+        d
+    };
+    let edited = copy("replay_refused_edited");
+    let text = std::fs::read_to_string(edited.join("trace.csv")).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let row = lines[100].replacen(",", ",1", 1);
+    lines[100] = &row;
+    std::fs::write(edited.join("trace.csv"), lines.join("\n") + "\n").unwrap();
+    refused(&edited, &[], &["trace.csv", "edited or cut"]);
+
+    let cut = copy("replay_refused_cut");
+    std::fs::write(cut.join("trace.csv"), lines[..50].join("\n") + "\n").unwrap();
+    refused(&cut, &[], &["trace.csv", "checksum"]);
+
+    let missing = copy("replay_refused_missing");
+    std::fs::remove_file(missing.join("trace.csv")).unwrap();
+    refused(&missing, &[], &["trace.csv"]);
+
+    let patch = |name: &str, field: &str, value: Value| {
+        let d = copy(name);
+        let mut r: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+        r["record"][field] = value;
+        std::fs::write(d.join("report.json"), r.to_string()).unwrap();
+        d
+    };
+    let old = patch(
+        "replay_refused_protocol",
+        "protocol_version",
+        Value::from(1),
+    );
+    refused(&old, &[], &["report.json", "protocol_version is 1"]);
+    let physics = patch(
+        "replay_refused_physics",
+        "physics_fingerprint",
+        Value::from("0123456789abcdef"),
+    );
+    refused(
+        &physics,
+        &[],
+        &[
+            "report.json",
+            "physics",
+            "would not integrate the run the same way",
+        ],
+    );
+
+    // A State dropped on the bus leaves a hole in the record: what the plant applied over the
+    // step before it travelled in it. Refused, naming the steps.
+    let gapped = out.with_file_name("replay_refused_gapped");
+    run_ok(
+        &gapped,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--duration",
+            "0.5",
+            "--inject",
+            "drop:state:100",
+        ],
+    );
+    refused(
+        &gapped,
+        &[],
+        &["trace.csv", "the recorder lost steps 99..99"],
+    );
+
+    let o = dfav()
+        .args(["replay"])
+        .arg(&out)
+        .args(["--controller", "stock"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "--controller needs --from");
+}
