@@ -232,6 +232,10 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
                 mentions[0]
             );
         }
+        if kind == "nan" {
+            // The foreign seat's run flies again from its folder, without the seat.
+            crate::replay::assert_replays_exactly(&f.out);
+        }
     }
     let clean = fly(path, "clean", &[], &[]);
     assert_flew(&clean);
@@ -330,6 +334,27 @@ fn a_remote_seat_that_leaves_is_the_controllers_failure_from_that_step() {
         "{}",
         r["reliability"]
     );
+    // Replayed from its folder: the remote seat's Commands, then the failsafe's landing.
+    crate::replay::assert_replays_exactly(&f.out);
+}
+
+/// A realtime run whose Python seat misbehaves (a NaN Command, then a Command for a step far
+/// ahead) flies again exactly from its folder, without the seat.
+#[test]
+fn a_realtime_run_of_a_misbehaving_python_seat_replays_exactly() {
+    let _slot = realtime_slot();
+    let f = fly(
+        Path2::Local,
+        "realtime",
+        &["--mode", "realtime", "--duration", "3"],
+        &["--misbehave", "nan@1500", "--misbehave", "ahead@2000"],
+    );
+    assert!(f.run.status.success(), "{}", f.said());
+    let (_, _, flags) = applied(&f.out, STEP as usize);
+    // Rejected, or late (then lost): never applied.
+    assert!(flags.contains("COMMAND_"), "{flags}: {}", f.said());
+    let r = crate::replay::assert_replays_exactly(&f.out);
+    assert_eq!(r["replay"]["timing_mode"], "realtime");
 }
 
 /// A second claimant of a held seat is refused with the run and the holder's name; Commands put

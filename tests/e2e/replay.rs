@@ -332,7 +332,7 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
     );
     refused(
         &out,
-        &["--from", "-1", "--controller", "stock"],
+        &["--from=-1", "--controller", "stock"],
         &["outside the run"],
     );
 
