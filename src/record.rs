@@ -884,10 +884,12 @@ mod tests {
 
     #[test]
     fn a_row_says_what_the_next_state_reports_applied() {
-        let mut next = StateMsg::default();
-        next.applied_command_seq = 41;
-        next.u_m_cmd = 7.25;
-        next.u_f = -0.1;
+        let mut next = StateMsg {
+            applied_command_seq: 41,
+            u_m_cmd: 7.25,
+            u_f: -0.1,
+            ..Default::default()
+        };
         let mut w = Vec::new();
         write_applied(&mut w, Some(&next)).unwrap();
         assert_eq!(String::from_utf8(w).unwrap(), "41,7.25,-0.1,");
