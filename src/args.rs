@@ -132,8 +132,8 @@ pub struct RunArgs {
     /// trace.csv records as applied (docs/replay.md).
     #[arg(long, hide = true, value_name = "TRACE_CSV")]
     pub replay_inputs: Option<PathBuf>,
-    /// (used by `dfav replay --from T`) From the first step at or after T the stock controller
-    /// flies instead.
+    /// (used by `dfav replay --from T`) The plant integrates the recorded inputs in place of the
+    /// Commands over the steps before T; the seats fly from T on.
     #[arg(long, hide = true, value_name = "T", requires = "replay_inputs")]
     pub replay_from: Option<f64>,
 }

@@ -360,20 +360,29 @@ fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
     if args.restart_on_failure.iter().any(|r| r == "controller") {
         plant.push("--await-restart".into());
     }
+    plant.extend(replay_args(args, bus::Role::Plant));
     v.push(one("plant", "dfav-plant", plant));
     v
 }
 
-/// `dfav replay`: the controller answers with the recorded inputs (up to `--replay-from`).
+/// `dfav replay`: the controller answers with the recorded inputs; a what-if (`--replay-from
+/// T`) instead has the plant integrate them in place of the Commands before T, whoever holds
+/// the seats.
 fn replay_args(args: &RunArgs, role: bus::Role) -> Vec<String> {
-    let mut v = vec![];
-    if let (bus::Role::Controller, Some(trace)) = (role, &args.replay_inputs) {
-        v.extend(["--replay".into(), trace.display().to_string()]);
-        if let Some(t) = args.replay_from {
-            v.extend(["--replay-from".into(), t.to_string()]);
-        }
+    let Some(trace) = &args.replay_inputs else {
+        return vec![];
+    };
+    let trace = trace.display().to_string();
+    match (role, args.replay_from) {
+        (bus::Role::Controller, None) => vec!["--replay".into(), trace],
+        (bus::Role::Plant, Some(t)) => vec![
+            "--replay-inputs".into(),
+            trace,
+            "--replay-until".into(),
+            t.to_string(),
+        ],
+        _ => vec![],
     }
-    v
 }
 
 fn process_args(args: &RunArgs, plan: &ProcessContext, role: &str) -> Vec<String> {

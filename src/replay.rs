@@ -5,9 +5,11 @@
 //! Then the replay's trace is compared with the original's, plant column by plant column, and
 //! the verdict goes into the replay's report.json (`replay`).
 //!
-//! What-if (`--from T --controller stock`): the recorded inputs up to the last step before T,
-//! the stock controller from there, on the state the replay reached. Its law has computed on
-//! every step from the start, so its state (the wall law's λ̂) followed the replayed run.
+//! What-if (`--from T` with `--controller stock` or `--external controller`): the seats fly
+//! from step 0 as in any run, and the plant integrates the recorded inputs in place of their
+//! Commands over every step before T, then theirs. The seats have computed on every State of
+//! the replayed run, so their state (the wall law's λ̂, the supervisor's automaton) is up to
+//! date when their Commands start to count.
 //!
 //! Before anything runs, a folder that cannot be replayed exactly is refused (exit 2): another
 //! protocol version, another physics (report.json `record.physics_fingerprint`), a trace that
@@ -29,14 +31,30 @@ pub struct ReplayArgs {
     /// Output folder (default: a new timestamped folder under ./runs/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// What-if: the recorded inputs up to the last step before T (seconds of simulated time),
-    /// then `--controller` flies, to the scenario's horizon.
-    #[arg(long, value_name = "T", requires = "controller")]
+    /// What-if: the recorded inputs over every step before T (seconds of simulated time), then
+    /// the controller's seat flies (`--controller stock` or `--external controller`), to the
+    /// scenario's horizon.
+    #[arg(long, value_name = "T")]
     pub from: Option<f64>,
-    /// Who takes the controller's seat at `--from`: `stock`, the built-in controller (with the
-    /// built-in supervisor's Modes).
+    /// What-if: the built-in controller takes the seat at `--from`.
     #[arg(long, value_name = "stock", value_parser = ["stock"], requires = "from")]
     pub controller: Option<String>,
+    /// What-if: the built-in supervisor (the default; with `--external supervisor` a process
+    /// you start takes its seat).
+    #[arg(long, value_name = "stock", value_parser = ["stock"], requires = "from")]
+    pub supervisor: Option<String>,
+    /// What-if: leave this seat (`controller`, `supervisor`; repeatable) for a process you start
+    /// yourself, as with `dfav run --external`; it flies from step 0, and its Commands count
+    /// from `--from` on.
+    #[arg(long, value_name = "ROLE", value_parser = crate::seat::parse_external, requires = "from")]
+    pub external: Vec<bus::Role>,
+    /// The replay's run id (default: derived from the scenario's name and the pid); the id an
+    /// `--external` seat joins.
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// How long `--external` waits for its seats to be taken, in seconds.
+    #[arg(long, value_name = "S", default_value_t = crate::seat::DEFAULT_TIMEOUT_S)]
+    pub external_timeout: f64,
     /// Do not start the viewer-bridge (no recording.rrd).
     #[arg(long)]
     pub no_bridge: bool,
@@ -51,6 +69,8 @@ pub enum ReplayError {
     Incompatible { path: PathBuf, why: String },
     /// `--from` is not a time of the run.
     From(String),
+    /// The command line contradicts itself.
+    Args(String),
     /// The replay itself could not be carried through.
     Run(RunError),
 }
@@ -62,6 +82,7 @@ impl fmt::Display for ReplayError {
                 write!(f, "{}: {why}", path.display())
             }
             ReplayError::From(why) => write!(f, "--from: {why}"),
+            ReplayError::Args(why) => write!(f, "{why}"),
             ReplayError::Run(e) => write!(f, "{e}"),
         }
     }
@@ -247,8 +268,32 @@ fn trace_steps(trace: &str) -> Result<(u64, f64), String> {
     last.ok_or_else(|| "no steps".into())
 }
 
+/// Who flies a what-if's seats, checked: (controller, supervisor), each `stock` or `external`.
+fn seats(args: &ReplayArgs) -> Result<(&'static str, &'static str), ReplayError> {
+    let external = |r: bus::Role| args.external.contains(&r);
+    let contradiction = |role: &str| {
+        ReplayError::Args(format!(
+            "--{role} stock and --external {role} name two different {role}s for the seat"
+        ))
+    };
+    if args.controller.is_some() && external(bus::Role::Controller) {
+        return Err(contradiction("controller"));
+    }
+    if args.supervisor.is_some() && external(bus::Role::Supervisor) {
+        return Err(contradiction("supervisor"));
+    }
+    if args.from.is_some() && args.controller.is_none() && !external(bus::Role::Controller) {
+        return Err(ReplayError::Args(
+            "--from needs the controller that takes the seat: --controller stock or --external controller".into(),
+        ));
+    }
+    let name = |r| if external(r) { "external" } else { "stock" };
+    Ok((name(bus::Role::Controller), name(bus::Role::Supervisor)))
+}
+
 /// `dfav replay`.
 pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
+    let seats = seats(&args)?;
     let original = Original::open(&args.run)?;
     let h = 1.0 / original.rate;
     if let Some(t) = args.from {
@@ -273,7 +318,7 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
         ))
     });
     let code = crate::run::run_code(run_args(&args, &original, &out)?).map_err(ReplayError::Run)?;
-    let verdict = verdict(&args, &original, &out, h)?;
+    let verdict = verdict(&args, seats, &original, &out, h)?;
     let exact = verdict["exact"].as_bool().unwrap_or(false);
     let report_path = out.join("report.json");
     let mut report: Value = std::fs::read(&report_path)
@@ -321,6 +366,18 @@ fn run_args(args: &ReplayArgs, o: &Original, out: &Path) -> Result<RunArgs, Repl
     if args.no_bridge {
         v.push("--no-bridge".into());
     }
+    if let Some(id) = &args.run_id {
+        v.extend(["--run-id".into(), id.clone()]);
+    }
+    for role in &args.external {
+        v.extend(["--external".into(), role.name().into()]);
+    }
+    if !args.external.is_empty() {
+        v.extend([
+            "--external-timeout".into(),
+            args.external_timeout.to_string(),
+        ]);
+    }
     Run::try_parse_from(&v)
         .map(|r| r.run)
         .map_err(|e| ReplayError::From(format!("internal: {e}")))
@@ -328,7 +385,13 @@ fn run_args(args: &ReplayArgs, o: &Original, out: &Path) -> Result<RunArgs, Repl
 
 /// The replay's verdict: the plant columns and the events, compared with the original's (up
 /// to the last step before `--from` for a what-if).
-fn verdict(args: &ReplayArgs, o: &Original, out: &Path, h: f64) -> Result<Value, ReplayError> {
+fn verdict(
+    args: &ReplayArgs,
+    (controller, supervisor): (&str, &str),
+    o: &Original,
+    out: &Path,
+    h: f64,
+) -> Result<Value, ReplayError> {
     let path = out.join("trace.csv");
     let replayed = std::fs::read_to_string(&path).map_err(|e| ReplayError::File {
         path: path.clone(),
@@ -345,7 +408,7 @@ fn verdict(args: &ReplayArgs, o: &Original, out: &Path, h: f64) -> Result<Value,
     let of = std::fs::canonicalize(&o.dir).unwrap_or_else(|_| o.dir.clone());
     let what = match args.from {
         Some(t) => format!(
-            "what-if of {} from t = {t} s (stock controller)",
+            "what-if of {} from t = {t} s ({controller} controller, {supervisor} supervisor)",
             of.display()
         ),
         None => format!("replay of {}", of.display()),
@@ -367,7 +430,8 @@ fn verdict(args: &ReplayArgs, o: &Original, out: &Path, h: f64) -> Result<Value,
         "run_id": o.report["run_id"],
         "timing_mode": o.report["timing_mode"],
         "from": args.from,
-        "controller": args.controller,
+        "controller": args.from.map(|_| controller),
+        "supervisor": args.from.map(|_| supervisor),
         "exact": exact,
         "compared": {
             "rows": c.rows,

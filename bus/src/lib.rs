@@ -28,6 +28,7 @@ pub mod transport;
 
 pub use process::yield_order;
 
+pub use protocol::applied;
 pub use protocol::messages;
 pub use protocol::messages::*;
 pub use protocol::{seat_timing, seat_verdict, service_name, validate_run_id, SeatMsg};

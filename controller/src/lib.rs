@@ -18,7 +18,6 @@ pub mod error;
 pub use model::failsafe;
 pub mod free_flight;
 pub mod land;
-pub mod replay;
 pub mod takeoff;
 pub mod wall;
 

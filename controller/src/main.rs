@@ -5,6 +5,7 @@
 //! sends the plant to its failsafe for that step. In busy-poll it also keeps the core it shares
 //! with the plant and the supervisor in the loop's round-robin order (`bus::yield_order`).
 
+use bus::applied::{AppliedInputs, Replay};
 use bus::process::{
     announce_ready_until_first, fail, Dropper, Heartbeat, PeerWatch, ProcessArgs, StopFlag,
     TimingMode,
@@ -14,7 +15,6 @@ use bus::{
     chain_flags, clock, life, Bus, BusError, CommandMsg, ModeMsg, Receiver, Role, Sender, StateMsg,
 };
 use clap::Parser;
-use controller::replay::{AppliedInputs, Replay};
 use controller::{Controller, LawClock};
 use model::signals::Law;
 use scenario::Scenario;
@@ -45,11 +45,6 @@ struct Cli {
     /// whose trace.csv this is, instead of computing the law.
     #[arg(long, value_name = "TRACE_CSV")]
     replay: Option<std::path::PathBuf>,
-    /// What-if (`dfav replay --from T`): replay up to the last step before T, then fly the law.
-    /// The law computes on every step from the start, so its state (the wall law's λ̂, its
-    /// clocks) has followed the replayed run when it takes the seat.
-    #[arg(long, value_name = "T", requires = "replay")]
-    replay_from: Option<f64>,
 }
 
 fn parse_mute(s: &str) -> Result<(f64, f64), String> {
@@ -228,7 +223,7 @@ impl ControllerNode {
                     let what = f.display().to_string();
                     let inputs =
                         AppliedInputs::from_trace(&text, &what).map_err(|e| e.to_string())?;
-                    Some(Replay::new(inputs, cli.replay_from))
+                    Some(Replay::new(inputs, None))
                 }
             },
         })
@@ -242,32 +237,20 @@ impl ControllerNode {
         };
         let k = mode.header.seq;
         let (u_m_cmd, u_f) = replay.answer(k, mode.flags & chain_flags::RESAMPLE != 0);
-        let what_if = replay.what_if();
-        let mut command = if what_if {
-            self.computed(mode, received)
-        } else {
-            // State k still has to be read: the terminal step is known by it.
-            if let Err(why) = self.inputs_for(mode) {
-                eprintln!("dfav-controller: step {k}: {why} (replayed all the same)");
-            }
-            let a = model::signals::Actuation {
-                law: Law::from_u32(mode.law).unwrap_or(Law::Off),
-                ..Default::default()
-            };
-            CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &a)
-        };
-        let t = self.state.map_or(0.0, |s| s.t);
-        let replays = self
-            .replay
-            .as_ref()
-            .is_some_and(|r| r.replays_at(t, self.h));
-        if replays {
-            command.u_m_cmd = u_m_cmd;
-            command.u_f = u_f;
-            // The recorded run ended where it ended: the stock supervisor that follows the
-            // replay does not end it earlier (its own run may have had another supervisor).
-            command.flags &= !model::signals::flags::MISSION_DONE;
+        // State k still has to be read: the terminal step is known by it.
+        if let Err(why) = self.inputs_for(mode) {
+            eprintln!("dfav-controller: step {k}: {why} (replayed all the same)");
         }
+        let a = model::signals::Actuation {
+            law: Law::from_u32(mode.law).unwrap_or(Law::Off),
+            ..Default::default()
+        };
+        let mut command = CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &a);
+        command.u_m_cmd = u_m_cmd;
+        command.u_f = u_f;
+        // The recorded run ended where it ended: the stock supervisor that follows the replay
+        // does not end it earlier (its own run may have had another supervisor).
+        command.flags &= !model::signals::flags::MISSION_DONE;
         command
     }
 

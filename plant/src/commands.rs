@@ -522,6 +522,14 @@ impl CommandSource {
         self.held
     }
 
+    /// A what-if integrates `inputs`, recorded, in place of what [`next`](Self::next) or
+    /// [`resample`](Self::resample) returned: they are what a hold holds, and a MISSION_DONE
+    /// the seat forwarded does not end the run before the recorded one ended.
+    pub fn replayed(&mut self, inputs: (f64, f64)) {
+        self.held = inputs;
+        self.last_flags &= !flags::MISSION_DONE;
+    }
+
     /// Integration time of the last step (ns).
     pub fn record_compute(&mut self, ns: u64) {
         self.compute_ns = ns as i64;

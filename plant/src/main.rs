@@ -7,6 +7,7 @@
 mod commands;
 mod pacing;
 
+use bus::applied::{AppliedInputs, Replay};
 use bus::process::{fail, Dropper, Heartbeat, PeersReady, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, Sender, StateMsg, StepLog};
 use clap::Parser;
@@ -40,6 +41,13 @@ struct Cli {
     /// lockstep waits for it to rejoin, and the failsafe does not end the run on landing.
     #[arg(long)]
     await_restart: bool,
+    /// What-if (`dfav replay --from T`): integrate the inputs this trace.csv records as applied
+    /// in place of the Commands received, over every step that starts before `--replay-until`.
+    #[arg(long, value_name = "TRACE_CSV", requires = "replay_until")]
+    replay_inputs: Option<std::path::PathBuf>,
+    /// What-if: the first step not replayed is the first one at or after T (seconds).
+    #[arg(long, value_name = "T", requires = "replay_inputs")]
+    replay_until: Option<f64>,
 }
 
 fn main() -> ExitCode {
@@ -134,6 +142,7 @@ fn run_once(
     let config = setup::plant_config(&scenario)?;
     let mut vehicle = HybridPlant::new(config, setup::initial_state(&scenario)?)?;
     let mut commands = CommandSource::new(command_ports, args, &scenario, cli.await_restart)?;
+    let mut what_if = what_if(cli)?;
     let mut drop = Dropper::new(args.drop_every);
     let mut heartbeat = heartbeat.paced(rate);
     heartbeat.beat(life::READY, 0);
@@ -173,7 +182,12 @@ fn run_once(
         // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
         // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
         heartbeat.handled(k, args.mode);
-        let (u_c, u_f) = commands.next(k, &clock, &output.pose, output.t, stop)?;
+        let mut inputs = commands.next(k, &clock, &output.pose, output.t, stop)?;
+        if let Some(replay) = what_if.as_mut().filter(|r| r.replays_at(output.t, h)) {
+            inputs = replay.answer(k, false);
+            commands.replayed(inputs);
+        }
+        let (u_c, u_f) = inputs;
         if end.is_some() {
             commands.await_terminal(k, TERMINAL_COMMAND_WAIT, stop)?;
         }
@@ -204,7 +218,12 @@ fn run_once(
             let mut msg = StateMsg::from_output(k, clock.publish_stamp(), at);
             msg.flags |= state_flags::RESAMPLE;
             states.send(&msg).map_err(|e| e.to_string())?;
-            let (u_c, u_f) = commands.resample(k, &clock, &at.pose, at.t, stop)?;
+            let mut inputs = commands.resample(k, &clock, &at.pose, at.t, stop)?;
+            if let Some(replay) = what_if.as_mut().filter(|r| r.replays_at(output.t, h)) {
+                inputs = replay.answer(k, true);
+                commands.replayed(inputs);
+            }
+            let (u_c, u_f) = inputs;
             log.late(commands.late()).map_err(|e| e.to_string())?;
             log.step(Some(&msg), commands.received())
                 .map_err(|e| e.to_string())?;
@@ -224,6 +243,18 @@ fn run_once(
         k += 1;
         clock.wait_for_step(k);
     }
+}
+
+/// `--replay-inputs`/`--replay-until`: the recorded inputs a what-if integrates before T.
+fn what_if(cli: &Cli) -> Result<Option<Replay>, String> {
+    let (Some(trace), Some(until)) = (&cli.replay_inputs, cli.replay_until) else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(trace)
+        .map_err(|e| format!("--replay-inputs {}: {e}", trace.display()))?;
+    let inputs = AppliedInputs::from_trace(&text, &trace.display().to_string())
+        .map_err(|e| e.to_string())?;
+    Ok(Some(Replay::new(inputs, Some(until))))
 }
 
 /// How long the plant waits for the terminal step's Command after its deadline (for the log).

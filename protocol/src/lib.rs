@@ -6,6 +6,8 @@
 //! - [`seat`]: the handshake by which a process `dfav run` did not start takes a role;
 //! - [`layout`]: every message's layout and the constants as data, from which [`generate`]
 //!   writes the C header `include/dfav.h` and the Python structures `python/dfav/wire.py`;
+//! - [`applied`]: the inputs a recorded run's plant applied, read back from its trace.csv (what
+//!   `dfav replay` flies again);
 //! - [`services`]: the service names of one run (`dfav/<run-id>/<topic>`), the node names, the
 //!   run-id rule and the service attribute that carries the protocol version.
 //!
@@ -60,6 +62,7 @@
 //! payload type has a versioned iceoryx2 type name: processes of different versions refuse to
 //! connect.
 
+pub mod applied;
 pub mod generate;
 pub mod layout;
 pub mod messages;

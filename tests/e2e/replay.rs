@@ -417,4 +417,115 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "--controller needs --from");
+    refused(
+        &out,
+        &["--from", "0.2"],
+        &["--from needs the controller that takes the seat"],
+    );
+    refused(
+        &out,
+        &[
+            "--from",
+            "0.2",
+            "--controller",
+            "stock",
+            "--external",
+            "controller",
+        ],
+        &["--controller stock and --external controller name two different controllers"],
+    );
+}
+
+/// The fix, tried where the run broke: a Python seat that sent a NaN and then died flies
+/// again, and from t = 2.5 s a well-behaved Python seat (started by the test, as any
+/// `--external` seat) has the controller's seat. It flew every step from the start on the
+/// replayed States; the plant took its Commands from 2.5 s on.
+#[test]
+fn a_what_if_hands_the_seat_to_an_external_python_controller() {
+    let python = venv_python("dfav, zenoh");
+    let seat = |id: &str, args: &[&str]| {
+        std::process::Command::new(&python)
+            .arg(repo().join("tests/seats/controller_under_test.py"))
+            .arg(id)
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("python starts")
+    };
+    let out = out_dir("replay_external");
+    let id = format!("replay-ext-{}", std::process::id());
+    let run = dfav()
+        .args([
+            "run",
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--external",
+            "controller",
+        ])
+        .args(["--run-id", &id, "--out"])
+        .arg(&out)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let _ = seat(&id, &["--misbehave", "nan@1500", "--kill-at", "3"]).wait_with_output();
+    let o = run.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "the seat died: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_replays_exactly(&out);
+
+    let what_if = |name: &str| {
+        let w = out.with_file_name(name);
+        let _ = std::fs::remove_dir_all(&w);
+        let wid = format!("{id}-{name}");
+        let replay = dfav()
+            .arg("replay")
+            .arg(&out)
+            .args(["--from", "2.5", "--external", "controller", "--no-bridge"])
+            .args(["--run-id", &wid, "--out"])
+            .arg(&w)
+            .env("IOX2_LOG_LEVEL", "Error")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let s = seat(&wid, &[]).wait_with_output().unwrap();
+        let o = replay.wait_with_output().unwrap();
+        let said = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{said}\nseat: {}",
+            String::from_utf8_lossy(&s.stderr)
+        );
+        assert!(
+            said.contains("(external controller, stock supervisor): exact"),
+            "{said}"
+        );
+        w
+    };
+    let (a, b) = (what_if("replay_external_a"), what_if("replay_external_b"));
+    assert_eq!(
+        std::fs::read(a.join("trace.csv")).unwrap(),
+        std::fs::read(b.join("trace.csv")).unwrap(),
+        "two what-ifs with the same seat are byte-identical"
+    );
+    let (orig, flown) = (plant_rows(&out), plant_rows(&a));
+    assert_eq!(orig[..2500], flown[..2500], "identical before T");
+    assert_ne!(orig[2500..], flown[2500..]);
+    let r = report(&a);
+    assert_eq!(r["replay"]["controller"], "external");
+    assert_eq!(r["completed"], true, "the seat flew to the horizon");
+    assert_eq!(flown.len(), 5001);
+    let flags = flags_column(&a);
+    assert!(
+        flags.iter().all(|f| f.is_empty()),
+        "every Command applied as it came"
+    );
 }

@@ -1,6 +1,8 @@
-//! The inputs a recorded run applied, read back from its trace.csv, for `dfav-controller
-//! --replay` (`dfav replay`): answered in place of the control law, they make the plant
-//! integrate exactly what it integrated in that run (holds, failsafe, saturation included).
+//! The inputs a recorded run applied, read back from its trace.csv, for `dfav replay`: the
+//! replay seat (`dfav-controller --replay`) answers each step with them in place of the control
+//! law, and a what-if's plant (`dfav-plant --replay-inputs --replay-until T`) integrates them in
+//! place of the Commands it receives before T. Either way the plant integrates exactly what it
+//! integrated in that run (holds, failsafe, saturation included).
 //!
 //! Per step k the plant's inputs come in segments: from t_k to the first contact inside the
 //! step, between contacts, and from the last contact to t_k+1. trace.csv row k holds the last
@@ -115,29 +117,29 @@ impl AppliedInputs {
     }
 }
 
-/// The replay seat's cursor: which recorded inputs answer each Mode, and from when the law
-/// flies instead (a what-if).
+/// A cursor over the recorded inputs: which answer each part of each step, and until when they
+/// do (a what-if hands the seat over at `until`).
 #[derive(Clone, Debug)]
 pub struct Replay {
     inputs: AppliedInputs,
-    /// What-if: from the first step at or after this time the law's Command goes out.
-    from: Option<f64>,
+    /// What-if: the steps that start at or after this time are not replayed.
+    until: Option<f64>,
     step: u64,
     segment: usize,
 }
 
 impl Replay {
-    pub fn new(inputs: AppliedInputs, from: Option<f64>) -> Replay {
+    pub fn new(inputs: AppliedInputs, until: Option<f64>) -> Replay {
         Replay {
             inputs,
-            from,
+            until,
             step: u64::MAX,
             segment: 0,
         }
     }
 
-    /// Mode k (`resample`: again, at a contact inside step k): the recorded inputs that answer
-    /// it. The first Mode k is segment 0; each resampled Mode k the next segment.
+    /// Step k (`resample`: again, at a contact inside step k): the recorded inputs of that part
+    /// of it. The first call for step k is segment 0; each resample the next segment.
     pub fn answer(&mut self, k: u64, resample: bool) -> (f64, f64) {
         self.segment = if resample && self.step == k {
             self.segment + 1
@@ -148,15 +150,10 @@ impl Replay {
         self.inputs.inputs(k, self.segment)
     }
 
-    /// Whether the step at time `t` (period `h`) is still replayed: always, unless a what-if
-    /// hands the seat to the law from `from` on.
+    /// Whether the step that starts at `t` (period `h`) is replayed: always, unless a what-if
+    /// hands over at `until` (the steps with t < until − h/2 are replayed).
     pub fn replays_at(&self, t: f64, h: f64) -> bool {
-        self.from.is_none_or(|from| t < from - 0.5 * h)
-    }
-
-    /// A what-if (the law computes every step, its Command goes out from `from` on).
-    pub fn what_if(&self) -> bool {
-        self.from.is_some()
+        self.until.is_none_or(|until| t < until - 0.5 * h)
     }
 }
 
@@ -195,7 +192,7 @@ mod tests {
         assert_eq!(r.answer(2, true), (6.0, -0.5), "a contact the record lacks");
         assert_eq!(r.answer(3, false), (6.0, -0.5));
         assert!(r.replays_at(0.001, 0.001) && !r.replays_at(0.002, 0.001));
-        assert!(r.what_if());
+        assert!(Replay::new(AppliedInputs::default(), None).replays_at(1e9, 0.001));
     }
 
     #[test]
