@@ -7,6 +7,14 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+/// One process of the run: its name in the report, its binary and its arguments.
+#[derive(Clone, Debug)]
+pub struct ProcessPlan {
+    pub name: &'static str,
+    pub binary: &'static str,
+    pub args: Vec<String>,
+}
+
 /// Why a process could not be started.
 #[derive(Debug)]
 pub enum SpawnError {

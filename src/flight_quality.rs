@@ -4,7 +4,7 @@
 //! landing figures ("mission"). No I/O here.
 
 use crate::figures::num;
-use crate::record::PhaseEntry;
+use crate::timeline::PhaseEntry;
 use bus::{CommandMsg, ModeMsg, StateMsg};
 use model::flight_quality::{FlightQuality, FlightSample, MissionFigures, PhaseQuality};
 use model::signals::{Law, PlantMode, Pose};

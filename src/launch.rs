@@ -290,3 +290,72 @@ pub fn start_processes(
     }
     (procs, Ok(()))
 }
+
+/// `--remote controller`: the one line that says where the seat is served over zenoh, and how
+/// to take it (None: no seat is served over zenoh). The endpoints are the gateway's
+/// `--zenoh-listen` arguments, as the plan passes them.
+pub fn remote_line(plan: &Plan) -> Option<String> {
+    let p = plan
+        .processes
+        .iter()
+        .find(|p| p.binary == crate::children::GATEWAY)?;
+    let listen: Vec<&str> = p
+        .args
+        .windows(2)
+        .filter(|w| w[0] == "--zenoh-listen")
+        .map(|w| w[1].as_str())
+        .collect();
+    let run_id = &plan.run_id;
+    let first = listen.first().copied().unwrap_or("ENDPOINT");
+    // A configured link (TLS, credentials) needs the other side's configuration too.
+    let config = if p.args.iter().any(|a| a == "--zenoh-config") {
+        " --zenoh-config FILE"
+    } else {
+        ""
+    };
+    Some(format!(
+        "dfav: run {run_id}: waiting for the {role}'s remote seat over zenoh, listening on {listen} (keys \"{prefix}...\"): take it with `dfav attach {role} --zenoh-connect {first}{config} --run-id {run_id}` or dfav.ZenohControllerSeat(\"{run_id}\", connect=\"{first}\") (docs/remote.md)",
+        role = p.name,
+        listen = listen.join(", "),
+        prefix = protocol::services::run_prefix(run_id),
+    ))
+}
+
+/// The run's free seats, opened and announced (None: every seat is dfav's own), and the seat
+/// served over zenoh announced.
+pub fn open_seats(plan: &Plan) -> Result<Option<crate::seat::SeatHost>, LaunchError> {
+    if let Some(line) = remote_line(plan) {
+        eprintln!("{line}");
+    }
+    if plan.external.is_empty() {
+        return Ok(None);
+    }
+    let host = crate::seat::SeatHost::open(
+        &plan.run_id,
+        &plan.external,
+        plan.mode == bus::process::TimingMode::Realtime,
+    )
+    .map_err(LaunchError::Seat)?;
+    eprintln!("{}", host.attach_line(&plan.run_id, plan.external_timeout));
+    Ok(Some(host))
+}
+
+/// Just before the plant starts: wait for the free seats (none: nothing to wait for), while the
+/// processes started so far keep running.
+pub fn take_seats(
+    plan: &Plan,
+    host: Option<&mut crate::seat::SeatHost>,
+    stop: &bus::process::StopFlag,
+    procs: &mut [crate::children::Process],
+) -> Result<Vec<crate::seat::ExternalSeat>, LaunchError> {
+    let Some(host) = host else {
+        return Ok(vec![]);
+    };
+    host.wait_taken(&plan.run_id, plan.external_timeout, stop, || {
+        procs.iter_mut().find_map(|p| {
+            p.poll()
+                .map(|status| format!("{} (pid {}) {}", p.name, p.pid(), status.describe()))
+        })
+    })
+    .map_err(LaunchError::Seat)
+}

@@ -22,9 +22,11 @@ mod remote;
 mod replay;
 mod report;
 mod run;
+mod seal;
 mod seat;
 mod stats;
 mod sweep;
+mod timeline;
 mod wait_choice;
 mod watch;
 
@@ -90,7 +92,10 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse_from(args_check::join_connect_url(std::env::args_os().collect()));
     let result = match cli.command {
-        Command::Run(args) => run::run(*args).map_err(|e| e.to_string()),
+        Command::Run(args) if args.prestart => prestart::run(*args).map_err(|e| e.to_string()),
+        Command::Run(args) => run::run_code(*args)
+            .map(ExitCode::from)
+            .map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
         Command::Sweep(args) => sweep::sweep(args).map_err(|e| e.to_string()),
         Command::Replay(args) => replay::replay(args).map_err(|e| e.to_string()),

@@ -69,13 +69,7 @@ impl From<ScenarioError> for PlanError {
     }
 }
 
-/// One process of the run: its name in the report, its binary and its arguments.
-#[derive(Clone, Debug)]
-pub struct ProcessPlan {
-    pub name: &'static str,
-    pub binary: &'static str,
-    pub args: Vec<String>,
-}
+use crate::children::ProcessPlan;
 
 /// A run with everything decided.
 #[derive(Debug)]

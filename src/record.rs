@@ -4,6 +4,7 @@
 
 use crate::failsafe::FailsafeCause;
 use crate::stats::TimingStats;
+use crate::timeline::{EventEntry, ModeEntry, PhaseEntry};
 use bus::process::Heartbeat;
 use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
 use model::signals::{flags, EventKind, Law, PlantMode};
@@ -14,33 +15,6 @@ use std::io::{BufWriter, Write};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-
-#[derive(Serialize, Clone, Debug)]
-pub struct ModeEntry {
-    pub mode: String,
-    pub t: f64,
-}
-
-#[derive(Serialize, Clone, Debug)]
-pub struct EventEntry {
-    pub kind: String,
-    pub t: f64,
-    pub source: &'static str,
-    pub x: f64,
-    pub z: f64,
-    pub phi: f64,
-    pub xd: f64,
-    pub zd: f64,
-    pub phid: f64,
-}
-
-#[derive(Serialize, Clone, Debug)]
-pub struct PhaseEntry {
-    pub phase: u32,
-    pub name: String,
-    pub law: String,
-    pub t: f64,
-}
 
 /// Everything the recorder learned.
 pub struct Recording {

@@ -4,8 +4,8 @@
 //! treat it as the controller (docs/remote.md). This module checks the flags and makes that
 //! process's plan; the gateway crate does the rest.
 
+use crate::children::ProcessPlan;
 use crate::inject::Fault;
-use crate::plan::ProcessPlan;
 use clap::Args;
 use std::path::PathBuf;
 

@@ -17,6 +17,7 @@
 
 use crate::args::RunArgs;
 use crate::run::RunError;
+use crate::seal::hex;
 use clap::{Args, Parser};
 use plant::fingerprint::{physics_fingerprint, Fnv1a};
 use serde_json::{json, Value};
@@ -118,26 +119,6 @@ pub const PLANT_COLUMNS: [&str; 24] = [
     "applied_u_F",
     "resample_inputs",
 ];
-
-/// report.json `record`: what a replay needs to know it can fly this folder again: the
-/// protocol version, the physics fingerprint, and the checksum of trace.csv as written.
-pub fn record_json(out: &Path) -> Value {
-    let trace = out.join("trace.csv");
-    let checksum = std::fs::read(&trace).ok().map(|bytes| {
-        let mut h = Fnv1a::default();
-        h.bytes(&bytes);
-        json!({ "file": "trace.csv", "bytes": bytes.len(), "fnv1a64": hex(h.finish()) })
-    });
-    json!({
-        "protocol_version": protocol::PROTOCOL_VERSION,
-        "physics_fingerprint": hex(physics_fingerprint()),
-        "trace": checksum,
-    })
-}
-
-fn hex(v: u64) -> String {
-    format!("{v:016x}")
-}
 
 /// A run folder checked for replay.
 struct Original {

@@ -8,7 +8,6 @@ use crate::output::{self, OutputError};
 use crate::plan::{Plan, PlanError};
 use crate::record::{Progress, Recording};
 use crate::report;
-use crate::seat;
 use crate::watch::{Fatal, Watch, WatchOutcome};
 use std::fmt;
 use std::process::ExitCode;
@@ -55,14 +54,8 @@ impl From<OutputError> for RunError {
     }
 }
 
-pub fn run(args: RunArgs) -> Result<ExitCode, RunError> {
-    if args.prestart {
-        return crate::prestart::run(args);
-    }
-    run_code(args).map(ExitCode::from)
-}
-
-/// [`run`] of a run that is not pre-started, the exit code as a number.
+/// `dfav run` of a run that is not pre-started (`--prestart` is `prestart::run`), the exit code
+/// as a number.
 pub fn run_code(args: RunArgs) -> Result<u8, RunError> {
     let plan = Plan::new(args)?;
     let choice = &plan.wait_choice;
@@ -109,7 +102,7 @@ pub fn finish_code(
     outcome.wall = started.elapsed();
     outcome.locate_failsafe(&recording.hygiene.failsafe_spans);
     let mut report = report::report(plan, &recording, &outcome);
-    report["record"] = crate::replay::record_json(&plan.out);
+    report["record"] = crate::seal::record_json(&plan.out);
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
     // The summary's first line gives the plant's own end (a failsafe landing, the horizon):
@@ -144,11 +137,11 @@ pub(crate) fn watch_of(
 fn execute(plan: &Plan) -> Result<(Recording, WatchOutcome), LaunchError> {
     let progress = Arc::new(Progress::default());
     let stop = bus::process::StopFlag::install();
-    let mut seats = seat::open_seats(plan)?;
+    let mut seats = crate::launch::open_seats(plan)?;
     let recorder = launch::start_recorder(plan, &progress)?;
     let mut external = vec![];
     let (procs, started) = launch::start_processes(plan, |procs| {
-        seat::take_seats(plan, seats.as_mut(), &stop, procs).map(|taken| external = taken)
+        crate::launch::take_seats(plan, seats.as_mut(), &stop, procs).map(|taken| external = taken)
     });
     let watch = watch_of(plan, procs, &progress).with_external(
         external,

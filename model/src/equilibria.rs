@@ -30,11 +30,6 @@ pub fn wall_equilibrium(p: &Params, geom: &ContactGeom, phi: f64) -> WallEquilib
     }
 }
 
-/// ā₁ of (16): cos γ_F − cos γ cos(φ+γ_F) cos θ.
-pub fn a1(geom: &ContactGeom, phi: f64) -> f64 {
-    geom.gamma_F.cos() - geom.gamma.cos() * (phi + geom.gamma_F).cos() * geom.theta(phi).cos()
-}
-
 /// ā₂ of (16): cos θ cos γ_F − cos γ cos(φ+γ_F) = −sin φ sin(γ − γ_F).
 pub fn a2(geom: &ContactGeom, phi: f64) -> f64 {
     -phi.sin() * (geom.gamma - geom.gamma_F).sin()
@@ -44,29 +39,13 @@ pub fn a2(geom: &ContactGeom, phi: f64) -> f64 {
 pub fn wall_force_from_virtual(c: &ContactModel, phi: f64, f1: f64, f2: f64) -> f64 {
     let g = &c.geom;
     let m = c.params.m;
-    let num = m * g.l * f1 * (a1(g, phi) + c.rho() * g.gamma_F.cos()) + m * f2 * a2(g, phi);
+    let num = m * g.l * f1 * (g.a1(phi) + c.rho() * g.gamma_F.cos()) + m * f2 * a2(g, phi);
     num / ((phi + g.gamma_F).sin() * g.gamma.cos())
 }
 
 /// Threshold on F₁ for F_X > 0 (ρ = 0, sin(φ+γ_F) < 0): F_X > 0 ⇔ F₁ < F₂ sin φ sin(γ−γ_F)/(l ā₁).
 pub fn f1_threshold_paper(geom: &ContactGeom, phi: f64, f2: f64) -> f64 {
-    f2 * phi.sin() * (geom.gamma - geom.gamma_F).sin() / (geom.l * a1(geom, phi))
-}
-
-/// Minimum of ā₁ over the open interval ]0, |γ_F|[, sampled on `n` interior points:
-/// returns (φ at the minimum, min ā₁).
-pub fn min_a1(geom: &ContactGeom, n: usize) -> (f64, f64) {
-    let hi = geom.gamma_F.abs();
-    let n = n.max(1);
-    let mut best = (f64::NAN, f64::INFINITY);
-    for i in 1..=n {
-        let phi = hi * i as f64 / (n + 1) as f64;
-        let v = a1(geom, phi);
-        if v < best.1 {
-            best = (phi, v);
-        }
-    }
-    best
+    f2 * phi.sin() * (geom.gamma - geom.gamma_F).sin() / (geom.l * geom.a1(phi))
 }
 
 /// Largest φ in ]0, |γ_F|[ whose equilibrium flap û_F(φ) stays within ±ū_F (found by bisection on

@@ -75,7 +75,7 @@ fn derived_numbers_section_4() {
         5e-4,
     );
     assert_eq!(ContactModel::bumper(&p, Variant::P).rho(), 0.0);
-    let (_, a1min) = min_a1(&p.bumper_geom(), 20000);
+    let (_, a1min) = p.bumper_geom().min_a1(20000);
     close("min a1", a1min, 0.0196, 5e-5);
     close(
         "phi_hat max",

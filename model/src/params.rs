@@ -198,6 +198,27 @@ impl ContactGeom {
     pub fn d_l_hat(&self) -> f64 {
         self.d_l / self.l
     }
+
+    /// ā₁ of (16): cos γ_F − cos γ cos(φ+γ_F) cos θ.
+    pub fn a1(&self, phi: f64) -> f64 {
+        self.gamma_F.cos() - self.gamma.cos() * (phi + self.gamma_F).cos() * self.theta(phi).cos()
+    }
+
+    /// Minimum of ā₁ over the open interval ]0, |γ_F|[, sampled on `n` interior points:
+    /// returns (φ at the minimum, min ā₁).
+    pub fn min_a1(&self, n: usize) -> (f64, f64) {
+        let hi = self.gamma_F.abs();
+        let n = n.max(1);
+        let mut best = (f64::NAN, f64::INFINITY);
+        for i in 1..=n {
+            let phi = hi * i as f64 / (n + 1) as f64;
+            let v = self.a1(phi);
+            if v < best.1 {
+                best = (phi, v);
+            }
+        }
+        best
+    }
 }
 
 impl Params {
@@ -334,7 +355,7 @@ impl Params {
                 ),
             ));
         }
-        let (phi_min, a1_min) = crate::equilibria::min_a1(bumper, 2000);
+        let (phi_min, a1_min) = bumper.min_a1(2000);
         if a1_min <= 0.0 {
             w.push(Warning::new(
                 "vehicle.bumper",

@@ -267,9 +267,9 @@ impl WallModel {
         })
     }
 
-    /// ā₁ of (16) at attitude φ (θ = φ + γ): [`equilibria::a1`].
+    /// ā₁ of (16) at attitude φ (θ = φ + γ): [`ContactGeom::a1`](crate::params::ContactGeom::a1).
     pub fn a1(&self, phi: f64) -> f64 {
-        equilibria::a1(&self.geom, phi)
+        self.geom.a1(phi)
     }
 
     /// ā₂ of (16) = −sin φ sin(γ − γ_F) (≤ 0 for φ ≥ 0): [`equilibria::a2`].
