@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Create (or reuse) the Python venv of the tests: the Rerun CLI (.venv/bin/rerun) and the dfav
+# Create (or reuse) the Python venv of the tests: the Rerun CLI (.venv/bin/rerun), the dfav
 # package of python/ (the controller and supervisor seats, the log reader) with iceoryx2's and
-# zenoh's bindings.
+# zenoh's bindings, and pytest for the package's tests.
 # Idempotent: does nothing when the right versions are already installed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +20,12 @@ if ! .venv/bin/python -c "import importlib.metadata as m, sys; sys.exit(m.versio
 fi
 if ! .venv/bin/python -c "import importlib.metadata as m, sys; sys.exit(m.version('eclipse-zenoh') != '$ZENOH_VERSION')" 2>/dev/null; then
     .venv/bin/python -m pip install --quiet "eclipse-zenoh==$ZENOH_VERSION"
+fi
+# The Python package's own tests (python/tests, run by scripts/test.sh).
+PYTEST_VERSION=8.3.4
+PYTEST_TIMEOUT_VERSION=2.3.1
+if ! .venv/bin/python -c "import importlib.metadata as m, sys; sys.exit(m.version('pytest') != '$PYTEST_VERSION' or m.version('pytest-timeout') != '$PYTEST_TIMEOUT_VERSION')" 2>/dev/null; then
+    .venv/bin/python -m pip install --quiet "pytest==$PYTEST_VERSION" "pytest-timeout==$PYTEST_TIMEOUT_VERSION"
 fi
 # The dfav package: reinstalled when python/ changed since the last install (its files' hash).
 dfav_hash=$( (echo python/pyproject.toml; find python/dfav -name '*.py') | LC_ALL=C sort | xargs cat | sha256sum | cut -d' ' -f1)

@@ -23,6 +23,9 @@ scripts/build.sh gateway
 failed=0
 cargo test --release --workspace --exclude gateway --all-targets --no-fail-fast "$@" || failed=1
 cargo test --release -p gateway --all-targets --no-fail-fast "$@" || failed=1
+# The Python package's tests (python/tests): its layouts against include/dfav.h, the seat logic,
+# and its seats against real runs, local and over zenoh.
+.venv/bin/python -m pytest -q python/tests || failed=1
 if [ "$failed" -ne 0 ]; then
     echo "scripts/test.sh: some tests failed (see above)" >&2
 fi
