@@ -38,8 +38,8 @@ pub fn sleep_until(deadline_ns: u64) {
 }
 
 /// Wait for a loop's deadline as its wait strategy waits for messages: busy-poll polls the clock
-/// and yields the core between looks (no timer: a wake-up from one costs this VM 15-25 µs, and
-/// a poller that never sleeps keeps the core's round-robin in order, see
+/// and yields the core between looks (no timer: a wake-up from one costs 15-25 µs on the 2-core
+/// VM of docs/performance.md, and a poller that never sleeps keeps the core's round-robin in order, see
 /// [`crate::yield_order`]); event and spin-then-wait sleep until it ([`sleep_until`]).
 pub fn wait_until(deadline_ns: u64, wait: crate::WaitStrategy) {
     if wait == crate::WaitStrategy::BusyPoll {
@@ -97,10 +97,9 @@ pub fn kernel_tick() -> Option<(u64, u64)> {
 /// kernel's tick (`tick`: period, one tick time, from [`kernel_tick`]) three quarters into a
 /// step, where the loop is idle, instead of wherever the start happened to fall. When the tick
 /// period and h are multiples of one another every tick lands at the same point of a step, and a
-/// tick costs this VM 10-15 µs (the timer interrupt, the scheduler tick, its hypervisor exits): at
-/// 10 kHz a tick every 40 steps inside the loop's ~40 µs was most of its p99 (10 s busy-poll:
-/// 837 of the 999 samples over p99 at one step phase, the Command hop +15 µs), and whether it
-/// fell there was a coin toss of the start time. Otherwise (or with no tick) t0 = `earliest_ns`.
+/// tick (the timer interrupt, the scheduler tick, a VM's hypervisor exits) inside the loop's busy
+/// part is most of a 10 kHz loop's p99, whether it falls there a coin toss of the start time
+/// (docs/performance.md, "The kernel tick", has the measurements). Otherwise (or with no tick) t0 = `earliest_ns`.
 pub fn tick_aligned_start(earliest_ns: u64, h_ns: u64, tick: Option<(u64, u64)>) -> u64 {
     let Some((tick_period, tick_at)) = tick else {
         return earliest_ns;

@@ -394,7 +394,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
 
     /// A subscriber without a listener, for readers that poll (the recorder, the bridge, the
     /// controller's State, which arrives before the Mode it waits on). Every listener of a
-    /// service costs each `send` a datagram (`sendto`, a few µs on this VM) and its owner a
+    /// service costs each `send` a datagram (`sendto`, a few µs) and its owner a
     /// wake-up per sample: a loop step paid four of them for readers that never sleep on them.
     /// Its waits poll (spin, then yield the core), whatever the strategy.
     pub fn receiver_polled(&self, buffer: usize) -> Result<Receiver<T>, BusError> {

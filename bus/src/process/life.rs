@@ -38,12 +38,10 @@ impl StopFlag {
 /// a late Command as a miss and flies the failsafe after a few), so the supervisor and the
 /// controller send no RUNNING beats there, only READY and DONE; the plant beats every
 /// [`REALTIME_BEAT_PERIOD_S`] after its integration, when the chain is idle until the next step
-/// ([`Heartbeat::after_step`]). A beat costs the core it runs on 2-7 µs (an iceoryx2 send, cold
-/// every few ms), and a supervisor or controller has no idle moment of its own: right after the
-/// step's message it sat on the loop's critical path (measured: ~7 µs per hop, most of the 1 kHz
-/// p99 samples); on a timer half a period later it still cost the 10 kHz loop its p99 (a short
-/// timer on the loop's core, its interrupt, two more context switches and the send: 10 s 10 kHz
-/// event, 825 of the 999 samples over p99 were beat steps; loop p99 86-91 µs, 66-70 µs without).
+/// ([`Heartbeat::after_step`]). A beat costs the core it runs on an iceoryx2 send, and a supervisor
+/// or controller has no idle moment of its own: right after the step's message a beat sits on
+/// the loop's critical path, and on a timer half a period later it still costs a 10 kHz loop its
+/// p99 (docs/performance.md, "Heartbeats in realtime", has the measurements).
 pub struct Heartbeat {
     sender: Sender<HeartbeatMsg>,
     role: Role,

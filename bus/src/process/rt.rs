@@ -130,7 +130,7 @@ static PM_QOS_REQUEST: std::sync::Mutex<Option<std::fs::File>> = std::sync::Mute
 /// Ask the kernel to keep every CPU's wake-up latency at or under `us` microseconds (PM QoS,
 /// `/dev/cpu_dma_latency`) for as long as this process lives. With 0 an idle core polls instead of
 /// halting, so a timer or an event wakes it without the exit to the hypervisor that a halted vCPU
-/// costs (on this VM: cyclictest's p99 38 us with it, 92 us without; cyclictest holds 0 by
+/// costs (docs/performance.md has cyclictest's p99 with it and without; cyclictest holds 0 by
 /// default). Costs: idle cores spin. Returns the limit the kernel then applies (the minimum over
 /// every holder), or why the request was refused (it needs write access to the device, i.e. root).
 pub fn hold_cpu_dma_latency(us: i32) -> Result<String, RtError> {

@@ -11,11 +11,9 @@
 //!   plant runs again before the controller has its Mode, the supervisor runs once more for
 //!   nothing. A step is six switches.
 //!
-//! Measured on the 2-core VM (1 kHz busy-poll, 6 s runs, `perf record -e sched:sched_switch`):
-//! closed-loop p50 14–15 µs in the wrong order against 9–10 µs in the right one, and lockstep
-//! 52–57 k against 72–85 k steps/s. Which order a run got was a coin toss of its start, and it
-//! held for the whole run. The raw chain of `dfav bench` has the same two orders, so its floor
-//! was a coin toss too.
+//! The wrong order costs about half again the closed loop's p50 and a quarter of lockstep's
+//! throughput, and which order a run gets is a coin toss of its start that holds for the whole
+//! run (docs/performance.md, "The busy-poll order", has the measurements).
 //!
 //! Only a sleep changes the order. So the controller (and the bench chain's Mode relay alike)
 //! watches the order, and draws it again when it is wrong:
@@ -30,18 +28,13 @@
 //! - **Once right, the order holds**, because a busy-poller never sleeps: the plant paces by
 //!   polling the clock ([`crate::clock::wait_until`]), and its lockstep flow control yields too.
 //!
-//! What a draw does, seen in `perf record -e sched:sched_switch -e sched:sched_wakeup -C 1` at
-//! 10 kHz: the controller comes back right after whichever process is running when its timer's
-//! wake-up is handled. After the supervisor, that is the loop's order; after the plant, the wrong
-//! one again. Hence the yield first: without it, traces showed sleeps that ended while the plant
-//! was still at its step, a sure failure (in tallies of 40 runs the yield made no difference that
-//! shows: 4 slow runs with it and without it). Which of the two is running then is a coin toss in most
-//! runs, but not in all: of 40 runs of 2 s at 10 kHz, 36 were in order after 0–20 draws, and 4
-//! needed 36–69 (all 40 ended in order; 30 more runs at 10 and 1 kHz needed 0–23; but in three
-//! full benches 2 of 60 busy-poll runs stayed out of order to the end, one through 405 draws).
-//! So failures space the draws out: [`FAST_REDRAWS`] of them every [`WRONG_STEPS`] steps out of
-//! order, then each failure doubles the spacing, up to [`MAX_SPACING`] steps. [`RIGHT_STEPS`]
-//! steps in order make the last draw a success and bring the spacing back.
+//! The draw yields first: the sleeping controller comes back right after whichever process is
+//! running when its timer's wake-up is handled, the loop's order only after the supervisor, and
+//! a sleep that ends while the plant is still at its step fails for sure. Draws fail in some
+//! runs many times over, so failures space them out: [`FAST_REDRAWS`] of them every
+//! [`WRONG_STEPS`] steps out of order, then each failure doubles the spacing, up to
+//! [`MAX_SPACING`] steps. [`RIGHT_STEPS`] steps in order make the last draw a success and bring
+//! the spacing back.
 //! - **A fallback that holds.** After [`FALLBACK_AFTER`] failed draws in a row (a run whose
 //!   draws all fail: [`FALLBACK_STEPS`] steps) the watch gives up and the controller waits for
 //!   Mode by event from then on ([`YieldOrder::wait`]): the plant and the supervisor keep
@@ -51,17 +44,8 @@
 //!   Where draws cannot help (the processes do not share one core, or something else runs
 //!   there) this ends the controller's sleeps too.
 //!
-//! Alternatives measured and rejected:
-//! - The plant drawing (it slept after Command k, and counted its yields for the verdict), and
-//!   giving up after 16 failed draws: a third of the runs stayed out of order (a full bench: 7 of
-//!   its 20 busy-poll runs; 2 of 6 lockstep runs of 200 k steps). The plant still has its step to
-//!   integrate when it sleeps.
-//! - The controller drawing by a 20 µs sleep alone, giving up after 16: 3 of 52 runs stuck.
-//! - Waking the controller through an event instead of a timer, from the supervisor (its Mode
-//!   listener) or from the plant (a State listener): the controller then lands in the wrong order
-//!   every time, the rotation controller → supervisor → plant (10 and 6 of 40 runs stuck).
-//! - The supervisor drawing, by a timer sleep or by its State event: a coin toss either way, and
-//!   a wrong order drawn once stays.
+//! Other ways to draw the order (the plant drawing, a sleep alone, an event wake-up, the
+//! supervisor drawing) were measured and rejected: docs/performance.md, "The busy-poll order".
 //!
 //! The README's rule on busy-pollers has the numbers.
 
@@ -72,10 +56,11 @@ use std::time::Duration;
 pub const WRONG_STEPS: u32 = 4;
 /// The sleep that draws the order again (long enough that the kernel really blocks).
 pub const REDRAW_SLEEP: Duration = Duration::from_micros(20);
-/// The spread added to the sleep: about two turns of the rotation (2.5–3 µs each here).
+/// The spread added to the sleep: about two turns of the rotation (2.5–3 µs each on the 2-core
+/// VM of docs/performance.md).
 pub const REDRAW_SPREAD_NS: u64 = 6_000;
 /// Realtime: draw only with this much time left before the next step (the sleep, its spread and
-/// this VM's wake-up, 15–25 µs).
+/// a timer wake-up, 15–25 µs on the 2-core VM).
 pub const REDRAW_LEAD_NS: u64 = 60_000;
 /// Steps in a row in order that make a draw a success.
 pub const RIGHT_STEPS: u32 = 64;
