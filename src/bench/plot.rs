@@ -69,6 +69,24 @@ fn panel(row: &Value, cyclictest: &Value) -> Panel {
     }
 }
 
+/// A log axis' tick label: only 1, 2 and 5 times a power of ten are named (the ticks between
+/// them, 3, 4, 6, ... 9, would run into one another at the end of each decade).
+fn decade_label(v: &f64) -> String {
+    if *v <= 0.0 {
+        return String::new();
+    }
+    let decade = 10f64.powf(v.log10().floor());
+    let m = (v / decade).round();
+    if !(m == 1.0 || m == 2.0 || m == 5.0) || (v / decade - m).abs() > 1e-6 {
+        return String::new();
+    }
+    if *v >= 1.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// `[[x, p], ...]` as points a log-log chart can draw (both positive).
 fn curve(v: &Value) -> Vec<(f64, f64)> {
     v.as_array()
@@ -84,7 +102,10 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
     let width = 560 * panels.len().max(1) as u32;
     let root = BitMapBackend::new(path, (width, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
-    let root = root.titled(title, ("sans-serif", 20)).map_err(|x| e(&x))?;
+    let mut root = root;
+    for line in crate::plot_font::title_lines(title, width - 40, 20) {
+        root = root.titled(&line, ("sans-serif", 20)).map_err(|x| e(&x))?;
+    }
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (area, panel) in areas.iter().zip(panels) {
         let points: Vec<&(f64, f64)> = panel.curves.iter().flat_map(|(_, c)| c).collect();
@@ -113,6 +134,7 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
         chart
             .configure_mesh()
             .x_desc("latency (µs)")
+            .x_label_formatter(&decade_label)
             .y_desc("P(latency ≥ x)")
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()
@@ -145,6 +167,18 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn a_log_axis_names_1_2_and_5_of_each_decade_only() {
+        let names: Vec<String> = [1.0, 2.0, 3.0, 5.0, 9.0, 10.0, 20.0, 70.0, 100.0, 0.5, 2.5]
+            .iter()
+            .map(decade_label)
+            .collect();
+        assert_eq!(
+            names,
+            ["1", "2", "", "5", "", "10", "20", "", "100", "0.5", ""]
+        );
+    }
 
     #[test]
     fn a_table_with_two_rates_and_a_long_run_gives_three_pngs() {

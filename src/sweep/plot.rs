@@ -106,9 +106,11 @@ pub fn plot(
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     let e = |err: DrawingAreaErrorKind<_>| format!("{}: {err}", path.display());
     root.fill(&WHITE).map_err(e)?;
-    let (area, legend) = root.split_horizontally(w - 170);
+    let (mut area, legend) = root.split_horizontally(w - 170);
+    for line in crate::plot_font::title_lines(title, w - 170 - 32, 22) {
+        area = area.titled(&line, ("sans-serif", 22)).map_err(e)?;
+    }
     let mut chart = ChartBuilder::on(&area)
-        .caption(title, ("sans-serif", 22))
         .margin(16)
         .x_label_area_size(48)
         .y_label_area_size(72)
