@@ -4,18 +4,10 @@
 //! `dfav` exits 2 with it.
 
 use crate::args::RunArgs;
+use crate::pin::Pinning;
 use bus::process::TimingMode;
 use std::ffi::OsString;
 use std::fmt;
-
-/// The roles `--pin` places: the three loop processes, the bridge and the launcher itself.
-pub const PIN_ROLES: [&str; 5] = [
-    "plant",
-    "supervisor",
-    "controller",
-    "viewer-bridge",
-    "launcher",
-];
 
 /// Why the command line of `dfav run` is refused.
 #[derive(Debug, PartialEq)]
@@ -156,50 +148,15 @@ pub fn check_run_args(args: &RunArgs, cores: &[usize]) -> Result<(), ArgsError> 
     Ok(())
 }
 
-/// `--pin role=core,...`: each role one of [`PIN_ROLES`], at most once, each core one of
-/// `cores` (the CPUs this run may use, [`usable_cores`]).
-pub fn parse_pin<'a>(pin: &'a str, cores: &[usize]) -> Result<Vec<(&'a str, usize)>, ArgsError> {
-    let refuse = |why: String| ArgsError::Value {
+/// `--pin role=core,...`: each role one of [`crate::pin::PIN_ROLES`], at most once, each core
+/// one of `cores` (the CPUs this run may use, [`usable_cores`]).
+pub fn parse_pin(pin: &str, cores: &[usize]) -> Result<Pinning, ArgsError> {
+    let pinning = Pinning::parse(pin).and_then(|p| p.check_cores(cores).map(|()| p));
+    pinning.map_err(|e| ArgsError::Value {
         flag: "--pin",
         value: pin.to_string(),
-        why,
-    };
-    let mut placed: Vec<(&str, usize)> = vec![];
-    for item in pin.split(',') {
-        let Some((role, core)) = item.split_once('=') else {
-            return Err(refuse(format!(
-                "`{item}` is not ROLE=CORE (e.g. plant=0,controller=1)"
-            )));
-        };
-        let role = role.trim();
-        if !PIN_ROLES.contains(&role) {
-            return Err(refuse(format!(
-                "`{role}` is not a role; the roles are {}",
-                PIN_ROLES.join(", ")
-            )));
-        }
-        if placed.iter().any(|(r, _)| *r == role) {
-            return Err(refuse(format!("`{role}` is pinned twice")));
-        }
-        let core_text = core.trim();
-        let Ok(core) = core_text.parse::<usize>() else {
-            return Err(refuse(format!(
-                "`{core_text}` (for {role}) is not a core number"
-            )));
-        };
-        if !cores.contains(&core) {
-            return Err(refuse(format!(
-                "core {core} (for {role}) is not a CPU this run may use (its CPUs: {})",
-                cores
-                    .iter()
-                    .map(usize::to_string)
-                    .collect::<Vec<_>>()
-                    .join(",")
-            )));
-        }
-        placed.push((role, core));
-    }
-    Ok(placed)
+        why: e.0,
+    })
 }
 
 /// The CPUs this run may use: the affinity mask the launcher was started with (all online
@@ -266,7 +223,7 @@ mod tests {
         let cores = [0, 1];
         assert_eq!(
             parse_pin("plant=0,controller=1", &cores).unwrap(),
-            [("plant", 0), ("controller", 1)]
+            Pinning::of(&[("plant", 0), ("controller", 1)])
         );
         for bad in [
             "plnt=1",

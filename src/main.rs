@@ -13,6 +13,7 @@ mod flight_quality;
 mod inject;
 mod launch;
 mod output;
+mod pin;
 mod plan;
 mod plot_font;
 mod pmqos;

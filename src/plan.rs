@@ -510,18 +510,16 @@ fn apply_rt_options(args: &mut RunArgs, wait: WaitStrategy, rate_hz: f64) {
 
 /// Where `--pin` puts the plant, the supervisor and the controller.
 fn loop_placement(pin: Option<&str>) -> LoopPlacement {
-    LoopPlacement::of(
-        pinned_cpu(pin, "plant"),
-        pinned_cpu(pin, "supervisor"),
-        pinned_cpu(pin, "controller"),
-    )
+    pinning(pin).map_or(LoopPlacement::Unpinned, |p| p.placement())
 }
 
 fn pinned_cpu(pin: Option<&str>, role: &str) -> Option<usize> {
-    pin?.split(',')
-        .filter_map(|kv| kv.split_once('='))
-        .find(|(k, _)| *k == role)
-        .and_then(|(_, v)| v.parse().ok())
+    pinning(pin)?.core_of(role)
+}
+
+/// `--pin` as checked by `args_check` (a text that does not parse pins nothing).
+fn pinning(pin: Option<&str>) -> Option<crate::pin::Pinning> {
+    crate::pin::Pinning::parse(pin?).ok()
 }
 
 /// Load, override and validate a scenario.

@@ -71,7 +71,14 @@ impl Machine {
     /// on the first.
     pub fn busy_poll_pin(&self) -> String {
         let (first, last) = (self.first_cpu, self.last_cpu);
-        format!("plant={last},supervisor={last},controller={last},launcher={first},viewer-bridge={first}")
+        crate::pin::Pinning::of(&[
+            ("plant", last),
+            ("supervisor", last),
+            ("controller", last),
+            ("launcher", first),
+            ("viewer-bridge", first),
+        ])
+        .to_string()
     }
 }
 

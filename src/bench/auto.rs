@@ -29,16 +29,9 @@ fn placement(a: &BenchArgs) -> LoopPlacement {
     match a.placement.as_str() {
         "auto" => LoopPlacement::OneCore(1),
         "none" => LoopPlacement::Unpinned,
-        fixed => {
-            let get = |role: &str| {
-                fixed
-                    .split(',')
-                    .filter_map(|kv| kv.split_once('='))
-                    .find(|(k, _)| *k == role)
-                    .and_then(|(_, v)| v.parse::<usize>().ok())
-            };
-            LoopPlacement::of(get("plant"), get("supervisor"), get("controller"))
-        }
+        // Checked when the bench's setups are made (Setup::new refuses a text that does not
+        // parse or leaves a loop process unplaced).
+        fixed => crate::pin::Pinning::parse(fixed).map_or(LoopPlacement::Split, |p| p.placement()),
     }
 }
 

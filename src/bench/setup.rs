@@ -44,12 +44,10 @@ impl Setup {
             // loop p99 439 us against 68 us on one core, docs/performance.md.)
             "auto" => Some([1, 1, 1]),
             fixed => {
+                let pin = crate::pin::Pinning::parse(fixed)
+                    .map_err(|e| format!("--placement `{fixed}`: {e}"))?;
                 let get = |role: &str| {
-                    fixed
-                        .split(',')
-                        .filter_map(|kv| kv.split_once('='))
-                        .find(|(k, _)| *k == role)
-                        .and_then(|(_, v)| v.parse::<usize>().ok())
+                    pin.core_of(role)
                         .ok_or_else(|| format!("--placement `{fixed}`: no core for {role}"))
                 };
                 Some([get("plant")?, get("supervisor")?, get("controller")?])
@@ -84,7 +82,13 @@ impl Setup {
     pub(super) fn pin_arg(&self) -> Option<String> {
         self.cpus.map(|[p, s, c]| {
             let launcher = Self::launcher_core(p);
-            format!("plant={p},supervisor={s},controller={c},launcher={launcher}")
+            crate::pin::Pinning::of(&[
+                ("plant", p),
+                ("supervisor", s),
+                ("controller", c),
+                ("launcher", launcher),
+            ])
+            .to_string()
         })
     }
 
