@@ -114,31 +114,49 @@ pub fn physics_fingerprint() -> u64 {
         let outcome = exercise(e, &mut h);
         // A setup the build refuses is part of its behaviour too.
         if let Err(why) = outcome {
-            h.bytes(why.as_bytes());
+            h.bytes(why.to_string().as_bytes());
         }
     }
     h.finish()
 }
 
-fn exercise(e: &Exercise, h: &mut Fnv1a) -> Result<(), String> {
+/// Why an exercise could not be set up (its message is hashed: a refusal is behaviour too).
+#[derive(Debug)]
+enum Refused {
+    Scenario(scenario::ScenarioError),
+    Setting(scenario::SettingError),
+    Plant(crate::InitError),
+}
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Refused::Scenario(e) => write!(f, "{e}"),
+            Refused::Setting(e) => write!(f, "{e}"),
+            Refused::Plant(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+fn exercise(e: &Exercise, h: &mut Fnv1a) -> Result<(), Refused> {
     let s = Scenario::from_toml(e.scenario, "fingerprint")
         .and_then(|s| {
             let sets: Vec<String> = e.sets.iter().map(|s| s.to_string()).collect();
             s.with_overrides(&sets)
         })
-        .map_err(|e| e.to_string())?;
-    let config = setup::plant_config(&s).map_err(|e| e.to_string())?;
+        .map_err(Refused::Scenario)?;
+    let config = setup::plant_config(&s).map_err(Refused::Setting)?;
     let mg = s.params().m * s.params().g;
-    let mut plant = HybridPlant::new(config, setup::initial_state(&s).map_err(|e| e.to_string())?)
-        .map_err(|e| e.to_string())?;
+    let initial = setup::initial_state(&s).map_err(Refused::Setting)?;
+    let mut plant = HybridPlant::new(config, initial).map_err(Refused::Plant)?;
     let h_step = 1.0 / s.sim.rate;
     for k in 0..e.steps {
         let (kappa, u_f) = (e.inputs)(k);
         let inputs = Inputs::new(kappa * mg, u_f);
-        advance(&mut plant, inputs, h_step, |at| {
+        let Ok(()) = advance(&mut plant, inputs, h_step, |at| {
             hash_output(h, at);
-            Ok::<_, String>(inputs)
-        })?;
+            Ok::<_, std::convert::Infallible>(inputs)
+        });
         let out = plant.output();
         hash_output(h, &out);
         if plant.violation().is_some() || matches!(out.mode, PlantMode::Fault | PlantMode::SING) {

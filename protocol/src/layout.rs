@@ -65,26 +65,64 @@ pub struct StructLayout {
 impl StructLayout {
     /// The fields follow each other without gaps and end at the struct's size: the table lists
     /// every byte (the messages have no implicit padding).
-    pub fn check_covered(&self) -> Result<(), String> {
+    pub fn check_covered(&self) -> Result<(), LayoutGap> {
         let mut end = 0;
         for f in &self.fields {
             if f.offset != end {
-                return Err(format!(
-                    "{}.{} at offset {} but the previous field ends at {end}",
-                    self.rust_name, f.name, f.offset
-                ));
+                return Err(LayoutGap::Field {
+                    strukt: self.rust_name,
+                    field: f.name,
+                    offset: f.offset,
+                    previous_end: end,
+                });
             }
             end = f.offset + f.size;
         }
         if end != self.size {
-            return Err(format!(
-                "{}: the listed fields end at {end}, the struct is {} bytes (a field is missing from protocol/src/layout.rs)",
-                self.rust_name, self.size
-            ));
+            return Err(LayoutGap::End {
+                strukt: self.rust_name,
+                fields_end: end,
+                size: self.size,
+            });
         }
         Ok(())
     }
 }
+
+/// Bytes of a message that its layout table does not list.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LayoutGap {
+    /// A field does not start where the one before it ends.
+    Field {
+        strukt: &'static str,
+        field: &'static str,
+        offset: usize,
+        previous_end: usize,
+    },
+    /// The listed fields end before the struct does.
+    End {
+        strukt: &'static str,
+        fields_end: usize,
+        size: usize,
+    },
+}
+
+impl std::fmt::Display for LayoutGap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LayoutGap::Field { strukt, field, offset, previous_end } => write!(
+                f,
+                "{strukt}.{field} at offset {offset} but the previous field ends at {previous_end}"
+            ),
+            LayoutGap::End { strukt, fields_end, size } => write!(
+                f,
+                "{strukt}: the listed fields end at {fields_end}, the struct is {size} bytes (a field is missing from protocol/src/layout.rs)"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for LayoutGap {}
 
 fn size_of_field<S, F>(_: fn(&S) -> &F) -> usize {
     size_of::<F>()

@@ -92,23 +92,48 @@ impl SeatMsg {
     }
 
     /// Does a claim speak this build's protocol with this build's layout? `Err` says how not.
-    pub fn matches_this_build(&self) -> Result<(), String> {
+    pub fn matches_this_build(&self) -> Result<(), ClaimMismatch> {
         let own = SeatMsg::new(Role::Plant, 0, 0);
         if self.magic != SEAT_MAGIC {
-            return Err(format!("bad magic {:#010x}", self.magic));
+            return Err(ClaimMismatch::Magic(self.magic));
         }
         if self.protocol != own.protocol || self.sizes() != own.sizes() {
-            return Err(format!(
-                "the joiner speaks dfav protocol v{} (State/Mode/Command/Heartbeat {:?} bytes), this run speaks v{} ({:?} bytes)",
-                self.protocol,
-                self.sizes(),
-                own.protocol,
-                own.sizes()
-            ));
+            return Err(ClaimMismatch::Protocol {
+                joiner: (self.protocol, self.sizes()),
+                run: (own.protocol, own.sizes()),
+            });
         }
         Ok(())
     }
 }
+
+/// Why a seat claim does not fit this build.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ClaimMismatch {
+    /// Not a dfav seat message.
+    Magic(u32),
+    /// Another protocol version or payload layout: (version, State/Mode/Command/Heartbeat sizes)
+    /// of the joiner and of this run.
+    Protocol {
+        joiner: (u32, [u32; 4]),
+        run: (u32, [u32; 4]),
+    },
+}
+
+impl std::fmt::Display for ClaimMismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ClaimMismatch::Magic(m) => write!(f, "bad magic {m:#010x}"),
+            ClaimMismatch::Protocol { joiner, run } => write!(
+                f,
+                "the joiner speaks dfav protocol v{} (State/Mode/Command/Heartbeat {:?} bytes), this run speaks v{} ({:?} bytes)",
+                joiner.0, joiner.1, run.0, run.1
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ClaimMismatch {}
 
 /// The topic a joiner claims seat `role` on (`seat/<role>`).
 pub fn seat_topic(role: Role) -> String {
@@ -132,7 +157,7 @@ mod tests {
             protocol: PROTOCOL_VERSION + 1,
             ..claim
         };
-        let why = other.matches_this_build().unwrap_err();
+        let why = other.matches_this_build().unwrap_err().to_string();
         assert!(why.contains(&format!("v{}", PROTOCOL_VERSION + 1)), "{why}");
         assert!(why.contains(&format!("v{PROTOCOL_VERSION}")), "{why}");
         let resized = SeatMsg {

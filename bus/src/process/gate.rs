@@ -149,7 +149,20 @@ enum GateLine {
     Log(PathBuf),
 }
 
-fn parse_line(line: &str, resident: bool) -> Result<GateLine, String> {
+/// A line the gate does not take: the line, and what it expected.
+#[derive(Debug, PartialEq, Eq)]
+struct UnexpectedLine {
+    line: String,
+    expected: &'static str,
+}
+
+impl std::fmt::Display for UnexpectedLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "line `{}`: expected {}", self.line, self.expected)
+    }
+}
+
+fn parse_line(line: &str, resident: bool) -> Result<GateLine, UnexpectedLine> {
     if line == "go" {
         return Ok(GateLine::Go);
     }
@@ -159,15 +172,13 @@ fn parse_line(line: &str, resident: bool) -> Result<GateLine, String> {
         Some(("log", rest)) if resident => path(rest).map(GateLine::Log),
         _ => None,
     };
-    parsed.ok_or_else(|| {
-        format!(
-            "line `{line}`: expected {}",
-            if resident {
-                "`scenario PATH`, `log PATH` or `go`"
-            } else {
-                "`go`"
-            }
-        )
+    parsed.ok_or_else(|| UnexpectedLine {
+        line: line.to_string(),
+        expected: if resident {
+            "`scenario PATH`, `log PATH` or `go`"
+        } else {
+            "`go`"
+        },
     })
 }
 
@@ -216,7 +227,7 @@ mod tests {
             parse_line("log /runs/a b/logs/plant.log", true),
             Ok(GateLine::Log(PathBuf::from("/runs/a b/logs/plant.log")))
         );
-        let err = parse_line("scenario ", true).unwrap_err();
+        let err = parse_line("scenario ", true).unwrap_err().to_string();
         assert!(err.contains("`scenario PATH`"), "{err}");
     }
 
@@ -224,6 +235,6 @@ mod tests {
     fn a_one_run_gate_takes_go_alone() {
         assert_eq!(parse_line("go", false), Ok(GateLine::Go));
         let err = parse_line("scenario /s.toml", false).unwrap_err();
-        assert_eq!(err, "line `scenario /s.toml`: expected `go`");
+        assert_eq!(err.to_string(), "line `scenario /s.toml`: expected `go`");
     }
 }
