@@ -4,7 +4,8 @@
 #
 #   scripts/build.sh mission [CARGO ARGS]   the launcher and the mission's processes: dfav,
 #                                           dfav-plant, dfav-supervisor, dfav-controller,
-#                                           dfav-viewer-bridge (what `./dfav run` needs)
+#                                           dfav-viewer-bridge (what `./dfav run` needs), and
+#                                           the C seat library libdfav_seat.so / .a
 #   scripts/build.sh gateway [CARGO ARGS]   the zenoh gateway, dfav-gateway (`--remote`,
 #                                           `dfav attach`, `dfav bench --remote`)
 #
@@ -18,11 +19,11 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
 shift || true
 case "$what" in
-    mission) packages=(-p dfav -p plant -p supervisor -p controller -p viewer-bridge) ;;
+    mission) packages=(-p dfav -p plant -p supervisor -p controller -p viewer-bridge -p dfav-seat) ;;
     gateway) packages=(-p gateway) ;;
     *)
         echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2
         exit 2
         ;;
 esac
-exec cargo build --release --bins --manifest-path "$root/Cargo.toml" "${packages[@]}" "$@"
+exec cargo build --release --bins --lib --manifest-path "$root/Cargo.toml" "${packages[@]}" "$@"

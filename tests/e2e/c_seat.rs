@@ -1,0 +1,204 @@
+//! The C seat library (libdfav_seat, include/dfav_seat.h) from C, compiled here with the system
+//! compiler: examples/c/hover.c flies hover-step in the controller's seat, lockstep (the plant's
+//! trace and the Commands byte for byte those of the built-in controller, and replayed exactly)
+//! and realtime; tests/seats/c_seat_errors.c checks that every failing call says why.
+
+use crate::common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// Compile `source` against include/ and target/release/libdfav_seat.so into the e2e folder.
+fn compile(source: &str, name: &str) -> PathBuf {
+    let lib = repo().join("target/release");
+    assert!(
+        lib.join("libdfav_seat.so").exists(),
+        "{}/libdfav_seat.so is missing: scripts/build.sh mission builds it",
+        lib.display()
+    );
+    let out = repo().join("target/e2e").join(name);
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    let o = Command::new("cc")
+        .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(repo().join("include"))
+        .arg(repo().join(source))
+        .arg("-L")
+        .arg(&lib)
+        .arg("-ldfav_seat")
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .args(["-lm", "-o"])
+        .arg(&out)
+        .output()
+        .expect("cc runs (the system C compiler)");
+    assert!(
+        o.status.success(),
+        "cc {source}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+/// hover-step with the C controller in the seat: the run's and the seat's output.
+fn fly(out: &Path, id: &str, args: &[&str]) -> (std::process::Output, std::process::Output) {
+    let hover = compile("examples/c/hover.c", "hover_c");
+    let run = dfav()
+        .args([
+            "run",
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--external",
+            "controller",
+        ])
+        .args(["--run-id", id])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let seat = Command::new(hover).arg(id).output().unwrap();
+    (run.wait_with_output().unwrap(), seat)
+}
+
+/// The columns the plant and the seat decide: the plant's, and the Commands as received.
+fn flown(out: &Path) -> Vec<String> {
+    let (header, rows) = trace(out);
+    let cols = [
+        "t",
+        "seq",
+        "mode",
+        "x",
+        "z",
+        "phi",
+        "xd",
+        "zd",
+        "phid",
+        "u_M",
+        "u_F",
+        "F_X",
+        "F_Z",
+        "N",
+        "N_g",
+        "u_M_cmd",
+        "u_F_cmd",
+        "applied_seq",
+        "applied_u_M",
+        "applied_u_F",
+        "flags",
+    ];
+    let keep: Vec<usize> = cols
+        .iter()
+        .map(|c| header.iter().position(|h| h == c).unwrap())
+        .collect();
+    rows.iter()
+        .map(|r| {
+            keep.iter()
+                .map(|&i| r[i].as_str())
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn the_c_controller_flies_hover_step_as_the_built_in_one_does() {
+    let builtin = out_dir("c_seat_builtin");
+    run_ok(&builtin, &[&scenario("hover-step.toml"), "--no-bridge"]);
+    let out = out_dir("c_seat_lockstep");
+    let (run, seat) = fly(&out, &format!("c-seat-{}", std::process::id()), &[]);
+    let said = format!(
+        "{}\nseat: {}{}",
+        String::from_utf8_lossy(&run.stderr),
+        String::from_utf8_lossy(&seat.stdout),
+        String::from_utf8_lossy(&seat.stderr)
+    );
+    assert!(run.status.success() && seat.status.success(), "{said}");
+    assert_eq!(
+        String::from_utf8_lossy(&seat.stdout).trim(),
+        "hover: 5001 steps"
+    );
+    let r = report(&out);
+    assert_eq!(r["external_seats"][0]["role"], "controller");
+    let (c, b) = (flown(&out), flown(&builtin));
+    assert_eq!(c.len(), 5001);
+    if let Some(i) = (0..c.len()).find(|&i| c[i] != b[i]) {
+        panic!("row {i}:\nC        {}\nbuilt-in {}", c[i], b[i]);
+    }
+    // The C seat's run flies again from its folder, without the seat.
+    crate::replay::assert_replays_exactly(&out);
+}
+
+#[test]
+fn the_c_controller_holds_a_realtime_run() {
+    let _slot = realtime_slot();
+    let out = out_dir("c_seat_realtime");
+    let (run, seat) = fly(
+        &out,
+        &format!("c-seat-rt-{}", std::process::id()),
+        &["--mode", "realtime", "--duration", "2"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        seat.status.success(),
+        "{}",
+        String::from_utf8_lossy(&seat.stderr)
+    );
+    let r = report(&out);
+    assert_eq!(
+        (r["completed"].as_bool(), r["steps"].as_u64()),
+        (Some(true), Some(2001))
+    );
+    assert_eq!(
+        r["reliability"]["failsafe"]["steps"], 0,
+        "{}",
+        r["reliability"]
+    );
+    let x = r["final_state"]["x"].as_f64().unwrap();
+    let z = r["final_state"]["z"].as_f64().unwrap();
+    assert!(
+        x.is_finite() && (z - 1.0).abs() < 0.1,
+        "hovering: x {x}, z {z}"
+    );
+}
+
+#[test]
+fn every_failing_call_of_the_c_library_says_why() {
+    let errors = compile("tests/seats/c_seat_errors.c", "c_seat_errors");
+    let absent = format!("c-absent-{}", std::process::id());
+    let o = Command::new(errors)
+        .arg(&absent)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let line = |case: &str| {
+        text.lines()
+            .find(|l| l.starts_with(&format!("{case} ")))
+            .unwrap_or_else(|| panic!("no line {case}: {text}"))
+            .to_string()
+    };
+    assert!(
+        line("absent").contains(&format!(
+            "NULL no run {absent} answered a claim of its controller seat within 0.3 s"
+        )),
+        "{text}"
+    );
+    assert!(
+        line("role").contains("NULL role `plant`: a seat is `controller` or `supervisor`"),
+        "{text}"
+    );
+    assert!(line("null-id").contains("NULL run_id is NULL"), "{text}");
+    assert!(
+        line("timeout").contains("NULL timeout_s -1 is not a duration"),
+        "{text}"
+    );
+    assert_eq!(line("next"), "next -1 seat is NULL");
+    assert_eq!(line("reply"), "reply -1 seat is NULL");
+    assert_eq!(line("realtime"), "realtime -1");
+}
