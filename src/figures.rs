@@ -2,7 +2,6 @@
 
 use bus::{CommandMsg, ModeMsg, StateMsg};
 use model::signals::PlantMode;
-use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 
 /// Key figures accumulated row by row (names of docs/model.md section 7 where it names them).
@@ -174,28 +173,30 @@ impl Figures {
         self.last_mode = Some(s.mode);
     }
 
-    pub fn to_json(&self, final_state: Option<&StateMsg>) -> Value {
-        let mut map = Map::new();
-        for (k, v) in &self.values {
-            map.insert(k.clone(), num(*v));
-        }
+    /// report.json "figures": each figure by name, None where it is not finite.
+    pub fn values(&self, final_state: Option<&StateMsg>) -> BTreeMap<String, Option<f64>> {
+        let mut map: BTreeMap<String, Option<f64>> = self
+            .values
+            .iter()
+            .map(|(k, v)| (k.clone(), finite(*v)))
+            .collect();
         if let Some(s) = final_state {
-            map.insert("t_end".into(), num(s.t));
-            map.insert("beta_end".into(), num(s.beta));
-            map.insert("theta_end".into(), num(s.theta));
-            map.insert("u_M_end".into(), num(s.u_m));
-            map.insert("x_end".into(), num(s.pose[0]));
-            map.insert("z_end".into(), num(s.pose[1]));
+            for (name, v) in [
+                ("t_end", s.t),
+                ("beta_end", s.beta),
+                ("theta_end", s.theta),
+                ("u_M_end", s.u_m),
+                ("x_end", s.pose[0]),
+                ("z_end", s.pose[1]),
+            ] {
+                map.insert(name.into(), finite(v));
+            }
         }
-        Value::Object(map)
+        map
     }
 }
 
-/// A JSON number, or null for NaN/inf (JSON has no such numbers).
-pub fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
+/// A number report.json can hold (JSON has no NaN or infinity: None is written null).
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
 }

@@ -3,12 +3,10 @@
 //! figures per phase with the phase's name and law ("phases") and the run-wide take-off and
 //! landing figures ("mission"). No I/O here.
 
-use crate::figures::num;
 use crate::timeline::PhaseEntry;
 use bus::{CommandMsg, ModeMsg, StateMsg};
 use model::flight_quality::{FlightQuality, FlightSample, MissionFigures, PhaseQuality};
 use model::signals::{Law, PlantMode, Pose};
-use serde_json::{json, Value};
 
 /// The flight-quality accumulator of a run, fed row by row.
 #[derive(Clone, Debug)]
@@ -67,60 +65,61 @@ impl FlightQualityFeed {
     }
 }
 
-/// report.json "flight_quality": {"phases": per-phase entries, "mission": run-wide figures}.
-pub fn flight_quality_json(
+/// report.json "flight_quality": per-phase entries and the run-wide figures.
+pub fn flight_quality(
     quality: &[PhaseQuality],
     mission: &MissionFigures,
     phases: &[PhaseEntry],
-) -> Value {
-    json!({
-        "phases": phases_json(quality, phases),
-        "mission": mission_json(mission),
-    })
+) -> dfav_report::FlightQuality {
+    dfav_report::FlightQuality {
+        phases: phase_entries(quality, phases),
+        mission: mission_quality(mission),
+    }
 }
 
-/// The run-wide figures; null where the run has no such event (no lift-off, no touchdown).
-pub fn mission_json(f: &MissionFigures) -> Value {
-    let opt = |v: Option<f64>| v.map_or(Value::Null, num);
+/// The run-wide figures; None where the run has no such event (no lift-off, no touchdown).
+pub fn mission_quality(f: &MissionFigures) -> dfav_report::MissionQuality {
     let lifted = f.liftoff.is_some();
-    json!({
-        "liftoff_t_s": opt(f.liftoff.map(|(t, _)| t)),
-        "liftoff_tilt_rad": opt(f.liftoff.map(|(_, phi)| phi)),
-        "max_abs_phi_ff_rad": opt(lifted.then_some(f.max_abs_phi_ff)),
-        "max_abs_phi_ff_after_half_second_rad":
-            opt(lifted.then_some(f.max_abs_phi_ff_after_half_second)),
-        "lateral_excursion_2s_m": opt(lifted.then_some(f.lateral_excursion_2s)),
-        "min_foot_clearance_m": opt(f.min_foot_clearance),
-        "final_touchdown_t_s": opt(f.final_touchdown.map(|(t, _)| t)),
-        "final_touchdown_speed_m_s": opt(f.final_touchdown.map(|(_, v)| v)),
-    })
+    dfav_report::MissionQuality {
+        liftoff_t_s: f.liftoff.map(|(t, _)| t),
+        liftoff_tilt_rad: f.liftoff.map(|(_, phi)| phi),
+        max_abs_phi_ff_rad: lifted.then_some(f.max_abs_phi_ff),
+        max_abs_phi_ff_after_half_second_rad: lifted.then_some(f.max_abs_phi_ff_after_half_second),
+        lateral_excursion_2s_m: lifted.then_some(f.lateral_excursion_2s),
+        min_foot_clearance_m: f.min_foot_clearance,
+        final_touchdown_t_s: f.final_touchdown.map(|(t, _)| t),
+        final_touchdown_speed_m_s: f.final_touchdown.map(|(_, v)| v),
+    }
 }
 
 /// The printed line of report.json "flight_quality"."mission", e.g. `mission: lift-off 0.118 s
 /// at 0.253 rad, max |phi| in FF 0.255 rad, lateral 2 s 0.154 m, lowest foot 0.038 m, final
 /// touchdown 0.088 m/s`; None when the run did not lift off.
-pub fn mission_line(m: &Value) -> Option<String> {
-    let f = |key: &str| m[key].as_f64();
-    let (t, tilt) = (f("liftoff_t_s")?, f("liftoff_tilt_rad")?);
+pub fn mission_line(m: &dfav_report::MissionQuality) -> Option<String> {
+    let (t, tilt) = (m.liftoff_t_s?, m.liftoff_tilt_rad?);
     let mut line = format!(
         "mission: lift-off {t:.3} s at {tilt:.3} rad, max |phi| in FF {:.3} rad, lateral 2 s {:.3} m",
-        f("max_abs_phi_ff_rad").unwrap_or(f64::NAN),
-        f("lateral_excursion_2s_m").unwrap_or(f64::NAN),
+        m.max_abs_phi_ff_rad.unwrap_or(f64::NAN),
+        m.lateral_excursion_2s_m.unwrap_or(f64::NAN),
     );
-    if let Some(c) = f("min_foot_clearance_m") {
+    if let Some(c) = m.min_foot_clearance_m {
         line += &format!(", lowest foot {c:.3} m");
     }
-    if let Some(v) = f("final_touchdown_speed_m_s") {
+    if let Some(v) = m.final_touchdown_speed_m_s {
         line += &format!(", final touchdown {v:.3} m/s");
     }
     Some(line)
 }
 
 /// One entry per phase flown, in order: the phase's index, name and law (as report.json
-/// "phases" has them) and its figures; null where a figure does not apply (no position
-/// reference, no touchdown).
-fn phases_json(quality: &[PhaseQuality], phases: &[PhaseEntry]) -> Value {
-    let entries: Vec<Value> = quality
+/// "phases" has them) and its figures; None where a figure does not apply (no position
+/// reference, no touchdown) or is not finite.
+fn phase_entries(
+    quality: &[PhaseQuality],
+    phases: &[PhaseEntry],
+) -> Vec<dfav_report::PhaseQuality> {
+    let finite = |v: f64| v.is_finite().then_some(v);
+    quality
         .iter()
         .enumerate()
         .map(|(i, q)| {
@@ -128,45 +127,43 @@ fn phases_json(quality: &[PhaseQuality], phases: &[PhaseEntry]) -> Value {
                 .get(i)
                 .filter(|e| e.phase == q.phase)
                 .or_else(|| phases.iter().find(|e| e.phase == q.phase));
-            json!({
-                "phase": q.phase,
-                "name": entry.map(|e| e.name.as_str()),
-                "law": entry.map(|e| e.law.as_str()),
-                "t_start": num(q.t_start),
-                "t_end": num(q.t_end),
-                "max_position_error_m": q.max_position_error.map_or(Value::Null, num),
-                "max_abs_phi_rad": num(q.max_abs_phi),
-                "max_abs_u_f_n": num(q.max_abs_u_f),
-                "saturation_s": num(q.saturated_s),
-                "touchdown_speed_m_s": q.touchdown_speed.map_or(Value::Null, num),
-            })
+            dfav_report::PhaseQuality {
+                phase: q.phase,
+                name: entry.map(|e| e.name.clone()),
+                law: entry.map(|e| e.law.clone()),
+                t_start: q.t_start,
+                t_end: q.t_end,
+                max_position_error_m: q.max_position_error.and_then(finite),
+                max_abs_phi_rad: finite(q.max_abs_phi),
+                max_abs_u_f_n: finite(q.max_abs_u_f),
+                saturation_s: finite(q.saturated_s),
+                touchdown_speed_m_s: q.touchdown_speed.and_then(finite),
+            }
         })
-        .collect();
-    Value::Array(entries)
+        .collect()
 }
 
 /// The printed line of one report.json "flight_quality"."phases" entry, e.g. `phase 2 free flight
 /// 0.118-4.100 s: max pos err 0.154 m, max |phi| 0.255 rad, max |u_F| 0.35 N, saturated 0.08 s`.
-pub fn phase_line(q: &Value) -> String {
-    let f = |key: &str| q[key].as_f64();
-    let name = q["name"].as_str().filter(|n| !n.is_empty());
+pub fn phase_line(q: &dfav_report::PhaseQuality) -> String {
+    let name = q.name.as_deref().filter(|n| !n.is_empty());
     let mut line = format!(
         "phase {}{} {:.3}-{:.3} s:",
-        q["phase"],
+        q.phase,
         name.map(|n| format!(" {n}")).unwrap_or_default(),
-        f("t_start").unwrap_or(f64::NAN),
-        f("t_end").unwrap_or(f64::NAN),
+        q.t_start,
+        q.t_end,
     );
-    if let Some(e) = f("max_position_error_m") {
+    if let Some(e) = q.max_position_error_m {
         line += &format!(" max pos err {e:.3} m,");
     }
     line += &format!(
         " max |phi| {:.3} rad, max |u_F| {:.2} N, saturated {:.2} s",
-        f("max_abs_phi_rad").unwrap_or(f64::NAN),
-        f("max_abs_u_f_n").unwrap_or(f64::NAN),
-        f("saturation_s").unwrap_or(f64::NAN),
+        q.max_abs_phi_rad.unwrap_or(f64::NAN),
+        q.max_abs_u_f_n.unwrap_or(f64::NAN),
+        q.saturation_s.unwrap_or(f64::NAN),
     );
-    if let Some(v) = f("touchdown_speed_m_s") {
+    if let Some(v) = q.touchdown_speed_m_s {
         line += &format!(", touchdown {v:.3} m/s");
     }
     line
@@ -197,19 +194,19 @@ mod tests {
             law: "free_flight".into(),
             t: 0.118,
         }];
-        let v = flight_quality_json(
+        let v = flight_quality(
             &[quality(2, Some(0.154), None), quality(3, None, Some(0.088))],
             &MissionFigures::default(),
             &phases,
-        );
-        let v = &v["phases"];
-        assert_eq!(v[0]["name"], "free flight");
-        assert_eq!(v[0]["law"], "free_flight");
-        assert_eq!(v[0]["max_position_error_m"], 0.154);
-        assert_eq!(v[0]["touchdown_speed_m_s"], Value::Null);
-        assert_eq!(v[1]["name"], Value::Null);
-        assert_eq!(v[1]["max_position_error_m"], Value::Null);
-        assert_eq!(v[1]["touchdown_speed_m_s"], 0.088);
+        )
+        .phases;
+        assert_eq!(v[0].name.as_deref(), Some("free flight"));
+        assert_eq!(v[0].law.as_deref(), Some("free_flight"));
+        assert_eq!(v[0].max_position_error_m, Some(0.154));
+        assert_eq!(v[0].touchdown_speed_m_s, None);
+        assert_eq!(v[1].name, None);
+        assert_eq!(v[1].max_position_error_m, None);
+        assert_eq!(v[1].touchdown_speed_m_s, Some(0.088));
         assert_eq!(
             phase_line(&v[0]),
             "phase 2 free flight 0.118-4.100 s: max pos err 0.154 m, max |phi| 0.255 rad, \
@@ -232,11 +229,11 @@ mod tests {
             min_foot_clearance: Some(0.0376),
             final_touchdown: Some((25.837, 0.088)),
         };
-        let m = flight_quality_json(&[], &f, &[])["mission"].clone();
-        assert_eq!(m["liftoff_tilt_rad"], 0.2535);
-        assert_eq!(m["lateral_excursion_2s_m"], 0.154);
-        assert_eq!(m["min_foot_clearance_m"], 0.0376);
-        assert_eq!(m["final_touchdown_speed_m_s"], 0.088);
+        let m = flight_quality(&[], &f, &[]).mission;
+        assert_eq!(m.liftoff_tilt_rad, Some(0.2535));
+        assert_eq!(m.lateral_excursion_2s_m, Some(0.154));
+        assert_eq!(m.min_foot_clearance_m, Some(0.0376));
+        assert_eq!(m.final_touchdown_speed_m_s, Some(0.088));
         assert_eq!(
             mission_line(&m).as_deref(),
             Some(
@@ -244,8 +241,8 @@ mod tests {
                  0.154 m, lowest foot 0.038 m, final touchdown 0.088 m/s"
             )
         );
-        let grounded = mission_json(&MissionFigures::default());
-        assert!(grounded["liftoff_t_s"].is_null() && grounded["lateral_excursion_2s_m"].is_null());
+        let grounded = mission_quality(&MissionFigures::default());
+        assert!(grounded.liftoff_t_s.is_none() && grounded.lateral_excursion_2s_m.is_none());
         assert_eq!(mission_line(&grounded), None);
     }
 }

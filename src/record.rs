@@ -8,7 +8,6 @@ use crate::timeline::{EventEntry, ModeEntry, PhaseEntry};
 use bus::process::Heartbeat;
 use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
 use model::signals::{flags, EventKind, Law, PlantMode};
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -53,7 +52,7 @@ pub struct Recording {
 }
 
 /// One stretch of steps over which the plant applied its failsafe.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Clone, Debug)]
 pub struct FailsafeSpan {
     /// First and last step k whose inputs were the failsafe's (State k+1 carries the flag).
     pub from_step: u64,
@@ -68,9 +67,24 @@ pub struct FailsafeSpan {
     pub flagged_stamp_ns: u64,
 }
 
+impl FailsafeSpan {
+    /// The span as report.json lists it (the causes by name).
+    pub fn report(&self) -> dfav_report::FailsafeSpan {
+        dfav_report::FailsafeSpan {
+            from_step: self.from_step,
+            to_step: self.to_step,
+            t_from: self.t_from,
+            causes: self.causes.iter().map(|c| c.name().to_string()).collect(),
+            last_command_before: self.last_command_before,
+            detection_delay_steps: self.detection_delay_steps,
+            flagged_stamp_ns: self.flagged_stamp_ns,
+        }
+    }
+}
+
 /// Input hygiene and losses, counted from what the chain reports in its messages, plus the
 /// recorder's own validation of every message it receives.
-#[derive(Serialize, Clone, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Hygiene {
     /// Commands the plant rejected (non-finite, out of range, or flagged rejected upstream).
     pub plant_rejected_commands: u64,
@@ -94,15 +108,10 @@ pub struct Hygiene {
     /// The longest run of consecutive steps without a fresh Command (held, lost, silent or
     /// flown by the failsafe for silence), and the current one.
     pub longest_silence_steps: u64,
-    #[serde(skip)]
     silence_steps: u64,
-    #[serde(skip)]
     previous_silent: bool,
-    #[serde(skip)]
     last_command_seq: Option<u64>,
-    #[serde(skip)]
     command_before_prev_row: Option<u64>,
-    #[serde(skip)]
     prev_t: f64,
 }
 
@@ -722,7 +731,7 @@ fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventE
     EventEntry {
         kind: kind.into(),
         t,
-        source,
+        source: source.into(),
         x: p[0],
         z: p[1],
         phi: p[2],

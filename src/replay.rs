@@ -17,9 +17,10 @@
 
 use crate::args::RunArgs;
 use crate::run::RunError;
-use crate::seal::hex;
+use crate::seal::{checksum, hex};
 use clap::{Args, Parser};
-use plant::fingerprint::{physics_fingerprint, Fnv1a};
+use dfav_report::{EventEntry, Report};
+use plant::fingerprint::physics_fingerprint;
 use serde_json::{json, Value};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -123,7 +124,7 @@ pub const PLANT_COLUMNS: [&str; 24] = [
 /// A run folder checked for replay.
 struct Original {
     dir: PathBuf,
-    report: Value,
+    report: Report,
     trace: String,
     rate: f64,
     last_seq: u64,
@@ -140,47 +141,43 @@ impl Original {
             })
         };
         let report_path = file("report.json");
-        let report: Value =
-            serde_json::from_slice(&read(report_path.clone())?).map_err(|e| ReplayError::File {
-                path: report_path.clone(),
-                why: format!("not a report: {e}"),
-            })?;
+        let text = String::from_utf8(read(report_path.clone())?).unwrap_or_default();
+        let report = Report::parse(&text).map_err(|why| ReplayError::File {
+            path: report_path.clone(),
+            why,
+        })?;
         let incompatible = |why: String| ReplayError::Incompatible {
             path: report_path.clone(),
             why,
         };
-        let record = &report["record"];
-        if record.is_null() {
+        let Some(record) = &report.record else {
             return Err(incompatible(
                 "no `record` section: the run was written by a dfav without replay".into(),
             ));
-        }
-        let protocol = record["protocol_version"].as_u64();
-        if protocol != Some(u64::from(protocol::PROTOCOL_VERSION)) {
+        };
+        if record.protocol_version != u64::from(protocol::PROTOCOL_VERSION) {
             return Err(incompatible(format!(
                 "record.protocol_version is {}, this dfav speaks protocol {}",
-                record["protocol_version"],
+                record.protocol_version,
                 protocol::PROTOCOL_VERSION
             )));
         }
         let ours = hex(physics_fingerprint());
-        if record["physics_fingerprint"].as_str() != Some(ours.as_str()) {
+        if record.physics_fingerprint != ours {
             return Err(incompatible(format!(
-                "record.physics_fingerprint is {}, this dfav's physics is {ours}: it would not integrate the run the same way",
-                record["physics_fingerprint"]
+                "record.physics_fingerprint is \"{}\", this dfav's physics is {ours}: it would not integrate the run the same way",
+                record.physics_fingerprint
             )));
         }
         let trace_path = file("trace.csv");
         let bytes = read(trace_path.clone())?;
-        let mut h = Fnv1a::default();
-        h.bytes(&bytes);
-        let recorded = record["trace"]["fnv1a64"].as_str().unwrap_or("none");
-        if recorded != hex(h.finish()) {
+        let sum = checksum(&bytes);
+        let recorded = record.trace.as_ref().map_or("none", |t| t.fnv1a64.as_str());
+        if recorded != sum {
             return Err(ReplayError::Incompatible {
                 path: trace_path,
                 why: format!(
-                    "its checksum is {} where report.json's record.trace.fnv1a64 says {recorded}: the trace was edited or cut",
-                    hex(h.finish())
+                    "its checksum is {sum} where report.json's record.trace.fnv1a64 says {recorded}: the trace was edited or cut"
                 ),
             });
         }
@@ -192,10 +189,9 @@ impl Original {
             path: trace_path.clone(),
             why,
         })?;
-        let rate = report["rate_hz"]
-            .as_f64()
-            .filter(|r| *r > 0.0)
-            .ok_or_else(|| incompatible(format!("rate_hz {} is not a rate", report["rate_hz"])))?;
+        let rate = Some(report.rate_hz)
+            .filter(|r| *r > 0.0 && r.is_finite())
+            .ok_or_else(|| incompatible(format!("rate_hz {} is not a rate", report.rate_hz)))?;
         let scenario = file("scenario.toml");
         read(scenario.clone())?;
         Ok(Original {
@@ -302,17 +298,13 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
     let verdict = verdict(&args, seats, &original, &out, h)?;
     let exact = verdict["exact"].as_bool().unwrap_or(false);
     let report_path = out.join("report.json");
-    let mut report: Value = std::fs::read(&report_path)
-        .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .ok_or_else(|| ReplayError::File {
-            path: report_path.clone(),
-            why: "the replay wrote no report".into(),
-        })?;
+    let mut report = Report::read(&report_path).map_err(|e| ReplayError::File {
+        path: report_path.clone(),
+        why: format!("the replay's report: {}", e.why),
+    })?;
     eprintln!("dfav: {}", verdict["summary"].as_str().unwrap_or(""));
-    report["replay"] = verdict;
-    let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
-    std::fs::write(&report_path, text).map_err(|e| ReplayError::File {
+    report.replay = Some(verdict);
+    crate::output::write_report(&out, &report).map_err(|e| ReplayError::File {
         path: report_path,
         why: e.to_string(),
     })?;
@@ -380,11 +372,10 @@ fn verdict(
     })?;
     let before = args.from.map(|t| t - 0.5 * h);
     let c = compare(&o.trace, &replayed, before);
-    let report: Value = std::fs::read(out.join("report.json"))
-        .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .unwrap_or(Value::Null);
-    let events_differ = first_event_difference(&o.report["events"], &report["events"], before);
+    let replayed_events = Report::read(&out.join("report.json"))
+        .map(|r| r.events)
+        .unwrap_or_default();
+    let events_differ = first_event_difference(&o.report.events, &replayed_events, before);
     let exact = c.difference.is_none() && events_differ.is_none();
     let of = std::fs::canonicalize(&o.dir).unwrap_or_else(|_| o.dir.clone());
     let what = match args.from {
@@ -399,17 +390,19 @@ fn verdict(
             "{what}: exact: {} rows x {} plant columns and {} plant events byte for byte",
             c.rows,
             PLANT_COLUMNS.len(),
-            o.report["events"]
-                .as_array()
-                .map_or(0, |e| e.iter().filter(|e| e["source"] == "plant").count())
+            o.report
+                .events
+                .iter()
+                .filter(|e| e.source == "plant")
+                .count()
         ),
         (Some(d), _) => format!("{what}: NOT exact: {}", d["says"].as_str().unwrap_or("")),
         (None, Some(e)) => format!("{what}: NOT exact: {e}"),
     };
     Ok(json!({
         "of": of.display().to_string(),
-        "run_id": o.report["run_id"],
-        "timing_mode": o.report["timing_mode"],
+        "run_id": o.report.run_id,
+        "timing_mode": o.report.timing_mode,
         "from": args.from,
         "controller": args.from.map(|_| controller),
         "supervisor": args.from.map(|_| supervisor),
@@ -518,21 +511,27 @@ pub fn compare(original: &str, replay: &str, before: Option<f64>) -> Comparison 
 /// The first plant event (report.json `events` with `source` "plant": contacts, impacts,
 /// lift-offs) that differs, before `before` if given. The supervisor's events (an abort) are
 /// not the plant's: a replay's supervisor follows along and may decide otherwise.
-fn first_event_difference(original: &Value, replay: &Value, before: Option<f64>) -> Option<String> {
-    let empty = vec![];
-    let scope = |v: &Value| -> Vec<Value> {
-        v.as_array()
-            .unwrap_or(&empty)
-            .iter()
-            .filter(|e| e["source"] == "plant")
-            .filter(|e| before.is_none_or(|b| e["t"].as_f64().is_some_and(|t| t < b)))
+fn first_event_difference(
+    original: &[EventEntry],
+    replay: &[EventEntry],
+    before: Option<f64>,
+) -> Option<String> {
+    let scope = |v: &[EventEntry]| -> Vec<EventEntry> {
+        v.iter()
+            .filter(|e| e.source == "plant")
+            .filter(|e| before.is_none_or(|b| e.t < b))
             .cloned()
             .collect()
     };
     let (a, b) = (scope(original), scope(replay));
+    let show = |e: &EventEntry| serde_json::to_string(e).unwrap_or_default();
     for (i, (x, y)) in a.iter().zip(&b).enumerate() {
         if x != y {
-            return Some(format!("event {i}: {x} in the original, {y} in the replay"));
+            return Some(format!(
+                "event {i}: {} in the original, {} in the replay",
+                show(x),
+                show(y)
+            ));
         }
     }
     (a.len() != b.len()).then(|| {
@@ -608,14 +607,22 @@ mod tests {
 
     #[test]
     fn events_are_compared_in_order() {
-        let a = json!([
-            {"kind": "impact", "t": 0.5, "source": "plant"},
-            {"kind": "lift", "t": 1.5, "source": "plant"}
-        ]);
-        let b = json!([
-            {"kind": "impact", "t": 0.5, "source": "plant"},
-            {"kind": "abort", "t": 0.7, "source": "supervisor"}
-        ]);
+        let event = |kind: &str, t: f64, source: &str| EventEntry {
+            kind: kind.into(),
+            t,
+            source: source.into(),
+            x: 0.0,
+            z: 1.0,
+            phi: 0.0,
+            xd: 0.0,
+            zd: 0.0,
+            phid: 0.0,
+        };
+        let a = [event("impact", 0.5, "plant"), event("lift", 1.5, "plant")];
+        let b = [
+            event("impact", 0.5, "plant"),
+            event("abort", 0.7, "supervisor"),
+        ];
         assert_eq!(first_event_difference(&a, &a, None), None);
         assert!(first_event_difference(&a, &b, None).is_some());
         assert_eq!(first_event_difference(&a, &b, Some(1.0)), None);

@@ -102,7 +102,7 @@ pub fn finish_code(
     outcome.wall = started.elapsed();
     outcome.locate_failsafe(&recording.hygiene.failsafe_spans);
     let mut report = report::report(plan, &recording, &outcome);
-    report["record"] = crate::seal::record_json(&plan.out);
+    report.record = Some(crate::seal::seal(&plan.out));
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
     // The summary's first line gives the plant's own end (a failsafe landing, the horizon):

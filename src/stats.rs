@@ -1,7 +1,6 @@
 //! Latency and jitter statistics: HdrHistogram (3 significant digits) per measured quantity.
 
 use hdrhistogram::Histogram;
-use serde::Serialize;
 
 /// Quantities measured each step, in the order of `bus::StepTiming`.
 pub const QUANTITIES: [&str; 8] = [
@@ -19,18 +18,8 @@ pub struct TimingStats {
     histograms: Vec<Histogram<u64>>,
 }
 
-/// Percentiles of one quantity, in microseconds.
-#[derive(Serialize, Clone, Debug)]
-pub struct Percentiles {
-    pub count: u64,
-    pub p50_us: f64,
-    pub p90_us: f64,
-    pub p99_us: f64,
-    pub p99_9_us: f64,
-    pub p99_99_us: f64,
-    pub max_us: f64,
-    pub mean_us: f64,
-}
+/// Percentiles of one quantity, in microseconds (report.json's type).
+pub use dfav_report::Percentiles;
 
 impl TimingStats {
     pub fn new() -> TimingStats {

@@ -15,7 +15,6 @@
 
 use bus::process::TimingMode;
 use bus::WaitStrategy;
-use serde_json::{json, Value};
 
 /// The event chain's closed-loop p99 (State k published → Command k received, µs) that the
 /// realtime rule budgets for: the worst of the event loop's medians measured on the 2-core VM
@@ -192,9 +191,14 @@ impl WaitChoice {
     }
 
     /// report.json `timing.wait`.
-    pub fn json(&self) -> Value {
-        json!({"requested": self.requested.name(), "chosen": self.chosen.name(),
-               "reason": self.reason, "pin": self.pin})
+    /// report.json `timing.wait`.
+    pub fn report(&self) -> dfav_report::WaitChoice {
+        dfav_report::WaitChoice {
+            requested: self.requested.name(),
+            chosen: self.chosen.name(),
+            reason: self.reason.clone(),
+            pin: self.pin.clone(),
+        }
     }
 }
 
@@ -401,7 +405,7 @@ mod tests {
             EVENT_LOOP_P99_US,
         );
         assert_eq!((c.chosen, &c.pin), (w, &None));
-        assert_eq!(c.json()["requested"], "spin-then-wait:20");
+        assert_eq!(c.report().requested, "spin-then-wait:20");
         assert_eq!(WaitRequest::parse("auto"), Ok(WaitRequest::Auto));
         assert_eq!(
             WaitRequest::parse("busy-poll"),

@@ -24,7 +24,7 @@ use crate::record::{FailsafeSpan, Progress};
 use crate::seat::{ExternalSeat, SeatLife};
 use bus::process::process_alive;
 use nix::sys::signal::Signal;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::fmt;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -99,21 +99,12 @@ impl Failure {
     pub fn counts(&self) -> bool {
         self.fatal || (self.process != "viewer-bridge" && self.restarted_pid.is_none())
     }
+}
 
-    pub fn to_json(&self) -> Value {
-        let launcher_ms = self
-            .injected_ns
-            .map(|k| (self.detected_ns.saturating_sub(k)) as f64 / 1e6);
-        json!({
-            "process": self.process, "pid": self.pid, "status": self.status,
-            "last_error": self.last_error,
-            "detected_by_launcher": {
-                "recorder_step": self.detected_step, "sim_time_s": self.detected_t,
-                "monotonic_ns": self.detected_ns, "ms_after_kill": launcher_ms,
-            },
-            "handling": handling(self.process, self.fatal, self.restarted_pid.is_some()),
-            "restarted_pid": self.restarted_pid,
-        })
+impl Failure {
+    /// What was done about it, in words.
+    pub fn handling(&self) -> &'static str {
+        handling(self.process, self.fatal, self.restarted_pid.is_some())
     }
 }
 

@@ -6,12 +6,12 @@
 mod args;
 mod execute;
 mod plot;
-mod report_json;
 mod results;
 mod rng;
 mod runner;
 mod spec;
 mod store;
+mod summary;
 
 pub use args::SweepArgs;
 

@@ -2,8 +2,8 @@
 //! `--set`s, its own run id and run folder, in a process group of its own (so an interrupt is
 //! passed on by the sweep, once). Its report.json becomes the point's [`PointRecord`].
 
-use super::report_json;
 use super::results::PointRecord;
+use super::summary;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -386,7 +386,7 @@ fn read_outcome(record: &mut PointRecord, dir: &Path, code: Option<i32>) {
         .find_map(|l| l.strip_prefix("dfav: error: "))
         .map(str::to_string);
     let summary = match (code, report) {
-        (Some(0 | 1), Ok(text)) => report_json::summarize(&text),
+        (Some(0 | 1), Ok(text)) => summary::summarize(&text),
         (Some(2), _) => Err(error_line.unwrap_or_else(|| "dfav run exited with code 2".into())),
         (code, _) => Err(match code {
             Some(c) => format!("dfav run exited with code {c} without a report"),
