@@ -6,7 +6,7 @@
 //! | `stall:PROCESS@T:MS`  | SIGSTOP at sim time T, SIGCONT MS milliseconds (wall clock) later    |
 //! | `corrupt-command@T`   | the controller publishes one Command with a NaN thrust at the first step with t >= T (a flag passed to the controller process) |
 //! | `mute:controller@T:MS` | the controller publishes no Command for the steps with t in [T, T + MS/1000) (sim time) but stays alive and keeps reporting its steps: a silent seat, exact in lockstep |
-//! | `drop:SERVICE:N`      | the publisher of SERVICE (state, mode, command) skips every N-th message |
+//! | `drop:SERVICE:N`      | the publisher of SERVICE (state, mode, command) skips every N-th message on the loop (a dropped State still reaches the recorder: the record is the plant's) |
 //! | `order-stuck`         | busy-poll: the controller's order watch judges every step out of the core's round-robin order, as if no draw ever restored it, so it falls back to waiting for Mode by event after `bus::yield_order::FALLBACK_STEPS` steps (a flag passed to the controller) |
 //!
 //! PROCESS is plant, supervisor, controller or viewer-bridge (bridge). Sim time T is reached when

@@ -93,7 +93,8 @@ pub struct Hygiene {
     /// Modes or States the controller rejected (Command flagged MODE_REJECTED).
     pub controller_rejected_inputs: u64,
     /// Messages lost on the way and replaced by the last one (states: as the supervisor saw
-    /// it; a lost State also leaves no trace row: recorder_gaps).
+    /// it; the recorder still gets it on the log services, and recorder_gaps counts only what the
+    /// recorder itself lost).
     pub states_lost: u64,
     pub modes_lost: u64,
     pub commands_lost: u64,

@@ -192,9 +192,11 @@ fn run_once(
             commands.await_terminal(k, TERMINAL_COMMAND_WAIT, stop)?;
         }
         // The loop's path ends here (Command k received): the step goes to the log services,
-        // after any Command of an earlier step that came too late to apply.
+        // after any Command of an earlier step that came too late to apply. State k goes there
+        // even when the loop lost it (`--inject drop:state`): the record is the plant's, and
+        // State k carries what the plant applied over step k-1.
         log.late(commands.late()).map_err(|e| e.to_string())?;
-        log.step(sent.then_some(&msg), commands.received())
+        log.step(Some(&msg), commands.received())
             .map_err(|e| e.to_string())?;
         if let Some(reason) = end {
             heartbeat.beat(life::DONE, k);

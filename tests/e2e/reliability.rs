@@ -353,8 +353,11 @@ fn dropped_messages_are_detected_counted_and_the_last_one_held() {
             spans(&r).is_empty(),
             "{spec}: one lost message holds, no failsafe"
         );
+        // The record is the plant's: a State the loop lost still has its row (and carries what
+        // the plant applied over the step before it).
         let gaps = r["timing"]["recorder_gaps"].as_u64().unwrap();
-        assert_eq!(gaps, if service == "state" { 50 } else { 0 }, "{spec}");
+        assert_eq!(gaps, 0, "{spec}");
+        assert_eq!(r["steps"], 5001, "{spec}");
         assert_eq!(r["reliability"]["injections"][0]["spec"], spec);
     }
 }

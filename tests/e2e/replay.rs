@@ -390,20 +390,26 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
         ],
     );
 
-    // A State dropped on the bus leaves a hole in the record: what the plant applied over the
-    // step before it travelled in it. Refused, naming the steps.
-    let gapped = out.with_file_name("replay_refused_gapped");
-    run_ok(
-        &gapped,
-        &[
-            &scenario("hover-step.toml"),
-            "--no-bridge",
-            "--duration",
-            "0.5",
-            "--inject",
-            "drop:state:100",
-        ],
-    );
+    // A trace with a step missing (a recorder that fell behind), checksum and all: what the
+    // plant applied over the step before the hole travelled in the lost row's State. Refused,
+    // naming the steps.
+    let gapped = copy("replay_refused_gapped");
+    let text = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let kept: Vec<&str> = text
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| *i != 100)
+        .map(|(_, l)| l)
+        .collect();
+    let holed = kept.join("\n") + "\n";
+    std::fs::write(gapped.join("trace.csv"), &holed).unwrap();
+    let mut r: Value =
+        serde_json::from_str(&std::fs::read_to_string(gapped.join("report.json")).unwrap())
+            .unwrap();
+    let mut h = plant::fingerprint::Fnv1a::default();
+    h.bytes(holed.as_bytes());
+    r["record"]["trace"]["fnv1a64"] = Value::from(format!("{:016x}", h.finish()));
+    std::fs::write(gapped.join("report.json"), r.to_string()).unwrap();
     refused(
         &gapped,
         &[],
@@ -440,6 +446,24 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
 /// again, and from t = 2.5 s a well-behaved Python seat (started by the test, as any
 /// `--external` seat) has the controller's seat. It flew every step from the start on the
 /// replayed States; the plant took its Commands from 2.5 s on.
+/// States the loop lost (`--inject drop:state:N`) are still the plant's: the record has their
+/// rows, so the run replays exactly.
+#[test]
+fn a_run_whose_loop_lost_states_replays_exactly() {
+    let out = out_dir("replay_drop_state");
+    let r = run_ok(
+        &out,
+        &[
+            &scenario("hover-step.toml"),
+            "--no-bridge",
+            "--inject",
+            "drop:state:100",
+        ],
+    );
+    assert_eq!(r["reliability"]["input_hygiene"]["states_lost"], 50);
+    assert_replays_exactly(&out);
+}
+
 #[test]
 fn a_what_if_hands_the_seat_to_an_external_python_controller() {
     let python = venv_python("dfav, zenoh");
