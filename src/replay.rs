@@ -92,34 +92,7 @@ impl fmt::Display for ReplayError {
 
 impl std::error::Error for ReplayError {}
 
-/// The plant columns of trace.csv: what the plant integrated and reported, compared byte for
-/// byte by a replay (the Command, Mode and timing columns come from the other processes).
-pub const PLANT_COLUMNS: [&str; 24] = [
-    "t",
-    "seq",
-    "mode",
-    "x",
-    "z",
-    "phi",
-    "xd",
-    "zd",
-    "phid",
-    "alpha",
-    "alphad",
-    "beta",
-    "betad",
-    "theta",
-    "thetad",
-    "u_M",
-    "u_F",
-    "F_X",
-    "F_Z",
-    "N",
-    "N_g",
-    "applied_u_M",
-    "applied_u_F",
-    "resample_inputs",
-];
+use protocol::applied::PLANT_COLUMNS;
 
 /// A run folder checked for replay.
 struct Original {

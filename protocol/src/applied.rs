@@ -12,6 +12,37 @@
 use std::collections::HashMap;
 use std::fmt;
 
+/// The plant columns of trace.csv: what the plant integrated and reported (its state, its
+/// inputs, the forces, and what it applied), which a replay reproduces byte for byte. The other
+/// columns come from the other processes (Mode, Command), from the clock, or say how the plant
+/// chose its inputs (`applied_seq`, `flags`), which a replay does not repeat.
+pub const PLANT_COLUMNS: [&str; 24] = [
+    "t",
+    "seq",
+    "mode",
+    "x",
+    "z",
+    "phi",
+    "xd",
+    "zd",
+    "phid",
+    "alpha",
+    "alphad",
+    "beta",
+    "betad",
+    "theta",
+    "thetad",
+    "u_M",
+    "u_F",
+    "F_X",
+    "F_Z",
+    "N",
+    "N_g",
+    "applied_u_M",
+    "applied_u_F",
+    "resample_inputs",
+];
+
 /// Why a trace cannot be replayed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReplayError(pub String);

@@ -63,42 +63,9 @@ fn fly(out: &Path, id: &str, args: &[&str]) -> (std::process::Output, std::proce
 
 /// The columns the plant and the seat decide: the plant's, and the Commands as received.
 fn flown(out: &Path) -> Vec<String> {
-    let (header, rows) = trace(out);
-    let cols = [
-        "t",
-        "seq",
-        "mode",
-        "x",
-        "z",
-        "phi",
-        "xd",
-        "zd",
-        "phid",
-        "u_M",
-        "u_F",
-        "F_X",
-        "F_Z",
-        "N",
-        "N_g",
-        "u_M_cmd",
-        "u_F_cmd",
-        "applied_seq",
-        "applied_u_M",
-        "applied_u_F",
-        "flags",
-    ];
-    let keep: Vec<usize> = cols
-        .iter()
-        .map(|c| header.iter().position(|h| h == c).unwrap())
-        .collect();
-    rows.iter()
-        .map(|r| {
-            keep.iter()
-                .map(|&i| r[i].as_str())
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
+    let mut cols = protocol::applied::PLANT_COLUMNS.to_vec();
+    cols.extend(["u_M_cmd", "u_F_cmd", "applied_seq", "flags"]);
+    trace_columns(out, &cols)
 }
 
 #[test]

@@ -97,6 +97,29 @@ pub fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
+/// The columns `names` of a run folder's trace, one string per row, exactly as written (cells
+/// joined by commas); panics naming a column the trace lacks.
+pub fn trace_columns(out: &Path, names: &[&str]) -> Vec<String> {
+    let (header, rows) = trace(out);
+    let keep: Vec<usize> = names
+        .iter()
+        .map(|c| {
+            header
+                .iter()
+                .position(|h| h == c)
+                .unwrap_or_else(|| panic!("no column {c} in {}", out.display()))
+        })
+        .collect();
+    rows.iter()
+        .map(|r| {
+            keep.iter()
+                .map(|&i| r[i].as_str())
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
 pub fn column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
     let i = header
         .iter()

@@ -105,28 +105,13 @@ fn fly(path: Path2, test: &str, run_args: &[&str], seat_args: &[&str]) -> Flown 
 /// What the plant flew, row by row, exactly as trace.csv has it: the State's columns (the
 /// others are the Mode and the Command the recorder saw, which a misbehaving seat changes).
 fn flown_rows(out: &Path) -> Vec<String> {
-    let (header, rows) = trace(out);
-    let flown = [
-        "t", "seq", "mode", "x", "z", "phi", "xd", "zd", "phid", "alpha", "alphad", "beta",
-        "betad", "theta", "thetad", "u_M", "F_X", "F_Z", "N", "N_g",
-    ];
-    let keep: Vec<usize> = flown
-        .iter()
-        .map(|c| {
-            header
-                .iter()
-                .position(|h| h == c)
-                .unwrap_or_else(|| panic!("no column {c} in {header:?}"))
-        })
-        .collect();
-    rows.iter()
-        .map(|r| {
-            keep.iter()
-                .map(|&i| r[i].as_str())
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
+    trace_columns(
+        out,
+        &[
+            "t", "seq", "mode", "x", "z", "phi", "xd", "zd", "phid", "alpha", "alphad", "beta",
+            "betad", "theta", "thetad", "u_M", "F_X", "F_Z", "N", "N_g",
+        ],
+    )
 }
 
 /// Row `k` of trace.csv: (applied_seq, applied_u_M, flags).

@@ -10,54 +10,11 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-/// The plant columns of trace.csv: what the plant integrated and reported.
-pub const PLANT_COLUMNS: [&str; 24] = [
-    "t",
-    "seq",
-    "mode",
-    "x",
-    "z",
-    "phi",
-    "xd",
-    "zd",
-    "phid",
-    "alpha",
-    "alphad",
-    "beta",
-    "betad",
-    "theta",
-    "thetad",
-    "u_M",
-    "u_F",
-    "F_X",
-    "F_Z",
-    "N",
-    "N_g",
-    "applied_u_M",
-    "applied_u_F",
-    "resample_inputs",
-];
+use protocol::applied::PLANT_COLUMNS;
 
 /// The plant columns of a run folder's trace, one string per row, exactly as written.
 pub fn plant_rows(out: &Path) -> Vec<String> {
-    let (header, rows) = trace(out);
-    let keep: Vec<usize> = PLANT_COLUMNS
-        .iter()
-        .map(|c| {
-            header
-                .iter()
-                .position(|h| h == c)
-                .unwrap_or_else(|| panic!("no column {c} in {}", out.display()))
-        })
-        .collect();
-    rows.iter()
-        .map(|r| {
-            keep.iter()
-                .map(|&i| r[i].as_str())
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
+    trace_columns(out, &PLANT_COLUMNS)
 }
 
 /// `dfav replay RUN --out OUT ARGS`.
