@@ -79,6 +79,16 @@ impl Report {
     pub fn to_value(&self) -> Value {
         serde_json::to_value(self).unwrap_or(Value::Null)
     }
+
+    /// Percentile `percentile` ("p50_us", "p99_us", ...) of latency `quantity` ("closed_loop",
+    /// "period_jitter", a hop or a compute), µs; NaN when the run did not measure it.
+    pub fn latency(&self, quantity: &str, percentile: &str) -> f64 {
+        self.timing
+            .latency_us
+            .get(quantity)
+            .and_then(|p| p.get(percentile))
+            .unwrap_or(f64::NAN)
+    }
 }
 
 /// A report.json that cannot be read: the file and why.
@@ -251,6 +261,23 @@ pub struct Percentiles {
     pub p99_99_us: f64,
     pub max_us: f64,
     pub mean_us: f64,
+}
+
+impl Percentiles {
+    /// A percentile by its report.json name ("p50_us", "p90_us", "p99_us", "p99_9_us",
+    /// "p99_99_us", "max_us", "mean_us").
+    pub fn get(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "p50_us" => self.p50_us,
+            "p90_us" => self.p90_us,
+            "p99_us" => self.p99_us,
+            "p99_9_us" => self.p99_9_us,
+            "p99_99_us" => self.p99_99_us,
+            "max_us" => self.max_us,
+            "mean_us" => self.mean_us,
+            _ => return None,
+        })
+    }
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

@@ -6,6 +6,7 @@ use super::procfs::{sampler, ProcSeen};
 use super::setup::Setup;
 use bus::clock;
 use bus::process::TimingMode;
+use dfav_report::Report;
 use serde_json::Value;
 use std::io::Read;
 use std::path::PathBuf;
@@ -143,7 +144,7 @@ pub(super) fn loop_with_external_seat(
     python: &std::path::Path,
     rate: f64,
     duration: f64,
-) -> Result<Value, String> {
+) -> Result<Report, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let run_id = unique_id("seat");
     let out = std::env::temp_dir().join(unique_id("-seat"));
@@ -203,11 +204,13 @@ pub(super) fn loop_with_external_seat(
         )
     })?;
     let _ = std::fs::remove_dir_all(&out);
-    serde_json::from_str(&text).map_err(|e| e.to_string())
+    Report::parse(&text)
 }
 
 pub(super) struct LoopRun {
-    pub(super) report: Value,
+    pub(super) report: Report,
+    /// The run's closed-loop latency distribution (1 µs buckets), for the plots.
+    pub(super) exceedance: Value,
     pub(super) procs: Vec<ProcSeen>,
 }
 
@@ -257,15 +260,17 @@ pub(super) fn full_loop(
         .map_err(|e| format!("full loop: {e}: {}", stderr.trim()))?;
     let histogram = std::fs::read_to_string(out.join("latency_histogram.csv")).unwrap_or_default();
     let _ = std::fs::remove_dir_all(&out);
-    let mut report: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
-    // For the plots: the run's closed-loop latency distribution (1 µs buckets).
-    report["closed_loop_exceedance"] =
-        serde_json::json!(exceedance_of_csv_column(&histogram, "closed_loop"));
+    let report = Report::parse(&text)?;
+    let exceedance = serde_json::json!(exceedance_of_csv_column(&histogram, "closed_loop"));
     let procs = seen
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .values()
         .cloned()
         .collect();
-    Ok(LoopRun { report, procs })
+    Ok(LoopRun {
+        report,
+        exceedance,
+        procs,
+    })
 }

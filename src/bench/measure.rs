@@ -45,7 +45,7 @@ pub(super) fn measure_realtime(
             (raw_chain(setup, rate, steps, false)?, run)
         };
         let r = &run.report;
-        let lat = |q: &str, p: &str| num(r, &["timing", "latency_us", q, p]);
+        let lat = |q: &str, p: &str| r.latency(q, p);
         let floor_lat = |q: &str, p: &str| num(&floor, &["latency_us", q, p]);
         add(
             "floor_closed_p50_us".into(),
@@ -84,18 +84,19 @@ pub(super) fn measure_realtime(
             "period_jitter_p99_9_us".into(),
             lat("period_jitter", "p99_9_us"),
         );
-        add(
-            "deadline_misses".into(),
-            num(r, &["timing", "deadline_misses"]),
-        );
-        add("late_steps".into(), num(r, &["timing", "late_steps"]));
-        add("stalls".into(), num(r, &["timing", "stalls"]));
-        add("steps".into(), num(r, &["steps"]));
+        add("deadline_misses".into(), r.timing.deadline_misses as f64);
+        add("late_steps".into(), r.timing.late_steps as f64);
+        add("stalls".into(), r.timing.stalls as f64);
+        add("steps".into(), r.steps as f64);
         // Busy-poll: how often the core's round-robin was out of the chain's order, and redrawn.
-        for (side, v) in [("loop", &r["timing"]), ("floor", &floor)] {
-            for q in ["steps_out_of_order", "redraws"] {
-                add(format!("{side}_{q}"), num(v, &["busy_poll_order", q]));
-            }
+        let order = &r.timing.busy_poll_order;
+        add(
+            "loop_steps_out_of_order".into(),
+            order.steps_out_of_order as f64,
+        );
+        add("loop_redraws".into(), order.redraws as f64);
+        for q in ["steps_out_of_order", "redraws"] {
+            add(format!("floor_{q}"), num(&floor, &["busy_poll_order", q]));
         }
         // Per hop and per compute, p50 and p99, of the loop and of its floor: where the gap is.
         for q in HOPS.iter().chain(&COMPUTES) {
@@ -114,7 +115,7 @@ pub(super) fn measure_realtime(
     let (floor, run) = last.ok_or("no repeat")?;
     let options = option_report(setup, &run, &floor);
     // The plots' distributions: the last repeat's loop and raw chain.
-    let exceedance = json!({"loop": run.report["closed_loop_exceedance"],
+    let exceedance = json!({"loop": run.exceedance,
                             "floor": floor["exceedance"]["closed_loop"]});
     let m = |key: &str| runs.get(key).map_or(f64::NAN, |v| med(v));
     let (floor99, loop99, jit99) = (

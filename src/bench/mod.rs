@@ -121,9 +121,10 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
             let duration = a.lockstep_steps as f64 / 1000.0;
             let big = full_loop(setup, TimingMode::Lockstep, 1000.0, duration, false)?;
             peaks.add(&big.procs, &format!("lockstep {}", setup.wait));
-            loop_sps.push(num(&big.report, &["steps_per_second"]));
-            let ds = num(&big.report, &["steps"]) - num(&small.report, &["steps"]);
-            let dt = num(&big.report, &["wall_time_s"]) - num(&small.report, &["wall_time_s"]);
+            let (b, s) = (&big.report, &small.report);
+            loop_sps.push(b.steps_per_second);
+            let ds = b.steps as f64 - s.steps as f64;
+            let dt = b.wall_time_s - s.wall_time_s;
             loop_marginal.push(if dt > 0.0 { ds / dt } else { f64::NAN });
         }
         lockstep.push(json!({
@@ -146,7 +147,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
         memory = json!({
             "duration_s": memory_duration, "rate_hz": 1000.0, "wait": "event",
             "processes": run.procs.iter().map(ProcSeen::json).collect::<Vec<_>>(),
-            "bridge_drops": run.report["bridge_drops"],
+            "bridge_drops": run.report.bridge_drops,
         });
         progress.finished();
     }

@@ -84,7 +84,7 @@ pub(super) fn option_report(setup: &Setup, run: &LoopRun, chain: &Value) -> Vec<
     }
     if let Some(cores) = &setup.pm_qos {
         // The run's guard reads each value back after setting it (report.json timing.pm_qos).
-        let held = run.report["timing"]["pm_qos"].as_str().unwrap_or("");
+        let held = run.report.timing.pm_qos.as_deref().unwrap_or("");
         out.push(json!({"option": format!("pm-qos {cores}"), "took_effect": !held.is_empty(),
             "seen": held, "why_not": if held.is_empty() { "not held: see the run's warning (needs root for sysfs and /dev/cpu_dma_latency)" } else { "" }}));
     }

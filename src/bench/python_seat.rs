@@ -6,8 +6,9 @@
 
 use super::launch::{full_loop, loop_with_external_seat};
 use super::setup::Setup;
-use super::values::{finite, med, num};
+use super::values::{finite, med};
 use bus::process::TimingMode;
+use dfav_report::Report;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -33,12 +34,12 @@ pub(super) fn python_seat_row(
         builtin.extend(b);
         seat.extend(s);
     }
-    let figures = |runs: &[Value]| {
-        let of = |path: &[&str]| runs.iter().map(|r| num(r, path)).collect::<Vec<_>>();
-        let p50 = of(&["timing", "latency_us", "closed_loop", "p50_us"]);
-        let p99 = of(&["timing", "latency_us", "closed_loop", "p99_us"]);
-        let misses = of(&["timing", "deadline_misses"]);
-        let held = of(&["timing", "held_steps"]);
+    let figures = |runs: &[Report]| {
+        let of = |f: fn(&Report) -> f64| runs.iter().map(f).collect::<Vec<_>>();
+        let p50 = of(|r| r.latency("closed_loop", "p50_us"));
+        let p99 = of(|r| r.latency("closed_loop", "p99_us"));
+        let misses = of(|r| r.timing.deadline_misses as f64);
+        let held = of(|r| r.timing.held_steps as f64);
         json!({
             "closed_p50_us": finite(med(&p50)), "closed_p99_us": finite(med(&p99)),
             "deadline_misses": finite(med(&misses)), "held_steps": finite(med(&held)),

@@ -10,6 +10,7 @@ use super::args::BenchArgs;
 use super::cyclictest::cyclictest_plain;
 use super::values::{med, num};
 use bus::clock;
+use dfav_report::Report;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
@@ -36,7 +37,7 @@ fn tag() -> String {
 
 /// `dfav run hover-step` realtime 1 kHz for `duration` s; with `endpoint`, its controller seat
 /// served there and taken by a `dfav attach` in a domain of its own. The report.
-fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, String> {
+fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let t = tag();
     let out = std::env::temp_dir().join(format!("dfav-bench-remote-{t}"));
@@ -99,7 +100,7 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Value, 
         )
     })?;
     let _ = std::fs::remove_dir_all(&out);
-    serde_json::from_str(&text).map_err(|e| e.to_string())
+    Report::parse(&text)
 }
 
 fn end_within(child: &mut Child, limit: Duration) {
@@ -161,7 +162,7 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
 
 /// One round: the local loop's report, the remote loop's report, the floor, cyclictest.
 #[derive(Default)]
-struct Round(Value, Value, Value, Value);
+struct Round(Report, Report, Value, Value);
 
 /// The comparison: `--repeat` rounds of the local loop, the loop over zenoh and the floor.
 pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
@@ -185,13 +186,13 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
         }
         rows.push(r);
     }
-    let lat = |r: &Value, p: &str| num(r, &["timing", "latency_us", "closed_loop", p]);
+    let lat = |r: &Report, p: &str| r.latency("closed_loop", p);
     let m = |f: &dyn Fn(&Round) -> f64| med(&rows.iter().map(f).collect::<Vec<_>>());
-    let hop = |r: &Value, name: &str| num(r, &["timing", "latency_us", name, "p50_us"]);
+    let hop = |r: &Report, name: &str| r.latency(name, "p50_us");
     // Where the closed loop's p50 goes, stage by stage, locally and over zenoh. On one host the
     // stamps share one clock, so the two hops that cross the link (Mode to the controller,
     // Command to the plant) carry it whole: gateway, zenoh, the remote side's relay and its bus.
-    let stages = |side: fn(&Round) -> &Value| -> Vec<Value> {
+    let stages = |side: fn(&Round) -> &Report| -> Vec<Value> {
         STAGES
             .iter()
             .map(|(name, _)| json!(m(&|r| hop(side(r), name))))
@@ -206,13 +207,13 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
         "local": {
             "p50_us": m(&|r| lat(&r.0, "p50_us")),
             "p99_us": m(&|r| lat(&r.0, "p99_us")),
-            "deadline_misses": m(&|r| num(&r.0, &["timing", "deadline_misses"])),
+            "deadline_misses": m(&|r| r.0.timing.deadline_misses as f64),
         },
         "remote": {
             "p50_us": m(&|r| lat(&r.1, "p50_us")),
             "p99_us": m(&|r| lat(&r.1, "p99_us")),
-            "deadline_misses": m(&|r| num(&r.1, &["timing", "deadline_misses"])),
-            "completed": rows.iter().all(|r| r.1["completed"] == true),
+            "deadline_misses": m(&|r| r.1.timing.deadline_misses as f64),
+            "completed": rows.iter().all(|r| r.1.completed),
         },
         "stages_p50_us": {
             "names": STAGES.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
@@ -232,8 +233,8 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
             "error": rows.iter().find_map(|r| r.3.get("error").cloned()),
         },
         "runs": rows.iter().map(|r| json!({
-            "local": {"p50_us": lat(&r.0, "p50_us"), "p99_us": lat(&r.0, "p99_us"), "misses": num(&r.0, &["timing", "deadline_misses"])},
-            "remote": {"p50_us": lat(&r.1, "p50_us"), "p99_us": lat(&r.1, "p99_us"), "misses": num(&r.1, &["timing", "deadline_misses"])},
+            "local": {"p50_us": lat(&r.0, "p50_us"), "p99_us": lat(&r.0, "p99_us"), "misses": r.0.timing.deadline_misses as f64},
+            "remote": {"p50_us": lat(&r.1, "p50_us"), "p99_us": lat(&r.1, "p99_us"), "misses": r.1.timing.deadline_misses as f64},
             "floor": r.2,
             "cyclictest": {"p50_us": r.3["p50_us"], "p99_us": r.3["p99_us"], "late_wakeups": r.3["over_one_period"]},
         })).collect::<Vec<_>>(),
