@@ -51,36 +51,7 @@ pub struct Recording {
     pub hygiene: Hygiene,
 }
 
-/// One stretch of steps over which the plant applied its failsafe.
-#[derive(Clone, Debug)]
-pub struct FailsafeSpan {
-    /// First and last step k whose inputs were the failsafe's (State k+1 carries the flag).
-    pub from_step: u64,
-    pub to_step: u64,
-    pub t_from: f64,
-    pub causes: Vec<FailsafeCause>,
-    /// Seq of the last Command the recorder saw before `from_step` (None: none).
-    pub last_command_before: Option<u64>,
-    /// Steps between the first step without a command and the failsafe.
-    pub detection_delay_steps: Option<u64>,
-    /// CLOCK_MONOTONIC stamp of the first State carrying the flag.
-    pub flagged_stamp_ns: u64,
-}
-
-impl FailsafeSpan {
-    /// The span as report.json lists it (the causes by name).
-    pub fn report(&self) -> dfav_report::FailsafeSpan {
-        dfav_report::FailsafeSpan {
-            from_step: self.from_step,
-            to_step: self.to_step,
-            t_from: self.t_from,
-            causes: self.causes.iter().map(|c| c.name().to_string()).collect(),
-            last_command_before: self.last_command_before,
-            detection_delay_steps: self.detection_delay_steps,
-            flagged_stamp_ns: self.flagged_stamp_ns,
-        }
-    }
-}
+pub use dfav_report::FailsafeSpan;
 
 /// Input hygiene and losses, counted from what the chain reports in its messages, plus the
 /// recorder's own validation of every message it receives.
@@ -193,7 +164,7 @@ impl Hygiene {
 }
 
 fn failsafe_causes(flags: u32) -> Vec<FailsafeCause> {
-    FailsafeCause::from_flags(flags)
+    crate::failsafe::causes_of(flags)
 }
 
 /// Shared progress of the recorder (read by the launcher's monitor loop).

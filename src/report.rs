@@ -4,7 +4,6 @@
 //! percentiles, jitter, deadline misses, drops) and what failed. The output stage writes and
 //! prints it; the only file read here is a remote seat's seat.json.
 
-use crate::failsafe::FailsafeCause;
 use crate::flight_quality::flight_quality;
 use crate::plan::Plan;
 use crate::record::{FailsafeSpan, Hygiene, Recording};
@@ -205,7 +204,7 @@ fn reliability(plan: &Plan, o: &WatchOutcome, rec: &Recording) -> Reliability {
         failsafe: FailsafeReport {
             law: FAILSAFE_LAW.into(),
             steps: h.failsafe_steps,
-            spans: h.failsafe_spans.iter().map(FailsafeSpan::report).collect(),
+            spans: h.failsafe_spans.clone(),
         },
         input_hygiene: InputHygiene {
             plant_rejected_commands: h.plant_rejected_commands,
@@ -263,7 +262,7 @@ fn failure(f: &crate::watch::Failure, rec: &Recording) -> Failure {
             last_command_before: sp.last_command_before,
             delay_steps: sp.detection_delay_steps,
             ms_after_kill: after_kill(sp.flagged_stamp_ns),
-            causes: sp.causes.iter().map(|c| c.name().to_string()).collect(),
+            causes: sp.causes.clone(),
         }),
     }
 }
@@ -288,7 +287,7 @@ fn landed_after(rec: &Recording, t0: f64) -> Option<f64> {
 /// The failsafe span that answered a failure of `process` noticed by the launcher at `step`:
 /// the last one that started before the launcher noticed (plus the flow-control window).
 fn plant_detection<'a>(h: &'a Hygiene, step: u64, process: &str) -> Option<&'a FailsafeSpan> {
-    let cause = FailsafeCause::death_of(process)?;
+    let cause = crate::failsafe::death_of(process)?;
     h.failsafe_spans
         .iter()
         .filter(|sp| sp.causes.contains(&cause))

@@ -17,7 +17,6 @@
 //! ended normally is the normal end of the run.
 
 use crate::children::{self, Process};
-use crate::failsafe::FailsafeCause;
 use crate::inject::{Fault, Planned};
 use crate::launch::LaunchError;
 use crate::record::{FailsafeSpan, Progress};
@@ -205,7 +204,7 @@ impl WatchOutcome {
     /// `failsafe_t`.
     pub fn locate_failsafe(&mut self, spans: &[FailsafeSpan]) {
         for f in &mut self.failures {
-            let Some(cause) = FailsafeCause::death_of(f.process) else {
+            let Some(cause) = crate::failsafe::death_of(f.process) else {
                 continue;
             };
             f.failsafe_from = spans
@@ -631,6 +630,7 @@ fn signal_pid(pid: Option<u32>, sig: Signal) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::failsafe::FailsafeCause;
 
     fn span(from_step: u64, causes: Vec<FailsafeCause>) -> FailsafeSpan {
         FailsafeSpan {

@@ -359,7 +359,7 @@ pub struct PlantDetection {
     pub last_command_before: Option<u64>,
     pub delay_steps: Option<u64>,
     pub ms_after_kill: Option<f64>,
-    pub causes: Vec<String>,
+    pub causes: Vec<FailsafeCause>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -370,15 +370,59 @@ pub struct FailsafeReport {
     pub spans: Vec<FailsafeSpan>,
 }
 
+/// One reason the plant applied its failsafe instead of the controller's Command (or, for
+/// [`FailsafeCause::CommandRejected`], a Command it rejected while the failsafe flew), by the
+/// name report.json gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FailsafeCause {
+    /// The plant found the controller dead (`CONTROLLER_LOST`).
+    #[serde(rename = "controller dead")]
+    ControllerDead,
+    /// The plant found the supervisor dead (`SUPERVISOR_LOST`).
+    #[serde(rename = "supervisor dead")]
+    SupervisorDead,
+    /// No fresh Command for longer than watchdog.failsafe_ms (`PEER_SILENT`).
+    #[serde(rename = "chain silent (watchdog.failsafe_ms)")]
+    ChainSilent,
+    /// A Command k came during the failsafe and was not applied (`INPUT_REJECTED`: it failed the
+    /// plant's check, was flagged rejected, or its seq was ahead of the step). A rejected Command
+    /// counts as lost and never engages the failsafe by itself (the silence it adds to does, past
+    /// watchdog.failsafe_ms), so this cause only comes beside another one.
+    #[serde(rename = "command rejected")]
+    CommandRejected,
+}
+
+impl FailsafeCause {
+    /// The name report.json gives the cause.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailsafeCause::ControllerDead => "controller dead",
+            FailsafeCause::SupervisorDead => "supervisor dead",
+            FailsafeCause::ChainSilent => "chain silent (watchdog.failsafe_ms)",
+            FailsafeCause::CommandRejected => "command rejected",
+        }
+    }
+}
+
+impl std::fmt::Display for FailsafeCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One stretch of steps over which the plant applied its failsafe.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FailsafeSpan {
+    /// First and last step k whose inputs were the failsafe's (State k+1 carries the flag).
     pub from_step: u64,
     pub to_step: u64,
     pub t_from: f64,
-    pub causes: Vec<String>,
+    pub causes: Vec<FailsafeCause>,
+    /// Seq of the last Command the recorder saw before `from_step` (None: none).
     pub last_command_before: Option<u64>,
+    /// Steps between the first step without a command and the failsafe.
     pub detection_delay_steps: Option<u64>,
+    /// CLOCK_MONOTONIC stamp of the first State carrying the flag.
     pub flagged_stamp_ns: u64,
 }
 
