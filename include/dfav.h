@@ -1,4 +1,4 @@
-/* dfav wire protocol v4: the payloads dfav's processes exchange over iceoryx2 shared memory.
+/* dfav wire protocol v5: the payloads dfav's processes exchange over iceoryx2 shared memory.
  * Generated from the Rust types (protocol/src/layout.rs) by `cargo run -p protocol --bin dfav-header -- --write`: do not edit.
  * docs/protocol.md says what each field means (unit, frame, sign) and the step handshake. */
 #ifndef DFAV_H
@@ -14,8 +14,9 @@
 #endif
 
 
-#define DFAV_PROTOCOL_VERSION 4u
+#define DFAV_PROTOCOL_VERSION 5u
 #define DFAV_MAX_EVENTS_PER_STEP 4u
+#define DFAV_MAX_ARRIVALS_PER_STEP 8u
 #define DFAV_SEAT_MAGIC 1447118404u
 
 #define DFAV_STATE_FLAG_TERMINAL 1u
@@ -107,7 +108,7 @@
 #define DFAV_TOPIC_LOG_COMMAND "log/command"
 #define DFAV_TOPIC_HEARTBEAT "heartbeat"
 #define DFAV_TOPIC_SEAT "seat"
-#define DFAV_TYPE_NAME_STATE "dfav::State/v3"
+#define DFAV_TYPE_NAME_STATE "dfav::State/v4"
 #define DFAV_TYPE_NAME_MODE "dfav::Mode/v1"
 #define DFAV_TYPE_NAME_COMMAND "dfav::Command/v3"
 #define DFAV_TYPE_NAME_HEARTBEAT "dfav::Heartbeat/v1"
@@ -139,6 +140,40 @@ DFAV_STATIC_ASSERT(offsetof(DfavEvent, _pad) == 4, "DfavEvent._pad at 4");
 DFAV_STATIC_ASSERT(offsetof(DfavEvent, t) == 8, "DfavEvent.t at 8");
 DFAV_STATIC_ASSERT(offsetof(DfavEvent, pose) == 16, "DfavEvent.pose at 16");
 
+/* A Command that took effect inside a plant step ([link]): time (s), its seq, its inputs u_m, u_f (saturated). */
+typedef struct DfavArrival {
+    double t; /* offset 0, 8 bytes */
+    uint64_t seq; /* offset 8, 8 bytes */
+    double u_m; /* offset 16, 8 bytes */
+    double u_f; /* offset 24, 8 bytes */
+} DfavArrival;
+DFAV_STATIC_ASSERT(sizeof(DfavArrival) == 32, "DfavArrival: 32 bytes");
+DFAV_STATIC_ASSERT(offsetof(DfavArrival, t) == 0, "DfavArrival.t at 0");
+DFAV_STATIC_ASSERT(offsetof(DfavArrival, seq) == 8, "DfavArrival.seq at 8");
+DFAV_STATIC_ASSERT(offsetof(DfavArrival, u_m) == 16, "DfavArrival.u_m at 16");
+DFAV_STATIC_ASSERT(offsetof(DfavArrival, u_f) == 24, "DfavArrival.u_f at 24");
+
+/* The command link's counters so far ([link]): sent, lost, overtaken, applied; the applied Commands' delays (ns; the squares of their jitter in ns^2). */
+typedef struct DfavLinkCounters {
+    uint64_t sent; /* offset 0, 8 bytes */
+    uint64_t lost; /* offset 8, 8 bytes */
+    uint64_t overtaken; /* offset 16, 8 bytes */
+    uint64_t applied; /* offset 24, 8 bytes */
+    uint64_t delay_sum_ns; /* offset 32, 8 bytes */
+    uint64_t delay_min_ns; /* offset 40, 8 bytes */
+    uint64_t delay_max_ns; /* offset 48, 8 bytes */
+    double jitter_sq_sum_ns2; /* offset 56, 8 bytes */
+} DfavLinkCounters;
+DFAV_STATIC_ASSERT(sizeof(DfavLinkCounters) == 64, "DfavLinkCounters: 64 bytes");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, sent) == 0, "DfavLinkCounters.sent at 0");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, lost) == 8, "DfavLinkCounters.lost at 8");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, overtaken) == 16, "DfavLinkCounters.overtaken at 16");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, applied) == 24, "DfavLinkCounters.applied at 24");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, delay_sum_ns) == 32, "DfavLinkCounters.delay_sum_ns at 32");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, delay_min_ns) == 40, "DfavLinkCounters.delay_min_ns at 40");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, delay_max_ns) == 48, "DfavLinkCounters.delay_max_ns at 48");
+DFAV_STATIC_ASSERT(offsetof(DfavLinkCounters, jitter_sq_sum_ns2) == 56, "DfavLinkCounters.jitter_sq_sum_ns2 at 56");
+
 /* Timing of the step that produced a State, in ns; -1 when not measured. */
 typedef struct DfavStepTiming {
     int64_t hop_state_ns; /* offset 0, 8 bytes */
@@ -161,7 +196,7 @@ DFAV_STATIC_ASSERT(offsetof(DfavStepTiming, wake_jitter_ns) == 48, "DfavStepTimi
 DFAV_STATIC_ASSERT(offsetof(DfavStepTiming, plant_compute_ns) == 56, "DfavStepTiming.plant_compute_ns at 56");
 
 /* State k, published by the plant at t_k (docs/protocol.md, "State"). */
-#define DFAV_STATE_TYPE_NAME "dfav::State/v3"
+#define DFAV_STATE_TYPE_NAME "dfav::State/v4"
 typedef struct DfavState {
     DfavHeader header; /* offset 0, 24 bytes */
     double t; /* offset 24, 8 bytes */
@@ -192,8 +227,14 @@ typedef struct DfavState {
     uint64_t steps_out_of_order; /* offset 552, 8 bytes */
     uint64_t order_redraws; /* offset 560, 8 bytes */
     uint64_t dead_peer_waits; /* offset 568, 8 bytes */
+    double measured[6]; /* offset 576, 48 bytes */
+    int64_t applied_arrival_ns; /* offset 624, 8 bytes */
+    DfavLinkCounters link; /* offset 632, 64 bytes */
+    uint32_t n_arrivals; /* offset 696, 4 bytes */
+    uint32_t _pad; /* offset 700, 4 bytes */
+    DfavArrival arrivals[8]; /* offset 704, 256 bytes */
 } DfavState;
-DFAV_STATIC_ASSERT(sizeof(DfavState) == 576, "DfavState: 576 bytes");
+DFAV_STATIC_ASSERT(sizeof(DfavState) == 960, "DfavState: 960 bytes");
 DFAV_STATIC_ASSERT(offsetof(DfavState, header) == 0, "DfavState.header at 0");
 DFAV_STATIC_ASSERT(offsetof(DfavState, t) == 24, "DfavState.t at 24");
 DFAV_STATIC_ASSERT(offsetof(DfavState, mode) == 32, "DfavState.mode at 32");
@@ -223,6 +264,12 @@ DFAV_STATIC_ASSERT(offsetof(DfavState, rejected_commands) == 544, "DfavState.rej
 DFAV_STATIC_ASSERT(offsetof(DfavState, steps_out_of_order) == 552, "DfavState.steps_out_of_order at 552");
 DFAV_STATIC_ASSERT(offsetof(DfavState, order_redraws) == 560, "DfavState.order_redraws at 560");
 DFAV_STATIC_ASSERT(offsetof(DfavState, dead_peer_waits) == 568, "DfavState.dead_peer_waits at 568");
+DFAV_STATIC_ASSERT(offsetof(DfavState, measured) == 576, "DfavState.measured at 576");
+DFAV_STATIC_ASSERT(offsetof(DfavState, applied_arrival_ns) == 624, "DfavState.applied_arrival_ns at 624");
+DFAV_STATIC_ASSERT(offsetof(DfavState, link) == 632, "DfavState.link at 632");
+DFAV_STATIC_ASSERT(offsetof(DfavState, n_arrivals) == 696, "DfavState.n_arrivals at 696");
+DFAV_STATIC_ASSERT(offsetof(DfavState, _pad) == 700, "DfavState._pad at 700");
+DFAV_STATIC_ASSERT(offsetof(DfavState, arrivals) == 704, "DfavState.arrivals at 704");
 
 /* Mode k, published by the supervisor after State k (docs/protocol.md, "Mode"). */
 #define DFAV_MODE_TYPE_NAME "dfav::Mode/v1"

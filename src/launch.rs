@@ -138,6 +138,7 @@ pub struct RecorderSetup {
     phase_names: Vec<String>,
     figures: Figures,
     flight_quality: FlightQualityFeed,
+    columns: crate::imperfect_record::ImperfectColumns,
     progress: Arc<Progress>,
 }
 
@@ -151,6 +152,7 @@ impl RecorderSetup {
             phase_names: s.phases.iter().map(|p| p.name.clone()).collect(),
             figures: Figures::new(s),
             flight_quality: FlightQualityFeed::new(s),
+            columns: crate::imperfect_record::ImperfectColumns::of(s),
             progress: Arc::clone(progress),
         }
     }
@@ -230,6 +232,7 @@ pub fn hold_recorder(run_id: &str) -> Result<HeldRecorder, LaunchError> {
                 setup.phase_names,
                 setup.figures,
                 setup.flight_quality,
+                setup.columns,
             );
             match recorder {
                 Ok(recorder) => {

@@ -10,6 +10,7 @@ mod children;
 mod failsafe;
 mod figures;
 mod flight_quality;
+mod imperfect_record;
 mod inject;
 mod launch;
 mod output;

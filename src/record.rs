@@ -3,6 +3,7 @@
 //! flow-control reader in lockstep, so a lockstep trace is complete and deterministic.
 
 use crate::failsafe::FailsafeCause;
+use crate::imperfect_record::{ImperfectColumns, NoiseStats};
 use crate::stats::TimingStats;
 use crate::timeline::{EventEntry, ModeEntry, PhaseEntry};
 use bus::process::Heartbeat;
@@ -49,6 +50,8 @@ pub struct Recording {
     pub figures: crate::figures::Figures,
     pub flight_quality: crate::flight_quality::FlightQualityFeed,
     pub hygiene: Hygiene,
+    /// The realised sensor noise (`[sensors]`).
+    pub noise: NoiseStats,
 }
 
 pub use dfav_report::FailsafeSpan;
@@ -226,6 +229,8 @@ pub struct Recorder {
     previous_late: bool,
     /// The last State published at a contact inside a step (state_flags::RESAMPLE).
     contact_state: Option<StateMsg>,
+    /// The imperfect loop's columns (none when it is off).
+    columns: ImperfectColumns,
     bus: Bus,
 }
 
@@ -301,10 +306,11 @@ impl RecorderPorts {
 fn open_outputs(
     trace_path: &std::path::Path,
     timing_path: &std::path::Path,
+    columns: &ImperfectColumns,
 ) -> Result<(BufWriter<File>, BufWriter<File>), String> {
     let file = File::create(trace_path).map_err(|e| format!("{}: {e}", trace_path.display()))?;
     let mut trace = BufWriter::with_capacity(1 << 20, file);
-    writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
+    writeln!(trace, "{TRACE_HEADER}{}", columns.header()).map_err(|e| e.to_string())?;
     let file = File::create(timing_path).map_err(|e| format!("{}: {e}", timing_path.display()))?;
     let mut timing = BufWriter::with_capacity(1 << 18, file);
     writeln!(timing, "{TIMING_HEADER}").map_err(|e| e.to_string())?;
@@ -323,8 +329,9 @@ impl Recorder {
         phase_names: Vec<String>,
         figures: crate::figures::Figures,
         flight_quality: crate::flight_quality::FlightQualityFeed,
+        columns: ImperfectColumns,
     ) -> Result<Recorder, (String, Box<RecorderPorts>)> {
-        let (trace, timing) = match open_outputs(trace_path, timing_path) {
+        let (trace, timing) = match open_outputs(trace_path, timing_path, &columns) {
             Ok(files) => files,
             Err(e) => return Err((e, Box::new(ports))),
         };
@@ -376,7 +383,9 @@ impl Recorder {
                 figures,
                 flight_quality,
                 hygiene: Hygiene::default(),
+                noise: NoiseStats::new(&columns),
             },
+            columns,
             phase_names,
             period_ns: period_ns as i64,
             previous_late: false,
@@ -560,7 +569,7 @@ impl Recorder {
             // One write per row: the buffer only ever holds whole rows when it spills to disk.
             let mut line = Vec::with_capacity(512);
             let next = self.pending.get(&(k + 1)).map(|r| &r.state);
-            let _ = write_row(&mut line, &row, next);
+            let _ = write_row(&mut line, &row, next, &self.columns);
             let _ = self.trace.write_all(&line);
             line.clear();
             let _ = write_timing_row(&mut line, &row.state, next);
@@ -577,6 +586,7 @@ impl Recorder {
         let s = &row.state;
         let rec = &mut self.rec;
         rec.steps = s.header.seq + 1;
+        rec.noise.absorb(s);
         let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
         if rec.modes.last().is_none_or(|m| m.mode != mode) {
             rec.modes.push(ModeEntry {
@@ -748,7 +758,12 @@ fn write_applied(w: &mut impl Write, next: Option<&StateMsg>) -> std::io::Result
     write!(w, "{},{},{}", n.u_m_cmd, n.u_f, applied_flag_names(n.flags))
 }
 
-fn write_row(w: &mut impl Write, row: &Row, next: Option<&StateMsg>) -> std::io::Result<()> {
+fn write_row(
+    w: &mut impl Write,
+    row: &Row,
+    next: Option<&StateMsg>,
+    columns: &ImperfectColumns,
+) -> std::io::Result<()> {
     let s = &row.state;
     let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
     let (est, law, phase, xr, zr, thr, br, sflags) = match &row.mode {
@@ -808,6 +823,7 @@ fn write_row(w: &mut impl Write, row: &Row, next: Option<&StateMsg>) -> std::io:
         let sep = if i == 0 { "" } else { ";" };
         write!(w, "{sep}{t}:{u}:{f}")?;
     }
+    columns.write_row(w, s, next)?;
     writeln!(w)
 }
 

@@ -85,6 +85,8 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Report {
             .collect(),
         record: None,
         replay: None,
+        link: crate::imperfect_record::link_report(s, rec.final_state.as_ref().map(|f| &f.link)),
+        sensors: crate::imperfect_record::sensors_report(s, &rec.noise),
     }
 }
 

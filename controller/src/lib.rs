@@ -107,6 +107,8 @@ pub struct Controller {
     /// Stage of a fall-back take-off (reset at every phase start).
     fall_back: takeoff::FallBackStage,
     failsafe_t0: Option<f64>,
+    /// The actuation delay the take-off's flap release leads by (`[link]`, 0 without it).
+    lead_s: f64,
 }
 
 impl Controller {
@@ -130,7 +132,17 @@ impl Controller {
             landing: land::LandState::default(),
             fall_back: takeoff::FallBackStage::default(),
             failsafe_t0: None,
+            lead_s: scenario.link.actuation_lead(),
         })
+    }
+
+    /// The thrust `lead_s` from now while the motor rises towards `u_c` (its rate now, held):
+    /// `u_m` itself without a link.
+    fn thrust_ahead(&self, u_m: f64, u_c: f64) -> f64 {
+        if self.lead_s == 0.0 {
+            return u_m;
+        }
+        u_m + self.lead_s * self.motor.rate(u_c, u_m).max(0.0)
     }
 
     /// The current adaptive estimate λ̂ (0 before any adaptive phase ran).
@@ -229,6 +241,8 @@ impl Controller {
                     ..
                 }),
             ) => match (decision.est_mode, fall_back) {
+                // The flap is released on the thrust the motor will have when the release
+                // arrives (`lead_s` after now; the thrust itself without a link).
                 (PlantMode::FF, _) => {
                     takeoff::climb_out(p, *kappa, phi_star, &state.pose, flap_thrust)
                 }
@@ -239,11 +253,15 @@ impl Controller {
                     self.fall_back,
                     phi_star,
                     state.pose.phi,
-                    state.u_m,
+                    self.thrust_ahead(state.u_m, takeoff::u_m_star(p, *kappa, phi_star)),
                 ),
-                _ if *release_flap => {
-                    takeoff::hybrid_releasing(p, *kappa, phi_star, state.pose.phi, state.u_m)
-                }
+                _ if *release_flap => takeoff::hybrid_releasing(
+                    p,
+                    *kappa,
+                    phi_star,
+                    state.pose.phi,
+                    self.thrust_ahead(state.u_m, takeoff::u_m_star(p, *kappa, phi_star)),
+                ),
                 _ => takeoff::hybrid(p, *kappa, phi_star),
             },
             (

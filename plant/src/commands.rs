@@ -114,6 +114,8 @@ pub struct CommandSource {
     held: (f64, f64),
     last_flags: u32,
     applied_seq: u64,
+    /// The Command the last `next` or `resample` applied (its seq; None: held, lost, failsafe).
+    fresh: Option<u64>,
     /// Command k as received this step (applied or rejected), for the log services.
     received: Option<CommandMsg>,
     /// Commands of earlier steps that arrived during this one (too late to apply), for the log
@@ -207,6 +209,7 @@ impl CommandSource {
             held: (scenario.initial.u_m, 0.0),
             last_flags: 0,
             applied_seq: u64::MAX,
+            fresh: None,
             received: None,
             late: LateCommands::default(),
             timing: StepTiming::default(),
@@ -233,6 +236,7 @@ impl CommandSource {
         t: f64,
         stop: &StopFlag,
     ) -> Result<(f64, f64), String> {
+        self.fresh = None;
         let applied = if self.failsafe.since.is_some() {
             self.failsafe.inputs(pose, t)
         } else {
@@ -302,6 +306,17 @@ impl CommandSource {
         self.late.as_slice()
     }
 
+    /// The Command the last `next` or `resample` applied, by seq (None: it held the last one,
+    /// or the failsafe flies).
+    pub fn fresh(&self) -> Option<u64> {
+        self.fresh
+    }
+
+    /// Does the plant's failsafe law fly?
+    pub fn failsafe_flying(&self) -> bool {
+        self.failsafe.since.is_some()
+    }
+
     /// Did the supervisor declare the mission done (forwarded in the last command)?
     pub fn mission_done(&self) -> bool {
         self.last_flags & flags::MISSION_DONE != 0
@@ -325,6 +340,7 @@ impl CommandSource {
         self.step_flags = 0;
         self.timing = StepTiming::default();
         self.received = None;
+        self.fresh = None;
         self.late.clear();
         let input = match (self.mode, self.dead) {
             (TimingMode::Lockstep, None) => self.wait_lockstep(k, stop)?,
@@ -481,6 +497,7 @@ impl CommandSource {
                 self.failsafe.release();
                 self.watchdog.fresh();
                 self.applied_seq = cmd.header.seq;
+                self.fresh = Some(cmd.header.seq);
                 self.last_flags = cmd.flags;
                 self.held = (cmd.u_m_cmd, cmd.u_f);
                 return self.held;

@@ -168,6 +168,11 @@ pub struct HybridPlant {
     /// Paused right after a wall impact, its entry checks not yet run (they need the inputs
     /// resampled at the contact).
     paused: bool,
+    /// An instant inside the step in progress at which its inputs change (a Command arriving
+    /// over the link, `crate::link`): the step pauses there for them.
+    switch_at: Option<f64>,
+    /// Paused at `switch_at` (not at a contact).
+    at_switch: bool,
     /// Why the run ended in SING through the penetration invariant (None otherwise).
     violation: Option<Violation>,
 }
@@ -216,6 +221,8 @@ impl HybridPlant {
             dropped_events: 0,
             span: (init.t0, init.t0, 1),
             paused: false,
+            switch_at: None,
+            at_switch: false,
             violation: None,
         };
         plant.init_state(init.condition)?;
@@ -340,12 +347,25 @@ impl HybridPlant {
         self.paused
     }
 
-    /// Starts a step (see `step_protocol`); true if it paused at a wall contact.
+    /// Paused at an input switch inside the step (`pause_at`), not at a contact?
+    pub fn is_at_switch(&self) -> bool {
+        self.paused && self.at_switch
+    }
+
+    /// Pause the step in progress (or the next one begun) at `t`, where the inputs change;
+    /// None: no pause. A `t` outside the step's span is never reached.
+    pub(crate) fn pause_at(&mut self, t: Option<f64>) {
+        self.switch_at = t;
+    }
+
+    /// Starts a step (see `step_protocol`); true if it paused at a wall contact or at the
+    /// instant given to [`pause_at`](Self::pause_at).
     pub(crate) fn begin_step(&mut self, u_c: f64, u_f: f64, h: f64) -> bool {
         self.n_events = 0;
         self.events = [None; MAX_EVENTS_PER_STEP];
         self.events_this_step = 0;
         self.paused = false;
+        self.at_switch = false;
         self.span = (self.t, self.t + h, self.cfg.substeps);
         if !self.frozen {
             self.set_inputs(u_c, u_f);
@@ -361,6 +381,7 @@ impl HybridPlant {
             return false;
         }
         self.paused = false;
+        self.at_switch = false;
         self.set_inputs(u_c, u_f);
         self.run_entry_checks();
         self.integrate()
@@ -393,8 +414,17 @@ impl HybridPlant {
                 continue; // sub-step done before a pause
             }
             while !self.frozen {
-                let dt = t_sub_end - self.t;
+                // An input switch inside this sub-step ends the stretch there.
+                let switch = self.switch_at.filter(|&ts| ts < t_sub_end - hs * 1e-9);
+                let dt = switch.unwrap_or(t_sub_end) - self.t;
                 if dt <= hs * 1e-9 {
+                    if let Some(ts) = switch {
+                        self.t = ts;
+                        self.switch_at = None;
+                        self.paused = true;
+                        self.at_switch = true;
+                        return true;
+                    }
                     break;
                 }
                 self.advance(dt);
@@ -405,6 +435,7 @@ impl HybridPlant {
             self.t = t_sub_end;
         }
         self.t = t_end;
+        self.switch_at = None;
         false
     }
 

@@ -24,8 +24,11 @@
 
 pub mod config;
 pub mod contact;
+pub mod draws;
 pub mod fingerprint;
 pub mod hybrid;
+pub mod link;
+pub mod sensors;
 pub mod setup;
 pub mod step_protocol;
 pub mod watchdog;

@@ -5,6 +5,7 @@
 //! garbled controller or supervisor switches the inputs to the failsafe law (see `commands`).
 
 mod commands;
+mod imperfect;
 mod pacing;
 
 use bus::applied::{AppliedInputs, Replay};
@@ -12,8 +13,9 @@ use bus::process::{fail, Dropper, Heartbeat, PeersReady, ProcessArgs, StopFlag};
 use bus::{life, state_flags, Bus, Role, Sender, StateMsg, StepLog};
 use clap::Parser;
 use commands::{CommandPorts, CommandSource};
+use imperfect::ImperfectLoop;
 use pacing::{EndReason, FlowControl, RunState, StepClock};
-use plant::step_protocol::{self, Inputs};
+use plant::step_protocol::{self, Inputs, Pause};
 use plant::{setup, HybridPlant};
 use scenario::Scenario;
 use std::path::Path;
@@ -142,6 +144,13 @@ fn run_once(
     let config = setup::plant_config(&scenario)?;
     let mut vehicle = HybridPlant::new(config, setup::initial_state(&scenario)?)?;
     let mut commands = CommandSource::new(command_ports, args, &scenario, cli.await_restart)?;
+    let mut imperfect = ImperfectLoop::new(
+        setup::link_model(&scenario)?,
+        setup::sensor_model(&scenario, rate)?,
+        config.params,
+        rate,
+        Inputs::new(scenario.initial.u_m, 0.0),
+    );
     let mut what_if = what_if(cli)?;
     let mut drop = Dropper::new(args.drop_every);
     let mut heartbeat = heartbeat.paced(rate);
@@ -170,24 +179,35 @@ fn run_once(
         let end = EndReason::check(&config, &output, k, &run);
         let mut msg = StateMsg::from_output(k, clock.publish_stamp(), &output);
         commands.annotate(&mut msg, &clock);
+        imperfect.annotate(&mut msg);
         if end.is_some() {
             msg.flags |= state_flags::TERMINAL;
         }
+        let seen = imperfect.seen(k, 0, &mut msg);
         flow.wait_for_readers(k, stop)?;
         // The terminal state is never dropped: every reader must learn that the run ended.
         let sent = end.is_some() || !drop.drop_this();
         if sent {
-            states.send(&msg).map_err(|e| e.to_string())?;
+            states.send(&seen).map_err(|e| e.to_string())?;
         }
         // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
         // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
         heartbeat.handled(k, args.mode);
         let mut inputs = commands.next(k, &clock, &output.pose, output.t, stop)?;
+        // A what-if's recorded inputs are those that took effect: they bypass the link.
+        let replaying = what_if.as_ref().is_some_and(|r| r.replays_at(output.t, h));
         if let Some(replay) = what_if.as_mut().filter(|r| r.replays_at(output.t, h)) {
             inputs = replay.answer(k, false);
             commands.replayed(inputs);
         }
         let (u_c, u_f) = inputs;
+        let (start_inputs, first_switch) = imperfect.begin_step(
+            k,
+            output.t,
+            commands.fresh(),
+            Inputs::new(u_c, u_f),
+            commands.failsafe_flying() || replaying,
+        );
         if end.is_some() {
             commands.await_terminal(k, TERMINAL_COMMAND_WAIT, stop)?;
         }
@@ -215,11 +235,18 @@ fn run_once(
         // The plant's compute time is the step's less the time spent waiting for those.
         let compute_start = bus::clock::now_ns();
         let mut resampling_ns = 0;
-        step_protocol::advance(&mut vehicle, Inputs::new(u_c, u_f), h, |at| {
+        let mut sub = 0;
+        step_protocol::advance_switching(&mut vehicle, start_inputs, h, first_switch, |pause| {
+            let at = match pause {
+                Pause::Switch(_) => return Ok(imperfect.at_switch()),
+                Pause::Contact(at) => at,
+            };
+            sub += 1;
             let asked = bus::clock::now_ns();
             let mut msg = StateMsg::from_output(k, clock.publish_stamp(), at);
             msg.flags |= state_flags::RESAMPLE;
-            states.send(&msg).map_err(|e| e.to_string())?;
+            let seen = imperfect.seen(k, sub, &mut msg);
+            states.send(&seen).map_err(|e| e.to_string())?;
             let mut inputs = commands.resample(k, &clock, &at.pose, at.t, stop)?;
             if let Some(replay) = what_if.as_mut().filter(|r| r.replays_at(output.t, h)) {
                 inputs = replay.answer(k, true);
@@ -230,7 +257,13 @@ fn run_once(
             log.step(Some(&msg), commands.received())
                 .map_err(|e| e.to_string())?;
             resampling_ns += bus::clock::now_ns() - asked;
-            Ok::<_, String>(Inputs::new(u_c, u_f))
+            Ok::<_, String>(imperfect.at_contact(
+                at.t,
+                sub,
+                commands.fresh(),
+                Inputs::new(u_c, u_f),
+                commands.failsafe_flying() || replaying,
+            ))
         })?;
         let compute_ns = (bus::clock::now_ns() - compute_start).saturating_sub(resampling_ns);
         commands.record_compute(compute_ns);

@@ -71,3 +71,55 @@ pub fn initial_state(s: &Scenario) -> Result<InitialState, SettingError> {
         t0: 0.0,
     })
 }
+
+/// The command link a scenario asks for (None: `[link]` is off). Reads the run folder of a
+/// `measured` jitter.
+pub fn link_model(s: &Scenario) -> Result<Option<crate::link::LinkModel>, SettingError> {
+    use crate::link::{JitterModel, LinkModel};
+    use scenario::Jitter;
+    let l = &s.link;
+    if !l.is_on() {
+        return Ok(None);
+    }
+    l.validate().map_err(SettingError::Imperfect)?;
+    let ns = |s: f64| (s * 1e9).round() as u64;
+    let jitter = match &l.jitter {
+        Jitter::None => JitterModel::None,
+        Jitter::Uniform { low, high } => JitterModel::Uniform {
+            low_ns: ns(*low),
+            high_ns: ns(*high),
+        },
+        Jitter::Normal { std } => JitterModel::Normal { std_s: *std },
+        Jitter::Measured { run } => JitterModel::Measured(
+            scenario::imperfect::measured_latencies(run).map_err(SettingError::Imperfect)?,
+        ),
+    };
+    Ok(Some(LinkModel {
+        delay_ns: ns(l.delay),
+        jitter,
+        loss: l.loss,
+        seed: l.seed,
+    }))
+}
+
+/// The sensor model a scenario asks for at `rate` (None: `[sensors]` is off).
+pub fn sensor_model(
+    s: &Scenario,
+    rate: f64,
+) -> Result<Option<crate::sensors::SensorModel>, SettingError> {
+    use crate::sensors::{FieldNoise, SensorModel};
+    let c = &s.sensors;
+    if !c.is_on() {
+        return Ok(None);
+    }
+    c.validate().map_err(SettingError::Imperfect)?;
+    Ok(Some(SensorModel {
+        delay_steps: c.delay_steps(rate),
+        seed: c.seed,
+        fields: c.fields().map(|n| FieldNoise {
+            std: n.std,
+            bias: n.bias,
+            quantum: n.quantum,
+        }),
+    }))
+}

@@ -42,9 +42,39 @@ pub fn advance<E>(
     h: f64,
     mut resample: impl FnMut(&PlantOutput) -> Result<Inputs, E>,
 ) -> Result<(), E> {
+    advance_switching(plant, inputs, h, None, |pause| match pause {
+        Pause::Contact(at) => Ok((resample(at)?, None)),
+        Pause::Switch(_) => unreachable!("no switch was asked for"),
+    })
+}
+
+/// Where a step paused: at a wall contact (the output there), or at an input switch asked for
+/// (its instant).
+pub enum Pause<'a> {
+    Contact(&'a PlantOutput),
+    Switch(f64),
+}
+
+/// [`advance`] with input switches inside the step (Commands arriving over the link,
+/// `crate::link`): the step also pauses at `first_switch` (absolute time), and at each pause
+/// `at_pause` returns the inputs from there on and the next switch, if any (None: none before
+/// the step ends). Without switches this is [`advance`], to the bit.
+pub fn advance_switching<E>(
+    plant: &mut HybridPlant,
+    inputs: Inputs,
+    h: f64,
+    first_switch: Option<f64>,
+    mut at_pause: impl FnMut(Pause<'_>) -> Result<(Inputs, Option<f64>), E>,
+) -> Result<(), E> {
+    plant.pause_at(first_switch);
     let mut paused = plant.begin_step(inputs.u_c, inputs.u_f, h);
     while paused {
-        let again = resample(&plant.output())?;
+        let (again, next) = if plant.is_at_switch() {
+            at_pause(Pause::Switch(plant.time()))?
+        } else {
+            at_pause(Pause::Contact(&plant.output()))?
+        };
+        plant.pause_at(next);
         paused = plant.resume(again.u_c, again.u_f);
     }
     Ok(())

@@ -145,7 +145,7 @@ macro_rules! field {
 
 /// The iceoryx2 type names of the payloads (the `#[type_name]` attributes of messages.rs and
 /// seat.rs; a unit test reads them there).
-pub const STATE_TYPE_NAME: &str = "dfav::State/v3";
+pub const STATE_TYPE_NAME: &str = "dfav::State/v4";
 pub const MODE_TYPE_NAME: &str = "dfav::Mode/v1";
 pub const COMMAND_TYPE_NAME: &str = "dfav::Command/v3";
 pub const HEARTBEAT_TYPE_NAME: &str = "dfav::Heartbeat/v1";
@@ -182,6 +182,38 @@ pub fn structs() -> Vec<StructLayout> {
                 field!(EventMsg, _pad, U32),
                 field!(EventMsg, t, F64),
                 field!(EventMsg, pose, F64, 6),
+            ],
+        },
+        StructLayout {
+            rust_name: "ArrivalMsg",
+            c_name: "DfavArrival",
+            size: size_of::<ArrivalMsg>(),
+            align: align_of::<ArrivalMsg>(),
+            type_name: None,
+            doc: "A Command that took effect inside a plant step ([link]): time (s), its seq, its inputs u_m, u_f (saturated).",
+            fields: vec![
+                field!(ArrivalMsg, t, F64),
+                field!(ArrivalMsg, seq, U64),
+                field!(ArrivalMsg, u_m, F64),
+                field!(ArrivalMsg, u_f, F64),
+            ],
+        },
+        StructLayout {
+            rust_name: "LinkCounters",
+            c_name: "DfavLinkCounters",
+            size: size_of::<LinkCounters>(),
+            align: align_of::<LinkCounters>(),
+            type_name: None,
+            doc: "The command link's counters so far ([link]): sent, lost, overtaken, applied; the applied Commands' delays (ns; the squares of their jitter in ns^2).",
+            fields: vec![
+                field!(LinkCounters, sent, U64),
+                field!(LinkCounters, lost, U64),
+                field!(LinkCounters, overtaken, U64),
+                field!(LinkCounters, applied, U64),
+                field!(LinkCounters, delay_sum_ns, U64),
+                field!(LinkCounters, delay_min_ns, U64),
+                field!(LinkCounters, delay_max_ns, U64),
+                field!(LinkCounters, jitter_sq_sum_ns2, F64),
             ],
         },
         StructLayout {
@@ -239,6 +271,12 @@ pub fn structs() -> Vec<StructLayout> {
                 field!(StateMsg, steps_out_of_order, U64),
                 field!(StateMsg, order_redraws, U64),
                 field!(StateMsg, dead_peer_waits, U64),
+                field!(StateMsg, measured, F64, 6),
+                field!(StateMsg, applied_arrival_ns, I64),
+                field!(StateMsg, link, Struct("DfavLinkCounters")),
+                field!(StateMsg, n_arrivals, U32),
+                field!(StateMsg, _pad, U32),
+                field!(StateMsg, arrivals, Struct("DfavArrival"), MAX_ARRIVALS_PER_STEP),
             ],
         },
         StructLayout {
@@ -345,6 +383,7 @@ pub fn int_constants() -> Vec<IntConstant> {
     let mut v = vec![
         c("", "PROTOCOL_VERSION", PROTOCOL_VERSION.into()),
         c("", "MAX_EVENTS_PER_STEP", MAX_EVENTS_PER_STEP as u64),
+        c("", "MAX_ARRIVALS_PER_STEP", MAX_ARRIVALS_PER_STEP as u64),
         c("", "SEAT_MAGIC", SEAT_MAGIC.into()),
     ];
     use state_flags as sf;

@@ -15,7 +15,7 @@ use std::fmt;
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
 /// refuse to connect (service attribute `dfav.protocol`, and the type names below).
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// Why a received message fails its input hygiene (`validate`): the receiver does not use it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -189,7 +189,7 @@ impl Default for StepTiming {
 /// State k: published by the plant at t_k.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("dfav::State/v3")]
+#[type_name("dfav::State/v4")]
 pub struct StateMsg {
     pub header: Header,
     pub t: f64,
@@ -228,6 +228,49 @@ pub struct StateMsg {
     /// Steps whose inputs waited on a peer the plant already knew dead (0: a dead peer costs
     /// the loop nothing).
     pub dead_peer_waits: u64,
+    /// The pose the seats saw (`[sensors]`): in the loop's State it is `pose` itself; in the
+    /// logged State `pose` is the truth and this the measurement.
+    pub measured: [f64; 6],
+    /// When the Command `applied_command_seq` took effect (ns of simulation time; at or before
+    /// the step's start: in force over the whole step; i64::MIN: the link is off or none yet).
+    pub applied_arrival_ns: i64,
+    /// The command link's counters so far (`[link]`; all 0 when it is off).
+    pub link: LinkCounters,
+    /// Commands that took effect strictly inside the step that produced this State (the
+    /// integrator split the step there), in time order; `n_arrivals` may exceed the array's
+    /// length, then only the first MAX_ARRIVALS_PER_STEP are listed.
+    pub n_arrivals: u32,
+    pub _pad: u32,
+    pub arrivals: [ArrivalMsg; MAX_ARRIVALS_PER_STEP],
+}
+
+/// How many Command arrivals inside one step a State lists.
+pub const MAX_ARRIVALS_PER_STEP: usize = 8;
+
+/// A Command that took effect inside a step: when, which, and its inputs (saturated).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
+pub struct ArrivalMsg {
+    pub t: f64,
+    pub seq: u64,
+    pub u_m: f64,
+    pub u_f: f64,
+}
+
+/// The command link's cumulative counters: Commands sent into it, lost, overtaken (arrived
+/// after a newer one took effect) and applied, and the delays of the applied ones (ns; the sum
+/// of the squares of their jitter, the delay less the fixed one, in ns²).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
+pub struct LinkCounters {
+    pub sent: u64,
+    pub lost: u64,
+    pub overtaken: u64,
+    pub applied: u64,
+    pub delay_sum_ns: u64,
+    pub delay_min_ns: u64,
+    pub delay_max_ns: u64,
+    pub jitter_sq_sum_ns2: f64,
 }
 
 impl Default for StateMsg {
@@ -294,6 +337,12 @@ impl StateMsg {
             steps_out_of_order: 0,
             order_redraws: 0,
             dead_peer_waits: 0,
+            measured: pose_array(&o.pose),
+            applied_arrival_ns: i64::MIN,
+            link: LinkCounters::default(),
+            n_arrivals: 0,
+            _pad: 0,
+            arrivals: [ArrivalMsg::default(); MAX_ARRIVALS_PER_STEP],
         }
     }
 

@@ -55,6 +55,62 @@ pub struct Report {
     /// A replay's verdict (only in the report of `dfav replay`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay: Option<Value>,
+    /// The command link as configured and as realised (only with `[link]` on).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkReport>,
+    /// The sensors as configured and as realised (only with `[sensors]` on).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorsReport>,
+}
+
+/// `link`: the scenario's `[link]` and what the link did over the run. The realised delay is
+/// that of the Commands that took effect (their arrival less their issue); the jitter is its
+/// standard deviation; the loss is lost / sent.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinkReport {
+    pub delay_s: f64,
+    /// `link.jitter` as the scenario gives it (`dist` and its parameters).
+    pub jitter: Value,
+    pub loss: f64,
+    pub seed: u64,
+    pub sent: u64,
+    pub lost: u64,
+    pub overtaken: u64,
+    pub applied: u64,
+    #[serde(with = "nan")]
+    pub realised_loss: f64,
+    #[serde(with = "nan")]
+    pub realised_delay_mean_s: f64,
+    #[serde(with = "nan")]
+    pub realised_jitter_std_s: f64,
+    #[serde(with = "nan")]
+    pub realised_delay_min_s: f64,
+    #[serde(with = "nan")]
+    pub realised_delay_max_s: f64,
+}
+
+/// `sensors`: the scenario's `[sensors]` and the realised error of each measured field
+/// (measurement less the true value of the sample it was taken from).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorsReport {
+    pub delay_s: f64,
+    /// The delay as the plant applies it: whole steps, rounded up.
+    pub delay_steps: u64,
+    pub seed: u64,
+    pub fields: BTreeMap<String, NoiseReport>,
+}
+
+/// One measured field: configured std, bias, quantum; realised std and bias over `samples`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NoiseReport {
+    pub std: f64,
+    pub bias: f64,
+    pub quantum: f64,
+    pub samples: u64,
+    #[serde(with = "nan")]
+    pub realised_std: f64,
+    #[serde(with = "nan")]
+    pub realised_bias: f64,
 }
 
 impl Report {

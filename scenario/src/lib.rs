@@ -3,9 +3,11 @@
 //! (parsing, [`ScenarioError`]) and of what it asks for ([`validate`], [`SettingError`]).
 
 pub mod control;
+pub mod imperfect;
 pub mod validate;
 
 pub use control::*;
+pub use imperfect::{GuardFilter, Guards, Jitter, Link, Noise, Sensors, MEASURED_FIELDS};
 pub use validate::*;
 
 use model::params::{ContactPoint, Guard, MotorModel, Params, Variant};
@@ -29,6 +31,12 @@ pub struct Scenario {
     pub initial: Initial,
     pub watchdog: WatchdogCfg,
     pub report: ReportCfg,
+    /// The command path's delay, jitter and loss (off by default).
+    pub link: Link,
+    /// What the seats see of the state: delay and noise (off by default).
+    pub sensors: Sensors,
+    /// How the stock supervisor's guards treat a measured pose (sized from `[sensors]`).
+    pub guards: Guards,
     #[serde(rename = "phase")]
     pub phases: Vec<Phase>,
 }
@@ -57,6 +65,9 @@ impl Default for Scenario {
             initial: Initial::default(),
             watchdog: WatchdogCfg::default(),
             report: ReportCfg::default(),
+            link: Link::default(),
+            sensors: Sensors::default(),
+            guards: Guards::default(),
             phases: vec![],
         }
     }
@@ -364,12 +375,45 @@ impl Scenario {
         toml::from_str(text).map_err(|e| err(origin, toml_error_line(text, &e)))
     }
 
-    /// Load a scenario file.
+    /// Load a scenario file. A file may start from another: `base = "FILE"` (relative to its
+    /// own folder) loads that one, and this file's tables and keys then override it, table by
+    /// table (a list, such as `[[phase]]`, replaces the base's whole).
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        Scenario::load_from(path, 0)
+    }
+
+    fn load_from(path: &Path, depth: usize) -> Result<Scenario, ScenarioError> {
         let origin = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| err(&origin, format!("cannot read scenario file: {e}")))?;
-        Scenario::from_toml(&text, &origin)
+        let mut table: toml::Table =
+            toml::from_str(&text).map_err(|e| err(&origin, toml_error_line(&text, &e)))?;
+        let Some(base) = table.remove("base") else {
+            return Scenario::from_toml(&text, &origin);
+        };
+        let base = base
+            .as_str()
+            .ok_or_else(|| err(&origin, "base: expected a file name (a string)"))?;
+        if depth >= MAX_BASE_DEPTH {
+            return Err(err(
+                &origin,
+                format!("base: more than {MAX_BASE_DEPTH} scenarios deep (a file that is its own base?)"),
+            ));
+        }
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(base);
+        let below = Scenario::load_from(&base_path, depth + 1)?;
+        let mut tree = toml::Value::try_from(&below).map_err(|e| err(&origin, e.to_string()))?;
+        merge(&mut tree, toml::Value::Table(table));
+        tree.try_into().map_err(|e: toml::de::Error| {
+            err(
+                &origin,
+                format!(
+                    "on top of base {}: {}",
+                    base_path.display(),
+                    e.message().trim().replace('\n', " ")
+                ),
+            )
+        })
     }
 
     /// Serialize to TOML (the resolved scenario written into a run folder).
@@ -417,6 +461,26 @@ impl Scenario {
     /// Number of control steps in the horizon.
     pub fn steps(&self) -> u64 {
         (self.duration * self.sim.rate).round() as u64
+    }
+}
+
+/// How many `base` files a scenario may stand on.
+const MAX_BASE_DEPTH: usize = 8;
+
+/// `over` on top of `under`: tables merge key by key, anything else replaces.
+fn merge(under: &mut toml::Value, over: toml::Value) {
+    match (under, over) {
+        (toml::Value::Table(u), toml::Value::Table(o)) => {
+            for (key, value) in o {
+                match u.get_mut(&key) {
+                    Some(slot) => merge(slot, value),
+                    None => {
+                        u.insert(key, value);
+                    }
+                }
+            }
+        }
+        (slot, value) => *slot = value,
     }
 }
 
@@ -504,6 +568,9 @@ fn known_optional_key(path: &str) -> bool {
             | "u_c"
             | "beta0"
             | "handover"
+            | "contact_in"
+            | "contact_out"
+            | "confirm"
     )
 }
 

@@ -51,6 +51,8 @@ pub enum SettingError {
     UntilMode { phase: String, mode: String },
     /// A free-flight phase's `reference.handover` is not a finite duration ≥ 0 s.
     Handover { phase: String, value: f64 },
+    /// `[link]` or `[sensors]` cannot be used.
+    Imperfect(crate::imperfect::ImperfectError),
     /// A hybrid take-off's `law.fall_back.KEY` is out of its range.
     FallBack {
         phase: String,
@@ -68,6 +70,7 @@ impl fmt::Display for SettingError {
             SettingError::Substeps(n) => write!(f, "sim.substeps: {n} is not in [1, 10000]"),
             SettingError::Params(e) => e.fmt(f),
             SettingError::Watchdog(e) => e.fmt(f),
+            SettingError::Imperfect(e) => e.fmt(f),
             SettingError::EndOn(name) => write!(
                 f,
                 "sim.end_on: unknown mode `{name}` (expected L, ToL, FF, SS, Fault, SEP, SING)"
@@ -119,6 +122,7 @@ impl std::error::Error for SettingError {
         match self {
             SettingError::Params(e) => Some(e),
             SettingError::Watchdog(e) => Some(e),
+            SettingError::Imperfect(e) => Some(e),
             _ => None,
         }
     }
@@ -225,6 +229,9 @@ impl Scenario {
         }
         let warnings = self.params().validate()?;
         self.watchdog_limits().validate()?;
+        self.link.validate().map_err(SettingError::Imperfect)?;
+        self.sensors.validate().map_err(SettingError::Imperfect)?;
+        self.guards.validate().map_err(SettingError::Imperfect)?;
         end_on_modes(&self.sim)?;
         let mode = initial_mode(&self.initial)?;
         self.motor.model().validate()?;

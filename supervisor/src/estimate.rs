@@ -24,6 +24,10 @@ pub struct World {
     /// Top (x, z) of the bump P2 rests on in a tilted "Lb" start, if any.
     pub bump: Option<(f64, f64)>,
     pub guard: Guard,
+    /// A point touches a surface once within `contact_in` of it, and leaves it once farther
+    /// than `contact_out` (hysteresis for a measured pose; both CONTACT_TOL for the exact one).
+    pub contact_in: f64,
+    pub contact_out: f64,
 }
 
 /// Which contacts hold.
@@ -32,6 +36,59 @@ pub struct Contacts {
     pub p1_ground: bool,
     pub p2_ground: bool,
     pub bumper_wall: bool,
+}
+
+/// The contacts of a measured pose, with hysteresis and confirmation (`[guards]`): a point
+/// that does not touch starts touching once within `contact_in` for `confirm` States in a row;
+/// one that touches stops once beyond `contact_out` for `confirm` States in a row. With
+/// `confirm` = 0 and both distances CONTACT_TOL this is [`World::contacts`], the paper's.
+#[derive(Clone, Debug, Default)]
+pub struct ContactFilter {
+    held: Option<Contacts>,
+    /// Consecutive States against the held contact, per point (p1, p2, bumper).
+    against: [u32; 3],
+    confirm: u32,
+}
+
+impl ContactFilter {
+    pub fn new(confirm_steps: u32) -> ContactFilter {
+        ContactFilter {
+            confirm: confirm_steps,
+            ..ContactFilter::default()
+        }
+    }
+
+    /// The contacts after one more State at `pose`.
+    pub fn update(&mut self, w: &World, pose: &Pose) -> Contacts {
+        let Some(held) = self.held else {
+            // The first State: a point within contact_out touches.
+            let first = w.contacts_within(pose, w.contact_out);
+            self.held = Some(first);
+            return first;
+        };
+        let inside = w.contacts_within(pose, w.contact_in);
+        let within_out = w.contacts_within(pose, w.contact_out);
+        let mut next = held;
+        let points = [
+            (held.p1_ground, inside.p1_ground, within_out.p1_ground),
+            (held.p2_ground, inside.p2_ground, within_out.p2_ground),
+            (held.bumper_wall, inside.bumper_wall, within_out.bumper_wall),
+        ];
+        let mut flipped = [false; 3];
+        for (i, (was, enter, stay)) in points.into_iter().enumerate() {
+            let against = if was { !stay } else { enter };
+            self.against[i] = if against { self.against[i] + 1 } else { 0 };
+            if against && self.against[i] >= self.confirm.max(1) {
+                self.against[i] = 0;
+                flipped[i] = true;
+            }
+        }
+        next.p1_ground ^= flipped[0];
+        next.p2_ground ^= flipped[1];
+        next.bumper_wall ^= flipped[2];
+        self.held = Some(next);
+        next
+    }
 }
 
 /// Positions of the feet P1 = (x + l cos(φ+γ), z − l sin(φ+γ)), P2 = (x − l cos(γ−φ), z − l sin(γ−φ))
@@ -77,23 +134,39 @@ impl World {
             wall_x,
             bump,
             guard,
+            contact_in: CONTACT_TOL,
+            contact_out: CONTACT_TOL,
         }
     }
 
-    fn on_bump(&self, pt: (f64, f64)) -> bool {
-        self.bump.is_some_and(|(bx, bz)| {
-            (pt.0 - bx).abs() <= BUMP_HALF_WIDTH && pt.1 <= bz + CONTACT_TOL
-        })
+    /// The same world with the contact hysteresis [`contact_in`](Self::contact_in),
+    /// [`contact_out`](Self::contact_out).
+    pub fn with_contact_band(self, contact_in: f64, contact_out: f64) -> World {
+        World {
+            contact_in,
+            contact_out,
+            ..self
+        }
     }
 
-    /// Which contacts the pose shows.
-    pub fn contacts(&self, pose: &Pose) -> Contacts {
+    fn on_bump(&self, pt: (f64, f64), tol: f64) -> bool {
+        self.bump
+            .is_some_and(|(bx, bz)| (pt.0 - bx).abs() <= BUMP_HALF_WIDTH && pt.1 <= bz + tol)
+    }
+
+    /// Which contacts the pose shows, judged against `tol` (m).
+    pub fn contacts_within(&self, pose: &Pose, tol: f64) -> Contacts {
         let [p1, p2, bumper] = points(self, pose);
         Contacts {
-            p1_ground: p1.1 <= CONTACT_TOL || self.on_bump(p1),
-            p2_ground: p2.1 <= CONTACT_TOL || self.on_bump(p2),
-            bumper_wall: self.wall_x.is_some_and(|wx| bumper.0 >= wx - CONTACT_TOL),
+            p1_ground: p1.1 <= tol || self.on_bump(p1, tol),
+            p2_ground: p2.1 <= tol || self.on_bump(p2, tol),
+            bumper_wall: self.wall_x.is_some_and(|wx| bumper.0 >= wx - tol),
         }
+    }
+
+    /// Which contacts the exact pose shows (the paper's tolerance).
+    pub fn contacts(&self, pose: &Pose) -> Contacts {
+        self.contacts_within(pose, CONTACT_TOL)
     }
 
     /// The active wall guard: F_X (paper) or N (reaction).

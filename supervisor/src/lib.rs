@@ -21,7 +21,7 @@ pub mod reference;
 pub use check::{check, CheckReport};
 pub use error::SupervisorError;
 
-use estimate::{Contacts, World};
+use estimate::{ContactFilter, Contacts, World};
 use model::dynamics::ContactModel;
 use model::handover::{flat_state, Handover};
 use model::params::{ContactGeom, Params};
@@ -126,6 +126,12 @@ pub struct Supervisor {
     /// Since when the estimated mode has been what it is (for `hold`).
     est_since: f64,
     bumper_was_on_wall: bool,
+    /// The contacts of the measured pose (the guards' hysteresis and confirmation).
+    contacts: ContactFilter,
+    /// A new estimated mode is taken once it held this many consecutive States (`[guards]`).
+    confirm_steps: u32,
+    /// The estimate that differs from the taken one, and for how many States in a row.
+    candidate: Option<(PlantMode, u32)>,
     /// The scenario's initial mode, the estimate of State 0.
     initial_mode: Option<PlantMode>,
     latches: Latches,
@@ -145,6 +151,10 @@ impl Supervisor {
         let variant = scenario.model.controller.variant();
         let foot = ContactModel::foot(&params, variant);
         let bump = initial_bump(scenario, &foot.geom);
+        let lever = params.foot_geom().l.max(params.bumper_geom().l);
+        let filter = scenario
+            .guards
+            .resolve(&scenario.sensors, scenario.sim.rate, lever);
         Ok(Supervisor {
             params,
             foot,
@@ -154,7 +164,8 @@ impl Supervisor {
                 scenario.world.wall_x,
                 bump,
                 scenario.model.guard.guard(),
-            ),
+            )
+            .with_contact_band(filter.contact_in, filter.contact_out),
             phases: scenario.phases.clone(),
             triggers,
             phase: 0,
@@ -162,6 +173,9 @@ impl Supervisor {
             est: None,
             est_since: 0.0,
             bumper_was_on_wall: false,
+            contacts: ContactFilter::new(filter.confirm_steps),
+            confirm_steps: filter.confirm_steps,
+            candidate: None,
             initial_mode: PlantMode::parse(&scenario.initial.mode),
             latches: Latches::default(),
             events: Vec::new(),
@@ -201,12 +215,12 @@ impl Supervisor {
         if self.start.is_none() {
             self.begin_phase(0, state);
         }
-        let contacts = self.world.contacts(&state.pose);
+        let contacts = self.contacts.update(&self.world, &state.pose);
         let mut est = match (self.est, self.initial_mode) {
             // State 0 carries the inputs before the first command: the guards are not yet
             // meaningful, so the scenario's initial mode stands.
             (None, Some(m)) => m,
-            _ => self.world.estimate(state, &contacts),
+            _ => self.confirmed(self.world.estimate(state, &contacts)),
         };
         let prev = self.est;
         self.check_safety(state, &contacts, est);
@@ -215,6 +229,29 @@ impl Supervisor {
         self.record_mode(t, prev, est);
         self.run_triggers(state, est);
         self.decide(state, est, contact_step)
+    }
+
+    /// The estimate to act on: `est` once it held `confirm_steps` States in a row (at once
+    /// with 0, the paper's guards), else the one taken before.
+    fn confirmed(&mut self, est: PlantMode) -> PlantMode {
+        let Some(taken) = self.est.filter(|_| self.confirm_steps > 0) else {
+            return est;
+        };
+        if est == taken {
+            self.candidate = None;
+            return taken;
+        }
+        let count = match self.candidate {
+            Some((m, n)) if m == est => n + 1,
+            _ => 1,
+        };
+        if count >= self.confirm_steps {
+            self.candidate = None;
+            est
+        } else {
+            self.candidate = Some((est, count));
+            taken
+        }
     }
 
     fn push(&mut self, t: f64, kind: SupervisorEventKind) {
