@@ -16,6 +16,7 @@ mod flight_quality;
 mod foundation;
 mod fuzz_scenarios;
 mod hil_seat;
+mod imperfect_loop;
 mod misbehaving_seats;
 mod multi_user;
 mod recording_end;
