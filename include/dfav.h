@@ -230,11 +230,12 @@ typedef struct DfavState {
     double measured[6]; /* offset 576, 48 bytes */
     int64_t applied_arrival_ns; /* offset 624, 8 bytes */
     DfavLinkCounters link; /* offset 632, 64 bytes */
-    uint32_t n_arrivals; /* offset 696, 4 bytes */
-    uint32_t _pad; /* offset 700, 4 bytes */
-    DfavArrival arrivals[8]; /* offset 704, 256 bytes */
+    double start_inputs[2]; /* offset 696, 16 bytes */
+    uint32_t n_arrivals; /* offset 712, 4 bytes */
+    uint32_t _pad; /* offset 716, 4 bytes */
+    DfavArrival arrivals[8]; /* offset 720, 256 bytes */
 } DfavState;
-DFAV_STATIC_ASSERT(sizeof(DfavState) == 960, "DfavState: 960 bytes");
+DFAV_STATIC_ASSERT(sizeof(DfavState) == 976, "DfavState: 976 bytes");
 DFAV_STATIC_ASSERT(offsetof(DfavState, header) == 0, "DfavState.header at 0");
 DFAV_STATIC_ASSERT(offsetof(DfavState, t) == 24, "DfavState.t at 24");
 DFAV_STATIC_ASSERT(offsetof(DfavState, mode) == 32, "DfavState.mode at 32");
@@ -267,9 +268,10 @@ DFAV_STATIC_ASSERT(offsetof(DfavState, dead_peer_waits) == 568, "DfavState.dead_
 DFAV_STATIC_ASSERT(offsetof(DfavState, measured) == 576, "DfavState.measured at 576");
 DFAV_STATIC_ASSERT(offsetof(DfavState, applied_arrival_ns) == 624, "DfavState.applied_arrival_ns at 624");
 DFAV_STATIC_ASSERT(offsetof(DfavState, link) == 632, "DfavState.link at 632");
-DFAV_STATIC_ASSERT(offsetof(DfavState, n_arrivals) == 696, "DfavState.n_arrivals at 696");
-DFAV_STATIC_ASSERT(offsetof(DfavState, _pad) == 700, "DfavState._pad at 700");
-DFAV_STATIC_ASSERT(offsetof(DfavState, arrivals) == 704, "DfavState.arrivals at 704");
+DFAV_STATIC_ASSERT(offsetof(DfavState, start_inputs) == 696, "DfavState.start_inputs at 696");
+DFAV_STATIC_ASSERT(offsetof(DfavState, n_arrivals) == 712, "DfavState.n_arrivals at 712");
+DFAV_STATIC_ASSERT(offsetof(DfavState, _pad) == 716, "DfavState._pad at 716");
+DFAV_STATIC_ASSERT(offsetof(DfavState, arrivals) == 720, "DfavState.arrivals at 720");
 
 /* Mode k, published by the supervisor after State k (docs/protocol.md, "Mode"). */
 #define DFAV_MODE_TYPE_NAME "dfav::Mode/v1"

@@ -12,7 +12,7 @@ use std::io::Write;
 /// The extra columns of a run's trace.csv, after `resample_inputs`.
 #[derive(Clone, Debug, Default)]
 pub struct ImperfectColumns {
-    /// `applied_arrival_t,arrivals` (`[link]` on).
+    /// `applied_arrival_t,arrivals,start_u_M,start_u_F` (`[link]` on).
     pub link: bool,
     /// `meas_<field>` for these fields (index into MEASURED_FIELDS).
     pub measured: Vec<usize>,
@@ -37,7 +37,7 @@ impl ImperfectColumns {
     pub fn header(&self) -> String {
         let mut h = String::new();
         if self.link {
-            h.push_str(",applied_arrival_t,arrivals");
+            h.push_str(",applied_arrival_t,arrivals,start_u_M,start_u_F");
         }
         for &f in &self.measured {
             h.push_str(",meas_");
@@ -70,6 +70,10 @@ impl ImperfectColumns {
                 if n.n_arrivals as usize > listed {
                     write!(w, ";+{} more", n.n_arrivals as usize - listed)?;
                 }
+            }
+            match next {
+                Some(n) => write!(w, ",{},{}", n.start_inputs[0], n.start_inputs[1])?,
+                None => write!(w, ",,")?,
             }
         }
         for &f in &self.measured {

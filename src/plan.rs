@@ -189,6 +189,7 @@ impl Plan {
                 out: &plan.out,
                 mode: plan.mode,
                 wait: plan.wait,
+                link_on: plan.scenario.link.is_on(),
             },
         );
         Ok(plan)
@@ -218,6 +219,8 @@ struct ProcessContext<'a> {
     out: &'a Path,
     mode: TimingMode,
     wait: WaitStrategy,
+    /// The scenario's command link is on (a replay of its run is the plant's too).
+    link_on: bool,
 }
 
 impl ProcessContext<'_> {
@@ -285,6 +288,7 @@ pub fn prestart_frame(args: &RunArgs) -> Result<PrestartFrame, PlanError> {
             out: &out,
             mode: TimingMode::Lockstep,
             wait,
+            link_on: false,
         },
     );
     for p in &mut processes {
@@ -325,7 +329,7 @@ fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
     ]
     .into_iter()
     .filter(|(role, _)| !args.external.contains(role))
-    .map(|(role, binary)| one(role.name(), binary, replay_args(args, role)))
+    .map(|(role, binary)| one(role.name(), binary, replay_args(args, role, plan.link_on)))
     .map(|p| {
         if p.name == "controller" {
             crate::remote::controller_process(&args.remote, p)
@@ -354,7 +358,7 @@ fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
     if args.restart_on_failure.iter().any(|r| r == "controller") {
         plant.push("--await-restart".into());
     }
-    plant.extend(replay_args(args, bus::Role::Plant));
+    plant.extend(replay_args(args, bus::Role::Plant, plan.link_on));
     v.push(one("plant", "dfav-plant", plant));
     v
 }
@@ -362,13 +366,22 @@ fn processes(args: &RunArgs, plan: &ProcessContext) -> Vec<ProcessPlan> {
 /// `dfav replay`: the controller answers with the recorded inputs; a what-if (`--replay-from
 /// T`) instead has the plant integrate them in place of the Commands before T, whoever holds
 /// the seats.
-fn replay_args(args: &RunArgs, role: bus::Role) -> Vec<String> {
+///
+/// A run recorded with the command link on is replayed by the plant too: it integrates each
+/// step's recorded start inputs and arrivals (the link would otherwise delay them again).
+fn replay_args(args: &RunArgs, role: bus::Role, link_on: bool) -> Vec<String> {
     let Some(trace) = &args.replay_inputs else {
         return vec![];
     };
     let trace = trace.display().to_string();
     match (role, args.replay_from) {
         (bus::Role::Controller, None) => vec!["--replay".into(), trace],
+        (bus::Role::Plant, None) if link_on => vec![
+            "--replay-inputs".into(),
+            trace,
+            "--replay-until".into(),
+            "inf".into(),
+        ],
         (bus::Role::Plant, Some(t)) => vec![
             "--replay-inputs".into(),
             trace,

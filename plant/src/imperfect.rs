@@ -3,11 +3,20 @@
 //! true State and the one the seats see. Both are off unless the scenario asks; then this is a
 //! pass-through and the loop is exactly the one without them.
 
+use bus::applied::LinkStep;
 use bus::{ArrivalMsg, LinkCounters, StateMsg, MAX_ARRIVALS_PER_STEP};
 use model::params::Params;
 use plant::link::{CommandLink, LinkModel};
 use plant::sensors::{SensorModel, Sensors};
 use plant::step_protocol::Inputs;
+
+/// A Command that took effect inside a recorded step: when (s), which, and its inputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecordedArrival {
+    pub t: f64,
+    pub seq: u64,
+    pub inputs: Inputs,
+}
 
 pub struct ImperfectLoop {
     link: Option<CommandLink>,
@@ -24,6 +33,13 @@ pub struct ImperfectLoop {
     /// Commands that took effect inside the step in progress.
     arrivals: [ArrivalMsg; MAX_ARRIVALS_PER_STEP],
     n_arrivals: u32,
+    /// The inputs the step in progress began with.
+    start: Inputs,
+    /// A replayed step's recorded arrivals (time, seq, inputs), and the next one's index.
+    recorded: Vec<RecordedArrival>,
+    next_recorded: usize,
+    /// The step in progress is a recorded one ([`begin_recorded`](Self::begin_recorded)).
+    replayed: bool,
 }
 
 impl ImperfectLoop {
@@ -45,7 +61,41 @@ impl ImperfectLoop {
             pending_ns: None,
             arrivals: [ArrivalMsg::default(); MAX_ARRIVALS_PER_STEP],
             n_arrivals: 0,
+            start: initial,
+            recorded: Vec::with_capacity(MAX_ARRIVALS_PER_STEP),
+            next_recorded: 0,
+            replayed: false,
         }
+    }
+
+    /// A replayed step k (`dfav replay` of a run with the link on, or a what-if before T): it
+    /// begins with the recorded `start` inputs and switches at the recorded arrivals, whatever
+    /// the link would do; the link holds the last recorded inputs for the steps after.
+    pub fn begin_recorded(&mut self, k: u64, t_k: f64, step: &LinkStep) -> (Inputs, Option<f64>) {
+        let start = Inputs::new(step.start.0, step.start.1);
+        let arrivals = step
+            .arrivals
+            .iter()
+            .map(|&(t, seq, u_c, u_f)| RecordedArrival {
+                t,
+                seq,
+                inputs: Inputs::new(u_c, u_f),
+            });
+        self.k = k;
+        self.t_k = t_k;
+        self.t_k_ns = self.step_ns(k);
+        self.n_arrivals = 0;
+        self.pending_ns = None;
+        self.start = start;
+        self.recorded.clear();
+        self.recorded.extend(arrivals);
+        self.next_recorded = 0;
+        self.replayed = true;
+        let last = self.recorded.last().map_or(start, |a| a.inputs);
+        if let Some(link) = self.link.as_mut() {
+            link.override_with(last);
+        }
+        (start, self.recorded.first().map(|a| a.t))
     }
 
     /// t_k in integer ns (exact for any rate that divides 1 s into whole ns).
@@ -86,6 +136,9 @@ impl ImperfectLoop {
         self.t_k_ns = self.step_ns(k);
         self.n_arrivals = 0;
         self.pending_ns = None;
+        self.recorded.clear();
+        self.replayed = false;
+        self.start = inputs;
         let Some(link) = self.link.as_mut() else {
             return (inputs, None);
         };
@@ -97,6 +150,7 @@ impl ImperfectLoop {
             link.send(seq, 0, self.t_k_ns, inputs);
         }
         let applied = link.take_effect_through(self.t_k_ns);
+        self.start = applied.inputs;
         (applied.inputs, self.next_switch(self.t_k_ns))
     }
 
@@ -111,20 +165,30 @@ impl ImperfectLoop {
 
     /// The step paused at the arrival it asked for: the inputs from there on, the next switch.
     pub fn at_switch(&mut self) -> (Inputs, Option<f64>) {
+        if let Some(&a) = self.recorded.get(self.next_recorded) {
+            self.next_recorded += 1;
+            self.note_arrival(a.t, a.seq, a.inputs);
+            return (a.inputs, self.recorded.get(self.next_recorded).map(|n| n.t));
+        }
         let (Some(link), Some(at_ns)) = (self.link.as_mut(), self.pending_ns) else {
             unreachable!("a switch the link did not ask for");
         };
         let applied = link.take_effect_through(at_ns);
+        let t = self.t_k + (at_ns - self.t_k_ns) as f64 * 1e-9;
+        self.note_arrival(t, applied.seq, applied.inputs);
+        (applied.inputs, self.next_switch(at_ns))
+    }
+
+    fn note_arrival(&mut self, t: f64, seq: u64, inputs: Inputs) {
         if (self.n_arrivals as usize) < MAX_ARRIVALS_PER_STEP {
             self.arrivals[self.n_arrivals as usize] = ArrivalMsg {
-                t: self.t_k + (at_ns - self.t_k_ns) as f64 * 1e-9,
-                seq: applied.seq,
-                u_m: applied.inputs.u_c,
-                u_f: applied.inputs.u_f,
+                t,
+                seq,
+                u_m: inputs.u_c,
+                u_f: inputs.u_f,
             };
         }
         self.n_arrivals += 1;
-        (applied.inputs, self.next_switch(at_ns))
     }
 
     /// At a contact at `t` inside the step, the Command resampled there (`received`, its
@@ -138,6 +202,18 @@ impl ImperfectLoop {
         inputs: Inputs,
         failsafe: bool,
     ) -> (Inputs, Option<f64>) {
+        if self.replayed {
+            // A replayed step keeps its inputs at a contact, unless the record has a Command
+            // taking effect right there.
+            while let Some(&a) = self.recorded.get(self.next_recorded).filter(|a| a.t <= t) {
+                self.next_recorded += 1;
+                self.note_arrival(a.t, a.seq, a.inputs);
+            }
+            let current = self.recorded[..self.next_recorded]
+                .last()
+                .map_or(self.start, |a| a.inputs);
+            return (current, self.recorded.get(self.next_recorded).map(|a| a.t));
+        }
         let Some(link) = self.link.as_mut() else {
             return (inputs, None);
         };
@@ -150,7 +226,12 @@ impl ImperfectLoop {
         if let Some(seq) = received {
             link.send(seq, sub, t_ns, inputs);
         }
+        let before = link.in_force();
         let applied = link.take_effect_through(t_ns);
+        if applied != before {
+            // Took effect at the contact itself (a delay of 0): listed as an arrival there.
+            self.note_arrival(t, applied.seq, applied.inputs);
+        }
         (applied.inputs, self.next_switch(t_ns))
     }
 
@@ -173,6 +254,7 @@ impl ImperfectLoop {
             delay_max_ns: s.delay_max_ns,
             jitter_sq_sum_ns2: s.jitter_sq_sum_ns2,
         };
+        msg.start_inputs = [self.start.u_c, self.start.u_f];
         msg.n_arrivals = self.n_arrivals;
         msg.arrivals = self.arrivals;
     }

@@ -201,13 +201,20 @@ fn run_once(
             commands.replayed(inputs);
         }
         let (u_c, u_f) = inputs;
-        let (start_inputs, first_switch) = imperfect.begin_step(
-            k,
-            output.t,
-            commands.fresh(),
-            Inputs::new(u_c, u_f),
-            commands.failsafe_flying() || replaying,
-        );
+        let recorded = what_if
+            .as_ref()
+            .filter(|_| replaying)
+            .and_then(|r| r.link_step(k));
+        let (start_inputs, first_switch) = match recorded {
+            Some(step) => imperfect.begin_recorded(k, output.t, step),
+            None => imperfect.begin_step(
+                k,
+                output.t,
+                commands.fresh(),
+                Inputs::new(u_c, u_f),
+                commands.failsafe_flying() || replaying,
+            ),
+        };
         if end.is_some() {
             commands.await_terminal(k, TERMINAL_COMMAND_WAIT, stop)?;
         }

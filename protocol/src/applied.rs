@@ -7,7 +7,11 @@
 //! Per step k the plant's inputs come in segments: from t_k to the first contact inside the
 //! step, between contacts, and from the last contact to t_k+1. trace.csv row k holds the last
 //! segment's inputs (`applied_u_M`, `applied_u_F`) and, in `resample_inputs`, the inputs in force
-//! before each contact (`t:u_M:u_F` entries joined by `;`). No I/O here: the caller reads the file.
+//! before each contact (`t:u_M:u_F` entries joined by `;`). A run with the command link on
+//! (`[link]`) also records the inputs each step began with (`start_u_M`, `start_u_F`) and the
+//! Commands that took effect inside it (`arrivals`, `t:seq:u_M:u_F`): a replay of such a run
+//! has the plant integrate those ([`LinkStep`]), at the recorded instants. No I/O here: the
+//! caller reads the file.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -59,7 +63,17 @@ impl std::error::Error for ReplayError {}
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct AppliedInputs {
     steps: HashMap<u64, Vec<(f64, f64)>>,
+    /// With the link on: each step's start inputs and arrivals.
+    link: HashMap<u64, LinkStep>,
     last: u64,
+}
+
+/// One step of a run with the link on, as recorded: the inputs it began with, and each Command
+/// that took effect inside it (t, seq, u_c, u_F), in time order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LinkStep {
+    pub start: (f64, f64),
+    pub arrivals: Vec<(f64, u64, f64, f64)>,
 }
 
 impl AppliedInputs {
@@ -85,7 +99,16 @@ impl AppliedInputs {
             col("applied_u_F")?,
             col("resample_inputs")?,
         );
+        let link_cols = match (
+            col("start_u_M").ok(),
+            col("start_u_F").ok(),
+            col("arrivals").ok(),
+        ) {
+            (Some(u), Some(f), Some(a)) => Some((u, f, a)),
+            _ => None,
+        };
         let mut steps = HashMap::new();
+        let mut link = HashMap::new();
         let mut last = 0;
         for (i, line) in lines.enumerate() {
             let n = i + 2;
@@ -117,11 +140,39 @@ impl AppliedInputs {
             }
             segments.push((number(cells[u])?, number(cells[f])?));
             steps.insert(k, segments);
+            if let Some((su, sf, a)) = link_cols {
+                let mut arrivals = vec![];
+                for entry in cells[a].split(';').filter(|e| !e.is_empty()) {
+                    let parts: Vec<&str> = entry.split(':').collect();
+                    if parts.len() != 4 {
+                        return Err(bad(
+                            n,
+                            format!("arrival `{entry}` is not t:seq:u_M:u_F (a step with more arrivals than a State lists cannot be replayed)"),
+                        ));
+                    }
+                    let seq = parts[1]
+                        .parse()
+                        .map_err(|_| bad(n, format!("arrival `{entry}`: seq is not a number")))?;
+                    arrivals.push((number(parts[0])?, seq, number(parts[2])?, number(parts[3])?));
+                }
+                let start = (number(cells[su])?, number(cells[sf])?);
+                link.insert(k, LinkStep { start, arrivals });
+            }
         }
         if steps.is_empty() {
             return Err(ReplayError(format!("{what}: no step with applied inputs")));
         }
-        Ok(AppliedInputs { steps, last })
+        Ok(AppliedInputs { steps, link, last })
+    }
+
+    /// Step k of a run with the link on (None: the run had it off, or no such step).
+    pub fn link_step(&self, k: u64) -> Option<&LinkStep> {
+        self.link.get(&k)
+    }
+
+    /// Was the run recorded with the link on?
+    pub fn has_link(&self) -> bool {
+        !self.link.is_empty()
     }
 
     /// The inputs of segment `segment` of step `k` (0: from t_k; i: after the i-th contact).
@@ -179,6 +230,11 @@ impl Replay {
         };
         self.step = k;
         self.inputs.inputs(k, self.segment)
+    }
+
+    /// Step k as a run with the link on recorded it (see [`AppliedInputs::link_step`]).
+    pub fn link_step(&self, k: u64) -> Option<&LinkStep> {
+        self.inputs.link_step(k)
     }
 
     /// Whether the step that starts at `t` (period `h`) is replayed: always, unless a what-if

@@ -274,6 +274,7 @@ pub fn structs() -> Vec<StructLayout> {
                 field!(StateMsg, measured, F64, 6),
                 field!(StateMsg, applied_arrival_ns, I64),
                 field!(StateMsg, link, Struct("DfavLinkCounters")),
+                field!(StateMsg, start_inputs, F64, 2),
                 field!(StateMsg, n_arrivals, U32),
                 field!(StateMsg, _pad, U32),
                 field!(StateMsg, arrivals, Struct("DfavArrival"), MAX_ARRIVALS_PER_STEP),

@@ -236,6 +236,9 @@ pub struct StateMsg {
     pub applied_arrival_ns: i64,
     /// The command link's counters so far (`[link]`; all 0 when it is off).
     pub link: LinkCounters,
+    /// The inputs (u_c, u_F) the step that produced this State began with (`[link]` on; the
+    /// record a replay needs with `arrivals`: 0 when it is off).
+    pub start_inputs: [f64; 2],
     /// Commands that took effect strictly inside the step that produced this State (the
     /// integrator split the step there), in time order; `n_arrivals` may exceed the array's
     /// length, then only the first MAX_ARRIVALS_PER_STEP are listed.
@@ -340,6 +343,7 @@ impl StateMsg {
             measured: pose_array(&o.pose),
             applied_arrival_ns: i64::MIN,
             link: LinkCounters::default(),
+            start_inputs: [0.0; 2],
             n_arrivals: 0,
             _pad: 0,
             arrivals: [ArrivalMsg::default(); MAX_ARRIVALS_PER_STEP],

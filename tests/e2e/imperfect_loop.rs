@@ -339,3 +339,61 @@ fn bad_link_and_sensor_values_name_their_key() {
         assert!(err.contains(needle), "{set}: `{needle}` not in {err}");
     }
 }
+
+/// `dfav replay` stays exact with the models on: the record carries every applied input with
+/// its instant (start inputs, arrivals inside steps, contacts inside steps), and the plant
+/// integrates those rather than delay the replayed inputs again. Also in realtime, where the
+/// link adds to the real latency; and a what-if from T, twice, is the same run twice.
+#[test]
+fn runs_with_models_on_replay_exactly() {
+    let models = [
+        "--set",
+        "link.delay=0.0013",
+        "--set",
+        "link.jitter={ dist = \"normal\", std = 0.001 }",
+        "--set",
+        "link.loss=0.05",
+        "--set",
+        "sensors.x.std=0.001",
+        "--set",
+        "sensors.phi.std=0.002",
+    ];
+    let w3 = scenario("w3.toml");
+    let out = out_dir("imperfect_replay_w3");
+    let mut args = vec![w3.as_str()];
+    args.extend(models);
+    fly(&out, &args);
+    let (h, rows) = trace(&out);
+    let inside = |name: &str| {
+        rows.iter()
+            .filter(|r| !cells(&h, r, name).is_empty())
+            .count()
+    };
+    assert!(inside("arrivals") > 100 && inside("resample_inputs") > 0);
+    crate::replay::assert_replays_exactly(&out);
+
+    let _slot = realtime_slot();
+    let out = out_dir("imperfect_replay_realtime");
+    let mut args = vec![w3.as_str(), "--mode", "realtime", "--duration", "6"];
+    args.extend(models);
+    fly(&out, &args);
+    crate::replay::assert_replays_exactly(&out);
+    drop(_slot);
+
+    let a = out_dir("imperfect_whatif_a");
+    let b = out_dir("imperfect_whatif_b");
+    for what_if in [&a, &b] {
+        let o = crate::replay::replay(
+            &out,
+            what_if,
+            &["--from", "3", "--controller", "stock", "--no-bridge"],
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    assert!(trace_text(&a) == trace_text(&b), "a what-if twice differs");
+}
