@@ -230,9 +230,11 @@ pub fn hold_recorder(run_id: &str) -> Result<HeldRecorder, LaunchError> {
                 &setup.timing,
                 setup.period_ns,
                 setup.phase_names,
-                setup.figures,
-                setup.flight_quality,
-                setup.columns,
+                crate::record::Feeds {
+                    figures: setup.figures,
+                    flight_quality: setup.flight_quality,
+                    columns: setup.columns,
+                },
             );
             match recorder {
                 Ok(recorder) => {

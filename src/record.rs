@@ -317,6 +317,14 @@ fn open_outputs(
     Ok((trace, timing))
 }
 
+/// What the recorder computes from the rows besides writing them: the key figures, the flight
+/// quality, and the imperfect loop's columns and realised noise.
+pub struct Feeds {
+    pub figures: crate::figures::Figures,
+    pub flight_quality: crate::flight_quality::FlightQualityFeed,
+    pub columns: ImperfectColumns,
+}
+
 impl Recorder {
     /// Open trace.csv and timing.csv, throw away what a run before left in the subscribers (a
     /// resident run's; the processes are held at their gates, nothing is published) and
@@ -327,10 +335,13 @@ impl Recorder {
         timing_path: &std::path::Path,
         period_ns: u64,
         phase_names: Vec<String>,
-        figures: crate::figures::Figures,
-        flight_quality: crate::flight_quality::FlightQualityFeed,
-        columns: ImperfectColumns,
+        feeds: Feeds,
     ) -> Result<Recorder, (String, Box<RecorderPorts>)> {
+        let Feeds {
+            figures,
+            flight_quality,
+            columns,
+        } = feeds;
         let (trace, timing) = match open_outputs(trace_path, timing_path, &columns) {
             Ok(files) => files,
             Err(e) => return Err((e, Box::new(ports))),

@@ -65,6 +65,8 @@ pub struct Sensors {
     pub delay: f64,
     /// Seed of the noise draws (the draw of field f at step k depends only on the seed, k, f).
     pub seed: u64,
+    /// Multiplies every field's std (one knob for a sweep over the noise level).
+    pub noise_scale: f64,
     pub x: Noise,
     pub z: Noise,
     pub phi: Noise,
@@ -78,6 +80,7 @@ impl Default for Sensors {
         Sensors {
             delay: 0.0,
             seed: 1,
+            noise_scale: 1.0,
             x: Noise::default(),
             z: Noise::default(),
             phi: Noise::default(),
@@ -112,9 +115,13 @@ impl Noise {
 }
 
 impl Sensors {
-    /// The fields' models in the pose's order ([`MEASURED_FIELDS`]).
+    /// The fields' models in the pose's order ([`MEASURED_FIELDS`]), stds scaled by
+    /// `noise_scale`.
     pub fn fields(&self) -> [Noise; 6] {
-        [self.x, self.z, self.phi, self.xd, self.zd, self.phid]
+        [self.x, self.z, self.phi, self.xd, self.zd, self.phid].map(|n| Noise {
+            std: n.std * self.noise_scale,
+            ..n
+        })
     }
 
     /// `delay` in steps at `rate`: rounded up (a sample is taken at each step), with a
@@ -175,7 +182,7 @@ impl Guards {
     /// quantisation give: contact_in = offset + 0.5 σ, contact_out = offset + 2 σ, confirm =
     /// 5 ms when σ > 0 (docs/imperfect-loop.md works out the false-contact odds).
     pub fn resolve(&self, sensors: &Sensors, rate: f64, lever: f64) -> GuardFilter {
-        let (x, z, phi) = (sensors.x, sensors.z, sensors.phi);
+        let [x, z, phi, ..] = sensors.fields();
         let sigma = (x.std.max(z.std).powi(2) + (lever * phi.std).powi(2)).sqrt();
         let offset = x.bias.abs().max(z.bias.abs())
             + lever * phi.bias.abs()
@@ -335,6 +342,12 @@ impl Link {
 impl Sensors {
     pub fn validate(&self) -> Result<(), ImperfectError> {
         check_duration("sensors.delay", self.delay)?;
+        check(
+            "sensors.noise_scale",
+            self.noise_scale,
+            self.noise_scale >= 0.0,
+            "a factor >= 0",
+        )?;
         for (name, noise) in MEASURED_FIELDS.iter().zip(self.fields()) {
             let key = |k: &str| format!("sensors.{name}.{k}");
             check(&key("std"), noise.std, noise.std >= 0.0, "a std >= 0")?;
