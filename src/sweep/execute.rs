@@ -282,7 +282,7 @@ fn write_outputs(
     if !records.is_empty() {
         let name = file.file_stem().map(|s| s.to_string_lossy().into_owned());
         let title = format!(
-            "{}: final mode of {} run(s)",
+            "{}: outcome of {} run(s)",
             name.unwrap_or_default(),
             records.len()
         );

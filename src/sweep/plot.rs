@@ -1,13 +1,28 @@
 //! outcome.png: every point over the first one or two swept paths, coloured by its final mode
-//! (one path: the simulated time at the end on the vertical axis). Values that are not numbers
+//! and, for a mission, whether it was done (`L · mission done` against a run that ended in L
+//! at the horizon) (one path: the simulated time at the end on the vertical axis). Values that are not numbers
 //! (a choice of strings) are placed at their rank among the values the sweep took.
 
 use super::results::PointRecord;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// A colour per final mode (the plant's modes), grey for a run that gave none.
+/// What a point's marker says: its final mode, and ` · mission done` when the supervisor
+/// declared the mission done.
+fn outcome(r: &PointRecord) -> String {
+    if r.end == "mission done" {
+        format!("{} · mission done", r.final_mode)
+    } else {
+        r.final_mode.clone()
+    }
+}
+
+/// A colour per final mode (the plant's modes), grey for a run that gave none, dark green for a
+/// mission done.
 fn mode_colour(mode: &str) -> RGBColor {
+    if mode.ends_with("mission done") {
+        return RGBColor(0x00, 0x64, 0x00);
+    }
     match mode {
         "FF" => RGBColor(0x2c, 0xa0, 0x2c),
         "L" => RGBColor(0x1f, 0x77, 0xb4),
@@ -102,12 +117,18 @@ pub fn plot(
             "t_end (s, simulated)".to_string(),
         )
     };
+    let outcomes: Vec<String> = records.iter().map(outcome).collect();
     let (w, h) = (1000u32, 760u32);
+    let legend_w = if outcomes.iter().any(|o| o.len() > 6) {
+        250
+    } else {
+        170
+    };
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     let e = |err: DrawingAreaErrorKind<_>| format!("{}: {err}", path.display());
     root.fill(&WHITE).map_err(e)?;
-    let (mut area, legend) = root.split_horizontally(w - 170);
-    for line in crate::plot_font::title_lines(title, w - 170 - 32, 22) {
+    let (mut area, legend) = root.split_horizontally(w - legend_w);
+    for line in crate::plot_font::title_lines(title, w - legend_w - 32, 22) {
         area = area.titled(&line, ("sans-serif", 22)).map_err(e)?;
     }
     let mut chart = ChartBuilder::on(&area)
@@ -129,15 +150,15 @@ pub fn plot(
     let cell = ((w as f64 - 400.0) / distinct(&x.coords) as f64)
         .min((h as f64 - 130.0) / distinct(&y.coords) as f64);
     let radius = (cell * 0.45).clamp(2.0, 14.0) as i32;
-    let mut modes: Vec<&str> = records.iter().map(|r| r.final_mode.as_str()).collect();
+    let mut modes: Vec<&str> = outcomes.iter().map(String::as_str).collect();
     modes.sort();
     modes.dedup();
     legend
-        .draw(&Text::new("final mode", (12, 40), ("sans-serif", 17)))
+        .draw(&Text::new("outcome", (12, 40), ("sans-serif", 17)))
         .map_err(e)?;
     for (row, mode) in modes.into_iter().enumerate() {
         let colour = mode_colour(mode);
-        let count = records.iter().filter(|r| r.final_mode == mode).count();
+        let count = outcomes.iter().filter(|o| *o == mode).count();
         let label = format!("{} ({count})", if mode.is_empty() { "error" } else { mode });
         let y0 = 76 + 28 * row as i32;
         legend
@@ -148,10 +169,10 @@ pub fn plot(
             .map_err(e)?;
         chart
             .draw_series(
-                records
+                outcomes
                     .iter()
                     .enumerate()
-                    .filter(|(_, r)| r.final_mode == mode)
+                    .filter(|(_, o)| *o == mode)
                     .map(|(i, _)| Circle::new((x.coords[i], y.coords[i]), radius, colour.filled())),
             )
             .map_err(e)?;
