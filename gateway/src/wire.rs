@@ -84,7 +84,7 @@ mod tests {
     #[test]
     fn the_layout_docs_remote_md_gives() {
         use std::mem::{offset_of, size_of};
-        assert_eq!(size_of::<StateMsg>(), 576);
+        assert_eq!(size_of::<StateMsg>(), 976);
         assert_eq!(size_of::<ModeMsg>(), 192);
         assert_eq!(size_of::<CommandMsg>(), 352);
         assert_eq!(offset_of!(StateMsg, t), 24);
@@ -97,6 +97,12 @@ mod tests {
         assert_eq!(offset_of!(StateMsg, applied_command_seq), 456);
         assert_eq!(offset_of!(StateMsg, timing), 464);
         assert_eq!(offset_of!(StateMsg, deadline_misses), 528);
+        assert_eq!(offset_of!(StateMsg, measured), 576);
+        assert_eq!(offset_of!(StateMsg, applied_arrival_ns), 624);
+        assert_eq!(offset_of!(StateMsg, link), 632);
+        assert_eq!(offset_of!(StateMsg, start_inputs), 696);
+        assert_eq!(offset_of!(StateMsg, n_arrivals), 712);
+        assert_eq!(offset_of!(StateMsg, arrivals), 720);
         assert_eq!(offset_of!(ModeMsg, est_mode), 40);
         assert_eq!(offset_of!(ModeMsg, flags), 52);
         assert_eq!(offset_of!(ModeMsg, phase_t0), 56);

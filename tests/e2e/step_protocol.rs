@@ -13,6 +13,19 @@ const T_TOL: f64 = 1e-9;
 /// The variants of `file` to compare: the file as is, and for the scenarios defined for both
 /// vehicle variants, the other one (plant and controller together).
 fn variants(file: &str, s: &Scenario) -> Vec<Vec<String>> {
+    if s.link.is_on() || s.sensors.is_on() {
+        // The in-process chain has neither the command link nor the sensors: such a file is
+        // compared with them off (tests/e2e/imperfect_loop.rs flies it with them on).
+        return vec![[
+            "link.delay=0",
+            "link.loss=0",
+            "link.jitter={ dist = \"none\" }",
+            "sensors.delay=0",
+            "sensors.noise_scale=0",
+        ]
+        .map(String::from)
+        .to_vec()];
+    }
     let mut v = vec![Vec::new()];
     let both = ["to1-", "to2-", "w1.", "w3."]
         .iter()
@@ -110,6 +123,7 @@ macro_rules! scenario_tests {
 }
 
 scenario_tests! {
+    bench_profile => "bench-profile.toml",
     d1 => "d1.toml",
     hover_step => "hover-step.toml",
     mission => "mission.toml",
