@@ -43,10 +43,7 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
         });
     }
     if let Some(id) = &opts.run_id {
-        protocol::validate_run_id(id).map_err(|e| GatewayError::Usage {
-            flag: "--run-id",
-            why: e.to_string(),
-        })?;
+        protocol::validate_run_id(id).map_err(GatewayError::RunId)?;
     }
     let name = opts
         .domain
@@ -82,10 +79,8 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
         dom.dir.display()
     );
     let scenario_file = dom.scenario_file();
-    std::fs::write(&scenario_file, &info.scenario).map_err(|e| GatewayError::Io {
-        path: scenario_file.clone(),
-        why: e.to_string(),
-    })?;
+    std::fs::write(&scenario_file, &info.scenario)
+        .map_err(|e| GatewayError::io(&scenario_file, e))?;
     let mut controller = None;
     let relayed = remote::relay(
         &session,
@@ -217,8 +212,9 @@ pub fn claim(session: &Session, info: &RunInfo, name: &str) -> Result<String, Ga
     while let Ok(reply) = replies.recv() {
         let Ok(sample) = reply.result() else { continue };
         let text = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
-        return match Verdict::from_json(&text).map_err(|why| {
-            GatewayError::Protocol(format!("the answer to the claim on {key}: {why}"))
+        return match Verdict::from_json(&text).map_err(|source| GatewayError::Answer {
+            key: key.clone(),
+            source,
         })? {
             Verdict::Granted { token } => Ok(token),
             Verdict::Refused { why } => Err(GatewayError::Refused(why)),
@@ -236,10 +232,7 @@ fn start_controller(
     opts: &AttachOptions,
     scenario_file: &std::path::Path,
 ) -> Result<Child, GatewayError> {
-    let exe = std::env::current_exe().map_err(|e| GatewayError::Io {
-        path: PathBuf::from("/proc/self/exe"),
-        why: e.to_string(),
-    })?;
+    let exe = std::env::current_exe().map_err(|e| GatewayError::io("/proc/self/exe", e))?;
     let path = exe.with_file_name("dfav-controller");
     Command::new(&path)
         .args(["--run-id", &info.run_id, "--scenario"])
@@ -248,9 +241,10 @@ fn start_controller(
         .arg("--die-with-parent")
         .args(&opts.controller_args)
         .spawn()
-        .map_err(|e| GatewayError::Io {
+        .map_err(|source| GatewayError::Io {
             path,
-            why: format!("cannot start the controller: {e}"),
+            doing: Some("cannot start the controller"),
+            source,
         })
 }
 

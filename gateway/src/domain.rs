@@ -53,10 +53,7 @@ impl Domain {
         use std::os::unix::fs::DirBuilderExt;
         validate_name(name)?;
         let dir = base.join(format!("dfav-domain-uid{uid}-{name}"));
-        let io = |path: &Path, e: std::io::Error| GatewayError::Io {
-            path: path.to_path_buf(),
-            why: e.to_string(),
-        };
+        let io = |path: &Path, e: std::io::Error| GatewayError::io(path, e);
         std::fs::DirBuilder::new()
             .recursive(true)
             .mode(0o700)

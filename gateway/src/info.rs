@@ -2,7 +2,6 @@
 //! that the remote side needs no files: the run id, the protocol version, the timing mode and
 //! the resolved scenario (TOML text, as the run's processes read it).
 
-use crate::GatewayError;
 use bus::process::TimingMode;
 use serde_json::{json, Value};
 
@@ -27,43 +26,84 @@ impl RunInfo {
     }
 
     /// Read a reply; a run of another protocol version is refused here, before anything starts.
-    pub fn from_json(text: &str) -> Result<RunInfo, GatewayError> {
-        let bad = |why: String| GatewayError::Protocol(format!("the run's description: {why}"));
-        let v: Value = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
-        let field = |name: &str| v.get(name).ok_or_else(|| bad(format!("no field `{name}`")));
-        let run_id = field("run_id")?
-            .as_str()
-            .ok_or_else(|| bad("`run_id` is not a string".into()))?
-            .to_string();
-        protocol::validate_run_id(&run_id).map_err(|e| bad(e.to_string()))?;
-        let protocol = field("protocol")?
-            .as_u64()
-            .ok_or_else(|| bad("`protocol` is not a number".into()))? as u32;
+    pub fn from_json(text: &str) -> Result<RunInfo, RunInfoError> {
+        let v: Value = serde_json::from_str(text).map_err(RunInfoError::NotJson)?;
+        let field = |name: &'static str| v.get(name).ok_or(RunInfoError::NoField(name));
+        let string = |name: &'static str| {
+            field(name)?.as_str().ok_or(RunInfoError::NotA {
+                field: name,
+                kind: "a string",
+            })
+        };
+        let run_id = string("run_id")?.to_string();
+        protocol::validate_run_id(&run_id).map_err(RunInfoError::RunId)?;
+        let protocol = field("protocol")?.as_u64().ok_or(RunInfoError::NotA {
+            field: "protocol",
+            kind: "a number",
+        })? as u32;
         if protocol != protocol::PROTOCOL_VERSION {
-            return Err(bad(format!(
-                "run {run_id} speaks protocol {protocol}, this side {}",
-                protocol::PROTOCOL_VERSION
-            )));
+            return Err(RunInfoError::OtherProtocol { run_id, protocol });
         }
         let mode = match field("mode")?.as_str() {
             Some("lockstep") => TimingMode::Lockstep,
             Some("realtime") => TimingMode::Realtime,
-            other => {
-                return Err(bad(format!(
-                    "`mode` {other:?} is neither lockstep nor realtime"
-                )))
-            }
+            other => return Err(RunInfoError::Mode(other.map(str::to_string))),
         };
-        let scenario = field("scenario")?
-            .as_str()
-            .ok_or_else(|| bad("`scenario` is not a string".into()))?
-            .to_string();
+        let scenario = string("scenario")?.to_string();
         Ok(RunInfo {
             run_id,
             protocol,
             mode,
             scenario,
         })
+    }
+}
+
+/// Why a run's description cannot be used.
+#[derive(Debug)]
+pub enum RunInfoError {
+    NotJson(serde_json::Error),
+    NoField(&'static str),
+    NotA {
+        field: &'static str,
+        kind: &'static str,
+    },
+    RunId(protocol::RunIdError),
+    /// The run speaks another protocol version than this side.
+    OtherProtocol {
+        run_id: String,
+        protocol: u32,
+    },
+    /// `mode` is neither lockstep nor realtime (None: not a string).
+    Mode(Option<String>),
+}
+
+impl std::fmt::Display for RunInfoError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunInfoError::NotJson(_) => f.write_str("not JSON"),
+            RunInfoError::NoField(name) => write!(f, "no field `{name}`"),
+            RunInfoError::NotA { field, kind } => write!(f, "`{field}` is not {kind}"),
+            RunInfoError::RunId(_) => f.write_str("`run_id`"),
+            RunInfoError::OtherProtocol { run_id, protocol } => write!(
+                f,
+                "run {run_id} speaks protocol {protocol}, this side {}",
+                protocol::PROTOCOL_VERSION
+            ),
+            RunInfoError::Mode(other) => {
+                write!(f, "`mode` {other:?} is neither lockstep nor realtime")
+            }
+        }
+    }
+}
+
+impl std::error::Error for RunInfoError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RunInfoError::NotJson(e) => Some(e),
+            RunInfoError::RunId(e) => Some(e),
+            _ => None,
+        }
     }
 }
 
@@ -85,7 +125,11 @@ mod tests {
     #[test]
     fn another_protocol_version_is_refused() {
         let text = r#"{"run_id":"a","protocol":1,"mode":"lockstep","scenario":""}"#;
-        let e = RunInfo::from_json(text).unwrap_err();
-        assert!(e.to_string().contains("speaks protocol 1"), "{e}");
+        let e = crate::GatewayError::from(RunInfo::from_json(text).unwrap_err());
+        assert!(
+            e.message()
+                .starts_with("the run's description: run a speaks protocol 1"),
+            "{e}"
+        );
     }
 }

@@ -22,9 +22,9 @@ pub enum Role {
 /// `role`, nothing else listening, no scouting by multicast or gossip.
 pub fn config(role: &Role, file: Option<&Path>) -> Result<Config, GatewayError> {
     let mut c = match file {
-        Some(f) => Config::from_file(f).map_err(|e| GatewayError::Config {
+        Some(f) => Config::from_file(f).map_err(|source| GatewayError::Config {
             file: f.to_path_buf(),
-            why: e.to_string(),
+            source,
         })?,
         None => Config::default(),
     };

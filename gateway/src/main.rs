@@ -201,7 +201,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("dfav-gateway: error: {e}");
+            eprintln!("dfav-gateway: error: {}", e.message());
             ExitCode::from(e.exit_code())
         }
     }

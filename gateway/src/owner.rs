@@ -34,23 +34,49 @@ impl Claim {
         json!({"protocol": self.protocol, "name": self.name}).to_string()
     }
 
-    pub fn from_json(text: &str) -> Result<Claim, String> {
-        let v: Value = serde_json::from_str(text).map_err(|e| format!("not JSON ({e})"))?;
+    pub fn from_json(text: &str) -> Result<Claim, MessageError> {
+        let v: Value = serde_json::from_str(text).map_err(MessageError::NotJson)?;
         let protocol = v
             .get("protocol")
             .and_then(Value::as_u64)
-            .ok_or("no number `protocol`")? as u32;
+            .ok_or(MessageError::Invalid("no number `protocol`"))? as u32;
         let name = v
             .get("name")
             .and_then(Value::as_str)
-            .ok_or("no string `name`")?;
+            .ok_or(MessageError::Invalid("no string `name`"))?;
         if name.is_empty() || name.len() > 200 {
-            return Err("`name` must be 1 to 200 bytes".into());
+            return Err(MessageError::Invalid("`name` must be 1 to 200 bytes"));
         }
         Ok(Claim {
             protocol,
             name: name.to_string(),
         })
+    }
+}
+
+/// A claim or a verdict that cannot be read: not JSON, or a field missing or out of range.
+#[derive(Debug)]
+pub enum MessageError {
+    NotJson(serde_json::Error),
+    /// What is missing or wrong, in words.
+    Invalid(&'static str),
+}
+
+impl std::fmt::Display for MessageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MessageError::NotJson(_) => f.write_str("not JSON"),
+            MessageError::Invalid(why) => f.write_str(why),
+        }
+    }
+}
+
+impl std::error::Error for MessageError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            MessageError::NotJson(e) => Some(e),
+            MessageError::Invalid(_) => None,
+        }
     }
 }
 
@@ -71,14 +97,14 @@ impl Verdict {
         }
     }
 
-    pub fn from_json(text: &str) -> Result<Verdict, String> {
-        let v: Value = serde_json::from_str(text).map_err(|e| format!("not JSON ({e})"))?;
+    pub fn from_json(text: &str) -> Result<Verdict, MessageError> {
+        let v: Value = serde_json::from_str(text).map_err(MessageError::NotJson)?;
         match v.get("granted").and_then(Value::as_bool) {
             Some(true) => {
                 let token = v
                     .get("token")
                     .and_then(Value::as_str)
-                    .ok_or("a grant without `token`")?;
+                    .ok_or(MessageError::Invalid("a grant without `token`"))?;
                 Ok(Verdict::Granted {
                     token: token.to_string(),
                 })
@@ -90,7 +116,7 @@ impl Verdict {
                     .unwrap_or("no reason given")
                     .to_string(),
             }),
-            None => Err("no boolean `granted`".into()),
+            None => Err(MessageError::Invalid("no boolean `granted`")),
         }
     }
 }

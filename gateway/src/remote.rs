@@ -90,10 +90,16 @@ pub fn relay(
                 let keys = (run.as_str(), token.as_str());
                 forward_commands(&session, keys, wait, &terminal, &quit, &stop, ready_tx)
             })
-            .map_err(|e| GatewayError::Bus(format!("cannot start the command thread: {e}")))?;
+            .map_err(|e| GatewayError::Thread {
+                what: "cannot start the command thread",
+                source: Some(e),
+            })?;
         ready_rx
             .recv()
-            .map_err(|_| GatewayError::Bus("the command thread ended at start".into()))??;
+            .map_err(|_| GatewayError::Thread {
+                what: "the command thread ended at start",
+                source: None,
+            })??;
         t
     };
     let result = (|| {
@@ -181,7 +187,10 @@ pub fn relay(
     quit.store(true, Ordering::Release);
     let forwarded = commands
         .join()
-        .map_err(|_| GatewayError::Bus("the command thread panicked".into()))?;
+        .map_err(|_| GatewayError::Thread {
+            what: "the command thread panicked",
+            source: None,
+        })?;
     let end = if result.is_ok() {
         life::DONE
     } else {

@@ -95,12 +95,9 @@ fn lock(o: &Owners) -> std::sync::MutexGuard<'_, Ownership> {
 pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
     let args = &opts.args;
     let stop = StopFlag::install();
-    let scenario = std::fs::read_to_string(&args.scenario).map_err(|e| GatewayError::Io {
-        path: args.scenario.clone(),
-        why: e.to_string(),
-    })?;
-    let sc =
-        scenario::Scenario::load(&args.scenario).map_err(|e| GatewayError::Bus(e.to_string()))?;
+    let scenario = std::fs::read_to_string(&args.scenario)
+        .map_err(|e| GatewayError::io(&args.scenario, e))?;
+    let sc = scenario::Scenario::load(&args.scenario)?;
     let h = 1.0 / args.rate.unwrap_or(sc.sim.rate);
     let info = RunInfo {
         run_id: args.run_id.clone(),
@@ -138,7 +135,10 @@ pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
                 ended.store(true, Ordering::Release);
                 r
             })
-            .map_err(|e| GatewayError::Bus(format!("cannot start the downlink thread: {e}")))?
+            .map_err(|e| GatewayError::Thread {
+                what: "cannot start the downlink thread",
+                source: Some(e),
+            })?
     };
     let up = uplink(&session, opts, h, &tx, up_ready_tx, &stop, &down_ended);
     if up.is_err() {
@@ -146,7 +146,10 @@ pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
     }
     let down = down
         .join()
-        .map_err(|_| GatewayError::Bus("the downlink thread panicked".into()))?;
+        .map_err(|_| GatewayError::Thread {
+            what: "the downlink thread panicked",
+            source: None,
+        })?;
     drop(zenoh);
     let _ = session.close().wait();
     report_ownership(args, &owners);
@@ -227,7 +230,8 @@ fn declare_sim_side(
                     }
                     (Err(why), _) => Verdict::Refused {
                         why: format!(
-                            "a claim must be JSON {{\"protocol\": N, \"name\": \"...\"}}: {why}"
+                            "a claim must be JSON {{\"protocol\": N, \"name\": \"...\"}}: {}",
+                            crate::error::chain(&why)
                         ),
                     },
                     (_, Err(e)) => Verdict::Refused {
@@ -459,7 +463,10 @@ fn downlink(
     let mut heartbeat = Heartbeat::new(&bus)?;
     up_ready
         .recv()
-        .map_err(|_| GatewayError::Bus("the uplink could not start".into()))?;
+        .map_err(|_| GatewayError::Thread {
+            what: "the uplink could not start",
+            source: None,
+        })?;
     eprintln!(
         "dfav-gateway: waiting for a remote seat to claim {} (dfav attach controller, or a seat of the Python package)",
         keys::claim(&args.run_id)

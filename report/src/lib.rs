@@ -485,6 +485,175 @@ pub struct TraceChecksum {
     pub fnv1a64: String,
 }
 
+/// The parts of report.json that other programs write and the launcher copies in as JSON (the
+/// viewer-bridge's summary, the gateway's seat.json, an `--inject` fault as applied, a replay's
+/// verdict), as types for their readers: [`Report::bridge_summary`], [`Report::injections`],
+/// [`Report::remote_seat`], [`Report::replay_verdict`]. The report keeps them as values so that
+/// what the launcher writes stays what those programs wrote; these types name every key they
+/// write today (python/dfav/report.py checks the same keys against a real run).
+impl Report {
+    /// report.json `bridge`: the viewer-bridge's summary, or what became of it (None without a
+    /// bridge).
+    pub fn bridge_summary(&self) -> Option<BridgeSummary> {
+        typed(&self.bridge, "bridge")
+    }
+
+    /// report.json `reliability.injections`, each `--inject` fault as applied.
+    pub fn injections(&self) -> Vec<Injection> {
+        self.reliability
+            .injections
+            .iter()
+            .map(|v| typed(v, "reliability.injections[]").expect("an injection is an object"))
+            .collect()
+    }
+
+    /// report.json `reliability.remote_seat` (the gateway's seat.json), when a seat was served.
+    pub fn remote_seat(&self) -> Option<RemoteSeat> {
+        self.reliability
+            .remote_seat
+            .as_ref()
+            .and_then(|v| typed(v, "reliability.remote_seat"))
+    }
+
+    /// report.json `replay`, in the report of `dfav replay`.
+    pub fn replay_verdict(&self) -> Option<ReplayVerdict> {
+        self.replay.as_ref().and_then(|v| typed(v, "replay"))
+    }
+}
+
+/// `v` as a `T`; None when `v` is null. Panics naming `what` when `v` is not a `T`: these parts
+/// are written by dfav's own programs, so a mismatch is a bug to fix here.
+fn typed<T: serde::de::DeserializeOwned>(v: &Value, what: &str) -> Option<T> {
+    if v.is_null() {
+        return None;
+    }
+    Some(
+        serde_json::from_value(v.clone())
+            .unwrap_or_else(|e| panic!("report.json {what} is not what dfav writes: {e}: {v}")),
+    )
+}
+
+/// report.json `bridge`: the viewer-bridge's summary line (viewer-bridge's `Summary`), or, when
+/// the bridge died, `died`, `status`, `at_step` and `recording`. Every field is optional because
+/// the two shapes share none.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeSummary {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bridge_drops: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bus_gaps: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps_logged: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode_gaps: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command_gaps: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub live_drops: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub live_steps_logged: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file_segments: Option<u32>,
+    /// How the bridge's input ended ("terminal state", "plant gone", ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub errors: Option<Vec<String>>,
+    /// The bridge died during the run (the launcher's note instead of a summary).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub died: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at_step: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+}
+
+/// One `--inject` fault as applied (report.json `reliability.injections[]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Injection {
+    pub spec: String,
+    /// `true`/`false` when the launcher applied it; "by the publishing process" for a fault the
+    /// publishing process applies itself.
+    pub applied: Applied,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recorder_step: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sim_time_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monotonic_ns: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pid: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// [`Injection::applied`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Applied {
+    /// Whether the launcher applied it.
+    Launcher(bool),
+    /// Who applied it instead ("by the publishing process").
+    By(String),
+}
+
+impl Default for Applied {
+    fn default() -> Applied {
+        Applied::Launcher(false)
+    }
+}
+
+/// report.json `reliability.remote_seat`: the gateway's seat.json.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RemoteSeat {
+    /// The name of the claimant that held the seat (None: nobody did).
+    pub holder: Option<String>,
+    pub refused_claims: u64,
+    pub ignored_foreign_commands: u64,
+    pub ignored_foreign_seat_tokens: u64,
+}
+
+/// report.json `replay`: the verdict of `dfav replay`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayVerdict {
+    /// The run folder replayed.
+    pub of: String,
+    pub run_id: String,
+    pub timing_mode: String,
+    /// `--from`, the time the replay takes over from (None: the whole run).
+    pub from: Option<f64>,
+    /// Who flew each seat before `from` (None without `--from`).
+    pub controller: Option<String>,
+    pub supervisor: Option<String>,
+    pub exact: bool,
+    pub compared: ReplayCompared,
+    /// The first differing trace.csv cell or row count (None: none).
+    pub first_difference: Option<Value>,
+    /// The first differing plant event (None: none).
+    pub event_difference: Option<Value>,
+    pub summary: String,
+}
+
+/// [`ReplayVerdict::compared`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayCompared {
+    pub rows: u64,
+    pub rows_original: u64,
+    pub rows_replay: u64,
+    pub up_to_t: Option<f64>,
+    pub columns: Vec<String>,
+    pub events: bool,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use serde_json::Value;
+use dfav_report::Report;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -39,7 +39,7 @@ pub fn out_dir(test: &str) -> PathBuf {
 }
 
 /// `dfav run ARGS --out DIR`; panics with the output if it fails.
-pub fn run_ok(out: &Path, args: &[&str]) -> Value {
+pub fn run_ok(out: &Path, args: &[&str]) -> Report {
     let o = run(out, args);
     assert!(
         o.status.success(),
@@ -61,19 +61,14 @@ pub fn run(out: &Path, args: &[&str]) -> Output {
         .expect("dfav runs")
 }
 
-pub fn report(out: &Path) -> Value {
-    let text = std::fs::read_to_string(out.join("report.json")).expect("report.json written");
-    serde_json::from_str(&text).expect("report.json is JSON")
+/// The run folder's report.json, read as the launcher wrote it (`dfav_report::Report`).
+pub fn report(out: &Path) -> Report {
+    Report::read(&out.join("report.json")).unwrap_or_else(|e| panic!("report.json: {e}"))
 }
 
 /// Plant mode names of report.modes, in order.
-pub fn mode_sequence(report: &Value) -> Vec<String> {
-    report["modes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m["mode"].as_str().unwrap().to_string())
-        .collect()
+pub fn mode_sequence(report: &Report) -> Vec<String> {
+    report.modes.iter().map(|m| m.mode.clone()).collect()
 }
 
 /// The trace as rows of named columns.

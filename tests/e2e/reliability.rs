@@ -5,7 +5,7 @@
 //! rerun right after. No wall-clock thresholds: lockstep carries the exact assertions.
 
 use crate::common::*;
-use serde_json::Value;
+use dfav_report::{Applied, FailsafeCause, FailsafeSpan, Failure, InputHygiene, Report};
 use std::path::Path;
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
@@ -17,7 +17,7 @@ fn run_id(test: &str) -> String {
 }
 
 /// `dfav run HOVER ARGS --run-id ID --out DIR`, report.json parsed.
-fn run_with(test: &str, args: &[&str]) -> (Output, Value, std::path::PathBuf) {
+fn run_with(test: &str, args: &[&str]) -> (Output, Report, std::path::PathBuf) {
     let out = out_dir(&format!("reliability_{test}"));
     let id = run_id(test);
     let mut all = vec![scenario(HOVER)];
@@ -30,24 +30,16 @@ fn run_with(test: &str, args: &[&str]) -> (Output, Value, std::path::PathBuf) {
     (o, r, out)
 }
 
-fn spans(r: &Value) -> Vec<Value> {
-    r["reliability"]["failsafe"]["spans"]
-        .as_array()
-        .unwrap()
-        .clone()
+fn spans(r: &Report) -> Vec<FailsafeSpan> {
+    r.reliability.failsafe.spans.clone()
 }
 
-fn failure<'a>(r: &'a Value, process: &str) -> &'a Value {
-    r["reliability"]["failures"]
-        .as_array()
-        .unwrap()
+fn failure<'a>(r: &'a Report, process: &str) -> &'a Failure {
+    r.reliability
+        .failures
         .iter()
-        .find(|f| f["process"] == process)
-        .unwrap_or_else(|| panic!("no failure of {process}: {}", r["reliability"]))
-}
-
-fn hygiene(r: &Value, counter: &str) -> u64 {
-    r["reliability"]["input_hygiene"][counter].as_u64().unwrap()
+        .find(|f| f.process == process)
+        .unwrap_or_else(|| panic!("no failure of {process}: {:?}", r.reliability))
 }
 
 fn rerun_verify(file: &Path, footers: bool) {
@@ -110,23 +102,24 @@ fn killed_controller_lockstep_plant_flies_failsafe_from_the_next_step() {
         !o.status.success(),
         "an unrecovered controller death exits non-zero"
     );
-    assert_eq!(r["completed"], false);
+    assert!(!r.completed);
     let f = failure(&r, "controller");
-    assert!(f["status"].as_str().unwrap().contains("SIGKILL"), "{f}");
-    assert!(f["detected_by_launcher"]["ms_after_kill"].is_f64(), "{f}");
-    let plant = &f["detected_by_plant"];
+    assert!(f.status.contains("SIGKILL"), "{f:?}");
+    assert!(f.detected_by_launcher.ms_after_kill.is_some(), "{f:?}");
+    let plant = f.detected_by_plant.as_ref().expect("detected by the plant");
     assert_eq!(
-        plant["delay_steps"], 0,
-        "lockstep: detected at the step it missed: {f}"
+        plant.delay_steps,
+        Some(0),
+        "lockstep: detected at the step it missed: {f:?}"
     );
-    assert_eq!(plant["causes"][0], "controller dead");
-    let from = plant["failsafe_from_step"].as_u64().unwrap();
-    assert_eq!(plant["last_command_before"].as_u64().unwrap() + 1, from);
+    assert_eq!(plant.causes[0], FailsafeCause::ControllerDead);
+    let from = plant.failsafe_from_step;
+    assert_eq!(plant.last_command_before.unwrap() + 1, from);
     // One span, from the first step without a command to the end of the run.
     let s = spans(&r);
     assert_eq!(s.len(), 1, "{s:?}");
-    let steps = r["steps"].as_u64().unwrap();
-    assert_eq!(s[0]["to_step"].as_u64().unwrap(), steps - 2);
+    let steps = r.steps;
+    assert_eq!(s[0].to_step, steps - 2);
     // The failsafe levels the vehicle: the trace after the kill has |phi| small and u_M near
     // hover (1 s hold) or below (descent).
     let (header, rows) = trace(&r_out("kill_controller"));
@@ -168,19 +161,16 @@ fn restarted_controller_rejoins_and_the_plant_leaves_failsafe() {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(r["completed"], true);
-    assert_eq!(r["exit_reason"], "horizon reached");
+    assert!(r.completed);
+    assert_eq!(r.exit_reason, "horizon reached");
     let f = failure(&r, "controller");
-    assert!(f["restarted_pid"].is_u64(), "{f}");
-    assert_eq!(f["detected_by_plant"]["delay_steps"], 0);
+    assert!(f.restarted_pid.is_some(), "{f:?}");
+    assert_eq!(f.detected_by_plant.as_ref().unwrap().delay_steps, Some(0));
     // Failsafe over the step the dead controller missed and the step it restarted during;
     // the restarted controller's first command is applied at the next one.
     let s = spans(&r);
     assert_eq!(s.len(), 1, "{s:?}");
-    let (from, to) = (
-        s[0]["from_step"].as_u64().unwrap(),
-        s[0]["to_step"].as_u64().unwrap(),
-    );
+    let (from, to) = (s[0].from_step, s[0].to_step);
     assert!(to - from <= 1, "{s:?}");
     let (header, rows) = trace(&r_out("restart_controller"));
     let law = header.iter().position(|h| h == "law").unwrap();
@@ -192,14 +182,9 @@ fn restarted_controller_rejoins_and_the_plant_leaves_failsafe() {
     );
     assert_eq!(rows[to as usize + 1][law], "free_flight");
     // And it still does its job: the final position is the step's target.
-    let x = r["final_state"]["x"].as_f64().unwrap();
+    let x = r.final_state.as_ref().unwrap().x;
     assert!((x - 0.5).abs() < 1e-2, "final x {x}");
-    let names: Vec<&str> = r["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["name"].as_str().unwrap())
-        .collect();
+    let names: Vec<&str> = r.processes.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names.iter().filter(|n| **n == "controller").count(), 2);
 }
 
@@ -211,9 +196,10 @@ fn killed_supervisor_plant_falls_back_to_failsafe() {
     );
     assert!(!o.status.success());
     let f = failure(&r, "supervisor");
-    assert_eq!(f["detected_by_plant"]["delay_steps"], 0, "{f}");
-    assert_eq!(f["detected_by_plant"]["causes"][0], "supervisor dead");
-    assert!(r["failure"].as_str().unwrap().contains("supervisor"));
+    let plant = f.detected_by_plant.as_ref().expect("detected by the plant");
+    assert_eq!(plant.delay_steps, Some(0), "{f:?}");
+    assert_eq!(plant.causes[0], FailsafeCause::SupervisorDead);
+    assert!(r.failure.as_ref().unwrap().contains("supervisor"));
     rerun_works(&run_id("kill_supervisor"));
 }
 
@@ -221,14 +207,14 @@ fn killed_supervisor_plant_falls_back_to_failsafe() {
 fn killed_plant_ends_the_run() {
     let (o, r, _) = run_with("kill_plant", &["--no-bridge", "--inject", "kill:plant@1"]);
     assert!(!o.status.success());
-    assert_eq!(r["completed"], false);
-    let failure = r["failure"].as_str().unwrap();
+    assert!(!r.completed);
+    let failure = r.failure.as_deref().unwrap();
     assert!(
         failure.contains("plant") && failure.contains("SIGKILL"),
         "{failure}"
     );
-    assert!(r["exit_reason"].as_str().unwrap().starts_with("failed"));
-    assert!(r["steps"].as_u64().unwrap() < 5001);
+    assert!(r.exit_reason.starts_with("failed"));
+    assert!(r.steps < 5001);
     rerun_works(&run_id("kill_plant"));
 }
 
@@ -236,9 +222,10 @@ fn killed_plant_ends_the_run() {
 fn killed_bridge_run_goes_on_and_the_recording_so_far_is_readable() {
     let (o, r, out) = run_with("kill_bridge", &["--inject", "kill:viewer-bridge@1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(r["steps"], 5001, "the run went on to the horizon");
-    assert_eq!(r["bridge"]["died"], true, "{}", r["bridge"]);
-    assert!(r["bridge"]["status"].as_str().unwrap().contains("SIGKILL"));
+    assert_eq!(r.steps, 5001, "the run went on to the horizon");
+    let b = r.bridge_summary().expect("the bridge's part of the report");
+    assert_eq!(b.died, Some(true), "{b:?}");
+    assert!(b.status.as_deref().unwrap().contains("SIGKILL"));
     assert!(spans(&r).is_empty(), "no failsafe for a dead bridge");
     // A SIGKILLed bridge cannot write the RRD footer; everything before it must still load.
     rerun_verify(&out.join("recording.rrd"), false);
@@ -298,11 +285,9 @@ fn corrupt_command_is_rejected_counted_and_held_over_as_a_lost_one() {
         &["--no-bridge", "--inject", "corrupt-command@1.5"],
     );
     assert!(o.status.success());
-    assert_eq!(hygiene(&r, "plant_rejected_commands"), 1);
-    assert_eq!(
-        r["reliability"]["input_hygiene"]["recorder_invalid"]["command"],
-        1
-    );
+    let h = &r.reliability.input_hygiene;
+    assert_eq!(h.plant_rejected_commands, 1);
+    assert_eq!(h.recorder_invalid.command, 1);
     // Not applied, counted as lost: the last Command is held, one step is far below the
     // watchdog's failsafe_ms, so no failsafe flies.
     let s = spans(&r);
@@ -320,10 +305,7 @@ fn corrupt_command_is_rejected_counted_and_held_over_as_a_lost_one() {
     );
     // Nothing propagated: every state the recorder saw is finite, and up to step 1500 the
     // trace is the clean run's, bit for bit.
-    assert_eq!(
-        r["reliability"]["input_hygiene"]["recorder_invalid"]["state"],
-        0
-    );
+    assert_eq!(h.recorder_invalid.state, 0);
     let clean = baseline("corrupt");
     let ours = trace_bytes(&out);
     let prefix = |t: &[u8]| {
@@ -337,28 +319,33 @@ fn corrupt_command_is_rejected_counted_and_held_over_as_a_lost_one() {
 
 #[test]
 fn dropped_messages_are_detected_counted_and_the_last_one_held() {
-    for (service, counter) in [
-        ("command", "commands_lost"),
-        ("mode", "modes_lost"),
-        ("state", "states_lost"),
-    ] {
+    let lost: [(&str, fn(&InputHygiene) -> u64); 3] = [
+        ("command", |h| h.commands_lost),
+        ("mode", |h| h.modes_lost),
+        ("state", |h| h.states_lost),
+    ];
+    for (service, counter) in lost {
         let spec = format!("drop:{service}:100");
         let (o, r, _) = run_with(
             &format!("drop_{service}"),
             &["--no-bridge", "--inject", &spec],
         );
         assert!(o.status.success(), "{spec}");
-        assert_eq!(hygiene(&r, counter), 50, "{spec}: every 100th of 5000");
+        assert_eq!(
+            counter(&r.reliability.input_hygiene),
+            50,
+            "{spec}: every 100th of 5000"
+        );
         assert!(
             spans(&r).is_empty(),
             "{spec}: one lost message holds, no failsafe"
         );
         // The record is the plant's: a State the loop lost still has its row (and carries what
         // the plant applied over the step before it).
-        let gaps = r["timing"]["recorder_gaps"].as_u64().unwrap();
+        let gaps = r.timing.recorder_gaps;
         assert_eq!(gaps, 0, "{spec}");
-        assert_eq!(r["steps"], 5001, "{spec}");
-        assert_eq!(r["reliability"]["injections"][0]["spec"], spec);
+        assert_eq!(r.steps, 5001, "{spec}");
+        assert_eq!(r.injections()[0].spec, spec);
     }
 }
 
@@ -369,7 +356,7 @@ fn stalled_controller_in_lockstep_is_waited_for() {
         &["--no-bridge", "--inject", "stall:controller@1:300"],
     );
     assert!(o.status.success());
-    assert_eq!(r["reliability"]["injections"][0]["applied"], true);
+    assert_eq!(r.injections()[0].applied, Applied::Launcher(true));
     assert!(
         spans(&r).is_empty(),
         "an alive peer is waited for in lockstep"
@@ -396,9 +383,10 @@ fn killed_controller_in_realtime_is_detected_within_three_periods() {
     );
     assert!(!o.status.success());
     let f = failure(&r, "controller");
-    let delay = f["detected_by_plant"]["delay_steps"].as_u64().unwrap();
-    assert!(delay <= 3, "{f}");
-    assert!(f["detected_by_plant"]["ms_after_kill"].is_f64());
+    let plant = f.detected_by_plant.as_ref().expect("detected by the plant");
+    let delay = plant.delay_steps.unwrap();
+    assert!(delay <= 3, "{f:?}");
+    assert!(plant.ms_after_kill.is_some());
 }
 
 #[test]

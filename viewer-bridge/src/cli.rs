@@ -93,17 +93,39 @@ pub struct Args {
     pub plant_timeout: f64,
 }
 
-fn positive(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 3600.0 => Ok(v),
-        _ => Err(format!("{s:?} is not a number of seconds in (0, 3600]")),
+/// A `--*-secs` / `--plant-timeout` value that is not a number of seconds in the flag's range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BadSeconds {
+    pub given: String,
+    /// The range, in words ("in (0, 3600]").
+    pub range: &'static str,
+}
+
+impl std::fmt::Display for BadSeconds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?} is not a number of seconds {}", self.given, self.range)
     }
 }
 
-fn non_negative(s: &str) -> Result<f64, String> {
+impl std::error::Error for BadSeconds {}
+
+fn positive(s: &str) -> Result<f64, BadSeconds> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 3600.0 => Ok(v),
+        _ => Err(BadSeconds {
+            given: s.into(),
+            range: "in (0, 3600]",
+        }),
+    }
+}
+
+fn non_negative(s: &str) -> Result<f64, BadSeconds> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!("{s:?} is not a number of seconds >= 0")),
+        _ => Err(BadSeconds {
+            given: s.into(),
+            range: ">= 0",
+        }),
     }
 }
 

@@ -26,13 +26,82 @@ use std::sync::Arc;
 use std::time::Duration;
 
 /// A failure to start: bad arguments, unreadable scenario, no viewer, no bus. Exit status 2.
+/// Its [`std::error::Error::source`] chain is the rest of the message ([`chain`]).
 #[derive(Debug)]
-pub struct StartError(pub String);
+pub enum StartError {
+    /// The scenario file cannot be read or is not valid.
+    Scenario(scenario::ScenarioError),
+    /// A Rerun stream cannot be opened.
+    Sink(sinks::SinkError),
+    /// The run's bus cannot be joined.
+    Bus(bus::BusError),
+    /// Neither `--save`, `--connect` nor `--spawn`.
+    NothingToDo,
+    /// SIGTERM / SIGINT cannot be caught.
+    Signal(std::io::Error),
+}
 
 impl std::fmt::Display for StartError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            // The scenario's and the bus's errors name what failed themselves.
+            StartError::Scenario(e) => e.fmt(f),
+            StartError::Bus(e) => e.fmt(f),
+            StartError::Sink(e) => e.fmt(f),
+            StartError::NothingToDo => {
+                f.write_str("nothing to do: give --save FILE, --connect [URL] or --spawn")
+            }
+            StartError::Signal(_) => f.write_str("signal handler"),
+        }
     }
+}
+
+impl std::error::Error for StartError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            // Transparent: their Display is this one's, so the chain goes on from theirs.
+            StartError::Scenario(e) => e.source(),
+            StartError::Bus(e) => e.source(),
+            StartError::Sink(e) => e.source(),
+            StartError::NothingToDo => None,
+            StartError::Signal(e) => Some(e),
+        }
+    }
+}
+
+impl From<scenario::ScenarioError> for StartError {
+    fn from(e: scenario::ScenarioError) -> StartError {
+        StartError::Scenario(e)
+    }
+}
+
+impl From<sinks::SinkError> for StartError {
+    fn from(e: sinks::SinkError) -> StartError {
+        StartError::Sink(e)
+    }
+}
+
+impl From<bus::BusError> for StartError {
+    fn from(e: bus::BusError) -> StartError {
+        StartError::Bus(e)
+    }
+}
+
+/// `e` and its sources, joined by ": " (the message the user sees). A source whose text the
+/// message already ends with (an error that shows its source in its own Display, as
+/// `bus::BusError::RunId` does) is not repeated.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut next = e.source();
+    while let Some(s) = next {
+        let part = s.to_string();
+        if !text.ends_with(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+        next = s.source();
+    }
+    text
 }
 
 /// Load the run constants from the scenario file.
@@ -112,7 +181,7 @@ impl Fanout {
         let mut outlets = vec![];
         let name = ctx.scenario_name.clone();
         if let Some(path) = &args.save {
-            let rec = sinks::open_file(path, &args.run_id, &name).map_err(StartError)?;
+            let rec = sinks::open_file(path, &args.run_id, &name)?;
             let cfg = LoggerCfg {
                 name: "file",
                 batch: args.batch as usize,
@@ -137,7 +206,7 @@ impl Fanout {
             });
         }
         if let Some(url) = args.live_url() {
-            let rec = sinks::open_live(args, &url, &name).map_err(StartError)?;
+            let rec = sinks::open_live(args, &url, &name)?;
             let cfg = LoggerCfg {
                 name: "live",
                 batch: 100,
@@ -159,9 +228,7 @@ impl Fanout {
             });
         }
         if outlets.is_empty() {
-            return Err(StartError(
-                "nothing to do: give --save FILE, --connect [URL] or --spawn".into(),
-            ));
+            return Err(StartError::NothingToDo);
         }
         Ok(Fanout { outlets })
     }
@@ -247,7 +314,7 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>, StartError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(sig, Arc::clone(&stop))
-            .map_err(|e| StartError(format!("signal handler: {e}")))?;
+            .map_err(StartError::Signal)?;
     }
     Ok(stop)
 }

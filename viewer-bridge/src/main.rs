@@ -5,14 +5,12 @@ use protocol::life;
 use std::process::ExitCode;
 use viewer_bridge::cli::Args;
 use viewer_bridge::reader::BusReader;
-use viewer_bridge::{context, cpu_seconds, stop_flag, Fanout, StartError, Summary};
+use viewer_bridge::{chain, context, cpu_seconds, stop_flag, Fanout, StartError, Summary};
 
 fn start(args: &Args) -> Result<(BusReader, Fanout), StartError> {
-    let scenario =
-        scenario::Scenario::load(&args.scenario).map_err(|e| StartError(e.to_string()))?;
+    let scenario = scenario::Scenario::load(&args.scenario)?;
     let fanout = Fanout::open(args, context(&args.run_id, &scenario))?;
-    let reader =
-        BusReader::join(&args.run_id, args.plant_timeout).map_err(|e| StartError(e.to_string()))?;
+    let reader = BusReader::join(&args.run_id, args.plant_timeout)?;
     Ok((reader, fanout))
 }
 
@@ -22,7 +20,7 @@ fn main() -> ExitCode {
         match stop_flag().and_then(|stop| Ok((stop, start(&args)?))) {
             Ok(v) => v,
             Err(e) => {
-                eprintln!("dfav-viewer-bridge: {e}");
+                eprintln!("dfav-viewer-bridge: {}", chain(&e));
                 return ExitCode::from(2);
             }
         };

@@ -3,8 +3,70 @@
 use crate::cli::Args;
 use rerun::log::ChunkBatcherConfig;
 use rerun::{RecordingStream, RecordingStreamBuilder, SpawnOptions};
+use std::error::Error;
+use std::fmt;
 use std::net::IpAddr;
 use std::path::{Path, PathBuf};
+
+/// A Rerun stream that cannot be opened: which one (the flag that asked for it) and why, with
+/// Rerun's own error as the source.
+#[derive(Debug)]
+pub enum SinkError {
+    /// `--save FILE` into a directory that does not exist.
+    NoDirectory { path: PathBuf, dir: PathBuf },
+    /// `--save FILE`: Rerun cannot create the file.
+    Save {
+        path: PathBuf,
+        source: rerun::RecordingStreamError,
+    },
+    /// The next segment of a recording cannot be created.
+    Segment {
+        path: PathBuf,
+        source: rerun::sink::FileSinkError,
+    },
+    /// `--spawn` without a `rerun` executable on PATH.
+    NoViewer,
+    /// `--spawn`: the viewer cannot be started.
+    Spawn(rerun::RecordingStreamError),
+    /// `--connect URL`: the stream to the viewer cannot be opened.
+    Connect {
+        url: String,
+        source: rerun::RecordingStreamError,
+    },
+}
+
+impl fmt::Display for SinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SinkError::NoDirectory { path, dir } => write!(
+                f,
+                "--save {}: directory {} does not exist",
+                path.display(),
+                dir.display()
+            ),
+            SinkError::Save { path, .. } => write!(f, "--save {}", path.display()),
+            SinkError::Segment { path, .. } => write!(f, "{}", path.display()),
+            SinkError::NoViewer => f.write_str(
+                "--spawn: no `rerun` executable on PATH (install the viewer: pip install rerun-sdk==0.36.3, \
+                 or scripts/setup-venv.sh and put .venv/bin on PATH)",
+            ),
+            SinkError::Spawn(_) => f.write_str("--spawn"),
+            SinkError::Connect { url, .. } => write!(f, "--connect {url}"),
+        }
+    }
+}
+
+impl Error for SinkError {
+    fn source(&self) -> Option<&(dyn Error + 'static)> {
+        match self {
+            SinkError::Save { source, .. }
+            | SinkError::Spawn(source)
+            | SinkError::Connect { source, .. } => Some(source),
+            SinkError::Segment { source, .. } => Some(source),
+            SinkError::NoDirectory { .. } | SinkError::NoViewer => None,
+        }
+    }
+}
 
 /// Rerun application id of every dfav recording (blueprints are per application).
 pub const APP_ID: &str = "dfav";
@@ -22,20 +84,22 @@ fn builder(run_id: &str, name: &str, recording_id: String) -> RecordingStreamBui
 }
 
 /// The .rrd file stream.
-pub fn open_file(path: &Path, run_id: &str, name: &str) -> Result<RecordingStream, String> {
+pub fn open_file(path: &Path, run_id: &str, name: &str) -> Result<RecordingStream, SinkError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
-            return Err(format!(
-                "--save {}: directory {} does not exist",
-                path.display(),
-                dir.display()
-            ));
+            return Err(SinkError::NoDirectory {
+                path: path.to_path_buf(),
+                dir: dir.to_path_buf(),
+            });
         }
     }
     builder(run_id, name, run_id.to_string())
         .batcher_config(ChunkBatcherConfig::DEFAULT)
         .save(path)
-        .map_err(|e| format!("--save {}: {e}", path.display()))
+        .map_err(|source| SinkError::Save {
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
 /// Path of segment `k` of a recording saved to `base`: segment 0 is `base` itself, segment k >= 1
@@ -56,8 +120,11 @@ pub fn segment_path(base: &Path, k: u32) -> PathBuf {
 
 /// Send the rest of `rec` to a new .rrd file at `path`. The previous file gets its footer
 /// (the manifest of its chunks) and is closed; the new one starts with the recording's store info.
-pub fn switch_file(rec: &RecordingStream, path: &Path) -> Result<(), String> {
-    let sink = rerun::sink::FileSink::new(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn switch_file(rec: &RecordingStream, path: &Path) -> Result<(), SinkError> {
+    let sink = rerun::sink::FileSink::new(path).map_err(|source| SinkError::Segment {
+        path: path.to_path_buf(),
+        source,
+    })?;
     rec.set_sink(Box::new(sink));
     Ok(())
 }
@@ -86,7 +153,7 @@ pub fn viewer_bind_args(addr: IpAddr) -> Vec<String> {
 }
 
 /// The live stream: to `--connect URL`, or to a viewer started with `--spawn`.
-pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, String> {
+pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, SinkError> {
     let config = ChunkBatcherConfig {
         max_bytes_in_flight: LIVE_MAX_BYTES_IN_FLIGHT,
         ..ChunkBatcherConfig::LOW_LATENCY
@@ -94,9 +161,7 @@ pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, 
     let b = builder(&args.run_id, name, format!("{}-live", args.run_id)).batcher_config(config);
     if args.spawn {
         let Some(exe) = find_on_path("rerun") else {
-            return Err("--spawn: no `rerun` executable on PATH (install the viewer: pip install rerun-sdk==0.36.3, \
-                        or scripts/setup-venv.sh and put .venv/bin on PATH)"
-                .into());
+            return Err(SinkError::NoViewer);
         };
         let opts = SpawnOptions {
             port: port_of(url).unwrap_or(rerun::DEFAULT_SERVER_PORT),
@@ -106,10 +171,13 @@ pub fn open_live(args: &Args, url: &str, name: &str) -> Result<RecordingStream, 
             extra_args: viewer_bind_args(args.viewer_bind),
             ..SpawnOptions::default()
         };
-        b.spawn_opts(&opts).map_err(|e| format!("--spawn: {e}"))
+        b.spawn_opts(&opts).map_err(SinkError::Spawn)
     } else {
         b.connect_grpc_opts(url.to_string())
-            .map_err(|e| format!("--connect {url}: {e}"))
+            .map_err(|source| SinkError::Connect {
+                url: url.to_string(),
+                source,
+            })
     }
 }
 
