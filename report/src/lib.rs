@@ -654,6 +654,55 @@ pub struct ReplayCompared {
     pub events: bool,
 }
 
+/// Every part of the report shows as its JSON (compact), as report.json has it: what a
+/// message about a run quotes.
+macro_rules! display_as_json {
+    ($($t:ty),* $(,)?) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                match serde_json::to_string(self) {
+                    Ok(text) => f.write_str(&text),
+                    Err(_) => write!(f, "{self:?}"),
+                }
+            }
+        }
+    )*};
+}
+
+display_as_json!(
+    Report,
+    ScenarioInfo,
+    ModeEntry,
+    PhaseEntry,
+    EventEntry,
+    FinalState,
+    FlightQuality,
+    PhaseQuality,
+    MissionQuality,
+    Percentiles,
+    Timing,
+    BusyPollOrder,
+    WaitChoice,
+    Reliability,
+    Failure,
+    LauncherDetection,
+    PlantDetection,
+    FailsafeReport,
+    FailsafeSpan,
+    InputHygiene,
+    RecorderInvalid,
+    WatchdogReport,
+    ProcessEntry,
+    ExternalSeat,
+    Seal,
+    TraceChecksum,
+    BridgeSummary,
+    Injection,
+    RemoteSeat,
+    ReplayVerdict,
+    ReplayCompared,
+);
+
 #[cfg(test)]
 mod tests {
     use super::*;

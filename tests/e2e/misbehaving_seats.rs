@@ -8,7 +8,7 @@
 //! second claimant of a held seat is refused by name, and its Commands are ignored and counted.
 
 use crate::common::*;
-use serde_json::Value;
+use dfav_report::Report;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -40,7 +40,7 @@ struct Flown {
 }
 
 impl Flown {
-    fn report(&self) -> Value {
+    fn report(&self) -> Report {
         report(&self.out)
     }
 
@@ -124,25 +124,17 @@ fn applied(out: &Path, k: usize) -> (String, String, String) {
     (at("applied_seq"), at("applied_u_M"), at("flags"))
 }
 
-fn hygiene(r: &Value, field: &str) -> u64 {
-    r["reliability"]["input_hygiene"][field]
-        .as_u64()
-        .unwrap_or_else(|| panic!("input_hygiene.{field}: {}", r["reliability"]))
-}
-
-fn spans(r: &Value) -> usize {
-    r["reliability"]["failsafe"]["spans"]
-        .as_array()
-        .map_or(0, Vec::len)
+fn spans(r: &Report) -> usize {
+    r.reliability.failsafe.spans.len()
 }
 
 fn assert_flew(f: &Flown) {
     assert!(f.run.status.success(), "{}", f.said());
     assert!(f.seat.status.success(), "{}", f.said());
     let r = f.report();
-    assert_eq!(r["completed"], true, "{}", f.said());
-    assert_eq!(r["steps"], 5001);
-    assert_eq!(spans(&r), 0, "no failsafe: {}", r["reliability"]);
+    assert!(r.completed, "{}", f.said());
+    assert_eq!(r.steps, 5001);
+    assert_eq!(spans(&r), 0, "no failsafe: {}", r.reliability);
 }
 
 /// Every misbehaviour on `path`, each against the run whose Command 1500 was simply lost.
@@ -151,8 +143,8 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
     let lost = fly(path, "skip", &[], &["--misbehave", &at("skip")]);
     assert_flew(&lost);
     let r = lost.report();
-    assert_eq!(hygiene(&r, "commands_lost"), 1, "{}", r["reliability"]);
-    assert_eq!(hygiene(&r, "plant_rejected_commands"), 0);
+    assert_eq!(r.reliability.input_hygiene.commands_lost, 1, "{}", r.reliability);
+    assert_eq!(r.reliability.input_hygiene.plant_rejected_commands, 0);
     let reference = flown_rows(&lost.out);
     // The record says what the plant applied: over step 1500, Command 1499 held.
     let (seq, u, flags) = applied(&lost.out, STEP as usize);
@@ -192,17 +184,17 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
         assert_eq!(flags, expected, "{path:?} {kind}");
         if kind == "past" {
             assert_eq!(
-                r["timing"]["late_commands"], 1,
+                r.timing.late_commands, 1,
                 "{path:?} past: {}",
-                r["timing"]
+                r.timing
             );
             assert!(mentions[0].contains("not applied"), "{}", mentions[0]);
         } else {
             assert_eq!(
-                hygiene(&r, "plant_rejected_commands"),
+                r.reliability.input_hygiene.plant_rejected_commands,
                 1,
                 "{path:?} {kind}: {}",
-                r["reliability"]
+                r.reliability
             );
             assert!(
                 mentions[0].contains("Command rejected") && mentions[0].contains("counted as lost"),
@@ -248,8 +240,8 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
         flown_rows(&clean.out),
         "the lost Command is seen"
     );
-    assert_eq!(dup.report()["timing"]["late_commands"], 1);
-    assert_eq!(hygiene(&dup.report(), "commands_lost"), 0);
+    assert_eq!(dup.report().timing.late_commands, 1);
+    assert_eq!(dup.report().reliability.input_hygiene.commands_lost, 0);
 }
 
 #[test]
@@ -289,24 +281,25 @@ fn a_remote_seat_that_leaves_is_the_controllers_failure_from_that_step() {
     assert_eq!(f.run.status.code(), Some(1), "{}", f.said());
     assert!(f.seat.status.success(), "{}", f.said());
     let r = f.report();
-    assert_eq!(r["completed"], false);
-    let failure = &r["reliability"]["failures"][0];
-    assert_eq!(failure["process"], "controller", "{failure}");
-    let why = failure["last_error"].as_str().unwrap_or_default();
+    assert!(!r.completed);
+    let failure = &r.reliability.failures[0];
+    assert_eq!(failure.process, "controller", "{failure}");
+    let why = failure.last_error.as_deref().unwrap_or_default();
     assert!(
         why.contains("remote seat bench-seat-7 gone at step 1000"),
         "{failure}"
     );
-    let s = &r["reliability"]["failsafe"]["spans"][0];
-    assert_eq!(s["from_step"], 1000, "{}", r["reliability"]);
-    let failsafe_t = failure["failsafe_t"].as_f64().unwrap();
+    let s = &r.reliability.failsafe.spans[0];
+    assert_eq!(s.from_step, 1000, "{}", r.reliability);
+    let failsafe_t = failure.failsafe_t.unwrap();
     assert!((failsafe_t - 1.0).abs() < 1e-9, "{failure}");
-    assert!(
-        failure["died_t"].as_f64().unwrap() <= failsafe_t,
+    assert!(failure.died_t <= failsafe_t, "{failure}");
+    assert_eq!(
+        failure.detected_by_plant.as_ref().unwrap().delay_steps,
+        Some(0),
         "{failure}"
     );
-    assert_eq!(failure["detected_by_plant"]["delay_steps"], 0, "{failure}");
-    assert!(failure["landed_t"].as_f64().is_some(), "{failure}");
+    assert!(failure.landed_t.is_some(), "{failure}");
     // The record: from step 1000 on the failsafe's inputs, from no Command.
     let (seq, _, flags) = applied(&f.out, 1000);
     assert_eq!(
@@ -315,9 +308,10 @@ fn a_remote_seat_that_leaves_is_the_controllers_failure_from_that_step() {
     );
     assert_eq!(applied(&f.out, 999).0, "999");
     assert_eq!(
-        r["reliability"]["remote_seat"]["holder"], "bench-seat-7",
+        r.remote_seat().unwrap().holder.as_deref(),
+        Some("bench-seat-7"),
         "{}",
-        r["reliability"]
+        r.reliability
     );
     // Replayed from its folder: the remote seat's Commands, then the failsafe's landing.
     crate::replay::assert_replays_exactly(&f.out);
@@ -339,7 +333,7 @@ fn a_realtime_run_of_a_misbehaving_python_seat_replays_exactly() {
     // Rejected, or late (then lost): never applied.
     assert!(flags.contains("COMMAND_"), "{flags}: {}", f.said());
     let r = crate::replay::assert_replays_exactly(&f.out);
-    assert_eq!(r["replay"]["timing_mode"], "realtime");
+    assert_eq!(r.replay_verdict().unwrap().timing_mode, "realtime");
 }
 
 /// A second claimant of a held seat is refused with the run and the holder's name; Commands put
@@ -418,12 +412,12 @@ fn a_second_claimant_is_refused_by_name_and_foreign_commands_are_ignored() {
     assert!(run.wait().unwrap().success(), "{}", rest.join().unwrap());
     assert!(holder.status.success());
     let r = report(&out);
-    assert_eq!(r["completed"], true);
-    let seat = &r["reliability"]["remote_seat"];
-    assert_eq!(seat["holder"], "the-holder", "{seat}");
-    assert_eq!(seat["refused_claims"], 1, "{seat}");
-    assert_eq!(seat["ignored_foreign_commands"], 200, "{seat}");
-    assert_eq!(hygiene(&r, "plant_rejected_commands"), 0);
+    assert!(r.completed);
+    let seat = r.remote_seat().expect("reliability.remote_seat");
+    assert_eq!(seat.holder.as_deref(), Some("the-holder"), "{seat}");
+    assert_eq!(seat.refused_claims, 1, "{seat}");
+    assert_eq!(seat.ignored_foreign_commands, 200, "{seat}");
+    assert_eq!(r.reliability.input_hygiene.plant_rejected_commands, 0);
     assert_eq!(spans(&r), 0);
     let z = column(&trace(&out).0, &trace(&out).1, "z");
     let lowest = z.iter().skip(1000).copied().fold(f64::INFINITY, f64::min);

@@ -7,7 +7,7 @@
 //! SIGSTOP, a SIGKILL and the plant's deadlines) by counts and flags, never by wall-clock time.
 
 use crate::common::*;
-use serde_json::Value;
+use dfav_report::Report;
 use std::process::Output;
 
 const HOVER: &str = "hover-step.toml";
@@ -16,7 +16,7 @@ fn run_id(test: &str) -> String {
     format!("wd-{test}-{}", std::process::id())
 }
 
-fn run_hover(test: &str, args: &[&str]) -> (Output, Value) {
+fn run_hover(test: &str, args: &[&str]) -> (Output, Report) {
     let out = out_dir(&format!("watchdog_{test}"));
     let id = run_id(test);
     let mut all = vec![scenario(HOVER), "--no-bridge".into()];
@@ -34,47 +34,34 @@ fn run_hover(test: &str, args: &[&str]) -> (Output, Value) {
     (o, r)
 }
 
-fn watchdog(r: &Value, key: &str) -> u64 {
-    r["reliability"]["watchdog"][key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("watchdog.{key}: {}", r["reliability"]["watchdog"]))
-}
-
-fn spans(r: &Value) -> Vec<(u64, u64, Vec<String>)> {
-    r["reliability"]["failsafe"]["spans"]
-        .as_array()
-        .unwrap()
+fn spans(r: &Report) -> Vec<(u64, u64, Vec<String>)> {
+    r.reliability.failsafe.spans
+        
         .iter()
         .map(|s| {
             (
-                s["from_step"].as_u64().unwrap(),
-                s["to_step"].as_u64().unwrap(),
-                s["causes"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|c| c.as_str().unwrap().to_string())
-                    .collect(),
+                s.from_step,
+                s.to_step,
+                s.causes.iter().map(|c| c.name().to_string()).collect(),
             )
         })
         .collect()
 }
 
-fn lost(r: &Value) -> u64 {
-    r["reliability"]["input_hygiene"]["commands_lost"]
-        .as_u64()
-        .unwrap()
+fn lost(r: &Report) -> u64 {
+    r.reliability.input_hygiene.commands_lost
+        
 }
 
 /// Mute the controller at t = 0.5 s for `ms` (lockstep, 1 kHz: `ms` steps without a Command).
-fn mute_lockstep(test: &str, ms: u64, extra: &[&str]) -> Value {
+fn mute_lockstep(test: &str, ms: u64, extra: &[&str]) -> Report {
     let spec = format!("mute:controller@0.5:{ms}");
     let mut args = vec!["--duration", "1.5", "--inject", &spec];
     args.extend_from_slice(extra);
     let (o, r) = run_hover(test, &args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(lost(&r), ms, "every muted step is a lost Command");
-    assert_eq!(watchdog(&r, "longest_silence_steps"), ms);
+    assert_eq!(r.reliability.watchdog.longest_silence_steps, ms);
     r
 }
 
@@ -82,19 +69,19 @@ fn mute_lockstep(test: &str, ms: u64, extra: &[&str]) -> Value {
 fn a_silence_within_the_hold_flies_the_last_command_without_comment() {
     // Defaults: hold 50 ms, failsafe 200 ms.
     let r = mute_lockstep("below_hold", 40, &[]);
-    assert_eq!(watchdog(&r, "silences"), 0);
-    assert_eq!(watchdog(&r, "silent_steps"), 0);
-    assert_eq!(r["reliability"]["failsafe"]["steps"], 0);
-    assert_eq!(r["exit_reason"], "horizon reached");
+    assert_eq!(r.reliability.watchdog.silences, 0);
+    assert_eq!(r.reliability.watchdog.silent_steps, 0);
+    assert_eq!(r.reliability.failsafe.steps, 0);
+    assert_eq!(r.exit_reason, "horizon reached");
 }
 
 #[test]
 fn a_silence_past_the_hold_is_declared_but_still_flies_the_last_command() {
     let r = mute_lockstep("between", 150, &[]);
-    assert_eq!(watchdog(&r, "silences"), 1);
+    assert_eq!(r.reliability.watchdog.silences, 1);
     // Steps 51..=150 of the silence.
-    assert_eq!(watchdog(&r, "silent_steps"), 100);
-    assert_eq!(r["reliability"]["failsafe"]["steps"], 0);
+    assert_eq!(r.reliability.watchdog.silent_steps, 100);
+    assert_eq!(r.reliability.failsafe.steps, 0);
 }
 
 #[test]
@@ -106,10 +93,10 @@ fn a_silence_reaching_the_failsafe_threshold_flies_the_failsafe_until_commands_r
         spans(&r),
         [(699, 799, vec!["chain silent (watchdog.failsafe_ms)".into()])]
     );
-    assert_eq!(r["reliability"]["failsafe"]["steps"], 101);
-    assert_eq!(watchdog(&r, "silent_steps"), 149);
-    assert_eq!(r["exit_reason"], "horizon reached");
-    assert_eq!(r["completed"], true);
+    assert_eq!(r.reliability.failsafe.steps, 101);
+    assert_eq!(r.reliability.watchdog.silent_steps, 149);
+    assert_eq!(r.exit_reason, "horizon reached");
+    assert!(r.completed);
 }
 
 #[test]
@@ -124,9 +111,9 @@ fn the_thresholds_are_scenario_settings() {
             "watchdog.failsafe_ms=20",
         ],
     );
-    assert_eq!(r["reliability"]["watchdog"]["hold_ms"], 5.0);
+    assert_eq!(r.reliability.watchdog.hold_ms, 5.0);
     // Missed steps 6..=19 silent, 20..=30 failsafe (steps 519..=529).
-    assert_eq!(watchdog(&r, "silent_steps"), 14);
+    assert_eq!(r.reliability.watchdog.silent_steps, 14);
     assert_eq!(
         spans(&r),
         [(519, 529, vec!["chain silent (watchdog.failsafe_ms)".into()])]
@@ -178,11 +165,11 @@ fn a_stall_shorter_than_the_failsafe_threshold_flies_no_failsafe_step_in_realtim
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
-        r["reliability"]["failsafe"]["steps"], 0,
+        r.reliability.failsafe.steps, 0,
         "{}",
-        r["reliability"]
+        r.reliability
     );
-    assert!(watchdog(&r, "longest_silence_steps") >= 1);
+    assert!(r.reliability.watchdog.longest_silence_steps >= 1);
 }
 
 #[test]
@@ -211,19 +198,16 @@ fn a_long_stall_in_realtime_flies_the_failsafe_and_recovers_when_the_controller_
     // Flagged silent (never dead: it was only stopped), after the failsafe threshold (200
     // steps without a Command), and released: commands resumed before the horizon.
     assert_eq!(causes, ["chain silent (watchdog.failsafe_ms)"]);
-    let span = &r["reliability"]["failsafe"]["spans"]
-        .as_array()
-        .unwrap()
+    let span = r
+        .reliability
+        .failsafe
+        .spans
         .iter()
-        .find(|sp| sp["from_step"] == from)
-        .unwrap()
-        .clone();
-    assert!(
-        span["detection_delay_steps"].as_u64().unwrap() >= 199,
-        "{span}"
-    );
-    assert!(to < r["steps"].as_u64().unwrap() - 2, "failsafe left on");
-    assert!(watchdog(&r, "silences") >= 1);
+        .find(|sp| sp.from_step == from)
+        .unwrap();
+    assert!(span.detection_delay_steps.unwrap() >= 199, "{span}");
+    assert!(to < r.steps - 2, "failsafe left on");
+    assert!(r.reliability.watchdog.silences >= 1);
 }
 
 #[test]
@@ -241,42 +225,38 @@ fn a_dead_controller_in_realtime_costs_the_clock_nothing_and_the_failsafe_lands(
         ],
     );
     assert_eq!(o.status.code(), Some(1), "a lost controller fails the run");
-    assert_eq!(r["timing"]["dead_peer_waits"], 0, "{}", r["timing"]);
-    let f = r["reliability"]["failures"]
-        .as_array()
-        .unwrap()
+    assert_eq!(r.timing.dead_peer_waits, 0, "{}", r.timing);
+    let f = r.reliability.failures
+        
         .iter()
-        .find(|f| f["process"] == "controller")
+        .find(|f| f.process == "controller")
         .expect("the controller's failure")
         .clone();
-    let died = f["died_t"].as_f64().unwrap();
-    let failsafe = f["failsafe_t"].as_f64().expect("failsafe_t");
-    let landed = f["landed_t"].as_f64().expect("the failsafe landed");
+    let died = f.died_t;
+    let failsafe = f.failsafe_t.expect("failsafe_t");
+    let landed = f.landed_t.expect("the failsafe landed");
     assert!((0.99..1.5).contains(&died), "{f}");
     assert!(failsafe >= died && failsafe <= died + 0.05, "{f}");
     assert!(landed > failsafe, "{f}");
-    let end = r["sim_time_s"].as_f64().unwrap();
+    let end = r.sim_time_s;
     assert!(
         end - landed < 1.0,
         "the run ended {end} s, landed {landed} s"
     );
     assert!(
-        r["exit_reason"]
-            .as_str()
-            .unwrap()
-            .starts_with("failsafe landing"),
+        r.exit_reason.starts_with("failsafe landing"),
         "{}",
-        r["exit_reason"]
+        r.exit_reason
     );
     // Every step from the death to the end was the failsafe's.
-    let flown = r["reliability"]["failsafe"]["steps"].as_u64().unwrap();
-    let after = r["steps"].as_u64().unwrap() - (failsafe * 1000.0).round() as u64;
+    let flown = r.reliability.failsafe.steps;
+    let after = r.steps - (failsafe * 1000.0).round() as u64;
     assert!(
         flown + 2 >= after,
         "failsafe steps {flown}, steps after the death {after}"
     );
     // The landing is the failsafe's: a level touchdown into L, the vehicle upright.
     assert_eq!(mode_sequence(&r).last().map(String::as_str), Some("L"));
-    let phi = r["final_state"]["phi"].as_f64().unwrap();
+    let phi = r.final_state.as_ref().unwrap().phi;
     assert!(phi.abs() < 0.05, "final phi {phi}");
 }
