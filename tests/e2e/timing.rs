@@ -57,7 +57,7 @@ fn timing_csv_has_one_row_per_step() {
             ]
         );
         let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-        assert_eq!(rows.len() as u64, r["steps"].as_u64().unwrap(), "{mode}");
+        assert_eq!(rows.len() as u64, r.steps, "{mode}");
         for (k, row) in rows.iter().enumerate() {
             assert_eq!(row.len(), header.len(), "{mode} row {k}");
             assert_eq!(row[0], k.to_string(), "{mode}: rows in step order");
@@ -101,15 +101,15 @@ fn a_stalled_plant_catches_up_with_real_commands() {
             "stall:plant@0.5:40",
         ],
     );
-    let t = &r["timing"];
-    assert!(t["late_steps"].as_u64().unwrap() >= 30, "{t}");
-    assert!(t["stalls"].as_u64().unwrap() >= 1, "{t}");
+    let t = &r.timing;
+    assert!(t.late_steps >= 30, "{t}");
+    assert!(t.stalls >= 1, "{t}");
     // The stall's catch-up is the run of late steps in timing.csv that holds the moment the
     // launcher stopped the plant (report.json says when: on a loaded machine that can be well
     // after the 0.5 s asked for, and other, natural runs of late steps can be longer).
-    let stopped_at = r["reliability"]["injections"][0]["sim_time_s"]
-        .as_f64()
-        .unwrap_or_else(|| panic!("the stall was applied: {}", r["reliability"]));
+    let stopped_at = r.injections()[0]
+        .sim_time_s
+        .unwrap_or_else(|| panic!("the stall was applied: {}", r.reliability));
     assert!(stopped_at >= 0.5, "stopped at t = {stopped_at}");
     let text = std::fs::read_to_string(out.join("timing.csv")).unwrap();
     let rows: Vec<Vec<String>> = text
@@ -200,15 +200,15 @@ fn pm_qos_is_held_for_the_run_and_restored_however_it_ends() {
         assert!(o.status.success());
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("--pm-qos 0 not applied"), "{err}");
-        assert!(report(&out)["timing"]["pm_qos"].is_null());
+        assert!(report(&out).timing.pm_qos.is_none());
         return;
     }
     let r = run_ok(&out, &args);
     assert_eq!(
-        r["timing"]["pm_qos"],
-        format!("cpu{cpu} n/a (was {before})"),
+        r.timing.pm_qos,
+        Some(format!("cpu{cpu} n/a (was {before})")),
         "{}",
-        r["timing"]
+        r.timing
     );
     assert_eq!(
         resume_latency(cpu).unwrap(),
@@ -297,12 +297,12 @@ fn two_runs_share_a_held_core_and_the_last_restores_it() {
         "the short run ended while the long one still holds the core"
     );
     assert!(long.wait().unwrap().success());
-    let held = report(&out_a)["timing"]["pm_qos"].clone();
+    let held = report(&out_a).timing.pm_qos;
     let original = held
-        .as_str()
+        .as_deref()
         .and_then(|s| s.split("(was ").nth(1))
         .map(|s| s.trim_end_matches(')').to_string())
-        .unwrap_or_else(|| panic!("{held}"));
+        .unwrap_or_else(|| panic!("{held:?}"));
     assert_ne!(original, "n/a", "the original is the system's value");
     // Other tests may hold core 1 right now; wait until no dfav guard holds it, then check.
     let t0 = Instant::now();
@@ -323,27 +323,22 @@ fn rt_preset_places_the_loop_like_the_bench() {
         &out,
         &[&scenario(HOVER), "--rt", "--duration", "0.3", "--no-bridge"],
     );
-    assert_eq!(r["timing_mode"], "realtime");
+    assert_eq!(r.timing_mode, "realtime");
     let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
-    let plant = r["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["name"] == "plant")
-        .unwrap()
-        .clone();
-    let options = plant["options"].to_string();
+    let plant = r.processes.iter().find(|p| p.name == "plant").unwrap();
+    let options = plant.options.join(" ");
     for o in [format!("cpu={last}"), "fifo=80".into(), "mlockall".into()] {
         assert!(options.contains(&o), "{o} not in {options}");
     }
     if writable(last) {
         assert_eq!(
-            r["timing"]["pm_qos"]
-                .as_str()
+            r.timing
+                .pm_qos
+                .as_deref()
                 .map(|s| s.starts_with(&format!("cpu{last} n/a"))),
             Some(true),
             "{}",
-            r["timing"]
+            r.timing
         );
     }
 }
@@ -362,8 +357,8 @@ fn realtime_without_held_steps_reproduces_the_lockstep_trace() {
     run_ok(&ls, &args);
     let a = std::fs::read(rt.join("trace.csv")).unwrap();
     let b = std::fs::read(ls.join("trace.csv")).unwrap();
-    let held = r["timing"]["held_steps"].as_u64().unwrap();
-    let failsafe = r["reliability"]["failsafe"]["steps"].as_u64().unwrap();
+    let held = r.timing.held_steps;
+    let failsafe = r.reliability.failsafe.steps;
     if held == 0 && failsafe == 0 {
         assert!(
             a == b,
@@ -579,20 +574,20 @@ fn busy_poll_watches_the_cores_round_robin_and_keeps_the_loops_order() {
         "plant=1,supervisor=1,controller=1,launcher=0",
     ];
     let r = run_ok(&bp, &[&args[..], &busy].concat());
-    let order = &r["timing"]["busy_poll_order"];
+    let order = &r.timing.busy_poll_order;
     let (wrong, redraws) = (
-        order["steps_out_of_order"].as_u64().unwrap(),
-        order["redraws"].as_u64().unwrap(),
+        order.steps_out_of_order,
+        order.redraws,
     );
-    let steps = r["steps"].as_u64().unwrap();
+    let steps = r.steps;
     assert!(wrong <= steps, "{order}");
     assert!(
         redraws * u64::from(WRONG_STEPS) <= wrong,
         "a draw follows {WRONG_STEPS} steps out of order: {order}"
     );
     run_ok(&ls, &args);
-    let held = r["timing"]["held_steps"].as_u64().unwrap();
-    if held == 0 && r["reliability"]["failsafe"]["steps"].as_u64() == Some(0) {
+    let held = r.timing.held_steps;
+    if held == 0 && r.reliability.failsafe.steps == 0 {
         assert!(
             std::fs::read(bp.join("trace.csv")).unwrap()
                 == std::fs::read(ls.join("trace.csv")).unwrap(),
@@ -600,6 +595,6 @@ fn busy_poll_watches_the_cores_round_robin_and_keeps_the_loops_order() {
         );
     }
     let e = run_ok(&ev, &[&args[..], &["--mode", "realtime"]].concat());
-    assert_eq!(e["timing"]["busy_poll_order"]["steps_out_of_order"], 0);
-    assert_eq!(e["timing"]["busy_poll_order"]["redraws"], 0);
+    assert_eq!(e.timing.busy_poll_order.steps_out_of_order, 0);
+    assert_eq!(e.timing.busy_poll_order.redraws, 0);
 }

@@ -22,11 +22,11 @@ fn first_and_last() -> (usize, usize) {
 /// What auto chose where busy-poll is the answer, checked against its reason: busy-poll with two
 /// cores or more, events with one core or with the loop's core busy with other work (a loaded
 /// machine: then the reason gives the share).
-fn assert_busy_poll_where_it_holds(w: &serde_json::Value) {
-    let reason = w["reason"].as_str().unwrap();
+fn assert_busy_poll_where_it_holds(w: &dfav_report::WaitChoice) {
+    let reason = w.reason.as_str();
     let loaded = reason.contains("% busy with other work");
     if cores() >= 2 && !loaded {
-        assert_eq!(w["chosen"], "busy-poll", "{w}");
+        assert_eq!(w.chosen, "busy-poll", "{w}");
         let (first, last) = first_and_last();
         assert!(reason.contains(&format!("core {last}")), "{w}");
         if reason.contains("the launcher on core") {
@@ -36,12 +36,12 @@ fn assert_busy_poll_where_it_holds(w: &serde_json::Value) {
             );
         }
     } else {
-        assert_eq!(w["chosen"], "event", "{w}");
-        assert!(w["pin"].is_null(), "{w}");
+        assert_eq!(w.chosen, "event", "{w}");
+        assert!(w.pin.is_none(), "{w}");
     }
 }
 
-fn stderr_of(out: &std::path::Path, args: &[&str]) -> (serde_json::Value, String) {
+fn stderr_of(out: &std::path::Path, args: &[&str]) -> (dfav_report::Report, String) {
     let o = run(out, args);
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "dfav run {args:?} failed: {stderr}");
@@ -54,22 +54,22 @@ fn the_default_wait_is_chosen_by_mode_and_rate_and_reported() {
     // Lockstep: the fastest, busy-poll on the last core (the unpinned loop gets that placement).
     let out = out_dir("wait_auto_lockstep");
     let (r, err) = stderr_of(&out, &[&hover, "--duration", "0.3", "--no-bridge"]);
-    let w = &r["timing"]["wait"];
-    assert_eq!(w["requested"], "auto", "{w}");
+    let w = &r.timing.wait;
+    assert_eq!(w.requested, "auto", "{w}");
     assert_busy_poll_where_it_holds(w);
-    assert_eq!(r["wait_strategy"], w["chosen"]);
-    assert!(w["reason"].as_str().unwrap().starts_with("lockstep"), "{w}");
-    if w["chosen"] == "busy-poll" {
+    assert_eq!(r.wait_strategy, w.chosen);
+    assert!(w.reason.as_str().starts_with("lockstep"), "{w}");
+    if w.chosen == "busy-poll" {
         let (first, last) = first_and_last();
         assert_eq!(
-            w["pin"],
-            format!("plant={last},supervisor={last},controller={last},launcher={first},viewer-bridge={first}")
+            w.pin,
+            Some(format!("plant={last},supervisor={last},controller={last},launcher={first},viewer-bridge={first}"))
         );
     }
     assert!(
         err.contains(&format!(
             "dfav: --wait auto: {}",
-            w["chosen"].as_str().unwrap()
+            w.chosen.as_str()
         )),
         "the choice is printed: {err}"
     );
@@ -90,13 +90,13 @@ fn the_default_wait_is_chosen_by_mode_and_rate_and_reported() {
                 "--no-bridge",
             ],
         );
-        let w = &r["timing"]["wait"];
+        let w = &r.timing.wait;
         if rate == "1000" {
-            assert_eq!(w["chosen"], "event", "{rate} Hz: {w}");
+            assert_eq!(w.chosen, "event", "{rate} Hz: {w}");
         } else {
             assert_busy_poll_where_it_holds(w);
         }
-        assert!(w["reason"].as_str().unwrap().contains(why), "{w}");
+        assert!(w.reason.as_str().contains(why), "{w}");
     }
 
     // Given: kept, and nothing printed about a choice.
@@ -112,12 +112,12 @@ fn the_default_wait_is_chosen_by_mode_and_rate_and_reported() {
             "event",
         ],
     );
-    let w = &r["timing"]["wait"];
+    let w = &r.timing.wait;
     assert_eq!(
-        (&w["requested"], &w["chosen"]),
-        (&"event".into(), &"event".into())
+        (w.requested.as_str(), w.chosen.as_str()),
+        ("event", "event")
     );
-    assert!(w["pin"].is_null());
+    assert!(w.pin.is_none());
     assert!(!err.contains("--wait auto"), "{err}");
 }
 
@@ -148,15 +148,15 @@ fn a_stuck_busy_poll_order_falls_back_at_a_known_step_and_the_trace_holds() {
         "order-stuck",
     ]);
     let r = run_ok(&stuck, &args);
-    let order = &r["timing"]["busy_poll_order"];
+    let order = &r.timing.busy_poll_order;
     // Steps 0 .. FALLBACK_STEPS - 1 judged out of order; the Command of step FALLBACK_STEPS is
     // the first sent after the fallback.
-    assert_eq!(order["fallbacks"], 1, "{order}");
-    assert_eq!(order["fallback_at_step"], FALLBACK_STEPS, "{order}");
-    assert_eq!(order["steps_out_of_order"], FALLBACK_STEPS, "{order}");
-    assert_eq!(order["redraws"], u64::from(FALLBACK_AFTER), "{order}");
-    assert_eq!(order["out_of_order_at_end"], false, "{order}");
-    assert!(r["steps"].as_u64().unwrap() > FALLBACK_STEPS + 100);
+    assert_eq!(order.fallbacks, 1, "{order}");
+    assert_eq!(order.fallback_at_step, Some(FALLBACK_STEPS), "{order}");
+    assert_eq!(order.steps_out_of_order, FALLBACK_STEPS, "{order}");
+    assert_eq!(order.redraws, u64::from(FALLBACK_AFTER), "{order}");
+    assert!(!order.out_of_order_at_end, "{order}");
+    assert!(r.steps > FALLBACK_STEPS + 100);
     let log = std::fs::read_to_string(stuck.join("logs").join("controller.log")).unwrap();
     assert!(
         log.contains(&format!("step {}", FALLBACK_STEPS - 1))
@@ -166,8 +166,8 @@ fn a_stuck_busy_poll_order_falls_back_at_a_known_step_and_the_trace_holds() {
 
     let event = out_dir("wait_auto_stuck_event");
     let e = run_ok(&event, &[&base[..], &["--wait", "event"]].concat());
-    assert_eq!(e["timing"]["busy_poll_order"]["fallbacks"], 0);
-    assert!(e["timing"]["busy_poll_order"]["fallback_at_step"].is_null());
+    assert_eq!(e.timing.busy_poll_order.fallbacks, 0);
+    assert!(e.timing.busy_poll_order.fallback_at_step.is_none());
     let default = out_dir("wait_auto_stuck_default");
     run_ok(&default, &base);
     let trace = |d: &std::path::Path| std::fs::read(d.join("trace.csv")).unwrap();
@@ -199,17 +199,11 @@ fn rt_at_10_khz_busy_polls_without_sched_fifo() {
                 "--no-bridge",
             ],
         );
-        let w = &r["timing"]["wait"];
-        let plant = r["processes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|p| p["name"] == "plant")
-            .unwrap()
-            .clone();
-        let options = plant["options"].to_string();
+        let w = &r.timing.wait;
+        let plant = r.processes.iter().find(|p| p.name == "plant").unwrap();
+        let options = plant.options.join(" ");
         assert!(options.contains("mlockall"), "{options}");
-        if w["chosen"] == "busy-poll" {
+        if w.chosen == "busy-poll" {
             assert_eq!(rate, "10000", "{w}");
             assert!(
                 !options.contains("fifo="),
