@@ -5,7 +5,7 @@
 //! remote side's death fly the failsafe; a second attach rejoins.
 
 use crate::common::*;
-use serde_json::Value;
+use dfav_report::{FailsafeSpan, Report};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -130,11 +130,9 @@ fn lockstep_is_byte_identical(test: &str, file: &str) {
     );
     assert!(a.success(), "dfav attach: {a}\n{}", text(&log));
     let r = report(&remote);
-    let names: Vec<&str> = r["processes"]
-        .as_array()
-        .unwrap()
+    let names: Vec<&str> = r.processes
         .iter()
-        .map(|p| p["name"].as_str().unwrap())
+        .map(|p| p.name.as_str())
         .collect();
     assert!(names.contains(&"controller"), "{names:?}");
     let a = std::fs::read(local.join("trace.csv")).unwrap();
@@ -159,11 +157,8 @@ fn lockstep_mission_over_zenoh_is_byte_identical_to_a_local_run() {
     lockstep_is_byte_identical("mission", "mission.toml");
 }
 
-fn spans(r: &Value) -> Vec<Value> {
-    r["reliability"]["failsafe"]["spans"]
-        .as_array()
-        .unwrap()
-        .clone()
+fn spans(r: &Report) -> Vec<FailsafeSpan> {
+    r.reliability.failsafe.spans.clone()
 }
 
 #[test]
@@ -188,20 +183,18 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
         "an unrecovered controller death exits non-zero"
     );
     let r = report(&out);
-    let f = r["reliability"]["failures"]
-        .as_array()
-        .unwrap()
+    let f = r.reliability.failures
         .iter()
-        .find(|f| f["process"] == "controller")
-        .unwrap_or_else(|| panic!("no failure of the controller seat: {}", r["reliability"]))
+        .find(|f| f.process == "controller")
+        .unwrap_or_else(|| panic!("no failure of the controller seat: {}", r.reliability))
         .clone();
-    assert!(f["status"].as_str().unwrap().contains("SIGKILL"), "{f}");
+    assert!(f.status.contains("SIGKILL"), "{f}");
     assert_eq!(
-        f["detected_by_plant"]["causes"][0], "controller dead",
+        f.detected_by_plant.as_ref().unwrap().causes[0], dfav_report::FailsafeCause::ControllerDead,
         "{f}"
     );
-    assert_eq!(f["detected_by_plant"]["delay_steps"], 0, "{f}");
-    assert_eq!(spans(&r).len(), 1, "{}", r["reliability"]);
+    assert_eq!(f.detected_by_plant.as_ref().unwrap().delay_steps, Some(0), "{f}");
+    assert_eq!(spans(&r).len(), 1, "{}", r.reliability);
     // The remote side learns that the sim side went away and ends, with an error.
     assert!(!a.success(), "attach: {}", text(&log));
     assert!(text(&log).contains("went away"), "{}", text(&log));
@@ -268,24 +261,24 @@ fn remote_side_killed_is_a_failure_and_a_new_attach_rejoins_a_restarted_seat() {
     );
     assert!(b.success(), "second attach: {}", text(&second_log));
     let r = report(&out);
-    assert_eq!(r["completed"], true, "{}", r["reliability"]);
-    let f = &r["reliability"]["failures"][0];
-    assert_eq!(f["process"], "controller", "{}", r["reliability"]);
-    let why = f["last_error"].as_str().unwrap_or_default();
+    assert!(r.completed, "{}", r.reliability);
+    let f = &r.reliability.failures[0];
+    assert_eq!(f.process, "controller", "{}", r.reliability);
+    let why = f.last_error.as_deref().unwrap_or_default();
     assert!(
         why.contains("remote seat dfav attach") && why.contains("gone at step"),
         "{f}"
     );
-    assert!(f["restarted_pid"].as_u64().is_some(), "{f}");
+    assert!(f.restarted_pid.is_some(), "{f}");
     let s = spans(&r);
     assert!(
         !s.is_empty(),
         "the lost seat flew the failsafe: {}",
-        r["reliability"]
+        r.reliability
     );
-    assert_eq!(s[0]["causes"][0], "controller dead", "{s:?}");
+    assert_eq!(s[0].causes[0], dfav_report::FailsafeCause::ControllerDead, "{s:?}");
     let (header, rows) = csv_rows(&out.join("timing.csv"));
-    let last_span_end = s.last().unwrap()["to_step"].as_u64().unwrap() as usize;
+    let last_span_end = s.last().unwrap().to_step as usize;
     assert!(
         last_span_end + 200 < rows.len(),
         "commands again after the rejoin: {s:?}"
@@ -420,9 +413,9 @@ fn python_zenoh_seat_flies_hover_step_as_the_local_python_seat() {
         String::from_utf8_lossy(&seat.stderr)
     );
     let r = report(&remote);
-    assert_eq!(r["completed"], true, "{}", r["reliability"]);
-    assert_eq!(r["steps"], 5001);
-    assert!(spans(&r).is_empty(), "no failsafe: {}", r["reliability"]);
+    assert!(r.completed, "{}", r.reliability);
+    assert_eq!(r.steps, 5001);
+    assert!(spans(&r).is_empty(), "no failsafe: {}", r.reliability);
     let diff = largest_difference(&local, &remote);
     assert_eq!(
         diff, 0.0,
