@@ -6,7 +6,7 @@
 //! zenoh: in misbehaving_seats.rs, which shares this file's checks); what-ifs twice; refusals.
 
 use crate::common::*;
-use serde_json::Value;
+use dfav_report::{FailsafeSpan, Report};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -33,7 +33,7 @@ pub fn replay(run: &Path, out: &Path, args: &[&str]) -> Output {
 
 /// Replay `run` into `<run>_replay` and check that it is exact: exit 0, the verdict, and every
 /// plant column of every row compared here.
-pub fn assert_replays_exactly(run: &Path) -> Value {
+pub fn assert_replays_exactly(run: &Path) -> Report {
     let out = PathBuf::from(format!("{}_replay", run.display()));
     let o = replay(run, &out, &["--no-bridge"]);
     let said = String::from_utf8_lossy(&o.stderr);
@@ -56,10 +56,10 @@ pub fn assert_replays_exactly(run: &Path) -> Value {
         );
     }
     let r = report(&out);
-    let v = &r["replay"];
-    assert_eq!(v["exact"], true, "{v}");
+    let v = &r.replay;
+    assert!(v["exact"], "{v}");
     assert_eq!(v["compared"]["rows"], a.len(), "{v}");
-    assert_eq!(v["run_id"], report(run)["run_id"], "{v}");
+    assert_eq!(v["run_id"], report(run).run_id, "{v}");
     r
 }
 
@@ -78,7 +78,7 @@ fn a_lockstep_run_with_contacts_inside_steps_replays_exactly() {
     let contacts = rows.iter().filter(|r| !r[i].is_empty()).count();
     assert!(contacts > 0, "w3 has a contact inside a step");
     let r = assert_replays_exactly(&out);
-    assert_eq!(r["completed"], true);
+    assert!(r.completed);
 }
 
 #[test]
@@ -132,7 +132,7 @@ fn a_run_the_failsafe_lands_replays_exactly() {
     let r = assert_replays_exactly(&out);
     // The replay's own run is whole: its seat never died.
     assert_eq!(
-        r["reliability"]["failures"].as_array().map_or(0, Vec::len),
+        r.reliability.failures.as_array().map_or(0, Vec::len),
         0
     );
 }
@@ -166,8 +166,8 @@ fn a_realtime_run_with_stalls_and_misses_replays_exactly() {
         "a stalled controller makes the plant hold: {said}"
     );
     let r = assert_replays_exactly(&out);
-    assert_eq!(r["replay"]["timing_mode"], "realtime");
-    assert_eq!(r["timing_mode"], "lockstep", "a replay flies in lockstep");
+    assert_eq!(r.replay.timing_mode, "realtime");
+    assert_eq!(r.timing_mode, "lockstep", "a replay flies in lockstep");
 }
 
 #[test]
@@ -193,7 +193,7 @@ fn a_run_cut_short_by_sigint_replays_up_to_where_it_stopped() {
     }
     let (o, said) = interrupt(child);
     assert_eq!(o.status.code(), Some(1), "{said}");
-    let steps = report(&out)["steps"].as_u64().unwrap();
+    let steps = report(&out).steps;
     assert!(steps < 5001, "cut short at {steps}");
     assert_replays_exactly(&out);
 }
@@ -245,14 +245,14 @@ fn a_what_if_matches_before_t_takes_over_from_t_and_is_the_same_twice() {
         "the stock controller flies from T"
     );
     let r = report(&a);
-    assert_eq!(r["replay"]["exact"], true, "{}", r["replay"]);
+    assert!(r.replay.exact, "{}", r.replay);
     // The stock controller flies the rest of the hover step: no failsafe, the horizon reached.
-    assert_eq!(r["completed"], true);
+    assert!(r.completed);
     assert_eq!(what_if.len(), 5001);
     assert!(flags_column(&a)[before..]
         .iter()
         .all(|f| !f.contains("FAILSAFE")));
-    let x = r["final_state"]["x"].as_f64().unwrap();
+    let x = r.final_state.as_ref().unwrap().x;
     assert!((x - 0.5).abs() < 1e-2, "final x {x}");
 }
 
@@ -322,7 +322,7 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
         let d = copy(name);
         let mut r: Value =
             serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
-        r["record"][field] = value;
+        r.record.as_ref().unwrap()[field] = value;
         std::fs::write(d.join("report.json"), r.to_string()).unwrap();
         d
     };
@@ -365,7 +365,7 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
             .unwrap();
     let mut h = plant::fingerprint::Fnv1a::default();
     h.bytes(holed.as_bytes());
-    r["record"]["trace"]["fnv1a64"] = Value::from(format!("{:016x}", h.finish()));
+    r.record.as_ref().unwrap().trace.as_ref().unwrap().fnv1a64 = Value::from(format!("{:016x}", h.finish()));
     std::fs::write(gapped.join("report.json"), r.to_string()).unwrap();
     refused(
         &gapped,
@@ -417,7 +417,7 @@ fn a_run_whose_loop_lost_states_replays_exactly() {
             "drop:state:100",
         ],
     );
-    assert_eq!(r["reliability"]["input_hygiene"]["states_lost"], 50);
+    assert_eq!(r.reliability.input_hygiene.states_lost, 50);
     assert_replays_exactly(&out);
 }
 
@@ -501,8 +501,8 @@ fn a_what_if_hands_the_seat_to_an_external_python_controller() {
     assert_eq!(orig[..2500], flown[..2500], "identical before T");
     assert_ne!(orig[2500..], flown[2500..]);
     let r = report(&a);
-    assert_eq!(r["replay"]["controller"], "external");
-    assert_eq!(r["completed"], true, "the seat flew to the horizon");
+    assert_eq!(r.replay.controller, "external");
+    assert!(r.completed, "the seat flew to the horizon");
     assert_eq!(flown.len(), 5001);
     let flags = flags_column(&a);
     assert!(
