@@ -6,7 +6,7 @@
 //! zenoh: in misbehaving_seats.rs, which shares this file's checks); what-ifs twice; refusals.
 
 use crate::common::*;
-use dfav_report::{FailsafeSpan, Report};
+use dfav_report::Report;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -56,10 +56,10 @@ pub fn assert_replays_exactly(run: &Path) -> Report {
         );
     }
     let r = report(&out);
-    let v = &r.replay;
-    assert!(v["exact"], "{v}");
-    assert_eq!(v["compared"]["rows"], a.len(), "{v}");
-    assert_eq!(v["run_id"], report(run).run_id, "{v}");
+    let v = r.replay_verdict().expect("the replay's verdict");
+    assert!(v.exact, "{v}");
+    assert_eq!(v.compared.rows, a.len() as u64, "{v}");
+    assert_eq!(v.run_id, report(run).run_id, "{v}");
     r
 }
 
@@ -132,7 +132,7 @@ fn a_run_the_failsafe_lands_replays_exactly() {
     let r = assert_replays_exactly(&out);
     // The replay's own run is whole: its seat never died.
     assert_eq!(
-        r.reliability.failures.as_array().map_or(0, Vec::len),
+        r.reliability.failures.len(),
         0
     );
 }
@@ -166,7 +166,7 @@ fn a_realtime_run_with_stalls_and_misses_replays_exactly() {
         "a stalled controller makes the plant hold: {said}"
     );
     let r = assert_replays_exactly(&out);
-    assert_eq!(r.replay.timing_mode, "realtime");
+    assert_eq!(r.replay_verdict().unwrap().timing_mode, "realtime");
     assert_eq!(r.timing_mode, "lockstep", "a replay flies in lockstep");
 }
 
@@ -245,7 +245,8 @@ fn a_what_if_matches_before_t_takes_over_from_t_and_is_the_same_twice() {
         "the stock controller flies from T"
     );
     let r = report(&a);
-    assert!(r.replay.exact, "{}", r.replay);
+    let verdict = r.replay_verdict().unwrap();
+    assert!(verdict.exact, "{verdict}");
     // The stock controller flies the rest of the hover step: no failsafe, the horizon reached.
     assert!(r.completed);
     assert_eq!(what_if.len(), 5001);
@@ -318,25 +319,18 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
     std::fs::remove_file(missing.join("trace.csv")).unwrap();
     refused(&missing, &[], &["trace.csv"]);
 
-    let patch = |name: &str, field: &str, value: Value| {
+    let patch = |name: &str, edit: &dyn Fn(&mut dfav_report::Seal)| {
         let d = copy(name);
-        let mut r: Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
-        r.record.as_ref().unwrap()[field] = value;
+        let mut r = report(&d);
+        edit(r.record.as_mut().expect("report.json record"));
         std::fs::write(d.join("report.json"), r.to_string()).unwrap();
         d
     };
-    let old = patch(
-        "replay_refused_protocol",
-        "protocol_version",
-        Value::from(1),
-    );
+    let old = patch("replay_refused_protocol", &|s| s.protocol_version = 1);
     refused(&old, &[], &["report.json", "protocol_version is 1"]);
-    let physics = patch(
-        "replay_refused_physics",
-        "physics_fingerprint",
-        Value::from("0123456789abcdef"),
-    );
+    let physics = patch("replay_refused_physics", &|s| {
+        s.physics_fingerprint = "0123456789abcdef".into()
+    });
     refused(
         &physics,
         &[],
@@ -360,12 +354,11 @@ fn a_folder_that_cannot_be_replayed_exactly_is_refused_before_anything_runs() {
         .collect();
     let holed = kept.join("\n") + "\n";
     std::fs::write(gapped.join("trace.csv"), &holed).unwrap();
-    let mut r: Value =
-        serde_json::from_str(&std::fs::read_to_string(gapped.join("report.json")).unwrap())
-            .unwrap();
+    let mut r = report(&gapped);
     let mut h = plant::fingerprint::Fnv1a::default();
     h.bytes(holed.as_bytes());
-    r.record.as_ref().unwrap().trace.as_ref().unwrap().fnv1a64 = Value::from(format!("{:016x}", h.finish()));
+    let seal = r.record.as_mut().expect("report.json record");
+    seal.trace.as_mut().expect("record.trace").fnv1a64 = format!("{:016x}", h.finish());
     std::fs::write(gapped.join("report.json"), r.to_string()).unwrap();
     refused(
         &gapped,
@@ -501,7 +494,10 @@ fn a_what_if_hands_the_seat_to_an_external_python_controller() {
     assert_eq!(orig[..2500], flown[..2500], "identical before T");
     assert_ne!(orig[2500..], flown[2500..]);
     let r = report(&a);
-    assert_eq!(r.replay.controller, "external");
+    assert_eq!(
+        r.replay_verdict().unwrap().controller.as_deref(),
+        Some("external")
+    );
     assert!(r.completed, "the seat flew to the horizon");
     assert_eq!(flown.len(), 5001);
     let flags = flags_column(&a);
