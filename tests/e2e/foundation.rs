@@ -12,11 +12,11 @@ use std::time::{Duration, Instant};
 fn hover_step_lockstep_completes_and_holds_position() {
     let out = out_dir("hover_step");
     let r = run_ok(&out, &[&scenario("hover-step.toml"), "--mode", "lockstep"]);
-    assert_eq!(r["completed"], true);
-    assert_eq!(r["timing_mode"], "lockstep");
-    assert_eq!(r["steps"], 5001, "5 s at 1 kHz plus the final state");
+    assert!(r.completed);
+    assert_eq!(r.timing_mode, "lockstep");
+    assert_eq!(r.steps, 5001, "5 s at 1 kHz plus the final state");
     assert_eq!(mode_sequence(&r), vec!["FF"]);
-    let f = &r["final_state"];
+    let f = r.final_state.as_ref().unwrap();
     let (header, rows) = trace(&out);
     assert_eq!(rows.len(), 5001);
     let x_r = column(&header, &rows, "x_r");
@@ -29,11 +29,11 @@ fn hover_step_lockstep_completes_and_holds_position() {
         x_r[last]
     );
     assert!(
-        (f["x"].as_f64().unwrap() - (x_r[0] + 0.5)).abs() < 1e-2,
+        (f.x - (x_r[0] + 0.5)).abs() < 1e-2,
         "final x {}",
-        f["x"]
+        f.x
     );
-    assert!(f["phi"].as_f64().unwrap().abs() < 1e-2);
+    assert!(f.phi.abs() < 1e-2);
     assert!(out.join("recording.rrd").exists());
     for col in [
         "t", "seq", "mode", "x", "z", "phi", "xd", "zd", "phid", "u_M", "u_M_cmd", "u_F", "F_X",
@@ -41,8 +41,8 @@ fn hover_step_lockstep_completes_and_holds_position() {
     ] {
         assert!(header.iter().any(|h| h == col), "trace lacks {col}");
     }
-    let lat = &r["timing"]["latency_us"]["closed_loop"];
-    assert_eq!(lat["count"], 5000);
+    let lat = &r.timing.latency_us["closed_loop"];
+    assert_eq!(lat.count, 5000);
 }
 
 #[test]
@@ -106,9 +106,9 @@ fn realtime_run_reports_timing_percentiles() {
             "2",
         ],
     );
-    assert_eq!(r["timing_mode"], "realtime");
-    assert_eq!(r["steps"], 2001);
-    let lat = &r["timing"]["latency_us"];
+    assert_eq!(r.timing_mode, "realtime");
+    assert_eq!(r.steps, 2001);
+    let lat = &r.timing.latency_us;
     for q in [
         "closed_loop",
         "hop_state_to_supervisor",
@@ -118,13 +118,14 @@ fn realtime_run_reports_timing_percentiles() {
     ] {
         let p = &lat[q];
         // Timed steps only: a step whose command missed its deadline has no chain latency.
-        assert!(p["count"].as_u64().unwrap() > 0, "{q}: {p}");
+        assert!(p.count > 0, "{q}: {p}");
         for k in ["p50_us", "p90_us", "p99_us", "p99_9_us", "max_us"] {
-            assert!(p[k].as_f64().unwrap() >= 0.0, "{q}.{k}");
+            assert!(p.get(k).unwrap() >= 0.0, "{q}.{k}");
         }
-        assert!(p["p50_us"].as_f64() <= p["max_us"].as_f64());
+        assert!(p.p50_us <= p.max_us);
     }
-    assert!(r["timing"]["deadline_misses"].is_u64());
+    // A count: reading report.json as a Report checked that it is an unsigned integer.
+    let _misses: u64 = r.timing.deadline_misses;
 }
 
 fn expect_error(args: &[&str], needle: &str) {
@@ -243,13 +244,13 @@ fn killed_controller_ends_the_run_with_a_report_naming_it() {
         "a run whose controller died must exit 1"
     );
     let r = report(&out);
-    assert_eq!(r["completed"], false);
-    let landed = r["reliability"]["failures"][0]["landed_t"]
-        .as_f64()
+    assert!(!r.completed);
+    let landed = r.reliability.failures[0]
+        .landed_t
         .expect("the failsafe landed the vehicle");
-    let end = r["sim_time_s"].as_f64().unwrap();
+    let end = r.sim_time_s;
     assert!(end - landed < 1.0, "ended at {end} s, landed at {landed} s");
-    let failure = r["failure"].as_str().unwrap();
+    let failure = r.failure.as_deref().unwrap();
     assert!(
         failure.contains("controller") && failure.contains("SIGKILL"),
         "{failure}"
@@ -313,7 +314,7 @@ fn a_controller_killed_at_start_up_ends_the_run_at_once_with_a_report_naming_it(
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(1));
     let r = report(&out);
-    let failure = r["failure"].as_str().unwrap();
+    let failure = r.failure.as_deref().unwrap();
     assert!(failure.contains("controller"), "{failure}");
     assert!(!failure.contains("not ready"), "{failure}");
     assert_left_nothing(&run_id);
