@@ -6,6 +6,7 @@
 //! against a hang.
 
 use crate::common::*;
+use dfav_report::BridgeSummary;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -133,26 +134,21 @@ fn wait_exit(mut child: Child) -> std::process::ExitStatus {
 
 /// The bridge ended on its own (never SIGKILLed), in one of the `ends` ("signal": its own
 /// SIGINT/SIGTERM; "terminal": the plant's terminal State came first), and wrote its summary.
-fn bridge_summary(out: &Path, ends: &[&str]) -> Value {
+fn bridge_summary(out: &Path, ends: &[&str]) -> BridgeSummary {
     let r = report(out);
-    let b = r["bridge"].clone();
+    let b = r.bridge_summary().expect("the bridge's summary");
     assert!(
-        ends.iter().any(|e| b["end"] == *e),
+        ends.iter().any(|e| b.end.as_deref() == Some(*e)),
         "bridge summary: {b}, expected an end in {ends:?}"
     );
-    assert_eq!(b["errors"].as_array().map(Vec::len), Some(0), "{b}");
-    assert_eq!(b["file_segments"], 1, "{b}");
-    let bridge = r["processes"]
-        .as_array()
-        .unwrap()
+    assert_eq!(b.errors.as_ref().map(Vec::len), Some(0), "{b}");
+    assert_eq!(b.file_segments, Some(1), "{b}");
+    let bridge = r
+        .processes
         .iter()
-        .find(|p| p["name"] == "viewer-bridge")
-        .unwrap()
-        .clone();
-    assert!(
-        !bridge["status"].as_str().unwrap_or("").contains("SIGKILL"),
-        "{bridge}"
-    );
+        .find(|p| p.name == "viewer-bridge")
+        .unwrap();
+    assert!(!bridge.status.contains("SIGKILL"), "{bridge}");
     b
 }
 
@@ -177,8 +173,8 @@ fn sigterm_mid_lockstep_run_keeps_every_step_the_bridge_received_and_the_footer(
     // The launcher ends the plant too, which may send its terminal State before the bridge
     // handles its SIGTERM: either way the bridge closes the file itself.
     let b = bridge_summary(&out, &["signal", "terminal"]);
-    let logged = b["steps_logged"].as_u64().unwrap();
-    assert_eq!(b["bridge_drops"], 0, "lockstep never drops: {b}");
+    let logged = b.steps_logged.unwrap();
+    assert_eq!(b.bridge_drops, Some(0), "lockstep never drops: {b}");
     // In lockstep the plant never runs ahead of the bridge's file logger by more than its slack,
     // and at the signal the bridge drains the bus: every step the trace showed before the
     // signal is in the recording, and the run was cut short.
@@ -222,8 +218,8 @@ fn ctrl_c_of_a_realtime_run_closes_the_recording_with_its_last_batch() {
     // Ctrl-C reaches the plant too, which may end the run with its terminal State before the
     // bridge handles its own SIGINT: either way the bridge closes the file itself.
     let b = bridge_summary(&out, &["signal", "terminal"]);
-    let logged = b["steps_logged"].as_u64().unwrap();
-    let drops = b["bridge_drops"].as_u64().unwrap() + b["bus_gaps"].as_u64().unwrap();
+    let logged = b.steps_logged.unwrap();
+    let drops = b.bridge_drops.unwrap() + b.bus_gaps.unwrap();
     // Realtime under load may drop (counted); what was not dropped is in the file.
     assert!(
         logged + drops >= seen,
@@ -255,11 +251,11 @@ fn dfav_run_cuts_the_recording_into_segments_that_together_hold_every_step() {
             &id,
         ],
     );
-    let b = &r["bridge"];
-    assert_eq!(b["steps_logged"], 25_001, "{b}");
+    let b = r.bridge_summary().expect("the bridge's summary");
+    assert_eq!(b.steps_logged, Some(25_001), "{b}");
     // A segment closes at the first batch boundary at or past 10 000 steps, and a batch holds
     // at most 10 000 steps: two closed segments and the rest, or one closed and the rest.
-    let n = b["file_segments"].as_u64().unwrap();
+    let n = u64::from(b.file_segments.unwrap());
     assert!((2..=3).contains(&n), "{b}");
     let mut next = 0u64;
     for k in 0..n {
