@@ -5,7 +5,7 @@
 //! another protocol version is refused, and the layouts of Rust, C and Python agree.
 
 use crate::common::*;
-use serde_json::Value;
+use dfav_report::{FailsafeSpan, Report};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -72,11 +72,8 @@ fn run_with_seat(
     (run, seat, out, id)
 }
 
-fn failsafe_spans(r: &Value) -> Vec<Value> {
-    r["reliability"]["failsafe"]["spans"]
-        .as_array()
-        .unwrap()
-        .clone()
+fn failsafe_spans(r: &Report) -> Vec<FailsafeSpan> {
+    r.reliability.failsafe.spans.clone()
 }
 
 fn pose_columns(out: &Path) -> Vec<Vec<f64>> {
@@ -116,10 +113,10 @@ fn python_hover_flies_hover_step_in_lockstep_as_the_built_in_controller() {
     assert!(run.status.success(), "{}", text(&run));
     assert!(seat.status.success(), "{}", text(&seat));
     let r = report(&out);
-    assert_eq!(r["completed"], true);
-    assert_eq!(r["external_seats"][0]["role"], "controller");
-    assert!(r["external_seats"][0]["pid"].as_u64().unwrap() > 0);
-    assert_eq!(r["steps"], 5001);
+    assert!(r.completed);
+    assert_eq!(r.external_seats[0].role, "controller");
+    assert!(r.external_seats[0].pid > 0);
+    assert_eq!(r.steps, 5001);
     let diff = max_difference(&pose_columns(&out), &builtin_pose("hover", &[]));
     assert!(diff <= 1e-6, "the Python law's trace differs by {diff} m");
     assert_left_nothing(&id);
@@ -137,11 +134,11 @@ fn a_nan_reply_is_rejected_and_counted_as_lost() {
     assert!(seat.status.success(), "{}", text(&seat));
     let r = report(&out);
     assert_eq!(
-        r["reliability"]["input_hygiene"]["plant_rejected_commands"],
+        r.reliability.input_hygiene.plant_rejected_commands,
         1
     );
     // Held over as a lost Command: one step is within the watchdog's hold, no failsafe.
-    assert!(failsafe_spans(&r).is_empty(), "{}", r["reliability"]);
+    assert!(failsafe_spans(&r).is_empty(), "{}", r.reliability);
     assert_left_nothing(&id);
 }
 
@@ -164,14 +161,14 @@ fn a_seat_that_dies_gets_the_failsafe() {
         seat.status
     );
     let r = report(&out);
-    assert_eq!(r["completed"], false);
-    let f = &r["reliability"]["failures"][0];
-    assert_eq!(f["process"], "controller", "{f}");
-    assert!(f["status"].as_str().unwrap().contains("external"), "{f}");
+    assert!(!r.completed);
+    let f = &r.reliability.failures[0];
+    assert_eq!(f.process, "controller", "{f}");
+    assert!(f.status.contains("external"), "{f}");
     let s = failsafe_spans(&r);
     assert_eq!(s.len(), 1, "{s:?}");
-    assert_eq!(s[0]["causes"][0], "controller dead");
-    let from = s[0]["from_step"].as_u64().unwrap();
+    assert_eq!(s[0].causes[0], dfav_report::FailsafeCause::ControllerDead);
+    let from = s[0].from_step;
     assert!((1000..=1010).contains(&from), "failsafe from step {from}");
     let (header, rows) = trace(&out);
     let phi = column(&header, &rows, "phi");
@@ -253,7 +250,7 @@ fn a_taken_seat_refuses_a_second_process() {
     let first = first.wait_with_output().unwrap();
     assert!(first.status.success(), "{}", text(&first));
     assert!(run.wait().unwrap().success(), "{}", rest.join().unwrap());
-    assert_eq!(report(&out)["completed"], true);
+    assert!(report(&out).completed);
     assert_left_nothing(&id);
 }
 
@@ -303,8 +300,8 @@ fn python_hover_holds_realtime() {
     assert!(run.status.success(), "{}", text(&run));
     assert!(seat.status.success(), "{}", text(&seat));
     let r = report(&out);
-    assert_eq!(r["completed"], true);
-    assert_eq!(r["timing_mode"], "realtime");
+    assert!(r.completed);
+    assert_eq!(r.timing_mode, "realtime");
     let (header, rows) = trace(&out);
     let z = column(&header, &rows, "z");
     assert!(z.iter().all(|z| (z - 1.0).abs() < 0.05), "hovering at 1 m");
@@ -321,7 +318,7 @@ fn a_python_supervisor_seat_decides_for_the_built_in_controller() {
     );
     assert!(run.status.success(), "{}", text(&run));
     assert!(seat.status.success(), "{}", text(&seat));
-    assert_eq!(report(&out)["external_seats"][0]["role"], "supervisor");
+    assert_eq!(report(&out).external_seats[0].role, "supervisor");
     // Before hover-step's x step (t < 1 s) the built-in supervisor decides exactly this.
     let diff = max_difference(
         &pose_columns(&out),
