@@ -3,6 +3,7 @@
 //! exact mode sequences.
 
 use crate::common::*;
+use dfav_report::Report;
 use serde_json::Value;
 
 /// docs/model.md section 8, digital (ZOH) control at 1 kHz.
@@ -11,7 +12,7 @@ const S: f64 = 5e-2;
 const E: f64 = 3e-3;
 const F: f64 = 5e-2;
 
-fn run_scenario(test: &str, file: &str, extra: &[&str]) -> Value {
+fn run_scenario(test: &str, file: &str, extra: &[&str]) -> Report {
     let out = out_dir(test);
     let mut args = vec![scenario(file)];
     args.extend(
@@ -24,13 +25,16 @@ fn run_scenario(test: &str, file: &str, extra: &[&str]) -> Value {
     run_ok(&out, &args)
 }
 
-fn fig(r: &Value, name: &str) -> f64 {
-    r["figures"][name]
-        .as_f64()
-        .unwrap_or_else(|| panic!("figure {name} missing: {}", r["figures"]))
+/// Key figure `name` (report.json `figures` is a map by figure name).
+fn fig(r: &Report, name: &str) -> f64 {
+    r.figures
+        .get(name)
+        .copied()
+        .flatten()
+        .unwrap_or_else(|| panic!("figure {name} missing: {:?}", r.figures))
 }
 
-fn close(r: &Value, name: &str, golden: f64, tol: f64) {
+fn close(r: &Report, name: &str, golden: f64, tol: f64) {
     let v = fig(r, name);
     assert!(
         (v - golden).abs() <= tol,
@@ -39,7 +43,7 @@ fn close(r: &Value, name: &str, golden: f64, tol: f64) {
     );
 }
 
-fn modes(r: &Value) -> Vec<String> {
+fn modes(r: &Report) -> Vec<String> {
     mode_sequence(r)
 }
 
@@ -87,11 +91,7 @@ fn to1_hybrid_aborts_and_lands_p_and_c() {
         let r = run_scenario(&format!("to1_hybrid_{v}"), "to1-hybrid.toml", &[&a, &b]);
         assert_eq!(modes(&r), ["L", "ToL", "L"], "{v}");
         assert!(
-            r["events"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|e| e["kind"] == "abort"),
+            r.events.iter().any(|e| e.kind == "abort"),
             "{v}: no abort event"
         );
         close(&r, "t_turn", 0.710425, T);
@@ -275,7 +275,7 @@ fn mission_visits_every_mode_in_order_and_lands() {
         Some("L"),
         "mission must end landed: {seq:?}"
     );
-    assert_eq!(r["exit_reason"], "mission done");
+    assert_eq!(r.exit_reason, "mission done");
     assert!(out.join("recording.rrd").exists());
 }
 
@@ -331,5 +331,5 @@ fn run_refuses_a_wall_reference_violating_f1r_unless_forced() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("F₁^r") && err.contains("--force"), "{err}");
     let r = run_ok(&out, &[&sliding_down[..], &["--force"]].concat());
-    assert_eq!(r["completed"], true);
+    assert!(r.completed);
 }
