@@ -5,7 +5,6 @@
 //! phase plus one for the mission on stdout.
 
 use crate::common::*;
-use serde_json::Value;
 
 /// A trace column as strings (mode, law).
 fn text_column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<String> {
@@ -16,10 +15,9 @@ fn text_column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<Strin
     rows.iter().map(|r| r[i].clone()).collect()
 }
 
-fn figure(q: &Value, key: &str) -> f64 {
-    q[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing or not a number: {q}"))
+/// A figure that must be there (and finite: the report writes a non-finite one null).
+fn figure(v: Option<f64>, key: &str, q: &dyn std::fmt::Display) -> f64 {
+    v.unwrap_or_else(|| panic!("{key} missing or not a number: {q}"))
 }
 
 /// The figures of one phase from the trace rows `rows` (indices into the columns).
@@ -56,7 +54,7 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
         mode_sequence(&r),
         ["L", "ToL", "FF", "SS", "FF", "ToL", "L"]
     );
-    let h = 1.0 / r["rate_hz"].as_f64().expect("rate_hz");
+    let h = 1.0 / r.rate_hz;
 
     let (header, rows) = trace(&out);
     let t = column(&header, &rows, "t");
@@ -109,63 +107,64 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
         }
     }
 
-    let fq = r["flight_quality"]["phases"]
-        .as_array()
-        .unwrap_or_else(|| panic!("report.json has no flight_quality.phases array: {r}"));
-    let phases = r["phases"].as_array().expect("phases");
+    let fq = &r.flight_quality.phases;
+    let phases = &r.phases;
     assert_eq!(fq.len(), phases.len(), "one entry per phase: {fq:?}");
     assert_eq!(fq.len(), expected.len(), "phases in the trace");
     assert!(fq.len() >= 5, "the mission flies its phases: {fq:?}");
     let mut free_flight_phases = 0;
     for ((q, entry), (p, e)) in fq.iter().zip(phases).zip(&expected) {
-        assert_eq!(q["phase"].as_u64(), Some(u64::from(*p)), "{q}");
-        assert_eq!(q["phase"], entry["phase"], "{q}");
-        assert_eq!(q["name"], entry["name"], "{q}");
-        assert_eq!(q["law"], entry["law"], "{q}");
-        for key in [
-            "t_start",
-            "t_end",
-            "max_abs_phi_rad",
-            "max_abs_u_f_n",
-            "saturation_s",
+        assert_eq!(q.phase, *p, "{q}");
+        assert_eq!(q.phase, entry.phase, "{q}");
+        assert_eq!(q.name.as_ref(), Some(&entry.name), "{q}");
+        assert_eq!(q.law.as_ref(), Some(&entry.law), "{q}");
+        let max_abs_phi = figure(q.max_abs_phi_rad, "max_abs_phi_rad", q);
+        let max_abs_u_f = figure(q.max_abs_u_f_n, "max_abs_u_f_n", q);
+        let saturation = figure(q.saturation_s, "saturation_s", q);
+        for (key, v) in [
+            ("t_start", q.t_start),
+            ("t_end", q.t_end),
+            ("max_abs_phi_rad", max_abs_phi),
+            ("max_abs_u_f_n", max_abs_u_f),
+            ("saturation_s", saturation),
         ] {
-            assert!(figure(q, key).is_finite(), "{key}: {q}");
+            assert!(v.is_finite(), "{key}: {q}");
         }
         // 1e-12, not exact: serde_json's parser may round the last digit of report.json.
-        assert!((figure(q, "t_start") - e.t_start).abs() <= 1e-12, "{q}");
-        assert!((figure(q, "t_end") - e.t_end).abs() <= 1e-12, "{q}");
+        assert!((q.t_start - e.t_start).abs() <= 1e-12, "{q}");
+        assert!((q.t_end - e.t_end).abs() <= 1e-12, "{q}");
         assert!(
-            (figure(q, "max_abs_phi_rad") - e.max_abs_phi).abs() <= 1e-12,
+            (max_abs_phi - e.max_abs_phi).abs() <= 1e-12,
             "max |phi| of phase {p}: report {q}, trace {}",
             e.max_abs_phi
         );
         assert!(
-            (figure(q, "max_abs_u_f_n") - e.max_abs_u_f).abs() <= 1e-12,
+            (max_abs_u_f - e.max_abs_u_f).abs() <= 1e-12,
             "max |u_F| of phase {p}: report {q}, trace {}",
             e.max_abs_u_f
         );
         assert!(
-            (figure(q, "saturation_s") - e.saturated_steps as f64 * h).abs() <= 1e-9,
+            (saturation - e.saturated_steps as f64 * h).abs() <= 1e-9,
             "saturation of phase {p}: report {q}, trace {} steps",
             e.saturated_steps
         );
         match e.max_position_error {
             Some(err) => {
                 free_flight_phases += 1;
-                let v = figure(q, "max_position_error_m");
+                let v = figure(q.max_position_error_m, "max_position_error_m", q);
                 assert!(v.is_finite() && (v - err).abs() <= 1e-12, "{q} vs {err}");
             }
-            None => assert!(q["max_position_error_m"].is_null(), "{q}"),
+            None => assert!(q.max_position_error_m.is_none(), "{q}"),
         }
         match e.touchdown_speed {
             Some(v) => assert!(
-                (figure(q, "touchdown_speed_m_s") - v).abs() <= 1e-12,
+                (figure(q.touchdown_speed_m_s, "touchdown_speed_m_s", q) - v).abs() <= 1e-12,
                 "{q} vs {v}"
             ),
-            None => assert!(q["touchdown_speed_m_s"].is_null(), "{q}"),
+            None => assert!(q.touchdown_speed_m_s.is_none(), "{q}"),
         }
         // The printed line of this phase.
-        let name = q["name"].as_str().unwrap_or("");
+        let name = q.name.as_deref().unwrap_or("");
         let start = format!("  phase {p} {name} {:.3}-{:.3} s:", e.t_start, e.t_end);
         let line = stdout
             .lines()
@@ -181,13 +180,13 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
     assert!(free_flight_phases >= 2, "the mission flies free twice");
     let touchdowns = fq
         .iter()
-        .filter(|q| !q["touchdown_speed_m_s"].is_null())
+        .filter(|q| q.touchdown_speed_m_s.is_some())
         .count();
     assert!(touchdowns >= 1, "the mission lands: {fq:?}");
 
     // The run-wide figures, from the columns: lift-off is the first FF row after L or ToL;
     // airborne rows are the FF rows from it on.
-    let m = &r["flight_quality"]["mission"];
+    let m = &r.flight_quality.mission;
     let lo = (1..rows.len())
         .find(|&i| mode[i] == "FF" && (mode[i - 1] == "L" || mode[i - 1] == "ToL"))
         .expect("the mission lifts off");
@@ -212,20 +211,24 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
             lowest = lowest.min(foot);
         }
     }
-    let close = |key: &str, want: f64| {
-        let got = figure(m, key);
+    let close = |key: &str, v: Option<f64>, want: f64| {
+        let got = figure(v, key, m);
         assert!(
             (got - want).abs() <= 1e-12,
             "{key}: report {got}, trace {want}: {m}"
         );
     };
-    close("liftoff_t_s", t[lo]);
-    close("liftoff_tilt_rad", phi[lo].abs());
-    close("max_abs_phi_ff_rad", max_phi);
-    close("lateral_excursion_2s_m", lateral);
-    close("min_foot_clearance_m", lowest);
-    close("final_touchdown_t_s", t[last_touchdown]);
-    close("final_touchdown_speed_m_s", zd[last_touchdown].abs());
+    close("liftoff_t_s", m.liftoff_t_s, t[lo]);
+    close("liftoff_tilt_rad", m.liftoff_tilt_rad, phi[lo].abs());
+    close("max_abs_phi_ff_rad", m.max_abs_phi_ff_rad, max_phi);
+    close("lateral_excursion_2s_m", m.lateral_excursion_2s_m, lateral);
+    close("min_foot_clearance_m", m.min_foot_clearance_m, lowest);
+    close("final_touchdown_t_s", m.final_touchdown_t_s, t[last_touchdown]);
+    close(
+        "final_touchdown_speed_m_s",
+        m.final_touchdown_speed_m_s,
+        zd[last_touchdown].abs(),
+    );
     // The mission's flight bounds, on the trace of the real processes (supervisor/tests/
     // flight_bounds.rs asserts them with parameter variations on the in-process chain).
     assert!(
