@@ -86,7 +86,7 @@ fn the_c_controller_flies_hover_step_as_the_built_in_one_does() {
         "hover: 5001 steps"
     );
     let r = report(&out);
-    assert_eq!(r["external_seats"][0]["role"], "controller");
+    assert_eq!(r.external_seats[0].role, "controller");
     let (c, b) = (flown(&out), flown(&builtin));
     assert_eq!(c.len(), 5001);
     if let Some(i) = (0..c.len()).find(|&i| c[i] != b[i]) {
@@ -117,16 +117,16 @@ fn the_c_controller_holds_a_realtime_run() {
     );
     let r = report(&out);
     assert_eq!(
-        (r["completed"].as_bool(), r["steps"].as_u64()),
-        (Some(true), Some(2001))
+        (r.completed, r.steps),
+        (true, 2001)
     );
     assert_eq!(
-        r["reliability"]["failsafe"]["steps"], 0,
+        r.reliability.failsafe.steps, 0,
         "{}",
-        r["reliability"]
+        r.reliability
     );
-    let x = r["final_state"]["x"].as_f64().unwrap();
-    let z = r["final_state"]["z"].as_f64().unwrap();
+    let x = r.final_state.as_ref().unwrap().x;
+    let z = r.final_state.as_ref().unwrap().z;
     assert!(
         x.is_finite() && (z - 1.0).abs() < 0.1,
         "hovering: x {x}, z {z}"

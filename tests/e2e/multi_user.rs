@@ -125,11 +125,11 @@ fn text(o: &Output) -> String {
 fn assert_complete(o: &Output, out: &Path, run_id: &str, uid: u32) {
     assert!(o.status.success(), "run {run_id} as uid {uid}: {}", text(o));
     let r = report(out);
-    assert_eq!(r["run_id"], run_id);
-    assert_eq!(r["completed"], true, "{run_id}: {}", r["exit_reason"]);
-    assert_eq!(r["failure"], serde_json::Value::Null);
-    assert_eq!(r["timing_mode"], "lockstep");
-    assert_eq!(r["steps"], 201, "0.2 s at 1 kHz, both ends");
+    assert_eq!(r.run_id, run_id);
+    assert!(r.completed, "{run_id}: {}", r.exit_reason);
+    assert_eq!(r.failure, None);
+    assert_eq!(r.timing_mode, "lockstep");
+    assert_eq!(r.steps, 201, "0.2 s at 1 kHz, both ends");
     let owner = std::fs::metadata(out.join("report.json")).unwrap().uid();
     assert_eq!(owner, uid, "report.json of {run_id} written by uid {uid}");
 }

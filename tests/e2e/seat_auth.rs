@@ -150,10 +150,10 @@ fn only_the_holder_flies(
     );
     assert!(first.status.success(), "{}", said(&first));
     let r = report(&out);
-    assert_eq!(r["completed"], true);
-    let remote = &r["reliability"]["remote_seat"];
-    assert_eq!(remote["holder"], "bench-board", "{remote}");
-    assert_eq!(remote["refused_claims"], 1, "{remote}");
+    assert!(r.completed);
+    let remote = r.remote_seat().expect("reliability.remote_seat");
+    assert_eq!(remote.holder.as_deref(), Some("bench-board"), "{remote}");
+    assert_eq!(remote.refused_claims, 1, "{remote}");
     assert_no_processes_of(&id);
 }
 

@@ -5,7 +5,6 @@
 
 use crate::common::*;
 use scenario::Scenario;
-use serde_json::Value;
 
 /// Agreement of the times (s): both sides compute the same floating-point operations.
 const T_TOL: f64 = 1e-9;
@@ -52,11 +51,10 @@ fn compare(file: &str) {
         let report = run_ok(&out, &args);
         let what = format!("{file} {sets:?}");
 
-        let modes: Vec<(String, f64)> = report["modes"]
-            .as_array()
-            .expect("report.json modes")
+        let modes: Vec<(String, f64)> = report
+            .modes
             .iter()
-            .map(|m| (m["mode"].as_str().unwrap().to_string(), num(m, "t")))
+            .map(|m| (m.mode.clone(), m.t))
             .collect();
         let names: Vec<&str> = modes.iter().map(|m| m.0.as_str()).collect();
         assert_eq!(names, inproc.mode_names(), "{what}: mode sequence");
@@ -64,12 +62,11 @@ fn compare(file: &str) {
             assert!((t - t_in).abs() <= T_TOL, "{what}: {m} at {t} vs {t_in}");
         }
 
-        let events: Vec<(String, f64)> = report["events"]
-            .as_array()
-            .expect("report.json events")
+        let events: Vec<(String, f64)> = report
+            .events
             .iter()
-            .filter(|e| e["source"] == "plant")
-            .map(|e| (e["kind"].as_str().unwrap().to_string(), num(e, "t")))
+            .filter(|e| e.source == "plant")
+            .map(|e| (e.kind.clone(), e.t))
             .collect();
         let kinds: Vec<&str> = events.iter().map(|e| e.0.as_str()).collect();
         let kinds_in: Vec<&str> = inproc.plant_events.iter().map(|e| e.kind.name()).collect();
@@ -82,12 +79,6 @@ fn compare(file: &str) {
             );
         }
     }
-}
-
-fn num(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
 /// Every file in scenarios/ has its test below.

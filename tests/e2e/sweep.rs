@@ -104,21 +104,24 @@ fn rows_equal_single_runs_shards_merge_to_the_whole_and_jobs_change_nothing() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let r = report(&single);
-        assert_eq!(cell(&header, row, "final_mode"), r["final_state"]["mode"]);
+        assert_eq!(
+            cell(&header, row, "final_mode"),
+            r.final_state.as_ref().unwrap().mode
+        );
         assert_eq!(
             cell(&header, row, "t_end").parse::<f64>().unwrap(),
-            r["sim_time_s"].as_f64().unwrap()
+            r.sim_time_s
         );
         let mut seen = vec![];
-        for e in r["events"].as_array().unwrap() {
-            let kind = e["kind"].as_str().unwrap();
+        for e in &r.events {
+            let kind = e.kind.as_str();
             if seen.contains(&kind) {
                 continue;
             }
             seen.push(kind);
             let t: f64 = cell(&header, row, &format!("t_{kind}")).parse().unwrap();
             // serde_json's reader may be one ulp off the shortest text both were written from.
-            let single_t = e["t"].as_f64().unwrap();
+            let single_t = e.t;
             assert!(
                 (t - single_t).abs() <= single_t.abs() * 1e-15,
                 "t_{kind}: {t} vs {single_t}"
