@@ -25,12 +25,12 @@ fn bridge_records_every_step_of_a_1khz_run_to_rrd() {
     let n = 3000;
     fake.publish(n, 1000.0, true);
     let summary = finish(bridge, Duration::from_secs(60));
-    assert_eq!(summary["end"], "terminal");
-    assert_eq!(summary["steps_logged"], n, "{summary}");
-    assert_eq!(summary["bridge_drops"], 0, "{summary}");
-    assert_eq!(summary["bus_gaps"], 0, "{summary}");
-    assert_eq!(summary["mode_gaps"], 0, "{summary}");
-    assert_eq!(summary["command_gaps"], 0, "{summary}");
+    assert_eq!(summary.end.as_deref(), Some("terminal"));
+    assert_eq!(summary.steps_logged, Some(n), "{summary}");
+    assert_eq!(summary.bridge_drops, Some(0), "{summary}");
+    assert_eq!(summary.bus_gaps, Some(0), "{summary}");
+    assert_eq!(summary.mode_gaps, Some(0), "{summary}");
+    assert_eq!(summary.command_gaps, Some(0), "{summary}");
 
     verify(&py, &rrd);
     let v = inspect(&py, &rrd);
@@ -139,8 +139,8 @@ fn bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone() {
     )
     .unwrap();
     let summary = finish(bridge, Duration::from_secs(20));
-    assert_eq!(summary["end"], "signal");
-    assert_eq!(summary["steps_logged"], 0);
+    assert_eq!(summary.end.as_deref(), Some("signal"));
+    assert_eq!(summary.steps_logged, Some(0));
     verify(&py, &rrd);
 
     // The plant publishes 300 steps (no TERMINAL state) and goes away.
@@ -157,8 +157,8 @@ fn bridge_exits_cleanly_on_sigterm_and_when_the_plant_is_gone() {
         fake.publish(300, 1000.0, false);
     }
     let summary = finish(bridge, Duration::from_secs(20));
-    assert_eq!(summary["end"], "plant_gone");
-    assert_eq!(summary["steps_logged"], 300);
+    assert_eq!(summary.end.as_deref(), Some("plant_gone"));
+    assert_eq!(summary.steps_logged, Some(300));
     verify(&py, &rrd);
     assert_eq!(rows(&inspect(&py, &rrd), "plots/states/position"), 300);
 }
@@ -245,9 +245,9 @@ fn bridge_streams_live_decimated_while_saving_every_step() {
     let n = 2000;
     fake.publish(n, 1000.0, true);
     let summary = finish(bridge, Duration::from_secs(60));
-    assert_eq!(summary["steps_logged"], n, "{summary}");
-    assert_eq!(summary["live_drops"], 0, "{summary}");
-    let live = summary["live_steps_logged"].as_u64().unwrap();
+    assert_eq!(summary.steps_logged, Some(n), "{summary}");
+    assert_eq!(summary.live_drops, Some(0), "{summary}");
+    let live = summary.live_steps_logged.unwrap();
     // Every 10th step plus the steps where something discrete happened.
     assert!((n / 10..n / 10 + 20).contains(&live), "live steps {live}");
 
@@ -318,9 +318,9 @@ fn bridge_cuts_a_long_recording_into_verified_segments() {
     let n = 3000;
     fake.publish(n, 1000.0, true);
     let summary = finish(bridge, Duration::from_secs(60));
-    assert_eq!(summary["steps_logged"], n, "{summary}");
-    assert_eq!(summary["bridge_drops"], 0, "{summary}");
-    assert_eq!(summary["file_segments"], 3, "{summary}");
+    assert_eq!(summary.steps_logged, Some(n), "{summary}");
+    assert_eq!(summary.bridge_drops, Some(0), "{summary}");
+    assert_eq!(summary.file_segments, Some(3), "{summary}");
     let files = [
         rrd.clone(),
         dir.join("recording-001.rrd"),

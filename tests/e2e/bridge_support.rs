@@ -153,7 +153,7 @@ pub fn outputs(child: &mut Child) -> (String, String) {
 }
 
 /// Wait for the bridge to exit; its JSON summary line.
-pub fn finish(mut bridge: Child, timeout: Duration) -> Value {
+pub fn finish(mut bridge: Child, timeout: Duration) -> dfav_report::BridgeSummary {
     let t0 = Instant::now();
     let status = loop {
         if let Some(s) = bridge.try_wait().unwrap() {
@@ -175,10 +175,17 @@ pub fn finish(mut bridge: Child, timeout: Duration) -> Value {
         .lines()
         .last()
         .unwrap_or_else(|| panic!("no summary line; stderr: {err}"));
-    let v: Value =
-        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary `{line}` is not JSON: {e}"));
-    for key in ["bridge_drops", "bus_gaps", "steps_logged", "cpu_s"] {
-        assert!(v.get(key).is_some(), "summary lacks {key}: {line}");
+    // The same type as report.json `bridge`, which the launcher copies this line into (it
+    // refuses a key it does not know).
+    let v: dfav_report::BridgeSummary = serde_json::from_str(line)
+        .unwrap_or_else(|e| panic!("summary `{line}` is not the bridge's summary: {e}"));
+    for (key, present) in [
+        ("bridge_drops", v.bridge_drops.is_some()),
+        ("bus_gaps", v.bus_gaps.is_some()),
+        ("steps_logged", v.steps_logged.is_some()),
+        ("cpu_s", v.cpu_s.is_some()),
+    ] {
+        assert!(present, "summary lacks {key}: {line}");
     }
     eprintln!("bridge summary: {line}");
     v

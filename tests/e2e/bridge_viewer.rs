@@ -106,7 +106,7 @@ fn spawned_viewer(test: &str, extra: &[&str]) -> (Vec<String>, Vec<String>) {
     let summary = finish(bridge, Duration::from_secs(60));
     done.store(true, std::sync::atomic::Ordering::Relaxed);
     let (viewers, socks) = watch.join().unwrap();
-    assert_eq!(summary["steps_logged"], 200, "{summary}");
+    assert_eq!(summary.steps_logged, Some(200), "{summary}");
     for (pid, _) in &viewers {
         let _ = nix::sys::signal::kill(
             nix::unistd::Pid::from_raw(*pid as i32),
