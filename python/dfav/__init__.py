@@ -8,12 +8,14 @@ The run is started with `dfav run SCENARIO --external controller` (or `--externa
 A run started with `--remote controller --zenoh-listen ENDPOINT` is flown from any host with
 `dfav.ZenohControllerSeat(run_id, connect=ENDPOINT)` (docs/remote.md), the same iteration.
 docs/protocol.md describes the messages and the step handshake; the structures are generated
-from the Rust types (`wire.py`, like include/dfav.h).
+from the Rust types (`wire.py`, like include/dfav.h). A run's report.json reads as typed
+`dfav.Report` with `dfav.load_report(run_folder)`, strictly (`report.py`).
 """
 
 from . import wire
 from .errors import DfavError, ProtocolMismatch, RunEnded, RunNotFound, SeatTaken
 from .log import LogReader
+from .report import Report, ReportFormatError, load_report, parse_report
 from .seat import ControllerSeat, SupervisorSeat, ZenohControllerSeat
 from .transport import Iceoryx2Transport, iceoryx2_config
 from .wire import PROTOCOL_VERSION, Command, Heartbeat, Mode, Seat, State
@@ -30,6 +32,10 @@ __all__ = [
     "SupervisorSeat",
     "ZenohControllerSeat",
     "LogReader",
+    "Report",
+    "ReportFormatError",
+    "load_report",
+    "parse_report",
     "Iceoryx2Transport",
     "iceoryx2_config",
     "DfavError",

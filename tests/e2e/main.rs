@@ -22,6 +22,7 @@ mod recording_end;
 mod reliability;
 mod remote_seat;
 mod replay;
+mod report_format;
 mod scenarios;
 mod seat_auth;
 mod step_protocol;
