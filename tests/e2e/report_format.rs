@@ -10,11 +10,12 @@ use crate::common::*;
 use dfav_report::{Applied, Report};
 use std::path::Path;
 
-/// The file at `path` reads as a Report and serialises back to the same bytes.
+/// The file at `path` reads as a Report and serialises back to the same bytes (as the launcher
+/// writes it: pretty, one newline at the end).
 fn assert_round_trip(path: &Path) -> Report {
     let text = std::fs::read_to_string(path).unwrap();
     let r = Report::read(path).unwrap_or_else(|e| panic!("{e}"));
-    let again = serde_json::to_string_pretty(&r).unwrap();
+    let again = serde_json::to_string_pretty(&r).unwrap() + "\n";
     if again != text {
         let line = again
             .lines()
