@@ -94,12 +94,10 @@ pub fn relay(
                 what: "cannot start the command thread",
                 source: Some(e),
             })?;
-        ready_rx
-            .recv()
-            .map_err(|_| GatewayError::Thread {
-                what: "the command thread ended at start",
-                source: None,
-            })??;
+        ready_rx.recv().map_err(|_| GatewayError::Thread {
+            what: "the command thread ended at start",
+            source: None,
+        })??;
         t
     };
     let result = (|| {
@@ -185,12 +183,10 @@ pub fn relay(
         std::thread::sleep(Duration::from_millis(50));
     }
     quit.store(true, Ordering::Release);
-    let forwarded = commands
-        .join()
-        .map_err(|_| GatewayError::Thread {
-            what: "the command thread panicked",
-            source: None,
-        })?;
+    let forwarded = commands.join().map_err(|_| GatewayError::Thread {
+        what: "the command thread panicked",
+        source: None,
+    })?;
     let end = if result.is_ok() {
         life::DONE
     } else {

@@ -95,8 +95,8 @@ fn lock(o: &Owners) -> std::sync::MutexGuard<'_, Ownership> {
 pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
     let args = &opts.args;
     let stop = StopFlag::install();
-    let scenario = std::fs::read_to_string(&args.scenario)
-        .map_err(|e| GatewayError::io(&args.scenario, e))?;
+    let scenario =
+        std::fs::read_to_string(&args.scenario).map_err(|e| GatewayError::io(&args.scenario, e))?;
     let sc = scenario::Scenario::load(&args.scenario)?;
     let h = 1.0 / args.rate.unwrap_or(sc.sim.rate);
     let info = RunInfo {
@@ -144,12 +144,10 @@ pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
     if up.is_err() {
         let _ = tx.send(Down::End);
     }
-    let down = down
-        .join()
-        .map_err(|_| GatewayError::Thread {
-            what: "the downlink thread panicked",
-            source: None,
-        })?;
+    let down = down.join().map_err(|_| GatewayError::Thread {
+        what: "the downlink thread panicked",
+        source: None,
+    })?;
     drop(zenoh);
     let _ = session.close().wait();
     report_ownership(args, &owners);
@@ -461,12 +459,10 @@ fn downlink(
     let bus = Bus::join(&args.run_id, Role::Controller)?;
     let commands = bus.command()?.sender()?;
     let mut heartbeat = Heartbeat::new(&bus)?;
-    up_ready
-        .recv()
-        .map_err(|_| GatewayError::Thread {
-            what: "the uplink could not start",
-            source: None,
-        })?;
+    up_ready.recv().map_err(|_| GatewayError::Thread {
+        what: "the uplink could not start",
+        source: None,
+    })?;
     eprintln!(
         "dfav-gateway: waiting for a remote seat to claim {} (dfav attach controller, or a seat of the Python package)",
         keys::claim(&args.run_id)

@@ -116,15 +116,8 @@ fn the_c_controller_holds_a_realtime_run() {
         String::from_utf8_lossy(&seat.stderr)
     );
     let r = report(&out);
-    assert_eq!(
-        (r.completed, r.steps),
-        (true, 2001)
-    );
-    assert_eq!(
-        r.reliability.failsafe.steps, 0,
-        "{}",
-        r.reliability
-    );
+    assert_eq!((r.completed, r.steps), (true, 2001));
+    assert_eq!(r.reliability.failsafe.steps, 0, "{}", r.reliability);
     let x = r.final_state.as_ref().unwrap().x;
     let z = r.final_state.as_ref().unwrap().z;
     assert!(

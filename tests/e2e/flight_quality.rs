@@ -223,7 +223,11 @@ fn mission_flight_quality_matches_the_trace_and_is_printed() {
     close("max_abs_phi_ff_rad", m.max_abs_phi_ff_rad, max_phi);
     close("lateral_excursion_2s_m", m.lateral_excursion_2s_m, lateral);
     close("min_foot_clearance_m", m.min_foot_clearance_m, lowest);
-    close("final_touchdown_t_s", m.final_touchdown_t_s, t[last_touchdown]);
+    close(
+        "final_touchdown_t_s",
+        m.final_touchdown_t_s,
+        t[last_touchdown],
+    );
     close(
         "final_touchdown_speed_m_s",
         m.final_touchdown_speed_m_s,

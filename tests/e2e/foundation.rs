@@ -28,11 +28,7 @@ fn hover_step_lockstep_completes_and_holds_position() {
         x[last],
         x_r[last]
     );
-    assert!(
-        (f.x - (x_r[0] + 0.5)).abs() < 1e-2,
-        "final x {}",
-        f.x
-    );
+    assert!((f.x - (x_r[0] + 0.5)).abs() < 1e-2, "final x {}", f.x);
     assert!(f.phi.abs() < 1e-2);
     assert!(out.join("recording.rrd").exists());
     for col in [

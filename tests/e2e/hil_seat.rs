@@ -133,10 +133,7 @@ fn a_nan_reply_is_rejected_and_counted_as_lost() {
     assert!(run.status.success(), "{}", text(&run));
     assert!(seat.status.success(), "{}", text(&seat));
     let r = report(&out);
-    assert_eq!(
-        r.reliability.input_hygiene.plant_rejected_commands,
-        1
-    );
+    assert_eq!(r.reliability.input_hygiene.plant_rejected_commands, 1);
     // Held over as a lost Command: one step is within the watchdog's hold, no failsafe.
     assert!(failsafe_spans(&r).is_empty(), "{}", r.reliability);
     assert_left_nothing(&id);

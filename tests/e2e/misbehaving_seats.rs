@@ -143,7 +143,11 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
     let lost = fly(path, "skip", &[], &["--misbehave", &at("skip")]);
     assert_flew(&lost);
     let r = lost.report();
-    assert_eq!(r.reliability.input_hygiene.commands_lost, 1, "{}", r.reliability);
+    assert_eq!(
+        r.reliability.input_hygiene.commands_lost, 1,
+        "{}",
+        r.reliability
+    );
     assert_eq!(r.reliability.input_hygiene.plant_rejected_commands, 0);
     let reference = flown_rows(&lost.out);
     // The record says what the plant applied: over step 1500, Command 1499 held.
@@ -183,16 +187,11 @@ fn each_misbehaviour_costs_exactly_one_command(path: Path2) {
         };
         assert_eq!(flags, expected, "{path:?} {kind}");
         if kind == "past" {
-            assert_eq!(
-                r.timing.late_commands, 1,
-                "{path:?} past: {}",
-                r.timing
-            );
+            assert_eq!(r.timing.late_commands, 1, "{path:?} past: {}", r.timing);
             assert!(mentions[0].contains("not applied"), "{}", mentions[0]);
         } else {
             assert_eq!(
-                r.reliability.input_hygiene.plant_rejected_commands,
-                1,
+                r.reliability.input_hygiene.plant_rejected_commands, 1,
                 "{path:?} {kind}: {}",
                 r.reliability
             );

@@ -130,10 +130,7 @@ fn lockstep_is_byte_identical(test: &str, file: &str) {
     );
     assert!(a.success(), "dfav attach: {a}\n{}", text(&log));
     let r = report(&remote);
-    let names: Vec<&str> = r.processes
-        .iter()
-        .map(|p| p.name.as_str())
-        .collect();
+    let names: Vec<&str> = r.processes.iter().map(|p| p.name.as_str()).collect();
     assert!(names.contains(&"controller"), "{names:?}");
     let a = std::fs::read(local.join("trace.csv")).unwrap();
     let b = std::fs::read(remote.join("trace.csv")).unwrap();
@@ -183,17 +180,24 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
         "an unrecovered controller death exits non-zero"
     );
     let r = report(&out);
-    let f = r.reliability.failures
+    let f = r
+        .reliability
+        .failures
         .iter()
         .find(|f| f.process == "controller")
         .unwrap_or_else(|| panic!("no failure of the controller seat: {}", r.reliability))
         .clone();
     assert!(f.status.contains("SIGKILL"), "{f}");
     assert_eq!(
-        f.detected_by_plant.as_ref().unwrap().causes[0], dfav_report::FailsafeCause::ControllerDead,
+        f.detected_by_plant.as_ref().unwrap().causes[0],
+        dfav_report::FailsafeCause::ControllerDead,
         "{f}"
     );
-    assert_eq!(f.detected_by_plant.as_ref().unwrap().delay_steps, Some(0), "{f}");
+    assert_eq!(
+        f.detected_by_plant.as_ref().unwrap().delay_steps,
+        Some(0),
+        "{f}"
+    );
     assert_eq!(spans(&r).len(), 1, "{}", r.reliability);
     // The remote side learns that the sim side went away and ends, with an error.
     assert!(!a.success(), "attach: {}", text(&log));
@@ -276,7 +280,11 @@ fn remote_side_killed_is_a_failure_and_a_new_attach_rejoins_a_restarted_seat() {
         "the lost seat flew the failsafe: {}",
         r.reliability
     );
-    assert_eq!(s[0].causes[0], dfav_report::FailsafeCause::ControllerDead, "{s:?}");
+    assert_eq!(
+        s[0].causes[0],
+        dfav_report::FailsafeCause::ControllerDead,
+        "{s:?}"
+    );
     let (header, rows) = csv_rows(&out.join("timing.csv"));
     let last_span_end = s.last().unwrap().to_step as usize;
     assert!(

@@ -131,10 +131,7 @@ fn a_run_the_failsafe_lands_replays_exactly() {
     );
     let r = assert_replays_exactly(&out);
     // The replay's own run is whole: its seat never died.
-    assert_eq!(
-        r.reliability.failures.len(),
-        0
-    );
+    assert_eq!(r.reliability.failures.len(), 0);
 }
 
 #[test]

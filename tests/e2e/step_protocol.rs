@@ -51,11 +51,8 @@ fn compare(file: &str) {
         let report = run_ok(&out, &args);
         let what = format!("{file} {sets:?}");
 
-        let modes: Vec<(String, f64)> = report
-            .modes
-            .iter()
-            .map(|m| (m.mode.clone(), m.t))
-            .collect();
+        let modes: Vec<(String, f64)> =
+            report.modes.iter().map(|m| (m.mode.clone(), m.t)).collect();
         let names: Vec<&str> = modes.iter().map(|m| m.0.as_str()).collect();
         assert_eq!(names, inproc.mode_names(), "{what}: mode sequence");
         for ((m, t), (_, t_in)) in modes.iter().zip(&inproc.modes) {

@@ -575,10 +575,7 @@ fn busy_poll_watches_the_cores_round_robin_and_keeps_the_loops_order() {
     ];
     let r = run_ok(&bp, &[&args[..], &busy].concat());
     let order = &r.timing.busy_poll_order;
-    let (wrong, redraws) = (
-        order.steps_out_of_order,
-        order.redraws,
-    );
+    let (wrong, redraws) = (order.steps_out_of_order, order.redraws);
     let steps = r.steps;
     assert!(wrong <= steps, "{order}");
     assert!(

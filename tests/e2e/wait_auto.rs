@@ -67,10 +67,7 @@ fn the_default_wait_is_chosen_by_mode_and_rate_and_reported() {
         );
     }
     assert!(
-        err.contains(&format!(
-            "dfav: --wait auto: {}",
-            w.chosen.as_str()
-        )),
+        err.contains(&format!("dfav: --wait auto: {}", w.chosen.as_str())),
         "the choice is printed: {err}"
     );
 

@@ -35,8 +35,9 @@ fn run_hover(test: &str, args: &[&str]) -> (Output, Report) {
 }
 
 fn spans(r: &Report) -> Vec<(u64, u64, Vec<String>)> {
-    r.reliability.failsafe.spans
-        
+    r.reliability
+        .failsafe
+        .spans
         .iter()
         .map(|s| {
             (
@@ -50,7 +51,6 @@ fn spans(r: &Report) -> Vec<(u64, u64, Vec<String>)> {
 
 fn lost(r: &Report) -> u64 {
     r.reliability.input_hygiene.commands_lost
-        
 }
 
 /// Mute the controller at t = 0.5 s for `ms` (lockstep, 1 kHz: `ms` steps without a Command).
@@ -164,11 +164,7 @@ fn a_stall_shorter_than_the_failsafe_threshold_flies_no_failsafe_step_in_realtim
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(
-        r.reliability.failsafe.steps, 0,
-        "{}",
-        r.reliability
-    );
+    assert_eq!(r.reliability.failsafe.steps, 0, "{}", r.reliability);
     assert!(r.reliability.watchdog.longest_silence_steps >= 1);
 }
 
@@ -226,8 +222,9 @@ fn a_dead_controller_in_realtime_costs_the_clock_nothing_and_the_failsafe_lands(
     );
     assert_eq!(o.status.code(), Some(1), "a lost controller fails the run");
     assert_eq!(r.timing.dead_peer_waits, 0, "{}", r.timing);
-    let f = r.reliability.failures
-        
+    let f = r
+        .reliability
+        .failures
         .iter()
         .find(|f| f.process == "controller")
         .expect("the controller's failure")

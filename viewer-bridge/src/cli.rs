@@ -103,7 +103,11 @@ pub struct BadSeconds {
 
 impl std::fmt::Display for BadSeconds {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:?} is not a number of seconds {}", self.given, self.range)
+        write!(
+            f,
+            "{:?} is not a number of seconds {}",
+            self.given, self.range
+        )
     }
 }
 

@@ -313,8 +313,7 @@ pub fn cpu_seconds() -> f64 {
 pub fn stop_flag() -> Result<Arc<AtomicBool>, StartError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .map_err(StartError::Signal)?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(StartError::Signal)?;
     }
     Ok(stop)
 }

@@ -211,7 +211,10 @@ fn next_segment(rec: &RecordingStream, ctx: &Context, seg: &Segments, stats: &mu
         Err(e) => {
             stats.errors += 1;
             if stats.last_error.is_none() {
-                eprintln!("dfav-viewer-bridge: file: next segment: {}", crate::chain(&e));
+                eprintln!(
+                    "dfav-viewer-bridge: file: next segment: {}",
+                    crate::chain(&e)
+                );
             }
             stats.last_error = Some(crate::chain(&e));
         }
