@@ -119,9 +119,13 @@ fn run(
         if let Err(e) = r {
             stats.errors += 1;
             if stats.last_error.is_none() {
-                eprintln!("dfav-viewer-bridge: {}: rerun logging error: {e}", cfg.name);
+                eprintln!(
+                    "dfav-viewer-bridge: {}: rerun logging error: {}",
+                    cfg.name,
+                    crate::chain(&e)
+                );
             }
-            stats.last_error = Some(e.to_string());
+            stats.last_error = Some(crate::chain(&e));
         }
     };
     note(&mut stats, content::log_static(rec, ctx));
@@ -177,7 +181,7 @@ fn run(
             };
             if let Err(e) = flushed {
                 stats.errors += 1;
-                stats.last_error = Some(e.to_string());
+                stats.last_error = Some(crate::chain(&e));
             }
             stats.steps_logged += batch.len() as u64;
             stats.batches += 1;
@@ -189,7 +193,7 @@ fn run(
         }
     }
     if let Err(e) = rec.flush_with_timeout(cfg.flush_timeout) {
-        stats.flush_failed = Some(e.to_string());
+        stats.flush_failed = Some(crate::chain(&e));
     }
     stats
 }
@@ -205,7 +209,7 @@ fn next_segment(rec: &RecordingStream, ctx: &Context, seg: &Segments, stats: &mu
             let resent = content::log_static(rec, ctx).and_then(|()| crate::blueprint::send(rec));
             if let Err(e) = resent {
                 stats.errors += 1;
-                stats.last_error = Some(e.to_string());
+                stats.last_error = Some(crate::chain(&e));
             }
         }
         Err(e) => {

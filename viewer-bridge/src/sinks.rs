@@ -197,6 +197,27 @@ mod tests {
     }
 
     #[test]
+    fn a_save_into_a_missing_directory_names_the_file_and_the_directory() {
+        let path = std::path::Path::new("/nonexistent-dfav/recording.rrd");
+        let e = super::open_file(path, "run", "name").unwrap_err();
+        assert_eq!(
+            crate::chain(&e),
+            "--save /nonexistent-dfav/recording.rrd: directory /nonexistent-dfav does not exist"
+        );
+        assert!(std::error::Error::source(&e).is_none());
+    }
+
+    #[test]
+    fn a_start_error_keeps_its_source_in_the_message() {
+        let io = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        let e = crate::StartError::Signal(io);
+        assert!(std::error::Error::source(&e).is_some());
+        assert_eq!(crate::chain(&e), "signal handler: permission denied");
+        let e = crate::StartError::from(super::SinkError::NoViewer);
+        assert!(crate::chain(&e).starts_with("--spawn: no `rerun` executable on PATH"));
+    }
+
+    #[test]
     fn segment_paths() {
         use super::segment_path;
         use std::path::Path;
