@@ -466,13 +466,15 @@ def _read(tp, v, path):
         if type(None) in args and v is None:
             return None
         inner = [a for a in args if a is not type(None)]
-        errors = []
+        if len(inner) == 1:
+            # Optional[X]: X's own error says what is wrong, and where.
+            return _read(inner[0], v, path)
         for a in inner:
             try:
                 return _read(a, v, path)
-            except ReportFormatError as e:
-                errors.append(str(e))
-        _fail(path, f"{v!r} is none of {inner}")
+            except ReportFormatError:
+                pass
+        _fail(path, f"{v!r} is none of {[getattr(a, '__name__', a) for a in inner]}")
     if origin is list:
         if not isinstance(v, list):
             _fail(path, f"expected a list, found {v!r}")
