@@ -319,7 +319,8 @@ fn corrupt_command_is_rejected_counted_and_held_over_as_a_lost_one() {
 
 #[test]
 fn dropped_messages_are_detected_counted_and_the_last_one_held() {
-    let lost: [(&str, fn(&InputHygiene) -> u64); 3] = [
+    type Counter = fn(&InputHygiene) -> u64;
+    let lost: [(&str, Counter); 3] = [
         ("command", |h| h.commands_lost),
         ("mode", |h| h.modes_lost),
         ("state", |h| h.states_lost),
