@@ -404,6 +404,41 @@ class ReplayVerdict:
 
 
 @dataclass
+class LinkReport:
+    delay_s: float
+    jitter: Json
+    loss: float
+    seed: int
+    sent: int
+    lost: int
+    overtaken: int
+    applied: int
+    realised_loss: NanFloat
+    realised_delay_mean_s: NanFloat
+    realised_jitter_std_s: NanFloat
+    realised_delay_min_s: NanFloat
+    realised_delay_max_s: NanFloat
+
+
+@dataclass
+class NoiseReport:
+    std: float
+    bias: float
+    quantum: float
+    samples: int
+    realised_std: NanFloat
+    realised_bias: NanFloat
+
+
+@dataclass
+class SensorsReport:
+    delay_s: float
+    delay_steps: int
+    seed: int
+    fields: Dict[str, NoiseReport]
+
+
+@dataclass
 class Report:
     dfav_version: str
     scenario: ScenarioInfo
@@ -436,6 +471,8 @@ class Report:
     external_seats: List[ExternalSeat]
     record: Seal = _maybe()
     replay: ReplayVerdict = _maybe()
+    link: LinkReport = _maybe()
+    sensors: SensorsReport = _maybe()
 
 
 def _key(name: str) -> str:

@@ -93,6 +93,20 @@ def test_a_non_finite_number_written_null_reads_back_as_nan(bridged_run):
     assert dfav.report.report_to_json(r)["final_state"]["x"] is None
 
 
+def test_a_run_with_the_link_and_the_sensors_has_their_sections(tmp_path):
+    out = tmp_path / "imperfect"
+    o = dfav_cmd("run", REPO / "scenarios" / "hover-step.toml", "--duration", "0.5", "--no-bridge",
+                 "--set", "link.delay=0.002", "--set", "link.loss=0.1",
+                 "--set", "sensors.x.std=0.001", "--out", out)
+    assert o.returncode == 0, o.stderr
+    r = assert_round_trip(out / "report.json")
+    assert r.link.delay_s == 0.002 and r.link.sent == 500 and r.link.lost > 0
+    assert r.link.realised_loss == r.link.lost / r.link.sent
+    assert r.link.jitter == {"dist": "none"}
+    assert list(r.sensors.fields) == ["x"] and r.sensors.fields["x"].std == 0.001
+    assert r.sensors.fields["x"].samples == 501
+
+
 def test_every_rust_field_of_report_is_named_in_python():
     """The field names of report/src/lib.rs's Report structs are the Python dataclasses' (the
     runs above check the keys of what is written; this checks the structs a run may not fill,
