@@ -22,6 +22,10 @@ pub struct CheckReport {
     pub property1: Property1Check,
     /// The first wall or adaptive phase, if any.
     pub wall: Option<WallCheck>,
+    /// The guards' filter on a measured pose (`[guards]`, sized from `[sensors]`), with the
+    /// flap release's lead on the command link's delay; None with exact sensors and no link.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub imperfect_loop: Option<ImperfectCheck>,
     pub violations: Vec<Violation>,
     /// Parameter warnings of `Params::validate`.
     pub warnings: Vec<String>,
@@ -32,6 +36,17 @@ impl CheckReport {
     pub fn ok(&self) -> bool {
         self.violations.is_empty()
     }
+}
+
+/// What the stock seats make of `[link]` and `[sensors]`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ImperfectCheck {
+    /// Contact hysteresis (m) and confirmation (steps) of the supervisor's guards.
+    pub contact_in_m: f64,
+    pub contact_out_m: f64,
+    pub confirm_steps: u32,
+    /// How far ahead (s) the take-off's flap release looks.
+    pub release_lead_s: f64,
 }
 
 /// Take-off quantities at φ* = initial φ (foot P1).
@@ -172,12 +187,23 @@ pub fn check(s: &Scenario) -> CheckReport {
     let takeoff = takeoff_check(s, &p, &mut v);
     let property1 = property1_check(&p, &mut v);
     let wall = wall_check(s, &p, variant.j_c(&p), &mut v);
+    let imperfect_loop = (s.link.is_on() || s.sensors.is_on()).then(|| {
+        let lever = p.foot_geom().l.max(p.bumper_geom().l);
+        let f = s.guards.resolve(&s.sensors, s.sim.rate, lever);
+        ImperfectCheck {
+            contact_in_m: f.contact_in,
+            contact_out_m: f.contact_out,
+            confirm_steps: f.confirm_steps,
+            release_lead_s: s.link.actuation_lead(),
+        }
+    });
     CheckReport {
         scenario: s.name.clone(),
         controller_variant: format!("{:?}", variant),
         takeoff,
         property1,
         wall,
+        imperfect_loop,
         violations: v.0,
         warnings,
     }
