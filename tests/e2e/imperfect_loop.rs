@@ -397,3 +397,41 @@ fn runs_with_models_on_replay_exactly() {
     }
     assert!(trace_text(&a) == trace_text(&b), "a what-if twice differs");
 }
+
+/// The recording shows what the seats saw beside the truth: with `[sensors]` on, the
+/// viewer-bridge logs the measured pose every step (checked with the real Rerun tooling); with
+/// them off it logs none.
+#[test]
+fn the_recording_has_the_measured_pose_beside_the_truth() {
+    let Some(py) = crate::bridge_support::rerun_venv("imperfect_loop::recording") else {
+        return;
+    };
+    for (tag, sets, expect) in [
+        (
+            "imperfect_rrd_on",
+            &["--set", "sensors.phi.std=0.002"][..],
+            1001,
+        ),
+        ("imperfect_rrd_off", &[][..], 0),
+    ] {
+        let out = out_dir(tag);
+        let mut args = vec![scenario("hover-step.toml")];
+        args.extend(["--duration", "1"].map(String::from));
+        args.extend(sets.iter().map(|s| s.to_string()));
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = run(&out, &refs);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v = crate::bridge_support::inspect(&py, &out.join("recording.rrd"));
+        for path in ["plots/sensors/position", "plots/sensors/attitude"] {
+            assert_eq!(
+                crate::bridge_support::rows(&v, path),
+                expect,
+                "{tag} {path}"
+            );
+        }
+        assert_eq!(
+            crate::bridge_support::rows(&v, "plots/states/position"),
+            1001
+        );
+    }
+}

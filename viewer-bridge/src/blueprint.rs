@@ -33,8 +33,14 @@ pub fn layout() -> Blueprint {
         column(
             "states",
             vec![
-                plot("position x, z", &["plots/states/position"]),
-                plot("attitude phi, theta", &["plots/states/attitude"]),
+                plot(
+                    "position x, z (and as measured)",
+                    &["plots/states/position", "plots/sensors/position"],
+                ),
+                plot(
+                    "attitude phi, theta (and as measured)",
+                    &["plots/states/attitude", "plots/sensors/attitude"],
+                ),
                 plot(
                     "velocities",
                     &["plots/states/velocity", "plots/states/rates"],

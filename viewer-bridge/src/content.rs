@@ -46,6 +46,8 @@ pub struct Context {
     pub wall_x: Option<f64>,
     pub initial_x: f64,
     pub phase_names: Vec<String>,
+    /// The seats see a measured pose (`[sensors]`): its series are logged beside the truth.
+    pub sensors_on: bool,
 }
 
 type Getter = fn(&StepRecord, &Context) -> Option<[f64; 3]>;
@@ -77,6 +79,22 @@ pub const SERIES: &[Series] = &[
         path: "plots/states/attitude",
         names: &["phi [rad]", "theta [rad]"],
         get: |r, _| Some([r.state.pose[2], r.state.theta, 0.0]),
+    },
+    Series {
+        path: "plots/sensors/position",
+        names: &["x measured [m]", "z measured [m]"],
+        get: |r, c| {
+            c.sensors_on
+                .then_some([r.state.measured[0], r.state.measured[1], 0.0])
+        },
+    },
+    Series {
+        path: "plots/sensors/attitude",
+        names: &["phi measured [rad]", "phid measured [rad/s]"],
+        get: |r, c| {
+            c.sensors_on
+                .then_some([r.state.measured[2], r.state.measured[5], 0.0])
+        },
     },
     Series {
         path: "plots/states/velocity",

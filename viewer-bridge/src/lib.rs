@@ -115,6 +115,7 @@ pub fn context(run_id: &str, scenario: &Scenario) -> Context {
         wall_x: scenario.world.wall_x,
         initial_x: scenario.initial.x,
         phase_names: scenario.phases.iter().map(|p| p.name.clone()).collect(),
+        sensors_on: scenario.sensors.is_on(),
     }
 }
 
