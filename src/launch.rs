@@ -3,11 +3,11 @@
 //! stage starts, the watch looks after.
 
 use crate::children::{self, Process, SpawnError};
-use crate::figures::Figures;
-use crate::flight_quality::FlightQualityFeed;
 use crate::plan::Plan;
 use crate::pmqos::Guard;
-use crate::record::{Progress, Recorder, RecorderPorts, Recording};
+use dfav_recorder::figures::Figures;
+use dfav_recorder::flight_quality::FlightQualityFeed;
+use dfav_recorder::record::{Progress, RecordError, Recorder, RecorderPorts, Recording};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::{mpsc, Arc};
@@ -19,7 +19,7 @@ pub enum LaunchError {
     /// The run folder cannot be made, or scenario.toml not written in it.
     Output(PathBuf, std::io::Error),
     /// The recorder could not join the bus or open its files.
-    Recorder(String),
+    Recorder(RecordError),
     /// The recorder's thread ended before it reported back.
     RecorderDied,
     /// The recorder's thread panicked.
@@ -161,7 +161,7 @@ impl RecorderSetup {
 pub struct HeldRecorder {
     thread: Option<JoinHandle<()>>,
     setup: Option<mpsc::Sender<RecorderSetup>>,
-    ready: mpsc::Receiver<Result<(), String>>,
+    ready: mpsc::Receiver<Result<(), RecordError>>,
     recording: mpsc::Receiver<Recording>,
 }
 

@@ -1,6 +1,6 @@
 //! The edge of `dfav run`: the report written into the run folder and printed.
 
-use crate::record::Recording;
+use dfav_recorder::record::Recording;
 use dfav_report::Report;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -110,9 +110,9 @@ pub fn print_summary(json: bool, r: &Report, out: &Path) {
         );
     }
     for q in &r.flight_quality.phases {
-        println!("  {}", crate::flight_quality::phase_line(q));
+        println!("  {}", dfav_recorder::flight_quality::phase_line(q));
     }
-    if let Some(line) = crate::flight_quality::mission_line(&r.flight_quality.mission) {
+    if let Some(line) = dfav_recorder::flight_quality::mission_line(&r.flight_quality.mission) {
         println!("  {line}");
     }
 }

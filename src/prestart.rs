@@ -21,7 +21,7 @@ use crate::args::RunArgs;
 use crate::children::{self, Process};
 use crate::launch::{self, HeldRecorder, LaunchError, RecorderSetup};
 use crate::plan::{prestart_frame, Plan, PlanError, PrestartFrame};
-use crate::record::Progress;
+use dfav_recorder::record::Progress;
 use crate::run::{self, RunError};
 use bus::process::StopFlag;
 use std::os::fd::AsFd;

@@ -17,7 +17,7 @@
 
 use crate::args::RunArgs;
 use crate::run::RunError;
-use crate::seal::{checksum, hex};
+use dfav_recorder::seal::{checksum, hex};
 use clap::{Args, Parser};
 use dfav_report::{EventEntry, Report};
 use plant::fingerprint::physics_fingerprint;

@@ -4,9 +4,9 @@
 //! percentiles, jitter, deadline misses, drops) and what failed. The output stage writes and
 //! prints it; the only file read here is a remote seat's seat.json.
 
-use crate::flight_quality::flight_quality;
+use dfav_recorder::flight_quality::flight_quality;
 use crate::plan::Plan;
-use crate::record::{FailsafeSpan, Hygiene, Recording};
+use dfav_recorder::record::{FailsafeSpan, Hygiene, Recording};
 use crate::watch::{ProcessRecord, WatchOutcome};
 use bus::StateMsg;
 use dfav_report::{
@@ -287,7 +287,7 @@ fn landed_after(rec: &Recording, t0: f64) -> Option<f64> {
 /// The failsafe span that answered a failure of `process` noticed by the launcher at `step`:
 /// the last one that started before the launcher noticed (plus the flow-control window).
 fn plant_detection<'a>(h: &'a Hygiene, step: u64, process: &str) -> Option<&'a FailsafeSpan> {
-    let cause = crate::failsafe::death_of(process)?;
+    let cause = dfav_recorder::failsafe::death_of(process)?;
     h.failsafe_spans
         .iter()
         .filter(|sp| sp.causes.contains(&cause))

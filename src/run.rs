@@ -1,12 +1,12 @@
 //! `dfav run`: the pipeline, one way. parse ([`crate::args`]) → plan ([`crate::plan`]) →
-//! launch ([`crate::launch`]) → watch ([`crate::watch`]) → record ([`crate::record`], in a
+//! launch ([`crate::launch`]) → watch ([`crate::watch`]) → record ([`dfav_recorder::record`], in a
 //! thread beside the watch) → report ([`crate::report`], pure) → outputs ([`crate::output`]).
 
 use crate::args::RunArgs;
 use crate::launch::{self, LaunchError, RecorderThread};
 use crate::output::{self, OutputError};
 use crate::plan::{Plan, PlanError};
-use crate::record::{Progress, Recording};
+use dfav_recorder::record::{Progress, Recording};
 use crate::report;
 use crate::watch::{Fatal, Watch, WatchOutcome};
 use std::fmt;
@@ -102,7 +102,7 @@ pub fn finish_code(
     outcome.wall = started.elapsed();
     outcome.locate_failsafe(&recording.hygiene.failsafe_spans);
     let mut report = report::report(plan, &recording, &outcome);
-    report.record = Some(crate::seal::seal(&plan.out));
+    report.record = Some(dfav_recorder::seal::seal(&plan.out));
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
     // The summary's first line gives the plant's own end (a failsafe landing, the horizon):

@@ -19,7 +19,7 @@
 use crate::children::{self, Process};
 use crate::inject::{Fault, Planned};
 use crate::launch::LaunchError;
-use crate::record::{FailsafeSpan, Progress};
+use dfav_recorder::record::{FailsafeSpan, Progress};
 use crate::seat::{ExternalSeat, SeatLife};
 use bus::process::process_alive;
 use nix::sys::signal::Signal;
@@ -204,7 +204,7 @@ impl WatchOutcome {
     /// `failsafe_t`.
     pub fn locate_failsafe(&mut self, spans: &[FailsafeSpan]) {
         for f in &mut self.failures {
-            let Some(cause) = crate::failsafe::death_of(f.process) else {
+            let Some(cause) = dfav_recorder::failsafe::death_of(f.process) else {
                 continue;
             };
             f.failsafe_from = spans
@@ -630,7 +630,7 @@ fn signal_pid(pid: Option<u32>, sig: Signal) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::failsafe::FailsafeCause;
+    use dfav_recorder::failsafe::FailsafeCause;
 
     fn span(from_step: u64, causes: Vec<FailsafeCause>) -> FailsafeSpan {
         FailsafeSpan {

@@ -252,6 +252,39 @@ applied_seq,applied_u_M,applied_u_F,flags,resample_inputs";
 pub const TIMING_HEADER: &str = "seq,t,jitter_us,hop_state_us,supervisor_compute_us,hop_mode_us,\
 controller_compute_us,hop_command_us,loop_us,plant_compute_us,held,lost,failsafe,misses";
 
+/// Why the recorder could not join the run or open its files.
+#[derive(Debug)]
+pub enum RecordError {
+    /// Joining the bus or opening a log service's subscriber failed.
+    Bus(bus::BusError),
+    /// trace.csv or timing.csv cannot be created or its header not written.
+    File(std::path::PathBuf, std::io::Error),
+}
+
+impl std::fmt::Display for RecordError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RecordError::Bus(e) => write!(f, "{e}"),
+            RecordError::File(path, e) => write!(f, "{}: {e}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for RecordError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RecordError::Bus(e) => Some(e),
+            RecordError::File(_, e) => Some(e),
+        }
+    }
+}
+
+impl From<bus::BusError> for RecordError {
+    fn from(e: bus::BusError) -> RecordError {
+        RecordError::Bus(e)
+    }
+}
+
 /// The recorder's node and subscribers: they need nothing of the scenario (a pre-started run
 /// opens them before its point is known).
 pub struct RecorderPorts {
@@ -264,10 +297,10 @@ pub struct RecorderPorts {
 
 impl RecorderPorts {
     /// Join the run as the recorder. Call before the processes start.
-    pub fn join(run_id: &str) -> Result<RecorderPorts, String> {
-        let bus = Bus::join(run_id, Role::Recorder).map_err(|e| e.to_string())?;
+    pub fn join(run_id: &str) -> Result<RecorderPorts, RecordError> {
+        let bus = Bus::join(run_id, Role::Recorder)?;
         let buffer = bus::SUBSCRIBER_BUFFER;
-        let e = |e: bus::BusError| e.to_string();
+        let e = RecordError::Bus;
         Ok(RecorderPorts {
             states: bus
                 .log_state()
@@ -288,8 +321,8 @@ impl RecorderPorts {
 }
 
 impl RecorderPorts {
-    fn discard_queued(&self) -> Result<(), String> {
-        let e = |e: bus::BusError| e.to_string();
+    fn discard_queued(&self) -> Result<(), RecordError> {
+        let e = RecordError::Bus;
         self.states.discard_queued().map_err(e)?;
         self.modes.discard_queued().map_err(e)?;
         self.commands.discard_queued().map_err(e)?;
@@ -301,13 +334,13 @@ impl RecorderPorts {
 fn open_outputs(
     trace_path: &std::path::Path,
     timing_path: &std::path::Path,
-) -> Result<(BufWriter<File>, BufWriter<File>), String> {
-    let file = File::create(trace_path).map_err(|e| format!("{}: {e}", trace_path.display()))?;
+) -> Result<(BufWriter<File>, BufWriter<File>), RecordError> {
+    let file = File::create(trace_path).map_err(|e| RecordError::File(trace_path.into(), e))?;
     let mut trace = BufWriter::with_capacity(1 << 20, file);
-    writeln!(trace, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
-    let file = File::create(timing_path).map_err(|e| format!("{}: {e}", timing_path.display()))?;
+    writeln!(trace, "{TRACE_HEADER}").map_err(|e| RecordError::File(trace_path.into(), e))?;
+    let file = File::create(timing_path).map_err(|e| RecordError::File(timing_path.into(), e))?;
     let mut timing = BufWriter::with_capacity(1 << 18, file);
-    writeln!(timing, "{TIMING_HEADER}").map_err(|e| e.to_string())?;
+    writeln!(timing, "{TIMING_HEADER}").map_err(|e| RecordError::File(timing_path.into(), e))?;
     Ok((trace, timing))
 }
 
@@ -323,7 +356,7 @@ impl Recorder {
         phase_names: Vec<String>,
         figures: crate::figures::Figures,
         flight_quality: crate::flight_quality::FlightQualityFeed,
-    ) -> Result<Recorder, (String, Box<RecorderPorts>)> {
+    ) -> Result<Recorder, (RecordError, Box<RecorderPorts>)> {
         let (trace, timing) = match open_outputs(trace_path, timing_path) {
             Ok(files) => files,
             Err(e) => return Err((e, Box::new(ports))),

@@ -3,7 +3,7 @@
 //! recorder's reads. Each prints one JSON line with its figures and real-time option outcomes.
 
 use super::exceedance::exceedance_curve;
-use crate::stats::TimingStats;
+use dfav_recorder::stats::TimingStats;
 use bus::process::{OptionOutcome, RtOptions, TimingMode};
 use bus::{clock, Bus, CommandMsg, ModeMsg, Role, StateMsg, WaitStrategy};
 use clap::Args;

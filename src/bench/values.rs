@@ -1,6 +1,6 @@
 //! Reading figures out of the JSON the runs print, and writing them back (NaN as null).
 
-use crate::stats::median;
+use dfav_recorder::stats::median;
 use serde_json::{json, Value};
 
 pub(super) fn num(v: &Value, path: &[&str]) -> f64 {
