@@ -2,7 +2,8 @@
 # The one build of dfav: the release profile of Cargo.toml, which `./dfav` runs and
 # scripts/test.sh tests (tests run on the same artifacts; nothing is compiled twice).
 #
-#   scripts/build.sh mission [CARGO ARGS]   the launcher and the mission's processes: dfav,
+#   scripts/build.sh mission [CARGO ARGS]   the launcher and the mission's processes: dfav
+#                                           (over its libraries dfav-run and dfav-recorder),
 #                                           dfav-plant, dfav-supervisor, dfav-controller,
 #                                           dfav-viewer-bridge (what `./dfav run` needs), and
 #                                           the C seat library libdfav_seat.so / .a
@@ -19,7 +20,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
 shift || true
 case "$what" in
-    mission) packages=(-p dfav -p plant -p supervisor -p controller -p viewer-bridge -p dfav-seat) ;;
+    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge -p dfav-seat) ;;
     gateway) packages=(-p gateway) ;;
     *)
         echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2

@@ -1,9 +1,11 @@
-//! Stage 1 of `dfav run`, parse: the command line as clap reads it. Nothing here is decided
-//! yet; the plan stage turns these arguments into a validated plan.
+//! Stage 1 of `dfav run`, parse: the command line as clap reads it, turned into the plain
+//! [`RunRequest`] of the run library. Nothing here is decided yet; the plan stage
+//! (`dfav_run::plan`) turns the request into a validated plan.
 
-use crate::inject::Fault;
-use crate::pmqos::PmQos;
-use crate::wait_choice::WaitRequest;
+use dfav_run::inject::Fault;
+use dfav_run::pmqos::PmQos;
+use dfav_run::wait_choice::WaitRequest;
+use dfav_run::{RemoteRequest, RunRequest, ScenarioRequest};
 use bus::process::TimingMode;
 use clap::Args;
 use std::path::PathBuf;
@@ -92,7 +94,7 @@ pub struct RunArgs {
     /// wakes them without a trip through the hypervisor: `auto` = the cores the plant,
     /// supervisor and controller are pinned to (none if unpinned), `off`, `all` (every core,
     /// /dev/cpu_dma_latency 0, as cyclictest does), or cores such as `1` (docs/performance.md).
-    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
+    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = dfav_run::pmqos::parse_pm_qos)]
     pub pm_qos: PmQos,
     /// Extra arguments passed to every process (for example --fifo 80 or --mlock).
     #[arg(long = "process-arg", allow_hyphen_values = true)]
@@ -107,16 +109,16 @@ pub struct RunArgs {
     pub inject: Vec<Fault>,
     /// Leave this seat free for a process you start yourself (`controller`, `supervisor`;
     /// repeatable): see docs/protocol.md.
-    #[arg(long, value_name = "ROLE", value_parser = crate::seat::parse_external)]
+    #[arg(long, value_name = "ROLE", value_parser = dfav_run::seat::parse_external)]
     pub external: Vec<bus::Role>,
     /// How long `--external` waits for its seats to be taken, in seconds.
-    #[arg(long, value_name = "S", default_value_t = crate::seat::DEFAULT_TIMEOUT_S)]
+    #[arg(long, value_name = "S", default_value_t = dfav_run::seat::DEFAULT_TIMEOUT_S)]
     pub external_timeout: f64,
     /// Restart this process if it dies (only `controller`); it rejoins at the current step.
     #[arg(long, value_name = "PROCESS", value_parser = parse_restartable)]
     pub restart_on_failure: Vec<String>,
     #[command(flatten)]
-    pub remote: crate::remote::RemoteArgs,
+    pub remote: RemoteArgs,
     /// (used by `dfav sweep`) Pre-start the run: start the recorder and the processes, held
     /// at their start gate, before the scenario's overrides are known; then read them from
     /// stdin, one `set PATH=VALUE` line each, and run at the line `go` (docs/sweeps.md,
@@ -163,4 +165,90 @@ pub struct CheckArgs {
     /// JSON output.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Args, Clone, Debug, Default)]
+pub struct RemoteArgs {
+    /// Serve this seat over zenoh instead of running its process here (only `controller`);
+    /// take it from the other host with `dfav attach controller` (docs/remote.md).
+    #[arg(long, value_name = "SEAT", value_parser = ["controller"])]
+    pub remote: Option<String>,
+    /// zenoh endpoint the seat is served on, e.g. tcp/127.0.0.1:7447 (repeatable; required with
+    /// --remote; nothing else listens).
+    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// zenoh configuration file (JSON5) for the seat: authentication (user/password, mutual
+    /// TLS), access control, timeouts (docs/remote.md).
+    #[arg(long = "zenoh-config", value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Serve a non-loopback --zenoh-listen endpoint without authentication: anyone who
+    /// reaches the port can claim the seat (refused without this flag).
+    #[arg(long = "zenoh-insecure")]
+    pub zenoh_insecure: bool,
+}
+
+/// Hidden `dfav pm-qos-guard`: hold the cores awake until stdin closes.
+#[derive(Args, Clone, Debug)]
+pub struct GuardArgs {
+    /// Cores to keep out of halt (comma separated); `all` holds /dev/cpu_dma_latency at 0.
+    #[arg(long)]
+    pub cpus: String,
+}
+
+impl ScenarioArgs {
+    /// The scenario part of the run library's request.
+    pub fn into_request(self) -> ScenarioRequest {
+        ScenarioRequest {
+            scenario: self.scenario,
+            sets: self.sets,
+            duration: self.duration,
+            rate: self.rate,
+        }
+    }
+}
+
+impl RunArgs {
+    /// The run library's request: the same values, without clap.
+    pub fn into_request(self) -> RunRequest {
+        let RemoteArgs {
+            remote,
+            zenoh_listen,
+            zenoh_config,
+            zenoh_insecure,
+        } = self.remote;
+        RunRequest {
+            scenario: self.scenario.into_request(),
+            out: self.out,
+            mode: self.mode,
+            wait: self.wait,
+            force: self.force,
+            no_bridge: self.no_bridge,
+            connect: self.connect,
+            spawn: self.spawn,
+            viewer_bind: self.viewer_bind,
+            save: self.save,
+            live_every: self.live_every,
+            segment_secs: self.segment_secs,
+            run_id: self.run_id,
+            pin: self.pin,
+            rt: self.rt,
+            pm_qos: self.pm_qos,
+            process_args: self.process_args,
+            json: self.json,
+            inject: self.inject,
+            external: self.external,
+            external_timeout: self.external_timeout,
+            restart_on_failure: self.restart_on_failure,
+            remote: RemoteRequest {
+                remote,
+                zenoh_listen,
+                zenoh_config,
+                zenoh_insecure,
+            },
+            prestart: self.prestart,
+            resident: self.resident,
+            replay_inputs: self.replay_inputs,
+            replay_from: self.replay_from,
+        }
+    }
 }

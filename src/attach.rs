@@ -2,7 +2,7 @@
 //! another host (docs/remote.md). The remote side is the gateway's: this command runs
 //! `dfav-gateway attach` from the folder of the dfav binaries, in this process's place.
 
-use crate::children;
+use dfav_run::children;
 use clap::Args;
 use std::os::unix::process::CommandExt;
 use std::process::ExitCode;

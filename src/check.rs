@@ -1,7 +1,7 @@
 //! `dfav check`: a scenario's derived quantities and Proposition 2's conditions, printed.
 
 use crate::args::CheckArgs;
-use crate::plan::{resolve_scenario, PlanError};
+use dfav_run::plan::{resolve_scenario, PlanError};
 use serde_json::Value;
 use std::fmt;
 use std::process::ExitCode;
@@ -31,7 +31,7 @@ impl From<PlanError> for CheckError {
 }
 
 pub fn check(args: CheckArgs) -> Result<ExitCode, CheckError> {
-    let (s, origin) = resolve_scenario(&args.scenario)?;
+    let (s, origin) = resolve_scenario(&args.scenario.clone().into_request())?;
     let report = supervisor::check(&s);
     let value = serde_json::to_value(&report).map_err(CheckError::Json)?;
     if args.json {

@@ -2,29 +2,15 @@
 //! check a scenario's derived quantities, and benchmark the bus.
 
 mod args;
-mod args_check;
 mod attach;
 mod bench;
 mod check;
-mod children;
-mod inject;
-mod launch;
-mod output;
-mod pin;
-mod plan;
 mod plot_font;
-mod pmqos;
-mod prestart;
-mod remote;
 mod replay;
-mod report;
-mod run;
-mod seat;
 mod sweep;
-mod wait_choice;
-mod watch;
 
 use clap::{Parser, Subcommand};
+use dfav_run::Session;
 use std::process::ExitCode;
 
 /// The exit codes of every `dfav` command, as `--help` lists them.
@@ -80,15 +66,16 @@ enum Command {
     ChainNode(bench::ChainArgs),
     /// (internal) Keep cores out of halt until stdin closes, then restore them.
     #[command(hide = true)]
-    PmQosGuard(pmqos::GuardArgs),
+    PmQosGuard(args::GuardArgs),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse_from(args_check::join_connect_url(std::env::args_os().collect()));
+    let cli = Cli::parse_from(dfav_run::args_check::join_connect_url(
+        std::env::args_os().collect(),
+    ));
     let result = match cli.command {
-        Command::Run(args) if args.prestart => prestart::run(*args).map_err(|e| e.to_string()),
-        Command::Run(args) => run::run_code(*args)
-            .map(ExitCode::from)
+        Command::Run(args) => Session::new(args.into_request())
+            .run()
             .map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
         Command::Sweep(args) => sweep::sweep(args).map_err(|e| e.to_string()),
@@ -96,7 +83,7 @@ fn main() -> ExitCode {
         Command::Attach(args) => attach::attach(args),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),
-        Command::PmQosGuard(args) => pmqos::guard(args),
+        Command::PmQosGuard(args) => dfav_run::pmqos::guard(&args.cpus),
     };
     match result {
         Ok(code) => code,

@@ -16,7 +16,7 @@
 //! is missing, edited (`record.trace.fnv1a64`) or has gaps, a `--from` outside the run.
 
 use crate::args::RunArgs;
-use crate::run::RunError;
+use dfav_run::run::RunError;
 use dfav_recorder::seal::{checksum, hex};
 use clap::{Args, Parser};
 use dfav_report::{EventEntry, Report};
@@ -48,14 +48,14 @@ pub struct ReplayArgs {
     /// What-if: leave this seat (`controller`, `supervisor`; repeatable) for a process you start
     /// yourself, as with `dfav run --external`; it flies from step 0, and its Commands count
     /// from `--from` on.
-    #[arg(long, value_name = "ROLE", value_parser = crate::seat::parse_external, requires = "from")]
+    #[arg(long, value_name = "ROLE", value_parser = dfav_run::seat::parse_external, requires = "from")]
     pub external: Vec<bus::Role>,
     /// The replay's run id (default: derived from the scenario's name and the pid); the id an
     /// `--external` seat joins.
     #[arg(long)]
     pub run_id: Option<String>,
     /// How long `--external` waits for its seats to be taken, in seconds.
-    #[arg(long, value_name = "S", default_value_t = crate::seat::DEFAULT_TIMEOUT_S)]
+    #[arg(long, value_name = "S", default_value_t = dfav_run::seat::DEFAULT_TIMEOUT_S)]
     pub external_timeout: f64,
     /// Do not start the viewer-bridge (no recording.rrd).
     #[arg(long)]
@@ -258,7 +258,7 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
             "{}-replay-{}-{}",
-            crate::plan::utc_stamp(),
+            dfav_run::plan::utc_stamp(),
             original
                 .dir
                 .file_name()
@@ -267,7 +267,10 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
             std::process::id()
         ))
     });
-    let code = crate::run::run_code(run_args(&args, &original, &out)?).map_err(ReplayError::Run)?;
+    let request = run_args(&args, &original, &out)?.into_request();
+    let code = dfav_run::Session::new(request)
+        .run_code()
+        .map_err(ReplayError::Run)?;
     let verdict = verdict(&args, seats, &original, &out, h)?;
     let exact = verdict["exact"].as_bool().unwrap_or(false);
     let report_path = out.join("report.json");
@@ -277,7 +280,7 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
     })?;
     eprintln!("dfav: {}", verdict["summary"].as_str().unwrap_or(""));
     report.replay = Some(verdict);
-    crate::output::write_report(&out, &report).map_err(|e| ReplayError::File {
+    dfav_run::output::write_report(&out, &report).map_err(|e| ReplayError::File {
         path: report_path,
         why: e.to_string(),
     })?;

@@ -3,7 +3,7 @@
 //! a run cannot use (`--pin`, `--live-every 0`). Every refusal names the flags and says why;
 //! `dfav` exits 2 with it.
 
-use crate::args::RunArgs;
+use crate::request::RunRequest;
 use crate::pin::Pinning;
 use bus::process::TimingMode;
 use std::ffi::OsString;
@@ -95,7 +95,7 @@ pub fn join_connect_url(argv: Vec<OsString>) -> Vec<OsString> {
 }
 
 /// Every rule of a `dfav run` command line that clap's types do not express.
-pub fn check_run_args(args: &RunArgs, cores: &[usize]) -> Result<(), ArgsError> {
+pub fn check_run_args(args: &RunRequest, cores: &[usize]) -> Result<(), ArgsError> {
     if args.no_bridge {
         let bridge_flags: [(&'static str, bool); 5] = [
             ("--save", args.save.is_some()),

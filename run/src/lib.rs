@@ -36,4 +36,5 @@ pub mod wait_choice;
 pub mod watch;
 
 pub use request::{RemoteRequest, RunRequest, ScenarioRequest};
-pub use session::{Session, SessionError};
+pub use run::RunError;
+pub use session::Session;

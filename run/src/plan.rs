@@ -4,7 +4,8 @@
 //! and what to print at the end. Reading the scenario file (and, for `--wait auto`, a 40 ms
 //! sample of the loop core's load from /proc/stat) is the only I/O here.
 
-use crate::args::{RunArgs, ScenarioArgs};
+// The request under the names the plan has always read it by (the flags of `dfav run`).
+use crate::request::{RunRequest as RunArgs, ScenarioRequest as ScenarioArgs};
 use crate::args_check::{check_run_args, usable_cores, ArgsError};
 use crate::inject::Fault;
 use crate::wait_choice::{
@@ -18,7 +19,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// The built-in default scenario: the full mission.
-const DEFAULT_SCENARIO: &str = include_str!("../scenarios/mission.toml");
+const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/mission.toml");
 
 /// Why a run cannot be planned.
 #[derive(Debug)]

@@ -2,7 +2,6 @@
 //! halt (`bus::process::CoresAwake`), from a guard process that restores them however the
 //! launcher ends (a pipe's EOF reaches it even after a SIGKILL).
 
-use clap::Args;
 use std::io::{BufRead, Read, Write};
 use std::process::{Child, Command, Stdio};
 
@@ -53,24 +52,18 @@ pub fn parse_pm_qos(s: &str) -> Result<PmQos, String> {
     }
 }
 
-/// Hidden `dfav pm-qos-guard`: hold the cores awake until stdin closes.
-#[derive(Args, Clone, Debug)]
-pub struct GuardArgs {
-    /// Cores to keep out of halt (comma separated); `all` holds /dev/cpu_dma_latency at 0.
-    #[arg(long)]
-    pub cpus: String,
-}
-
-pub fn guard(a: GuardArgs) -> Result<std::process::ExitCode, String> {
+/// Hidden `dfav pm-qos-guard --cpus CPUS`: hold the cores awake until stdin closes. `cpus`:
+/// cores (comma separated), or `all` for /dev/cpu_dma_latency 0.
+pub fn guard(cpus: &str) -> Result<std::process::ExitCode, String> {
     // A Ctrl-C reaches the whole process group: outlive it, restore when the launcher is gone.
     let _stop = bus::process::StopFlag::install();
-    let (awake, what) = if a.cpus == "all" {
+    let (awake, what) = if cpus == "all" {
         let r = bus::process::hold_cpu_dma_latency(0)?;
         (None, format!("/dev/cpu_dma_latency 0 ({r})"))
     } else {
-        let cpus = match parse_pm_qos(&a.cpus)? {
+        let cpus = match parse_pm_qos(cpus)? {
             PmQos::Cores(c) => c,
-            _ => return Err(format!("--cpus `{}`: a list of cores", a.cpus)),
+            _ => return Err(format!("--cpus `{}`: a list of cores", cpus)),
         };
         let g = bus::process::CoresAwake::hold(&cpus)?;
         let d = g.describe();

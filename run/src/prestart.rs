@@ -17,7 +17,7 @@
 //! `done CODE last` when the worker cannot take another point (a process of the run failed, or
 //! a signal came): it then ends its processes and exits with CODE.
 
-use crate::args::RunArgs;
+use crate::request::RunRequest;
 use crate::children::{self, Process};
 use crate::launch::{self, HeldRecorder, LaunchError, RecorderSetup};
 use crate::plan::{prestart_frame, Plan, PlanError, PrestartFrame};
@@ -47,7 +47,7 @@ enum Point {
     Bad(String),
 }
 
-pub fn run(mut args: RunArgs) -> Result<ExitCode, RunError> {
+pub fn run(mut args: RunRequest) -> Result<ExitCode, RunError> {
     // First: a signal from here on gives the run up cleanly.
     let stop = StopFlag::install();
     let frame = prestart_frame(&args)?;
@@ -119,7 +119,7 @@ fn no_point(
 
 /// `--resident`: run point after point until stdin ends, on the same recorder and processes.
 fn serve(
-    args: RunArgs,
+    args: RunRequest,
     frame: &PrestartFrame,
     mut procs: Vec<Process>,
     recorder: HeldRecorder,
@@ -185,7 +185,7 @@ fn redirect_output(out: &Path) -> Result<(), String> {
 /// One point of a resident run, in `out`: its exit code (errors are written to run.stderr, as
 /// `dfav run` writes them) and the recorder, held again, unless it was lost.
 fn run_point(
-    args: &RunArgs,
+    args: &RunRequest,
     frame: &PrestartFrame,
     procs: &mut Vec<Process>,
     recorder: HeldRecorder,
@@ -255,7 +255,7 @@ fn run_point(
 }
 
 /// The plan of the point, as `dfav run` makes it; its processes must be the ones started.
-fn plan_point(args: RunArgs, frame: &PrestartFrame) -> Result<Plan, PlanError> {
+fn plan_point(args: RunRequest, frame: &PrestartFrame) -> Result<Plan, PlanError> {
     let plan = Plan::new(args)?;
     let started: Vec<_> = frame
         .processes

@@ -6,31 +6,23 @@
 
 use crate::children::ProcessPlan;
 use crate::inject::Fault;
-use clap::Args;
 use std::path::PathBuf;
 
-#[derive(Args, Clone, Debug, Default)]
-pub struct RemoteArgs {
-    /// Serve this seat over zenoh instead of running its process here (only `controller`);
-    /// take it from the other host with `dfav attach controller` (docs/remote.md).
-    #[arg(long, value_name = "SEAT", value_parser = ["controller"])]
+/// `--remote controller` and its zenoh settings, as asked (`dfav run --help`).
+#[derive(Clone, Debug, Default)]
+pub struct RemoteRequest {
+    /// The seat served over zenoh instead of running its process here (only "controller").
     pub remote: Option<String>,
-    /// zenoh endpoint the seat is served on, e.g. tcp/127.0.0.1:7447 (repeatable; required with
-    /// --remote; nothing else listens).
-    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
+    /// `--zenoh-listen`: the endpoints the seat is served on.
     pub zenoh_listen: Vec<String>,
-    /// zenoh configuration file (JSON5) for the seat: authentication (user/password, mutual
-    /// TLS), access control, timeouts (docs/remote.md).
-    #[arg(long = "zenoh-config", value_name = "FILE")]
+    /// `--zenoh-config`: the seat's zenoh configuration file (JSON5).
     pub zenoh_config: Option<PathBuf>,
-    /// Serve a non-loopback --zenoh-listen endpoint without authentication: anyone who
-    /// reaches the port can claim the seat (refused without this flag).
-    #[arg(long = "zenoh-insecure")]
+    /// `--zenoh-insecure`: serve a non-loopback endpoint without authentication.
     pub zenoh_insecure: bool,
 }
 
 /// The flags of a remote seat that cannot work, and why.
-pub fn check(remote: &RemoteArgs, faults: &[Fault], external: &[bus::Role]) -> Result<(), String> {
+pub fn check(remote: &RemoteRequest, faults: &[Fault], external: &[bus::Role]) -> Result<(), String> {
     if remote.remote.is_none() {
         if !remote.zenoh_listen.is_empty() || remote.zenoh_config.is_some() || remote.zenoh_insecure
         {
@@ -82,7 +74,7 @@ pub fn check(remote: &RemoteArgs, faults: &[Fault], external: &[bus::Role]) -> R
 /// The gateway's own verdict on the endpoints and the configuration (`dfav-gateway
 /// check-listen`): a non-loopback endpoint without authentication is refused here, before
 /// anything starts, with the gateway's words.
-fn check_listen(gateway: &std::path::Path, remote: &RemoteArgs) -> Result<(), String> {
+fn check_listen(gateway: &std::path::Path, remote: &RemoteRequest) -> Result<(), String> {
     let mut cmd = std::process::Command::new(gateway);
     cmd.arg("check-listen");
     for ep in &remote.zenoh_listen {
@@ -110,7 +102,7 @@ fn check_listen(gateway: &std::path::Path, remote: &RemoteArgs) -> Result<(), St
 }
 
 /// The controller's process of the plan, served by the gateway when the seat is remote.
-pub fn controller_process(remote: &RemoteArgs, local: ProcessPlan) -> ProcessPlan {
+pub fn controller_process(remote: &RemoteRequest, local: ProcessPlan) -> ProcessPlan {
     if remote.remote.is_none() {
         return local;
     }

@@ -1,8 +1,8 @@
-//! `dfav run`: the pipeline, one way. parse ([`crate::args`]) → plan ([`crate::plan`]) →
+//! `dfav run`: the pipeline, one way. request ([`crate::RunRequest`]) → plan ([`crate::plan`]) →
 //! launch ([`crate::launch`]) → watch ([`crate::watch`]) → record ([`dfav_recorder::record`], in a
 //! thread beside the watch) → report ([`crate::report`], pure) → outputs ([`crate::output`]).
 
-use crate::args::RunArgs;
+use crate::request::RunRequest;
 use crate::launch::{self, LaunchError, RecorderThread};
 use crate::output::{self, OutputError};
 use crate::plan::{Plan, PlanError};
@@ -56,7 +56,7 @@ impl From<OutputError> for RunError {
 
 /// `dfav run` of a run that is not pre-started (`--prestart` is `prestart::run`), the exit code
 /// as a number.
-pub fn run_code(args: RunArgs) -> Result<u8, RunError> {
+pub fn run_code(args: RunRequest) -> Result<u8, RunError> {
     let plan = Plan::new(args)?;
     let choice = &plan.wait_choice;
     if choice.requested == crate::wait_choice::WaitRequest::Auto {

@@ -44,8 +44,8 @@ pub struct BenchArgs {
     /// CPU idle PM QoS held during every realtime measurement (loop, raw chain and cyclictest
     /// alike): `auto` = keep the cores the loop is pinned to out of halt, `off`, `all` (every
     /// core, /dev/cpu_dma_latency 0: cyclictest's own default), or cores such as `1`.
-    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
-    pub pm_qos: crate::pmqos::PmQos,
+    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = dfav_run::pmqos::parse_pm_qos)]
+    pub pm_qos: dfav_run::pmqos::PmQos,
     /// Seconds of the memory run (realtime 1 kHz, event, with the viewer-bridge saving a
     /// recording); 0 skips it.
     #[arg(long, default_value_t = 60.0)]

@@ -4,7 +4,7 @@
 
 use super::args::BenchArgs;
 use super::values::finite;
-use crate::wait_choice::{
+use dfav_run::wait_choice::{
     choose_wait, event_crossover_hz, LoopPlacement, Machine, WaitRequest, EVENT_LOOP_P99_US,
     EVENT_ROOM,
 };
@@ -31,7 +31,7 @@ fn placement(a: &BenchArgs) -> LoopPlacement {
         "none" => LoopPlacement::Unpinned,
         // Checked when the bench's setups are made (Setup::new refuses a text that does not
         // parse or leaves a loop process unplaced).
-        fixed => crate::pin::Pinning::parse(fixed).map_or(LoopPlacement::Split, |p| p.placement()),
+        fixed => dfav_run::pin::Pinning::parse(fixed).map_or(LoopPlacement::Split, |p| p.placement()),
     }
 }
 

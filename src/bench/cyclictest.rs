@@ -33,7 +33,7 @@ fn cyclictest(
         }
         Some(cores) => {
             cmd.arg("--laptop");
-            match crate::pmqos::Guard::start(cores) {
+            match dfav_run::pmqos::Guard::start(cores) {
                 Ok(g) => Some(g),
                 Err(e) => {
                     eprintln!(

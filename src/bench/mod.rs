@@ -202,7 +202,7 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
         .map_err(|e| format!("{}: {e}", path.display()))?;
     }
     let plot_dir = a.plot.clone().unwrap_or_else(|| {
-        std::path::PathBuf::from("runs").join(format!("bench-{}", crate::plan::utc_stamp()))
+        std::path::PathBuf::from("runs").join(format!("bench-{}", dfav_run::plan::utc_stamp()))
     });
     for file in plot::write_plots(&table, &plot_dir)? {
         eprintln!("dfav bench: plot {}", file.display());

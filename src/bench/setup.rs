@@ -44,7 +44,7 @@ impl Setup {
             // loop p99 439 us against 68 us on one core, docs/performance.md.)
             "auto" => Some([1, 1, 1]),
             fixed => {
-                let pin = crate::pin::Pinning::parse(fixed)
+                let pin = dfav_run::pin::Pinning::parse(fixed)
                     .map_err(|e| format!("--placement `{fixed}`: {e}"))?;
                 let get = |role: &str| {
                     pin.core_of(role)
@@ -55,7 +55,7 @@ impl Setup {
         };
         let mut skipped = vec![];
         // The rule `dfav run --rt` applies too (busy-poll, wide spins: no SCHED_FIFO).
-        let fifo = match crate::wait_choice::fifo_unsuitable(strategy, rate) {
+        let fifo = match dfav_run::wait_choice::fifo_unsuitable(strategy, rate) {
             _ if a.fifo <= 0 => None,
             Some(why) => {
                 skipped.push(format!("fifo={}: not used ({why})", a.fifo));
@@ -82,7 +82,7 @@ impl Setup {
     pub(super) fn pin_arg(&self) -> Option<String> {
         self.cpus.map(|[p, s, c]| {
             let launcher = Self::launcher_core(p);
-            crate::pin::Pinning::of(&[
+            dfav_run::pin::Pinning::of(&[
                 ("plant", p),
                 ("supervisor", s),
                 ("controller", c),
@@ -150,10 +150,10 @@ impl Setup {
     }
 
     /// Hold this setup's PM QoS (realtime measurements only).
-    pub(super) fn hold_pm_qos(&self) -> Result<Option<crate::pmqos::Guard>, String> {
+    pub(super) fn hold_pm_qos(&self) -> Result<Option<dfav_run::pmqos::Guard>, String> {
         self.pm_qos
             .as_deref()
-            .map(crate::pmqos::Guard::start)
+            .map(dfav_run::pmqos::Guard::start)
             .transpose()
             .map_err(|e| format!("--pm-qos: {e}"))
     }

@@ -66,10 +66,10 @@ impl RunWait {
     /// With several runs at once, events (`--wait auto` would put every run's busy-polling loop
     /// on the same last core). With one, what `--wait auto` chooses for a lockstep run, decided
     /// here once: `--wait auto` samples the load of the loop's core for
-    /// [`BUSY_SAMPLE`](crate::wait_choice::BUSY_SAMPLE) (40 ms) before every run, which a sweep
+    /// [`BUSY_SAMPLE`](dfav_run::wait_choice::BUSY_SAMPLE) (40 ms) before every run, which a sweep
     /// of short runs would pay at every point (docs/sweeps.md, "Start-up cost").
     pub fn choose(jobs: usize) -> RunWait {
-        use crate::wait_choice::{
+        use dfav_run::wait_choice::{
             busy_poll_core, choose_wait, sample_core_busy, LoopPlacement, Machine, WaitRequest,
             BUSY_SAMPLE, EVENT_LOOP_P99_US,
         };
