@@ -2,12 +2,12 @@
 //! [`RunRequest`] of the run library. Nothing here is decided yet; the plan stage
 //! (`dfav_run::plan`) turns the request into a validated plan.
 
+use bus::process::TimingMode;
+use clap::Args;
 use dfav_run::inject::Fault;
 use dfav_run::pmqos::PmQos;
 use dfav_run::wait_choice::WaitRequest;
 use dfav_run::{RemoteRequest, RunRequest, ScenarioRequest};
-use bus::process::TimingMode;
-use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Args, Clone, Debug)]

@@ -2,8 +2,8 @@
 //! another host (docs/remote.md). The remote side is the gateway's: this command runs
 //! `dfav-gateway attach` from the folder of the dfav binaries, in this process's place.
 
-use dfav_run::children;
 use clap::Args;
+use dfav_run::children;
 use std::os::unix::process::CommandExt;
 use std::process::ExitCode;
 

@@ -83,7 +83,7 @@ fn main() -> ExitCode {
         Command::Attach(args) => attach::attach(args),
         Command::Bench(args) => bench::bench(args),
         Command::ChainNode(args) => bench::chain_node(args),
-        Command::PmQosGuard(args) => dfav_run::pmqos::guard(&args.cpus),
+        Command::PmQosGuard(args) => dfav_run::pmqos::guard(&args.cpus).map_err(|e| e.to_string()),
     };
     match result {
         Ok(code) => code,

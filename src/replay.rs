@@ -16,10 +16,10 @@
 //! is missing, edited (`record.trace.fnv1a64`) or has gaps, a `--from` outside the run.
 
 use crate::args::RunArgs;
-use dfav_run::run::RunError;
-use dfav_recorder::seal::{checksum, hex};
 use clap::{Args, Parser};
+use dfav_recorder::seal::{checksum, hex};
 use dfav_report::{EventEntry, Report};
+use dfav_run::run::RunError;
 use plant::fingerprint::physics_fingerprint;
 use serde_json::{json, Value};
 use std::fmt;

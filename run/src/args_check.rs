@@ -3,8 +3,8 @@
 //! a run cannot use (`--pin`, `--live-every 0`). Every refusal names the flags and says why;
 //! `dfav` exits 2 with it.
 
-use crate::request::RunRequest;
 use crate::pin::Pinning;
+use crate::request::RunRequest;
 use bus::process::TimingMode;
 use std::ffi::OsString;
 use std::fmt;

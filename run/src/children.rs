@@ -46,7 +46,16 @@ impl fmt::Display for SpawnError {
     }
 }
 
-impl std::error::Error for SpawnError {}
+impl std::error::Error for SpawnError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SpawnError::NoExecutable(e) | SpawnError::Log(_, e) | SpawnError::Start(_, e) => {
+                Some(e)
+            }
+            SpawnError::NoBinDir | SpawnError::NotFound(_) => None,
+        }
+    }
+}
 
 pub struct Process {
     pub name: &'static str,

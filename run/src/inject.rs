@@ -13,6 +13,7 @@
 //! the recorder's progress passes it; in lockstep the plant may then be up to the flow-control
 //! window (512 steps) ahead, so the step a kill lands at is reported, not assumed.
 
+use crate::request::ValueError;
 use serde_json::{json, Value};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -44,8 +45,8 @@ const PROCESSES: [&str; 4] = ["plant", "supervisor", "controller", "viewer-bridg
 
 impl Fault {
     /// Parse one `--inject` value.
-    pub fn parse(spec: &str) -> Result<Fault, String> {
-        let bad = |why: &str| format!("--inject {spec}: {why}");
+    pub fn parse(spec: &str) -> Result<Fault, ValueError> {
+        let bad = |why: &str| ValueError(format!("--inject {spec}: {why}"));
         if spec == "order-stuck" {
             return Ok(Fault::OrderStuck);
         }
@@ -59,7 +60,7 @@ impl Fault {
                     .ok_or_else(|| bad("expected kill:PROCESS@T"))?;
                 Ok(Fault::Kill {
                     process: process(p).ok_or_else(|| bad(&unknown_process(p)))?,
-                    at: sim_time(t).map_err(|e| bad(&e))?,
+                    at: sim_time(t).map_err(|e| bad(&e.0))?,
                 })
             }
             "stall" => {
@@ -71,7 +72,7 @@ impl Fault {
                     .ok_or_else(|| bad("expected stall:PROCESS@T:MS"))?;
                 Ok(Fault::Stall {
                     process: process(p).ok_or_else(|| bad(&unknown_process(p)))?,
-                    at: sim_time(t).map_err(|e| bad(&e))?,
+                    at: sim_time(t).map_err(|e| bad(&e.0))?,
                     ms: count(ms, 600_000).map_err(|e| bad(&format!("MS: {e}")))?,
                 })
             }
@@ -85,12 +86,12 @@ impl Fault {
                 }
                 let (t, ms) = rest.split_once(':').ok_or_else(|| bad(usage))?;
                 Ok(Fault::Mute {
-                    at: sim_time(t).map_err(|e| bad(&e))?,
+                    at: sim_time(t).map_err(|e| bad(&e.0))?,
                     ms: count(ms, 86_400_000).map_err(|e| bad(&format!("MS: {e}")))?,
                 })
             }
             "corrupt-command" => Ok(Fault::CorruptCommand {
-                at: sim_time(rest).map_err(|e| bad(&e))?,
+                at: sim_time(rest).map_err(|e| bad(&e.0))?,
             }),
             "drop" => {
                 let (svc, n) = rest
@@ -162,17 +163,21 @@ fn unknown_process(p: &str) -> String {
     format!("unknown process `{p}` (plant, supervisor, controller, viewer-bridge)")
 }
 
-fn sim_time(t: &str) -> Result<f64, String> {
+fn sim_time(t: &str) -> Result<f64, ValueError> {
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!("T `{t}` is not a sim time in seconds >= 0")),
+        _ => Err(ValueError(format!(
+            "T `{t}` is not a sim time in seconds >= 0"
+        ))),
     }
 }
 
-fn count(n: &str, max: u64) -> Result<u64, String> {
+fn count(n: &str, max: u64) -> Result<u64, ValueError> {
     match n.parse::<u64>() {
         Ok(v) if v >= 1 && v <= max => Ok(v),
-        _ => Err(format!("`{n}` is not a whole number in [1, {max}]")),
+        _ => Err(ValueError(format!(
+            "`{n}` is not a whole number in [1, {max}]"
+        ))),
     }
 }
 

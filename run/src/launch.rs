@@ -43,7 +43,17 @@ impl fmt::Display for LaunchError {
     }
 }
 
-impl std::error::Error for LaunchError {}
+impl std::error::Error for LaunchError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LaunchError::Output(_, e) => Some(e),
+            LaunchError::Recorder(e) => Some(e),
+            LaunchError::Spawn(e) => Some(e),
+            LaunchError::Seat(e) => Some(e),
+            LaunchError::RecorderDied | LaunchError::RecorderPanicked => None,
+        }
+    }
+}
 
 impl From<SpawnError> for LaunchError {
     fn from(e: SpawnError) -> LaunchError {

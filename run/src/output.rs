@@ -21,7 +21,14 @@ impl fmt::Display for OutputError {
     }
 }
 
-impl std::error::Error for OutputError {}
+impl std::error::Error for OutputError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            OutputError::Json(e) => Some(e),
+            OutputError::Write(_, e) => Some(e),
+        }
+    }
+}
 
 /// Write report.json and latency_histogram.csv into the run folder.
 pub fn write_outputs(out: &Path, report: &Report, rec: &Recording) -> Result<(), OutputError> {

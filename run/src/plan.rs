@@ -5,9 +5,9 @@
 //! sample of the loop core's load from /proc/stat) is the only I/O here.
 
 // The request under the names the plan has always read it by (the flags of `dfav run`).
-use crate::request::{RunRequest as RunArgs, ScenarioRequest as ScenarioArgs};
 use crate::args_check::{check_run_args, usable_cores, ArgsError};
 use crate::inject::Fault;
+use crate::request::{RunRequest as RunArgs, ScenarioRequest as ScenarioArgs};
 use crate::wait_choice::{
     busy_poll_core, choose_wait, fifo_unsuitable, sample_core_busy, LoopPlacement, Machine,
     WaitChoice, WaitRequest, BUSY_SAMPLE, EVENT_LOOP_P99_US,
@@ -30,6 +30,11 @@ pub enum PlanError {
     EmptyFile(PathBuf),
     /// The scenario's settings are out of range or cannot be set up (`origin: why`).
     Settings { origin: String, why: String },
+    /// The scenario breaks a rule of a runnable scenario (`Scenario::validate`).
+    Invalid {
+        origin: String,
+        error: scenario::SettingError,
+    },
     /// The wall reference violates F1^r < 0 or F2^r > 0 and `--force` was not given.
     WallReference(String),
     /// `--run-id` is not a valid run id.
@@ -38,7 +43,7 @@ pub enum PlanError {
     /// `--pin` or value).
     Args(ArgsError),
     /// `--remote`, `--zenoh-listen` or `--zenoh-config` cannot work as given.
-    Remote(String),
+    Remote(crate::remote::RemoteError),
 }
 
 impl fmt::Display for PlanError {
@@ -51,18 +56,32 @@ impl fmt::Display for PlanError {
                 path.display()
             ),
             PlanError::Settings { origin, why } => write!(f, "{origin}: {why}"),
+            PlanError::Invalid { origin, error } => write!(f, "{origin}: {error}"),
             PlanError::WallReference(text) => write!(
                 f,
                 "wall reference refused: {text} (use --force to run anyway)"
             ),
             PlanError::RunId(e) => write!(f, "{e}"),
             PlanError::Args(e) => write!(f, "{e}"),
-            PlanError::Remote(why) => write!(f, "{why}"),
+            PlanError::Remote(e) => write!(f, "{e}"),
         }
     }
 }
 
-impl std::error::Error for PlanError {}
+impl std::error::Error for PlanError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            PlanError::Scenario(e) => Some(e),
+            PlanError::Invalid { error, .. } => Some(error),
+            PlanError::RunId(e) => Some(e),
+            PlanError::Args(e) => Some(e),
+            PlanError::Remote(e) => Some(e),
+            PlanError::EmptyFile(_) | PlanError::Settings { .. } | PlanError::WallReference(_) => {
+                None
+            }
+        }
+    }
+}
 
 impl From<ScenarioError> for PlanError {
     fn from(e: ScenarioError) -> PlanError {
@@ -542,9 +561,9 @@ pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), PlanE
     if let Some(r) = args.rate {
         s.sim.rate = r;
     }
-    validate_run_settings(&s).map_err(|why| PlanError::Settings {
+    validate_run_settings(&s).map_err(|error| PlanError::Invalid {
         origin: origin.clone(),
-        why,
+        error,
     })?;
     Ok((s, origin))
 }
@@ -566,8 +585,8 @@ fn refuse_empty_file(path: &Path) -> Result<(), PlanError> {
 
 /// Every rule of a runnable scenario (`Scenario::validate`: pure functions of the scenario,
 /// no process instantiated); its warnings are printed.
-fn validate_run_settings(s: &Scenario) -> Result<(), String> {
-    for w in s.validate().map_err(|e| e.to_string())? {
+fn validate_run_settings(s: &Scenario) -> Result<(), scenario::SettingError> {
+    for w in s.validate()? {
         eprintln!("dfav: warning: {w}");
     }
     Ok(())

@@ -2,8 +2,48 @@
 //! halt (`bus::process::CoresAwake`), from a guard process that restores them however the
 //! launcher ends (a pipe's EOF reaches it even after a SIGKILL).
 
+use crate::request::ValueError;
+use bus::process::RtError;
+use std::fmt;
 use std::io::{BufRead, Read, Write};
 use std::process::{Child, Command, Stdio};
+
+/// Why cores could not be kept out of halt.
+#[derive(Debug)]
+pub enum PmQosError {
+    /// `--cpus` is neither `all` nor a list of cores.
+    Cpus(String),
+    /// The system refused (bus::process::CoresAwake, /dev/cpu_dma_latency).
+    Hold(RtError),
+    /// The running executable, to start the guard with, cannot be located.
+    Executable(std::io::Error),
+    /// The guard process did not start.
+    Start(std::io::Error),
+    /// The guard started but did not hold: what it said on stderr.
+    Refused(String),
+}
+
+impl fmt::Display for PmQosError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PmQosError::Cpus(cpus) => write!(f, "--cpus `{cpus}`: a list of cores"),
+            PmQosError::Hold(e) => write!(f, "{e}"),
+            PmQosError::Executable(e) => write!(f, "{e}"),
+            PmQosError::Start(e) => write!(f, "pm-qos guard: {e}"),
+            PmQosError::Refused(why) => write!(f, "{why}"),
+        }
+    }
+}
+
+impl std::error::Error for PmQosError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            PmQosError::Hold(e) => Some(e),
+            PmQosError::Executable(e) | PmQosError::Start(e) => Some(e),
+            PmQosError::Cpus(_) | PmQosError::Refused(_) => None,
+        }
+    }
+}
 
 /// `--pm-qos`: which cores to keep out of halt.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,7 +76,7 @@ impl PmQos {
     }
 }
 
-pub fn parse_pm_qos(s: &str) -> Result<PmQos, String> {
+pub fn parse_pm_qos(s: &str) -> Result<PmQos, ValueError> {
     match s {
         "auto" => Ok(PmQos::Auto),
         "off" | "none" => Ok(PmQos::Off),
@@ -47,25 +87,27 @@ pub fn parse_pm_qos(s: &str) -> Result<PmQos, String> {
             .collect::<Result<Vec<_>, _>>()
             .map(PmQos::Cores)
             .map_err(|_| {
-                format!("`{list}`: expected auto, off, all or a list of cores such as 1 or 0,1")
+                ValueError(format!(
+                    "`{list}`: expected auto, off, all or a list of cores such as 1 or 0,1"
+                ))
             }),
     }
 }
 
 /// Hidden `dfav pm-qos-guard --cpus CPUS`: hold the cores awake until stdin closes. `cpus`:
 /// cores (comma separated), or `all` for /dev/cpu_dma_latency 0.
-pub fn guard(cpus: &str) -> Result<std::process::ExitCode, String> {
+pub fn guard(cpus: &str) -> Result<std::process::ExitCode, PmQosError> {
     // A Ctrl-C reaches the whole process group: outlive it, restore when the launcher is gone.
     let _stop = bus::process::StopFlag::install();
     let (awake, what) = if cpus == "all" {
-        let r = bus::process::hold_cpu_dma_latency(0)?;
+        let r = bus::process::hold_cpu_dma_latency(0).map_err(PmQosError::Hold)?;
         (None, format!("/dev/cpu_dma_latency 0 ({r})"))
     } else {
-        let cpus = match parse_pm_qos(cpus)? {
-            PmQos::Cores(c) => c,
-            _ => return Err(format!("--cpus `{}`: a list of cores", cpus)),
+        let cores = match parse_pm_qos(cpus) {
+            Ok(PmQos::Cores(c)) => c,
+            _ => return Err(PmQosError::Cpus(cpus.to_string())),
         };
-        let g = bus::process::CoresAwake::hold(&cpus)?;
+        let g = bus::process::CoresAwake::hold(&cores).map_err(PmQosError::Hold)?;
         let d = g.describe();
         (Some(g), d)
     };
@@ -86,15 +128,15 @@ pub struct Guard {
 
 impl Guard {
     /// Start `dfav pm-qos-guard` for `cpus` ("all" or "1,2") and wait until it holds them.
-    pub fn start(cpus: &str) -> Result<Guard, String> {
-        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    pub fn start(cpus: &str) -> Result<Guard, PmQosError> {
+        let exe = std::env::current_exe().map_err(PmQosError::Executable)?;
         let mut child = Command::new(exe)
             .args(["pm-qos-guard", "--cpus", cpus])
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .map_err(|e| format!("pm-qos guard: {e}"))?;
+            .map_err(PmQosError::Start)?;
         let mut line = String::new();
         if let Some(out) = child.stdout.take() {
             let _ = std::io::BufReader::new(out).read_line(&mut line);
@@ -110,7 +152,9 @@ impl Guard {
         if let Some(mut e) = child.stderr.take() {
             let _ = e.read_to_string(&mut err);
         }
-        Err(err.trim().trim_start_matches("dfav: error: ").to_string())
+        Err(PmQosError::Refused(
+            err.trim().trim_start_matches("dfav: error: ").to_string(),
+        ))
     }
 }
 

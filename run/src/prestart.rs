@@ -17,13 +17,13 @@
 //! `done CODE last` when the worker cannot take another point (a process of the run failed, or
 //! a signal came): it then ends its processes and exits with CODE.
 
-use crate::request::RunRequest;
 use crate::children::{self, Process};
 use crate::launch::{self, HeldRecorder, LaunchError, RecorderSetup};
 use crate::plan::{prestart_frame, Plan, PlanError, PrestartFrame};
-use dfav_recorder::record::Progress;
+use crate::request::RunRequest;
 use crate::run::{self, RunError};
 use bus::process::StopFlag;
+use dfav_recorder::record::Progress;
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -171,15 +171,16 @@ fn serve(
 }
 
 /// From now on the launcher's stdout and stderr go to run.stdout and run.stderr in `out`.
-fn redirect_output(out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+fn redirect_output(out: &Path) -> Result<(), LaunchError> {
+    std::fs::create_dir_all(out).map_err(|e| LaunchError::Output(out.to_path_buf(), e))?;
     let file = |name: &str| {
         let path = out.join(name);
-        std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))
+        std::fs::File::create(&path).map_err(|e| LaunchError::Output(path, e))
     };
     let (stdout, stderr) = (file("run.stdout")?, file("run.stderr")?);
-    nix::unistd::dup2_stdout(&stdout).map_err(|e| format!("run.stdout: {e}"))?;
-    nix::unistd::dup2_stderr(&stderr).map_err(|e| format!("run.stderr: {e}"))
+    let redirect = |name: &str, e: nix::Error| LaunchError::Output(out.join(name), e.into());
+    nix::unistd::dup2_stdout(&stdout).map_err(|e| redirect("run.stdout", e))?;
+    nix::unistd::dup2_stderr(&stderr).map_err(|e| redirect("run.stderr", e))
 }
 
 /// One point of a resident run, in `out`: its exit code (errors are written to run.stderr, as

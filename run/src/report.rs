@@ -4,11 +4,11 @@
 //! percentiles, jitter, deadline misses, drops) and what failed. The output stage writes and
 //! prints it; the only file read here is a remote seat's seat.json.
 
-use dfav_recorder::flight_quality::flight_quality;
 use crate::plan::Plan;
-use dfav_recorder::record::{FailsafeSpan, Hygiene, Recording};
 use crate::watch::{ProcessRecord, WatchOutcome};
 use bus::StateMsg;
+use dfav_recorder::flight_quality::flight_quality;
+use dfav_recorder::record::{FailsafeSpan, Hygiene, Recording};
 use dfav_report::{
     BusyPollOrder, ExternalSeat, FailsafeReport, Failure, FinalState, InputHygiene,
     LauncherDetection, PlantDetection, ProcessEntry, RecorderInvalid, Reliability, Report,

@@ -2,13 +2,13 @@
 //! launch ([`crate::launch`]) → watch ([`crate::watch`]) → record ([`dfav_recorder::record`], in a
 //! thread beside the watch) → report ([`crate::report`], pure) → outputs ([`crate::output`]).
 
-use crate::request::RunRequest;
 use crate::launch::{self, LaunchError, RecorderThread};
 use crate::output::{self, OutputError};
 use crate::plan::{Plan, PlanError};
-use dfav_recorder::record::{Progress, Recording};
 use crate::report;
+use crate::request::RunRequest;
 use crate::watch::{Fatal, Watch, WatchOutcome};
+use dfav_recorder::record::{Progress, Recording};
 use std::fmt;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
@@ -34,7 +34,15 @@ impl fmt::Display for RunError {
     }
 }
 
-impl std::error::Error for RunError {}
+impl std::error::Error for RunError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RunError::Plan(e) => Some(e),
+            RunError::Launch(e) => Some(e),
+            RunError::Output(e) => Some(e),
+        }
+    }
+}
 
 impl From<PlanError> for RunError {
     fn from(e: PlanError) -> RunError {

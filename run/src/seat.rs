@@ -21,13 +21,13 @@ use std::time::{Duration, Instant};
 pub const DEFAULT_TIMEOUT_S: f64 = 60.0;
 
 /// `--external ROLE`: the seats a user's process may take.
-pub fn parse_external(s: &str) -> Result<Role, String> {
+pub fn parse_external(s: &str) -> Result<Role, crate::request::ValueError> {
     match s {
         "controller" => Ok(Role::Controller),
         "supervisor" => Ok(Role::Supervisor),
-        other => Err(format!(
+        other => Err(crate::request::ValueError(format!(
             "`{other}` is no seat (expected controller or supervisor: the plant is the simulation itself)"
-        )),
+        ))),
     }
 }
 
@@ -69,7 +69,14 @@ impl fmt::Display for SeatError {
     }
 }
 
-impl std::error::Error for SeatError {}
+impl std::error::Error for SeatError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SeatError::Bus(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 impl From<BusError> for SeatError {
     fn from(e: BusError) -> SeatError {

@@ -128,13 +128,13 @@ pub enum WaitRequest {
 
 impl WaitRequest {
     /// `auto`, or a strategy as `WaitStrategy::parse` reads it.
-    pub fn parse(s: &str) -> Result<WaitRequest, String> {
+    pub fn parse(s: &str) -> Result<WaitRequest, crate::request::ValueError> {
         if s == "auto" {
             return Ok(WaitRequest::Auto);
         }
         WaitStrategy::parse(s)
             .map(WaitRequest::Fixed)
-            .map_err(|e| format!("{e} (or auto)"))
+            .map_err(|e| crate::request::ValueError(format!("{e} (or auto)")))
     }
 
     pub fn name(&self) -> String {

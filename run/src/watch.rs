@@ -19,9 +19,9 @@
 use crate::children::{self, Process};
 use crate::inject::{Fault, Planned};
 use crate::launch::LaunchError;
-use dfav_recorder::record::{FailsafeSpan, Progress};
 use crate::seat::{ExternalSeat, SeatLife};
 use bus::process::process_alive;
+use dfav_recorder::record::{FailsafeSpan, Progress};
 use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::fmt;

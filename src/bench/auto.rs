@@ -4,12 +4,12 @@
 
 use super::args::BenchArgs;
 use super::values::finite;
+use bus::process::TimingMode;
+use bus::WaitStrategy;
 use dfav_run::wait_choice::{
     choose_wait, event_crossover_hz, LoopPlacement, Machine, WaitRequest, EVENT_LOOP_P99_US,
     EVENT_ROOM,
 };
-use bus::process::TimingMode;
-use bus::WaitStrategy;
 use serde_json::{json, Value};
 
 /// The lockstep loop's steps/s that the default run must reach, as a share of the raw chain's
@@ -31,7 +31,9 @@ fn placement(a: &BenchArgs) -> LoopPlacement {
         "none" => LoopPlacement::Unpinned,
         // Checked when the bench's setups are made (Setup::new refuses a text that does not
         // parse or leaves a loop process unplaced).
-        fixed => dfav_run::pin::Pinning::parse(fixed).map_or(LoopPlacement::Split, |p| p.placement()),
+        fixed => {
+            dfav_run::pin::Pinning::parse(fixed).map_or(LoopPlacement::Split, |p| p.placement())
+        }
     }
 }
 
@@ -43,7 +45,7 @@ pub(super) fn resolve(
     rate: f64,
     mode: TimingMode,
 ) -> Result<(WaitStrategy, Option<String>), String> {
-    match WaitRequest::parse(requested)? {
+    match WaitRequest::parse(requested).map_err(|e| e.to_string())? {
         WaitRequest::Fixed(w) => Ok((w, None)),
         WaitRequest::Auto => {
             let c = default_choice(a, rate, mode);

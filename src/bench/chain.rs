@@ -3,10 +3,10 @@
 //! recorder's reads. Each prints one JSON line with its figures and real-time option outcomes.
 
 use super::exceedance::exceedance_curve;
-use dfav_recorder::stats::TimingStats;
 use bus::process::{OptionOutcome, RtOptions, TimingMode};
 use bus::{clock, Bus, CommandMsg, ModeMsg, Role, StateMsg, WaitStrategy};
 use clap::Args;
+use dfav_recorder::stats::TimingStats;
 use serde_json::{json, Map, Value};
 use std::process::ExitCode;
 use std::time::Duration;

@@ -114,7 +114,8 @@ fn end_within(child: &mut Child, limit: Duration) {
 
 /// The floor: `steps` paced round trips of the loop's payloads over zenoh on loopback.
 fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
-    let gateway = dfav_run::children::built(dfav_run::children::GATEWAY).map_err(|e| e.to_string())?;
+    let gateway =
+        dfav_run::children::built(dfav_run::children::GATEWAY).map_err(|e| e.to_string())?;
     let ep = free_endpoint()?;
     let ping = Command::new(&gateway)
         .args([
