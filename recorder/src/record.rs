@@ -256,7 +256,7 @@ controller_compute_us,hop_command_us,loop_us,plant_compute_us,held,lost,failsafe
 #[derive(Debug)]
 pub enum RecordError {
     /// Joining the bus or opening a log service's subscriber failed.
-    Bus(bus::BusError),
+    Bus(Box<bus::BusError>),
     /// trace.csv or timing.csv cannot be created or its header not written.
     File(std::path::PathBuf, std::io::Error),
 }
@@ -273,7 +273,7 @@ impl std::fmt::Display for RecordError {
 impl std::error::Error for RecordError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            RecordError::Bus(e) => Some(e),
+            RecordError::Bus(e) => Some(e.as_ref()),
             RecordError::File(_, e) => Some(e),
         }
     }
@@ -281,7 +281,7 @@ impl std::error::Error for RecordError {
 
 impl From<bus::BusError> for RecordError {
     fn from(e: bus::BusError) -> RecordError {
-        RecordError::Bus(e)
+        RecordError::Bus(Box::new(e))
     }
 }
 
@@ -300,7 +300,7 @@ impl RecorderPorts {
     pub fn join(run_id: &str) -> Result<RecorderPorts, RecordError> {
         let bus = Bus::join(run_id, Role::Recorder)?;
         let buffer = bus::SUBSCRIBER_BUFFER;
-        let e = RecordError::Bus;
+        let e = RecordError::from;
         Ok(RecorderPorts {
             states: bus
                 .log_state()
@@ -322,7 +322,7 @@ impl RecorderPorts {
 
 impl RecorderPorts {
     fn discard_queued(&self) -> Result<(), RecordError> {
-        let e = RecordError::Bus;
+        let e = RecordError::from;
         self.states.discard_queued().map_err(e)?;
         self.modes.discard_queued().map_err(e)?;
         self.commands.discard_queued().map_err(e)?;

@@ -21,6 +21,12 @@ pub struct TimingStats {
 /// Percentiles of one quantity, in microseconds (report.json's type).
 pub use dfav_report::Percentiles;
 
+impl Default for TimingStats {
+    fn default() -> TimingStats {
+        TimingStats::new()
+    }
+}
+
 impl TimingStats {
     pub fn new() -> TimingStats {
         let histograms = QUANTITIES
