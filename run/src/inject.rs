@@ -13,7 +13,7 @@
 //! the recorder's progress passes it; in lockstep the plant may then be up to the flow-control
 //! window (512 steps) ahead, so the step a kill lands at is reported, not assumed.
 
-use crate::request::ValueError;
+use crate::value::ValueError;
 use serde_json::{json, Value};
 
 #[derive(Clone, Debug, PartialEq)]

@@ -32,9 +32,11 @@ pub mod request;
 pub mod run;
 pub mod seat;
 pub mod session;
+pub mod value;
 pub mod wait_choice;
 pub mod watch;
 
 pub use request::{RemoteRequest, RunRequest, ScenarioRequest};
 pub use run::RunError;
 pub use session::Session;
+pub use value::ValueError;

@@ -2,7 +2,6 @@
 //! one parser of the text, its canonical form, and what the placement means for the loop. Pure:
 //! the cores a run may use are given by the caller.
 
-use crate::wait_choice::LoopPlacement;
 use std::fmt;
 
 /// The roles `--pin` places: the three loop processes, the bridge and the launcher itself.
@@ -104,6 +103,28 @@ impl fmt::Display for Pinning {
             write!(f, "{sep}{role}={core}")?;
         }
         Ok(())
+    }
+}
+
+/// Where the plant, the supervisor and the controller are pinned (`--pin`, `--rt`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoopPlacement {
+    /// None of them is pinned.
+    Unpinned,
+    /// All three on this core.
+    OneCore(usize),
+    /// Anything else (some unpinned, or on different cores).
+    Split,
+}
+
+impl LoopPlacement {
+    /// The placement of the three loop processes, given each one's pinned core.
+    pub fn of(plant: Option<usize>, supervisor: Option<usize>, controller: Option<usize>) -> Self {
+        match (plant, supervisor, controller) {
+            (None, None, None) => LoopPlacement::Unpinned,
+            (Some(p), Some(s), Some(c)) if p == s && s == c => LoopPlacement::OneCore(p),
+            _ => LoopPlacement::Split,
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! halt (`bus::process::CoresAwake`), from a guard process that restores them however the
 //! launcher ends (a pipe's EOF reaches it even after a SIGKILL).
 
-use crate::request::ValueError;
+use crate::value::ValueError;
 use bus::process::RtError;
 use std::fmt;
 use std::io::{BufRead, Read, Write};

@@ -21,11 +21,11 @@ use std::time::{Duration, Instant};
 pub const DEFAULT_TIMEOUT_S: f64 = 60.0;
 
 /// `--external ROLE`: the seats a user's process may take.
-pub fn parse_external(s: &str) -> Result<Role, crate::request::ValueError> {
+pub fn parse_external(s: &str) -> Result<Role, crate::value::ValueError> {
     match s {
         "controller" => Ok(Role::Controller),
         "supervisor" => Ok(Role::Supervisor),
-        other => Err(crate::request::ValueError(format!(
+        other => Err(crate::value::ValueError(format!(
             "`{other}` is no seat (expected controller or supervisor: the plant is the simulation itself)"
         ))),
     }

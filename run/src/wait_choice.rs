@@ -13,6 +13,8 @@
 //! - **Lockstep**: the fastest, busy-poll on one core beside the launcher's (bench, lockstep
 //!   throughput: event 29 k, spin-then-wait 61 k, busy-poll 86 k steps/s), else events.
 
+pub use crate::pin::LoopPlacement;
+use crate::value::ValueError;
 use bus::process::TimingMode;
 use bus::WaitStrategy;
 
@@ -128,41 +130,19 @@ pub enum WaitRequest {
 
 impl WaitRequest {
     /// `auto`, or a strategy as `WaitStrategy::parse` reads it.
-    pub fn parse(s: &str) -> Result<WaitRequest, crate::request::ValueError> {
+    pub fn parse(s: &str) -> Result<WaitRequest, ValueError> {
         if s == "auto" {
             return Ok(WaitRequest::Auto);
         }
         WaitStrategy::parse(s)
             .map(WaitRequest::Fixed)
-            .map_err(|e| crate::request::ValueError(format!("{e} (or auto)")))
+            .map_err(|e| ValueError(format!("{e} (or auto)")))
     }
 
     pub fn name(&self) -> String {
         match self {
             WaitRequest::Auto => "auto".into(),
             WaitRequest::Fixed(w) => w.name(),
-        }
-    }
-}
-
-/// Where the plant, the supervisor and the controller are pinned (`--pin`, `--rt`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LoopPlacement {
-    /// None of them is pinned.
-    Unpinned,
-    /// All three on this core.
-    OneCore(usize),
-    /// Anything else (some unpinned, or on different cores).
-    Split,
-}
-
-impl LoopPlacement {
-    /// The placement of the three loop processes, given each one's pinned core.
-    pub fn of(plant: Option<usize>, supervisor: Option<usize>, controller: Option<usize>) -> Self {
-        match (plant, supervisor, controller) {
-            (None, None, None) => LoopPlacement::Unpinned,
-            (Some(p), Some(s), Some(c)) if p == s && s == c => LoopPlacement::OneCore(p),
-            _ => LoopPlacement::Split,
         }
     }
 }
