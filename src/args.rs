@@ -1,6 +1,7 @@
 //! Stage 1 of `dfav run`, parse: the command line as clap reads it, turned into the plain
 //! [`RunRequest`] of the run library. Nothing here is decided yet; the plan stage
-//! (`dfav_run::plan`) turns the request into a validated plan.
+//! (`dfav_run::plan`) turns the request into a validated plan. Before clap reads the command
+//! line, [`join_connect_url`] gives `--connect` its URL.
 
 use bus::process::TimingMode;
 use clap::Args;
@@ -8,6 +9,7 @@ use dfav_run::inject::Fault;
 use dfav_run::pmqos::PmQos;
 use dfav_run::wait_choice::WaitRequest;
 use dfav_run::{RemoteRequest, RunRequest, ScenarioRequest};
+use std::ffi::OsString;
 use std::path::PathBuf;
 
 #[derive(Args, Clone, Debug)]
@@ -250,5 +252,104 @@ impl RunArgs {
             replay_inputs: self.replay_inputs,
             replay_from: self.replay_from,
         }
+    }
+}
+
+/// Does `s` look like a viewer address (so that `--connect s` takes it as the URL)?
+/// `rerun+http://…`, `rerun+https://…`, `http://…`, `https://…`, or `host:port`.
+pub fn looks_like_url(s: &str) -> bool {
+    const SCHEMES: [&str; 4] = ["rerun+http://", "rerun+https://", "http://", "https://"];
+    if SCHEMES.iter().any(|p| s.starts_with(p)) {
+        return true;
+    }
+    match s.rsplit_once(':') {
+        Some((host, port)) => {
+            !host.is_empty()
+                && !host.contains('/')
+                && !port.is_empty()
+                && port.chars().all(|c| c.is_ascii_digit())
+        }
+        None => false,
+    }
+}
+
+/// `--connect URL` becomes `--connect=URL` when the next token looks like a URL; any other
+/// token after a bare `--connect` (a scenario file, another flag) is left where it is, so
+/// `dfav run --connect scenarios/w3.toml` runs w3 and streams to the default address. Tokens
+/// after `--` are left alone.
+pub fn join_connect_url(argv: Vec<OsString>) -> Vec<OsString> {
+    let mut out = Vec::with_capacity(argv.len());
+    let mut it = argv.into_iter().peekable();
+    while let Some(a) = it.next() {
+        if a == "--" {
+            out.push(a);
+            out.extend(it);
+            break;
+        }
+        if a == "--connect" {
+            if let Some(url) = it
+                .peek()
+                .and_then(|n| n.to_str())
+                .filter(|n| looks_like_url(n))
+            {
+                let joined = format!("--connect={url}");
+                it.next();
+                out.push(joined.into());
+                continue;
+            }
+        }
+        out.push(a);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn joined(args: &[&str]) -> Vec<String> {
+        join_connect_url(args.iter().map(OsString::from).collect())
+            .into_iter()
+            .map(|s| s.into_string().unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn urls_are_told_from_paths() {
+        for url in [
+            "rerun+http://127.0.0.1:9876/proxy",
+            "http://host/x",
+            "https://h",
+            "localhost:9876",
+            "10.0.0.2:9876",
+        ] {
+            assert!(looks_like_url(url), "{url}");
+        }
+        for path in [
+            "scenarios/w3.toml",
+            "w3.toml",
+            "./a:1",
+            "--spawn",
+            ":9876",
+            "host:",
+        ] {
+            assert!(!looks_like_url(path), "{path}");
+        }
+    }
+
+    #[test]
+    fn connect_takes_only_a_url() {
+        assert_eq!(
+            joined(&["run", "--connect", "scenarios/w3.toml"]),
+            ["run", "--connect", "scenarios/w3.toml"]
+        );
+        assert_eq!(
+            joined(&["run", "--connect", "localhost:9876", "w3.toml"]),
+            ["run", "--connect=localhost:9876", "w3.toml"]
+        );
+        assert_eq!(
+            joined(&["run", "--", "--connect", "localhost:1"]),
+            ["run", "--", "--connect", "localhost:1"]
+        );
     }
 }

@@ -70,9 +70,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse_from(dfav_run::args_check::join_connect_url(
-        std::env::args_os().collect(),
-    ));
+    let cli = Cli::parse_from(args::join_connect_url(std::env::args_os().collect()));
     let result = match cli.command {
         Command::Run(args) => Session::new(args.into_request())
             .run()

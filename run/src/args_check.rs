@@ -1,12 +1,11 @@
-//! The launcher's command-line conventions, checked before anything starts: how `--connect`
-//! takes its URL, which flags contradict each other, and the values clap's types let through but
-//! a run cannot use (`--pin`, `--live-every 0`). Every refusal names the flags and says why;
-//! `dfav` exits 2 with it.
+//! The launcher's command-line conventions, checked on the request before anything starts:
+//! which flags contradict each other, and the values the request's types let through but a
+//! run cannot use (`--pin`, `--live-every 0`). Every refusal names the flags and says why;
+//! `dfav` exits 2 with it. (How `--connect` takes its URL is the binary's, src/args.rs.)
 
 use crate::pin::Pinning;
 use crate::request::RunRequest;
 use bus::process::TimingMode;
-use std::ffi::OsString;
 use std::fmt;
 
 /// Why the command line of `dfav run` is refused.
@@ -45,54 +44,6 @@ impl fmt::Display for ArgsError {
 }
 
 impl std::error::Error for ArgsError {}
-
-/// Does `s` look like a viewer address (so that `--connect s` takes it as the URL)?
-/// `rerun+http://…`, `rerun+https://…`, `http://…`, `https://…`, or `host:port`.
-pub fn looks_like_url(s: &str) -> bool {
-    const SCHEMES: [&str; 4] = ["rerun+http://", "rerun+https://", "http://", "https://"];
-    if SCHEMES.iter().any(|p| s.starts_with(p)) {
-        return true;
-    }
-    match s.rsplit_once(':') {
-        Some((host, port)) => {
-            !host.is_empty()
-                && !host.contains('/')
-                && !port.is_empty()
-                && port.chars().all(|c| c.is_ascii_digit())
-        }
-        None => false,
-    }
-}
-
-/// `--connect URL` becomes `--connect=URL` when the next token looks like a URL; any other
-/// token after a bare `--connect` (a scenario file, another flag) is left where it is, so
-/// `dfav run --connect scenarios/w3.toml` runs w3 and streams to the default address. Tokens
-/// after `--` are left alone.
-pub fn join_connect_url(argv: Vec<OsString>) -> Vec<OsString> {
-    let mut out = Vec::with_capacity(argv.len());
-    let mut it = argv.into_iter().peekable();
-    while let Some(a) = it.next() {
-        if a == "--" {
-            out.push(a);
-            out.extend(it);
-            break;
-        }
-        if a == "--connect" {
-            if let Some(url) = it
-                .peek()
-                .and_then(|n| n.to_str())
-                .filter(|n| looks_like_url(n))
-            {
-                let joined = format!("--connect={url}");
-                it.next();
-                out.push(joined.into());
-                continue;
-            }
-        }
-        out.push(a);
-    }
-    out
-}
 
 /// Every rule of a `dfav run` command line that clap's types do not express.
 pub fn check_run_args(args: &RunRequest, cores: &[usize]) -> Result<(), ArgsError> {
@@ -171,52 +122,6 @@ pub fn usable_cores() -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn joined(args: &[&str]) -> Vec<String> {
-        join_connect_url(args.iter().map(OsString::from).collect())
-            .into_iter()
-            .map(|s| s.into_string().unwrap())
-            .collect()
-    }
-
-    #[test]
-    fn urls_are_told_from_paths() {
-        for url in [
-            "rerun+http://127.0.0.1:9876/proxy",
-            "http://host/x",
-            "https://h",
-            "localhost:9876",
-            "10.0.0.2:9876",
-        ] {
-            assert!(looks_like_url(url), "{url}");
-        }
-        for path in [
-            "scenarios/w3.toml",
-            "w3.toml",
-            "./a:1",
-            "--spawn",
-            ":9876",
-            "host:",
-        ] {
-            assert!(!looks_like_url(path), "{path}");
-        }
-    }
-
-    #[test]
-    fn connect_takes_only_a_url() {
-        assert_eq!(
-            joined(&["run", "--connect", "scenarios/w3.toml"]),
-            ["run", "--connect", "scenarios/w3.toml"]
-        );
-        assert_eq!(
-            joined(&["run", "--connect", "localhost:9876", "w3.toml"]),
-            ["run", "--connect=localhost:9876", "w3.toml"]
-        );
-        assert_eq!(
-            joined(&["run", "--", "--connect", "localhost:1"]),
-            ["run", "--", "--connect", "localhost:1"]
-        );
-    }
 
     #[test]
     fn pin_is_checked_role_by_role() {
