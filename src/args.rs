@@ -1,11 +1,15 @@
-//! Stage 1 of `dfav run`, parse: the command line as clap reads it. Nothing here is decided
-//! yet; the plan stage turns these arguments into a validated plan.
+//! Stage 1 of `dfav run`, parse: the command line as clap reads it, turned into the plain
+//! [`RunRequest`] of the run library. Nothing here is decided yet; the plan stage
+//! (`dfav_run::plan`) turns the request into a validated plan. Before clap reads the command
+//! line, [`join_connect_url`] gives `--connect` its URL.
 
-use crate::inject::Fault;
-use crate::pmqos::PmQos;
-use crate::wait_choice::WaitRequest;
 use bus::process::TimingMode;
 use clap::Args;
+use dfav_run::inject::Fault;
+use dfav_run::pmqos::PmQos;
+use dfav_run::wait_choice::WaitRequest;
+use dfav_run::{RemoteRequest, RunRequest, ScenarioRequest};
+use std::ffi::OsString;
 use std::path::PathBuf;
 
 #[derive(Args, Clone, Debug)]
@@ -92,7 +96,7 @@ pub struct RunArgs {
     /// wakes them without a trip through the hypervisor: `auto` = the cores the plant,
     /// supervisor and controller are pinned to (none if unpinned), `off`, `all` (every core,
     /// /dev/cpu_dma_latency 0, as cyclictest does), or cores such as `1` (docs/performance.md).
-    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = crate::pmqos::parse_pm_qos)]
+    #[arg(long, value_name = "auto|off|all|CORES", default_value = "auto", value_parser = dfav_run::pmqos::parse_pm_qos)]
     pub pm_qos: PmQos,
     /// Extra arguments passed to every process (for example --fifo 80 or --mlock).
     #[arg(long = "process-arg", allow_hyphen_values = true)]
@@ -107,16 +111,16 @@ pub struct RunArgs {
     pub inject: Vec<Fault>,
     /// Leave this seat free for a process you start yourself (`controller`, `supervisor`;
     /// repeatable): see docs/protocol.md.
-    #[arg(long, value_name = "ROLE", value_parser = crate::seat::parse_external)]
+    #[arg(long, value_name = "ROLE", value_parser = dfav_run::seat::parse_external)]
     pub external: Vec<bus::Role>,
     /// How long `--external` waits for its seats to be taken, in seconds.
-    #[arg(long, value_name = "S", default_value_t = crate::seat::DEFAULT_TIMEOUT_S)]
+    #[arg(long, value_name = "S", default_value_t = dfav_run::seat::DEFAULT_TIMEOUT_S)]
     pub external_timeout: f64,
     /// Restart this process if it dies (only `controller`); it rejoins at the current step.
     #[arg(long, value_name = "PROCESS", value_parser = parse_restartable)]
     pub restart_on_failure: Vec<String>,
     #[command(flatten)]
-    pub remote: crate::remote::RemoteArgs,
+    pub remote: RemoteArgs,
     /// (used by `dfav sweep`) Pre-start the run: start the recorder and the processes, held
     /// at their start gate, before the scenario's overrides are known; then read them from
     /// stdin, one `set PATH=VALUE` line each, and run at the line `go` (docs/sweeps.md,
@@ -163,4 +167,189 @@ pub struct CheckArgs {
     /// JSON output.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Args, Clone, Debug, Default)]
+pub struct RemoteArgs {
+    /// Serve this seat over zenoh instead of running its process here (only `controller`);
+    /// take it from the other host with `dfav attach controller` (docs/remote.md).
+    #[arg(long, value_name = "SEAT", value_parser = ["controller"])]
+    pub remote: Option<String>,
+    /// zenoh endpoint the seat is served on, e.g. tcp/127.0.0.1:7447 (repeatable; required with
+    /// --remote; nothing else listens).
+    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// zenoh configuration file (JSON5) for the seat: authentication (user/password, mutual
+    /// TLS), access control, timeouts (docs/remote.md).
+    #[arg(long = "zenoh-config", value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Serve a non-loopback --zenoh-listen endpoint without authentication: anyone who
+    /// reaches the port can claim the seat (refused without this flag).
+    #[arg(long = "zenoh-insecure")]
+    pub zenoh_insecure: bool,
+}
+
+/// Hidden `dfav pm-qos-guard`: hold the cores awake until stdin closes.
+#[derive(Args, Clone, Debug)]
+pub struct GuardArgs {
+    /// Cores to keep out of halt (comma separated); `all` holds /dev/cpu_dma_latency at 0.
+    #[arg(long)]
+    pub cpus: String,
+}
+
+impl ScenarioArgs {
+    /// The scenario part of the run library's request.
+    pub fn into_request(self) -> ScenarioRequest {
+        ScenarioRequest {
+            scenario: self.scenario,
+            sets: self.sets,
+            duration: self.duration,
+            rate: self.rate,
+        }
+    }
+}
+
+impl RunArgs {
+    /// The run library's request: the same values, without clap.
+    pub fn into_request(self) -> RunRequest {
+        let RemoteArgs {
+            remote,
+            zenoh_listen,
+            zenoh_config,
+            zenoh_insecure,
+        } = self.remote;
+        RunRequest {
+            scenario: self.scenario.into_request(),
+            out: self.out,
+            mode: self.mode,
+            wait: self.wait,
+            force: self.force,
+            no_bridge: self.no_bridge,
+            connect: self.connect,
+            spawn: self.spawn,
+            viewer_bind: self.viewer_bind,
+            save: self.save,
+            live_every: self.live_every,
+            segment_secs: self.segment_secs,
+            run_id: self.run_id,
+            pin: self.pin,
+            rt: self.rt,
+            pm_qos: self.pm_qos,
+            process_args: self.process_args,
+            json: self.json,
+            inject: self.inject,
+            external: self.external,
+            external_timeout: self.external_timeout,
+            restart_on_failure: self.restart_on_failure,
+            remote: RemoteRequest {
+                remote,
+                zenoh_listen,
+                zenoh_config,
+                zenoh_insecure,
+            },
+            prestart: self.prestart,
+            resident: self.resident,
+            replay_inputs: self.replay_inputs,
+            replay_from: self.replay_from,
+        }
+    }
+}
+
+/// Does `s` look like a viewer address (so that `--connect s` takes it as the URL)?
+/// `rerun+http://…`, `rerun+https://…`, `http://…`, `https://…`, or `host:port`.
+pub fn looks_like_url(s: &str) -> bool {
+    const SCHEMES: [&str; 4] = ["rerun+http://", "rerun+https://", "http://", "https://"];
+    if SCHEMES.iter().any(|p| s.starts_with(p)) {
+        return true;
+    }
+    match s.rsplit_once(':') {
+        Some((host, port)) => {
+            !host.is_empty()
+                && !host.contains('/')
+                && !port.is_empty()
+                && port.chars().all(|c| c.is_ascii_digit())
+        }
+        None => false,
+    }
+}
+
+/// `--connect URL` becomes `--connect=URL` when the next token looks like a URL; any other
+/// token after a bare `--connect` (a scenario file, another flag) is left where it is, so
+/// `dfav run --connect scenarios/w3.toml` runs w3 and streams to the default address. Tokens
+/// after `--` are left alone.
+pub fn join_connect_url(argv: Vec<OsString>) -> Vec<OsString> {
+    let mut out = Vec::with_capacity(argv.len());
+    let mut it = argv.into_iter().peekable();
+    while let Some(a) = it.next() {
+        if a == "--" {
+            out.push(a);
+            out.extend(it);
+            break;
+        }
+        if a == "--connect" {
+            if let Some(url) = it
+                .peek()
+                .and_then(|n| n.to_str())
+                .filter(|n| looks_like_url(n))
+            {
+                let joined = format!("--connect={url}");
+                it.next();
+                out.push(joined.into());
+                continue;
+            }
+        }
+        out.push(a);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn joined(args: &[&str]) -> Vec<String> {
+        join_connect_url(args.iter().map(OsString::from).collect())
+            .into_iter()
+            .map(|s| s.into_string().unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn urls_are_told_from_paths() {
+        for url in [
+            "rerun+http://127.0.0.1:9876/proxy",
+            "http://host/x",
+            "https://h",
+            "localhost:9876",
+            "10.0.0.2:9876",
+        ] {
+            assert!(looks_like_url(url), "{url}");
+        }
+        for path in [
+            "scenarios/w3.toml",
+            "w3.toml",
+            "./a:1",
+            "--spawn",
+            ":9876",
+            "host:",
+        ] {
+            assert!(!looks_like_url(path), "{path}");
+        }
+    }
+
+    #[test]
+    fn connect_takes_only_a_url() {
+        assert_eq!(
+            joined(&["run", "--connect", "scenarios/w3.toml"]),
+            ["run", "--connect", "scenarios/w3.toml"]
+        );
+        assert_eq!(
+            joined(&["run", "--connect", "localhost:9876", "w3.toml"]),
+            ["run", "--connect=localhost:9876", "w3.toml"]
+        );
+        assert_eq!(
+            joined(&["run", "--", "--connect", "localhost:1"]),
+            ["run", "--", "--connect", "localhost:1"]
+        );
+    }
 }

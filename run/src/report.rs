@@ -4,11 +4,11 @@
 //! percentiles, jitter, deadline misses, drops) and what failed. The output stage writes and
 //! prints it; the only file read here is a remote seat's seat.json.
 
-use crate::flight_quality::flight_quality;
 use crate::plan::Plan;
-use crate::record::{FailsafeSpan, Hygiene, Recording};
 use crate::watch::{ProcessRecord, WatchOutcome};
 use bus::StateMsg;
+use dfav_recorder::flight_quality::flight_quality;
+use dfav_recorder::record::{FailsafeSpan, Hygiene, Recording};
 use dfav_report::{
     BusyPollOrder, ExternalSeat, FailsafeReport, Failure, FinalState, InputHygiene,
     LauncherDetection, PlantDetection, ProcessEntry, RecorderInvalid, Reliability, Report,
@@ -85,8 +85,8 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Report {
             .collect(),
         record: None,
         replay: None,
-        link: crate::imperfect_record::link_report(s, rec.final_state.as_ref().map(|f| &f.link)),
-        sensors: crate::imperfect_record::sensors_report(s, &rec.noise),
+        link: dfav_recorder::imperfect_record::link_report(s, rec.final_state.as_ref().map(|f| &f.link)),
+        sensors: dfav_recorder::imperfect_record::sensors_report(s, &rec.noise),
     }
 }
 
@@ -289,7 +289,7 @@ fn landed_after(rec: &Recording, t0: f64) -> Option<f64> {
 /// The failsafe span that answered a failure of `process` noticed by the launcher at `step`:
 /// the last one that started before the launcher noticed (plus the flow-control window).
 fn plant_detection<'a>(h: &'a Hygiene, step: u64, process: &str) -> Option<&'a FailsafeSpan> {
-    let cause = crate::failsafe::death_of(process)?;
+    let cause = dfav_recorder::failsafe::death_of(process)?;
     h.failsafe_spans
         .iter()
         .filter(|sp| sp.causes.contains(&cause))

@@ -3,11 +3,11 @@
 //! stage starts, the watch looks after.
 
 use crate::children::{self, Process, SpawnError};
-use crate::figures::Figures;
-use crate::flight_quality::FlightQualityFeed;
 use crate::plan::Plan;
 use crate::pmqos::Guard;
-use crate::record::{Progress, Recorder, RecorderPorts, Recording};
+use dfav_recorder::figures::Figures;
+use dfav_recorder::flight_quality::FlightQualityFeed;
+use dfav_recorder::record::{Progress, RecordError, Recorder, RecorderPorts, Recording};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::{mpsc, Arc};
@@ -19,7 +19,7 @@ pub enum LaunchError {
     /// The run folder cannot be made, or scenario.toml not written in it.
     Output(PathBuf, std::io::Error),
     /// The recorder could not join the bus or open its files.
-    Recorder(String),
+    Recorder(RecordError),
     /// The recorder's thread ended before it reported back.
     RecorderDied,
     /// The recorder's thread panicked.
@@ -43,7 +43,17 @@ impl fmt::Display for LaunchError {
     }
 }
 
-impl std::error::Error for LaunchError {}
+impl std::error::Error for LaunchError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LaunchError::Output(_, e) => Some(e),
+            LaunchError::Recorder(e) => Some(e),
+            LaunchError::Spawn(e) => Some(e),
+            LaunchError::Seat(e) => Some(e),
+            LaunchError::RecorderDied | LaunchError::RecorderPanicked => None,
+        }
+    }
+}
 
 impl From<SpawnError> for LaunchError {
     fn from(e: SpawnError) -> LaunchError {
@@ -138,7 +148,7 @@ pub struct RecorderSetup {
     phase_names: Vec<String>,
     figures: Figures,
     flight_quality: FlightQualityFeed,
-    columns: crate::imperfect_record::ImperfectColumns,
+    columns: dfav_recorder::imperfect_record::ImperfectColumns,
     progress: Arc<Progress>,
 }
 
@@ -152,7 +162,7 @@ impl RecorderSetup {
             phase_names: s.phases.iter().map(|p| p.name.clone()).collect(),
             figures: Figures::new(s),
             flight_quality: FlightQualityFeed::new(s),
-            columns: crate::imperfect_record::ImperfectColumns::of(s),
+            columns: dfav_recorder::imperfect_record::ImperfectColumns::of(s),
             progress: Arc::clone(progress),
         }
     }
@@ -163,7 +173,7 @@ impl RecorderSetup {
 pub struct HeldRecorder {
     thread: Option<JoinHandle<()>>,
     setup: Option<mpsc::Sender<RecorderSetup>>,
-    ready: mpsc::Receiver<Result<(), String>>,
+    ready: mpsc::Receiver<Result<(), RecordError>>,
     recording: mpsc::Receiver<Recording>,
 }
 
@@ -230,7 +240,7 @@ pub fn hold_recorder(run_id: &str) -> Result<HeldRecorder, LaunchError> {
                 &setup.timing,
                 setup.period_ns,
                 setup.phase_names,
-                crate::record::Feeds {
+                dfav_recorder::record::Feeds {
                     figures: setup.figures,
                     flight_quality: setup.flight_quality,
                     columns: setup.columns,

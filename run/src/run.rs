@@ -1,14 +1,14 @@
-//! `dfav run`: the pipeline, one way. parse ([`crate::args`]) → plan ([`crate::plan`]) →
-//! launch ([`crate::launch`]) → watch ([`crate::watch`]) → record ([`crate::record`], in a
+//! `dfav run`: the pipeline, one way. request ([`crate::RunRequest`]) → plan ([`crate::plan`]) →
+//! launch ([`crate::launch`]) → watch ([`crate::watch`]) → record ([`dfav_recorder::record`], in a
 //! thread beside the watch) → report ([`crate::report`], pure) → outputs ([`crate::output`]).
 
-use crate::args::RunArgs;
 use crate::launch::{self, LaunchError, RecorderThread};
 use crate::output::{self, OutputError};
 use crate::plan::{Plan, PlanError};
-use crate::record::{Progress, Recording};
 use crate::report;
+use crate::request::RunRequest;
 use crate::watch::{Fatal, Watch, WatchOutcome};
+use dfav_recorder::record::{Progress, Recording};
 use std::fmt;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
@@ -34,7 +34,15 @@ impl fmt::Display for RunError {
     }
 }
 
-impl std::error::Error for RunError {}
+impl std::error::Error for RunError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RunError::Plan(e) => Some(e),
+            RunError::Launch(e) => Some(e),
+            RunError::Output(e) => Some(e),
+        }
+    }
+}
 
 impl From<PlanError> for RunError {
     fn from(e: PlanError) -> RunError {
@@ -56,7 +64,7 @@ impl From<OutputError> for RunError {
 
 /// `dfav run` of a run that is not pre-started (`--prestart` is `prestart::run`), the exit code
 /// as a number.
-pub fn run_code(args: RunArgs) -> Result<u8, RunError> {
+pub fn run_code(args: RunRequest) -> Result<u8, RunError> {
     let plan = Plan::new(args)?;
     let choice = &plan.wait_choice;
     if choice.requested == crate::wait_choice::WaitRequest::Auto {
@@ -102,7 +110,7 @@ pub fn finish_code(
     outcome.wall = started.elapsed();
     outcome.locate_failsafe(&recording.hygiene.failsafe_spans);
     let mut report = report::report(plan, &recording, &outcome);
-    report.record = Some(crate::seal::seal(&plan.out));
+    report.record = Some(dfav_recorder::seal::seal(&plan.out));
     output::write_outputs(&plan.out, &report, &recording)?;
     output::print_summary(plan.json, &report, &plan.out);
     // The summary's first line gives the plant's own end (a failsafe landing, the horizon):
