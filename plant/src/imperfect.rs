@@ -4,7 +4,7 @@
 //! pass-through and the loop is exactly the one without them.
 
 use bus::applied::LinkStep;
-use bus::{ArrivalMsg, LinkCounters, StateMsg, MAX_ARRIVALS_PER_STEP};
+use bus::{ArrivalMsg, StateMsg, MAX_ARRIVALS_PER_STEP};
 use model::params::Params;
 use plant::link::{CommandLink, LinkModel};
 use plant::sensors::{SensorModel, Sensors};
@@ -243,17 +243,7 @@ impl ImperfectLoop {
         let applied = link.in_force();
         msg.applied_command_seq = applied.seq;
         msg.applied_arrival_ns = applied.arrival_ns;
-        let s = link.stats();
-        msg.link = LinkCounters {
-            sent: s.sent,
-            lost: s.lost,
-            overtaken: s.overtaken,
-            applied: s.applied,
-            delay_sum_ns: s.delay_sum_ns,
-            delay_min_ns: s.delay_min_ns,
-            delay_max_ns: s.delay_max_ns,
-            jitter_sq_sum_ns2: s.jitter_sq_sum_ns2,
-        };
+        msg.link = link.stats();
         msg.start_inputs = [self.start.u_c, self.start.u_f];
         msg.n_arrivals = self.n_arrivals;
         msg.arrivals = self.arrivals;

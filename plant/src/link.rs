@@ -82,20 +82,10 @@ pub struct Applied {
     pub arrival_ns: i64,
 }
 
-/// What the link did so far (cumulative), for the report.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LinkStats {
-    pub sent: u64,
-    pub lost: u64,
-    pub overtaken: u64,
-    pub applied: u64,
-    /// Of the applied Commands: the sum, min and max of their delays (ns), and the sum of the
-    /// squares of their delays less the fixed delay (ns²: exact for a fixed delay).
-    pub delay_sum_ns: u64,
-    pub delay_min_ns: u64,
-    pub delay_max_ns: u64,
-    pub jitter_sq_sum_ns2: f64,
-}
+/// What the link did so far (cumulative), for the report: the wire's counters
+/// (`protocol::LinkCounters`: sent, lost, overtaken, applied, the applied Commands' delays),
+/// which each State carries.
+pub use bus::LinkCounters as LinkStats;
 
 #[derive(Clone, Copy, Debug)]
 struct InFlight {

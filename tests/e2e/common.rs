@@ -115,6 +115,15 @@ pub fn trace_columns(out: &Path, names: &[&str]) -> Vec<String> {
         .collect()
 }
 
+/// The cell of column `name` in `row` (panics naming the column if there is none).
+pub fn cell<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    &row[i]
+}
+
 pub fn column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
     let i = header
         .iter()

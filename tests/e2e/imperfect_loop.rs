@@ -26,14 +26,6 @@ fn trace_text(out: &Path) -> String {
     std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv")
 }
 
-fn cells<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
-    let i = header
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
-    &row[i]
-}
-
 /// A pure delay of a whole number of steps: the Command in force over step k is the one issued
 /// d/h steps earlier, in force from t_k exactly (never an ulp after), and nothing arrives inside
 /// a step. A delay of 2.5 steps: at t_k the Command of ⌈d/h⌉ = 3 steps earlier is in force, and
@@ -46,11 +38,11 @@ fn a_pure_delay_applies_the_command_issued_ceil_d_over_h_steps_earlier() {
     let (h, rows) = trace(&out);
     let mut checked = 0;
     for row in rows.iter().take(rows.len() - 1) {
-        let k: u64 = cells(&h, row, "seq").parse().unwrap();
-        let seq = cells(&h, row, "applied_seq");
-        let arrival = cells(&h, row, "applied_arrival_t");
+        let k: u64 = cell(&h, row, "seq").parse().unwrap();
+        let seq = cell(&h, row, "applied_seq");
+        let arrival = cell(&h, row, "applied_arrival_t");
         assert_eq!(
-            cells(&h, row, "arrivals"),
+            cell(&h, row, "arrivals"),
             "",
             "step {k}: an arrival inside it"
         );
@@ -59,7 +51,7 @@ fn a_pure_delay_applies_the_command_issued_ceil_d_over_h_steps_earlier() {
             continue;
         }
         assert_eq!(seq.parse::<u64>().unwrap(), k - 3, "step {k}");
-        let t: f64 = cells(&h, row, "t").parse().unwrap();
+        let t: f64 = cell(&h, row, "t").parse().unwrap();
         let a: f64 = arrival.parse().unwrap();
         assert!(
             (a - k as f64 * 1e-3).abs() < 1e-12 && a <= t + 1e-12,
@@ -78,14 +70,14 @@ fn a_pure_delay_applies_the_command_issued_ceil_d_over_h_steps_earlier() {
     fly(&out, &[&hover, "--set", "link.delay=0.0025"]);
     let (h, rows) = trace(&out);
     for row in rows.iter().skip(3).take(rows.len() - 5) {
-        let k: u64 = cells(&h, row, "seq").parse().unwrap();
+        let k: u64 = cell(&h, row, "seq").parse().unwrap();
         // In force at the step's end: Command k-2, arrived at t_k + 0.5 ms, listed as an arrival.
         assert_eq!(
-            cells(&h, row, "applied_seq"),
+            cell(&h, row, "applied_seq"),
             (k - 2).to_string(),
             "step {k}"
         );
-        let arrivals = cells(&h, row, "arrivals");
+        let arrivals = cell(&h, row, "arrivals");
         let parts: Vec<&str> = arrivals.split(':').collect();
         assert_eq!(parts.len(), 4, "step {k}: one arrival, got `{arrivals}`");
         let t: f64 = parts[0].parse().unwrap();
@@ -125,8 +117,8 @@ fn the_loss_fraction_lies_within_binomial_bounds_and_lost_commands_are_never_app
     let mut held = 0u64;
     let mut last = None;
     for row in rows.iter().take(rows.len() - 1) {
-        let k: u64 = cells(&h, row, "seq").parse().unwrap();
-        let Ok(seq) = cells(&h, row, "applied_seq").parse::<u64>() else {
+        let k: u64 = cell(&h, row, "seq").parse().unwrap();
+        let Ok(seq) = cell(&h, row, "applied_seq").parse::<u64>() else {
             held += 1; // Command 0 lost: the initial hold
             continue;
         };
@@ -366,7 +358,7 @@ fn runs_with_models_on_replay_exactly() {
     let (h, rows) = trace(&out);
     let inside = |name: &str| {
         rows.iter()
-            .filter(|r| !cells(&h, r, name).is_empty())
+            .filter(|r| !cell(&h, r, name).is_empty())
             .count()
     };
     assert!(inside("arrivals") > 100 && inside("resample_inputs") > 0);

@@ -4,7 +4,7 @@
 //! and an interrupted sweep resumes without redoing finished points.
 
 use crate::common::{
-    assert_sweep_ok, dfav, interrupt, out_dir, points_kept, report, scenario, spawn_sweep,
+    assert_sweep_ok, cell, dfav, interrupt, out_dir, points_kept, report, scenario, spawn_sweep,
     sweep_results, to1_sweep_file,
 };
 use std::path::{Path, PathBuf};
@@ -19,14 +19,6 @@ fn to1_sweep(dir: &Path) -> PathBuf {
 
 fn sweep(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
     crate::common::sweep(args, None)
-}
-
-fn cell<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
-    let i = header
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
-    &row[i]
 }
 
 #[test]
