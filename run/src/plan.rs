@@ -675,3 +675,6 @@ fn sanitize(name: &str) -> String {
         .collect();
     s.chars().take(24).collect()
 }
+
+#[cfg(test)]
+mod tests;
