@@ -123,7 +123,7 @@ pub fn finish_code(
     if !outcome.external.is_empty() || !outcome.processes.iter().all(|p| p.exited_cleanly) {
         bus::cleanup_all_dead_nodes();
     }
-    Ok(u8::from(outcome.failure().is_some()))
+    Ok(outcome.exit_code())
 }
 
 /// The watch of `plan`'s processes: its launcher-timed faults, its restarts, its rate.

@@ -215,6 +215,11 @@ impl WatchOutcome {
         }
     }
 
+    /// The run's exit status: 1 when it was not carried out ([`WatchOutcome::failure`]), else 0.
+    pub fn exit_code(&self) -> u8 {
+        u8::from(self.failure().is_some())
+    }
+
     /// Why the run was not carried out: the fatal end, else every failure that counts and was
     /// not recovered. None: the run completed.
     pub fn failure(&self) -> Option<String> {
@@ -426,13 +431,18 @@ impl Watch {
             if p.name == "plant" || p.status.is_some() || p.poll().is_none() {
                 continue;
             }
-            // Exit status 0: it handled the terminal state (or found the plant gone).
-            if self.plant_ended.is_some() || p.status.is_some_and(|s| s.success()) {
-                continue;
-            }
             let started = self.progress.started.load(Ordering::Relaxed);
-            let restartable = self.restart.iter().any(|r| r == p.name);
-            let failure = self.failure_of(i, !started && !restartable);
+            let means = end_means(
+                p.name,
+                p.status.is_some_and(|s| s.success()),
+                self.plant_ended.is_some(),
+                started,
+                self.restart.iter().any(|r| r == p.name),
+            );
+            let EndMeans::Failure { fatal } = means else {
+                continue;
+            };
+            let failure = self.failure_of(i, fatal);
             if failure.fatal {
                 let text = failure.describe();
                 self.failures.push(failure);
@@ -454,11 +464,12 @@ impl Watch {
             return None;
         }
         let status = self.procs[i].poll()?;
-        if status.success() {
+        let EndMeans::Failure { fatal } = end_means("plant", status.success(), false, true, false)
+        else {
             self.plant_ended = Some(Instant::now());
             return None;
-        }
-        let failure = self.failure_of(i, true);
+        };
+        let failure = self.failure_of(i, fatal);
         let text = failure.describe();
         self.failures.push(failure);
         Some(Fatal::PlantDied(text))
@@ -603,6 +614,43 @@ impl Watch {
     }
 }
 
+/// What the end of a process means for the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EndMeans {
+    /// The run's normal end (or a consequence of it).
+    Normal,
+    /// A failure; a fatal one ends the run.
+    Failure { fatal: bool },
+}
+
+/// What it means that the process `name` ended (`success`: exit status 0 or back at its gate),
+/// given whether the plant had ended normally before, the plant had taken its first step, and
+/// the process is restarted on failure. The plant's end is the run's end: normal with status 0,
+/// fatal otherwise. Another process that exits 0 handled the terminal state (or found the plant
+/// gone), and any that ends after the plant ended normally ends with the run; else it failed,
+/// fatally if the plant had not started (it would only wait for it) and it is not restarted.
+fn end_means(
+    name: &str,
+    success: bool,
+    plant_ended: bool,
+    started: bool,
+    restartable: bool,
+) -> EndMeans {
+    if name == "plant" {
+        return if success {
+            EndMeans::Normal
+        } else {
+            EndMeans::Failure { fatal: true }
+        };
+    }
+    if plant_ended || success {
+        return EndMeans::Normal;
+    }
+    EndMeans::Failure {
+        fatal: !started && !restartable,
+    }
+}
+
 /// A restarted process gets the same arguments, without the one-shot fault injection.
 fn restart_args(args: &[String]) -> Vec<String> {
     let mut out = vec![];
@@ -697,5 +745,168 @@ mod tests {
         o.locate_failsafe(&[span(650, vec![FailsafeCause::ControllerDead])]);
         assert_eq!(o.failures[0].failsafe_from, None);
         assert!(o.failures[0].describe().contains("at step 700"));
+    }
+
+    fn failure(process: &'static str, fatal: bool, restarted: Option<u32>) -> Failure {
+        let mut f = outcome_with(process, 10).failures.remove(0);
+        f.fatal = fatal;
+        f.restarted_pid = restarted;
+        f.status = "killed by signal 9 (SIGKILL)".into();
+        f
+    }
+
+    #[test]
+    fn the_plants_end_is_the_runs_end() {
+        // Whatever else is known, the plant's status decides.
+        for (plant_ended, started, restartable) in [(false, false, false), (true, true, true)] {
+            assert_eq!(
+                end_means("plant", true, plant_ended, started, restartable),
+                EndMeans::Normal
+            );
+            assert_eq!(
+                end_means("plant", false, plant_ended, started, restartable),
+                EndMeans::Failure { fatal: true }
+            );
+        }
+    }
+
+    #[test]
+    fn another_process_fails_unless_it_exits_0_or_ends_after_the_plant() {
+        for name in ["controller", "supervisor", "viewer-bridge"] {
+            assert_eq!(end_means(name, true, false, true, false), EndMeans::Normal);
+            assert_eq!(end_means(name, false, true, true, false), EndMeans::Normal);
+            assert_eq!(
+                end_means(name, false, false, true, false),
+                EndMeans::Failure { fatal: false },
+                "{name} dying mid-run: the run goes on"
+            );
+            assert_eq!(
+                end_means(name, false, false, false, false),
+                EndMeans::Failure { fatal: true },
+                "{name} dying before the first step: the plant would only wait"
+            );
+            assert_eq!(
+                end_means(name, false, false, false, true),
+                EndMeans::Failure { fatal: false },
+                "{name} restarted on failure, even before the first step"
+            );
+        }
+    }
+
+    #[test]
+    fn what_counts_against_the_run_and_what_was_done_about_it() {
+        let f = failure("controller", false, None);
+        assert!(f.counts());
+        assert_eq!(
+            f.handling(),
+            "plant failsafe (model::failsafe) to the end of the run"
+        );
+        let f = failure("controller", false, Some(7));
+        assert!(!f.counts());
+        assert_eq!(
+            f.handling(),
+            "plant failsafe until the restarted controller's first valid command"
+        );
+        let f = failure("supervisor", false, None);
+        assert!(f.counts());
+        assert_eq!(
+            f.handling(),
+            "plant failsafe (model::failsafe) to the end of the run"
+        );
+        let f = failure("viewer-bridge", false, None);
+        assert!(!f.counts(), "the bridge's death is noted, exit status 0");
+        assert_eq!(
+            f.handling(),
+            "the run went on without it; the recording so far is kept"
+        );
+        for p in ["plant", "viewer-bridge", "controller"] {
+            let f = failure(p, true, None);
+            assert!(f.counts());
+            assert_eq!(
+                f.handling(),
+                "the run ended (the plant is the truth: nothing to go on with)"
+            );
+        }
+    }
+
+    #[test]
+    fn the_runs_failure_and_exit_code() {
+        let mut o = outcome_with("viewer-bridge", 5);
+        assert_eq!(o.failure(), None);
+        assert_eq!(o.exit_code(), 0);
+
+        // Every unrecovered failure that counts, joined; a restarted one is recovered.
+        o.failures = vec![
+            failure("controller", false, Some(9)),
+            failure("supervisor", false, None),
+            failure("viewer-bridge", false, None),
+            failure("controller", false, None),
+        ];
+        let line = o.failure().unwrap();
+        assert_eq!(
+            line,
+            "supervisor (pid 42) killed by signal 9 (SIGKILL); noticed by the launcher at step 10 (t = 0.010 s); \
+             controller (pid 42) killed by signal 9 (SIGKILL); noticed by the launcher at step 10 (t = 0.010 s)"
+        );
+        assert_eq!(o.exit_code(), 1);
+
+        // A fatal end is the reason, whatever else failed.
+        o.fatal = Some(Fatal::Interrupted);
+        assert_eq!(
+            o.failure().unwrap(),
+            "interrupted by a signal: processes stopped, outputs written so far kept"
+        );
+        o.fatal = Some(Fatal::DiedBeforeStart("controller (pid 3) exited".into()));
+        assert_eq!(
+            o.failure().unwrap(),
+            "controller (pid 3) exited, before the run started"
+        );
+        o.fatal = Some(Fatal::PlantDied("plant (pid 4) exited with code 1".into()));
+        assert_eq!(o.failure().unwrap(), "plant (pid 4) exited with code 1");
+        assert_eq!(o.exit_code(), 1);
+    }
+
+    #[test]
+    fn a_failure_line_carries_the_processes_last_error() {
+        let mut f = failure("controller", false, None);
+        f.last_error = Some("error: bus: peer gone".into());
+        f.failsafe_from = Some((1000, 1.0));
+        assert_eq!(
+            f.describe(),
+            "controller (pid 42) killed by signal 9 (SIGKILL): the plant's failsafe flew from step 1000 (t = 1.000 s): error: bus: peer gone"
+        );
+    }
+
+    #[test]
+    fn the_failsafe_nearest_the_launchers_detection_is_the_deaths() {
+        let mut o = outcome_with("supervisor", 2000);
+        o.locate_failsafe(&[
+            span(100, vec![FailsafeCause::SupervisorDead]),
+            span(1900, vec![FailsafeCause::SupervisorDead]),
+            span(1990, vec![FailsafeCause::ControllerDead]),
+            span(2300, vec![FailsafeCause::SupervisorDead]),
+        ]);
+        assert_eq!(o.failures[0].failsafe_from, Some((1900, 1.9)));
+    }
+
+    #[test]
+    fn a_restart_drops_the_one_shot_corruption_and_keeps_the_rest() {
+        let args: Vec<String> = [
+            "--run-id",
+            "r",
+            "--corrupt-command-at",
+            "1.5",
+            "--mute",
+            "2:10",
+            "--drop-every",
+            "4",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        assert_eq!(
+            restart_args(&args),
+            ["--run-id", "r", "--mute", "2:10", "--drop-every", "4"]
+        );
     }
 }
