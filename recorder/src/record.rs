@@ -920,4 +920,325 @@ mod tests {
         write_applied(&mut w, None).unwrap();
         assert_eq!(String::from_utf8(w).unwrap(), ",,,");
     }
+
+    /// The cells of one trace row, by the header's column names.
+    fn cells(header: &str, line: &[u8]) -> BTreeMap<String, String> {
+        let line = String::from_utf8(line.to_vec()).unwrap();
+        let line = line.strip_suffix('\n').expect("a row ends its line");
+        let names: Vec<&str> = header.split(',').collect();
+        let values: Vec<&str> = line.split(',').collect();
+        assert_eq!(names.len(), values.len(), "{line}");
+        names
+            .into_iter()
+            .zip(values)
+            .map(|(n, v)| (n.to_string(), v.to_string()))
+            .collect()
+    }
+
+    fn state(seq: u64, t: f64) -> StateMsg {
+        let mut s = StateMsg {
+            t,
+            pose: [1.0, 2.0, 0.5, -0.25, 0.125, 3.0],
+            alpha: 0.1,
+            alphad: 0.2,
+            beta: 0.3,
+            betad: 0.4,
+            theta: 0.5,
+            thetad: 0.6,
+            u_m: 7.5,
+            u_f: -0.05,
+            f_x: 11.0,
+            f_z: 12.0,
+            n_wall: 13.0,
+            n_ground: 14.0,
+            ..Default::default()
+        };
+        s.header.seq = seq;
+        s
+    }
+
+    fn mode(seq: u64) -> ModeMsg {
+        let mut m = ModeMsg {
+            est_mode: 1,
+            law: 2,
+            phase: 3,
+            flags: 5,
+            ..Default::default()
+        };
+        m.header.seq = seq;
+        m.reference[0] = 0.75;
+        m.reference[5] = 1.25;
+        m.reference[10] = -0.5;
+        m.reference[13] = 0.0625;
+        m
+    }
+
+    fn command(seq: u64) -> CommandMsg {
+        let mut c = CommandMsg {
+            u_m_cmd: 8.0,
+            u_f: 0.02,
+            f1: -1.5,
+            f2: 2.5,
+            lambda_hat: 0.9,
+            err: [0.01, 0.02, 0.03, 0.04],
+            sat: 1,
+            ..Default::default()
+        };
+        c.header.seq = seq;
+        c
+    }
+
+    #[test]
+    fn a_full_row_puts_each_value_under_its_column() {
+        let row = Row {
+            state: state(4, 0.004),
+            mode: Some(mode(4)),
+            command: Some(command(4)),
+            resamples: vec![(0.0042, 7.0, 0.01), (0.0045, 7.25, 0.02)],
+        };
+        let mut next = state(5, 0.005);
+        next.applied_command_seq = 4;
+        next.u_m_cmd = 7.75;
+        next.u_f = 0.015;
+        next.flags = bus::state_flags::COMMAND_HELD | bus::state_flags::TERMINAL;
+        let mut line = vec![];
+        write_row(&mut line, &row, Some(&next), &ImperfectColumns::default()).unwrap();
+        let c = cells(TRACE_HEADER, &line);
+        let want = [
+            ("t", "0.004"),
+            ("seq", "4"),
+            ("mode", PlantMode::ALL[0].name()),
+            ("est_mode", PlantMode::ALL[1].name()),
+            ("law", Law::ALL[2].name()),
+            ("phase", "3"),
+            ("x", "1"),
+            ("z", "2"),
+            ("phi", "0.5"),
+            ("xd", "-0.25"),
+            ("zd", "0.125"),
+            ("phid", "3"),
+            ("alpha", "0.1"),
+            ("alphad", "0.2"),
+            ("beta", "0.3"),
+            ("betad", "0.4"),
+            ("theta", "0.5"),
+            ("thetad", "0.6"),
+            ("u_M", "7.5"),
+            ("u_M_cmd", "8"),
+            ("u_F", "-0.05"),
+            ("u_F_cmd", "0.02"),
+            ("F_X", "11"),
+            ("F_Z", "12"),
+            ("N", "13"),
+            ("N_g", "14"),
+            ("x_r", "0.75"),
+            ("z_r", "1.25"),
+            ("theta_r", "-0.5"),
+            ("beta_r", "0.0625"),
+            ("F1", "-1.5"),
+            ("F2", "2.5"),
+            ("lambda_hat", "0.9"),
+            ("e_x", "0.01"),
+            ("e_z", "0.02"),
+            ("e_theta", "0.03"),
+            ("e_beta", "0.04"),
+            ("sat", "1"),
+            ("sup_flags", "5"),
+            ("applied_seq", "4"),
+            ("applied_u_M", "7.75"),
+            ("applied_u_F", "0.015"),
+            ("flags", "COMMAND_HELD"),
+            ("resample_inputs", "0.0042:7:0.01;0.0045:7.25:0.02"),
+        ];
+        assert_eq!(c.len(), want.len());
+        for (name, value) in want {
+            assert_eq!(c[name], value, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_row_without_its_mode_command_or_next_state_leaves_their_cells_empty() {
+        let row = Row {
+            state: state(9, 0.009),
+            mode: None,
+            command: None,
+            resamples: vec![],
+        };
+        let mut line = vec![];
+        write_row(&mut line, &row, None, &ImperfectColumns::default()).unwrap();
+        let c = cells(TRACE_HEADER, &line);
+        for name in [
+            "est_mode",
+            "law",
+            "phase",
+            "u_M_cmd",
+            "u_F_cmd",
+            "x_r",
+            "z_r",
+            "theta_r",
+            "beta_r",
+            "F1",
+            "F2",
+            "lambda_hat",
+            "e_x",
+            "e_z",
+            "e_theta",
+            "e_beta",
+            "sat",
+            "applied_seq",
+            "applied_u_M",
+            "applied_u_F",
+            "flags",
+            "resample_inputs",
+        ] {
+            assert_eq!(c[name], "", "{name}");
+        }
+        assert_eq!(c["u_M"], "7.5");
+        assert_eq!(c["u_F"], "-0.05");
+        assert_eq!(c["sup_flags"], "0");
+        assert_eq!(c["seq"], "9");
+    }
+
+    #[test]
+    fn the_imperfect_columns_follow_the_header_and_the_row() {
+        let columns = ImperfectColumns {
+            link: true,
+            measured: vec![0, 2],
+            delay_steps: 0,
+        };
+        let header = format!("{TRACE_HEADER}{}", columns.header());
+        let mut s = state(2, 0.002);
+        s.measured = [1.5, 0.0, 0.25, 0.0, 0.0, 0.0];
+        let row = Row {
+            state: s,
+            mode: None,
+            command: None,
+            resamples: vec![],
+        };
+        let mut line = vec![];
+        write_row(&mut line, &row, None, &columns).unwrap();
+        let c = cells(&header, &line);
+        assert_eq!(c["meas_x"], "1.5");
+        assert_eq!(c["meas_phi"], "0.25");
+        assert_eq!(c["arrivals"], "");
+    }
+
+    #[test]
+    fn a_timing_row_holds_the_wake_up_of_its_step_and_the_chain_of_the_next() {
+        let mut s = state(3, 0.003);
+        s.timing.wake_jitter_ns = 1500;
+        let mut next = state(4, 0.004);
+        next.timing.hop_state_ns = 2000;
+        next.timing.supervisor_compute_ns = 2500;
+        next.timing.hop_mode_ns = -1;
+        next.timing.controller_compute_ns = 1;
+        next.timing.hop_command_ns = 10_000;
+        next.timing.loop_ns = 123_456;
+        next.timing.plant_compute_ns = 0;
+        next.flags = bus::state_flags::COMMAND_LOST | bus::state_flags::FAILSAFE;
+        next.deadline_misses = 2;
+        let mut w = vec![];
+        write_timing_row(&mut w, &s, Some(&next)).unwrap();
+        let c = cells(TIMING_HEADER, &w);
+        let want = [
+            ("seq", "3"),
+            ("t", "0.003"),
+            ("jitter_us", "1.500"),
+            ("hop_state_us", "2.000"),
+            ("supervisor_compute_us", "2.500"),
+            ("hop_mode_us", ""),
+            ("controller_compute_us", "0.001"),
+            ("hop_command_us", "10.000"),
+            ("loop_us", "123.456"),
+            ("plant_compute_us", "0.000"),
+            ("held", "0"),
+            ("lost", "1"),
+            ("failsafe", "1"),
+            ("misses", "2"),
+        ];
+        assert_eq!(c.len(), want.len());
+        for (name, value) in want {
+            assert_eq!(c[name], value, "{name}");
+        }
+        // The last row: nothing after it measured the chain.
+        let mut w = vec![];
+        write_timing_row(&mut w, &s, None).unwrap();
+        let c = cells(TIMING_HEADER, &w);
+        assert_eq!(c["jitter_us"], "1.500");
+        for name in [
+            "hop_state_us",
+            "loop_us",
+            "held",
+            "lost",
+            "failsafe",
+            "misses",
+        ] {
+            assert_eq!(c[name], "", "{name}");
+        }
+    }
+
+    #[test]
+    fn a_failsafe_span_runs_over_the_flagged_steps_with_its_causes_and_delay() {
+        use bus::state_flags as sf;
+        let mut h = Hygiene::default();
+        // Commands for rows 0 and 1; the controller dies; States 3..=5 report the failsafe
+        // over steps 2..=4, the supervisor silent too from State 5; State 6 is clean again.
+        for k in 0..8u64 {
+            let mut s = state(k, k as f64 * 0.01);
+            s.header.stamp_ns = 1000 + k;
+            s.flags = match k {
+                3 | 4 => sf::FAILSAFE | sf::CONTROLLER_LOST,
+                5 => sf::FAILSAFE | sf::CONTROLLER_LOST | sf::PEER_SILENT,
+                6 => sf::COMMAND_HELD,
+                _ => 0,
+            };
+            let c = command(k);
+            h.absorb(&s, (k < 2 || k == 7).then_some(&c));
+        }
+        assert_eq!(h.failsafe_steps, 3);
+        assert_eq!(h.failsafe_spans.len(), 1);
+        let sp = &h.failsafe_spans[0];
+        assert_eq!((sp.from_step, sp.to_step), (2, 4));
+        assert_eq!(sp.t_from, 0.02);
+        assert_eq!(
+            sp.causes,
+            [FailsafeCause::ControllerDead, FailsafeCause::ChainSilent]
+        );
+        assert_eq!(sp.last_command_before, Some(1));
+        assert_eq!(sp.detection_delay_steps, Some(0));
+        assert_eq!(sp.flagged_stamp_ns, 1003);
+        // The silence counts the steps flagged silent, held or lost: State 5 (silent) and 6
+        // (held); a failsafe for a dead peer alone is not one.
+        assert_eq!(h.longest_silence_steps, 2);
+        assert_eq!(
+            h.silent_steps, 0,
+            "PEER_SILENT under FAILSAFE is the failsafe's"
+        );
+    }
+
+    #[test]
+    fn silences_and_losses_are_counted() {
+        use bus::state_flags as sf;
+        let mut h = Hygiene::default();
+        let flags = [
+            0,
+            sf::PEER_SILENT,
+            sf::PEER_SILENT,
+            0,
+            sf::PEER_SILENT,
+            sf::COMMAND_LOST,
+        ];
+        for (k, f) in flags.into_iter().enumerate() {
+            let mut s = state(k as u64, 0.0);
+            s.flags = f;
+            s.rejected_commands = k as u64;
+            h.absorb(&s, None);
+        }
+        assert_eq!(h.silent_steps, 3);
+        assert_eq!(h.silences, 2);
+        assert_eq!(h.commands_lost, 1);
+        assert_eq!(h.longest_silence_steps, 2);
+        assert_eq!(h.plant_rejected_commands, 5);
+        assert_eq!(h.failsafe_steps, 0);
+    }
 }
