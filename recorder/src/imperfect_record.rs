@@ -218,3 +218,208 @@ pub fn sensors_report(s: &Scenario, noise: &NoiseStats) -> Option<SensorsReport>
         fields: per_field,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bus::ArrivalMsg;
+
+    fn link_on(delay: f64) -> Scenario {
+        let mut s = Scenario::default();
+        s.link.delay = delay;
+        s
+    }
+
+    #[test]
+    fn a_perfect_loop_adds_no_column() {
+        let c = ImperfectColumns::of(&Scenario::default());
+        assert!(!c.link);
+        assert!(c.measured.is_empty());
+        assert_eq!(c.header(), "");
+        let mut w = vec![];
+        c.write_row(&mut w, &StateMsg::default(), Some(&StateMsg::default()))
+            .unwrap();
+        assert!(w.is_empty());
+    }
+
+    #[test]
+    fn a_sensor_delay_measures_every_field_and_is_rounded_up_to_whole_steps() {
+        let mut s = Scenario::default();
+        s.sim.rate = 1000.0;
+        s.sensors.delay = 0.0025;
+        let c = ImperfectColumns::of(&s);
+        assert_eq!(c.measured, [0, 1, 2, 3, 4, 5]);
+        assert_eq!(c.delay_steps, 3);
+        assert_eq!(
+            c.header(),
+            ",meas_x,meas_z,meas_phi,meas_xd,meas_zd,meas_phid"
+        );
+    }
+
+    #[test]
+    fn the_link_cells_come_from_the_next_state_and_the_measurements_from_this_one() {
+        let c = ImperfectColumns {
+            link: true,
+            measured: vec![0, 2],
+            delay_steps: 0,
+        };
+        assert_eq!(
+            c.header(),
+            ",applied_arrival_t,arrivals,start_u_M,start_u_F,meas_x,meas_phi"
+        );
+        let state = StateMsg {
+            measured: [1.5, 9.0, -0.25, 9.0, 9.0, 9.0],
+            ..Default::default()
+        };
+        let mut next = StateMsg {
+            applied_arrival_ns: 1_500_000,
+            n_arrivals: 2,
+            start_inputs: [7.5, 0.01],
+            ..Default::default()
+        };
+        next.arrivals[0] = ArrivalMsg {
+            t: 0.0012,
+            seq: 3,
+            u_m: 7.0,
+            u_f: 0.02,
+        };
+        next.arrivals[1] = ArrivalMsg {
+            t: 0.0015,
+            seq: 4,
+            u_m: 7.25,
+            u_f: -0.5,
+        };
+        let row = |next: Option<&StateMsg>| {
+            let mut w = vec![];
+            c.write_row(&mut w, &state, next).unwrap();
+            String::from_utf8(w).unwrap()
+        };
+        assert_eq!(
+            row(Some(&next)),
+            ",0.0015,0.0012:3:7:0.02;0.0015:4:7.25:-0.5,7.5,0.01,1.5,-0.25"
+        );
+        // No Command took effect over the step: its arrival time is empty.
+        next.applied_arrival_ns = i64::MIN;
+        next.n_arrivals = 0;
+        assert_eq!(row(Some(&next)), ",,,7.5,0.01,1.5,-0.25");
+        // More arrivals than a State lists: the rest are counted.
+        next.n_arrivals = (MAX_ARRIVALS_PER_STEP + 2) as u32;
+        let r = row(Some(&next));
+        assert!(r.contains(";+2 more,7.5,0.01"), "{r}");
+        assert_eq!(r.matches(';').count(), MAX_ARRIVALS_PER_STEP);
+        // The last row: nothing after it.
+        assert_eq!(row(None), ",,,,,1.5,-0.25");
+    }
+
+    #[test]
+    fn a_fixed_delay_has_no_jitter_and_the_loss_is_lost_over_sent() {
+        let s = link_on(0.002);
+        let c = LinkCounters {
+            sent: 10,
+            lost: 1,
+            overtaken: 0,
+            applied: 4,
+            delay_sum_ns: 4 * 2_000_000,
+            delay_min_ns: 2_000_000,
+            delay_max_ns: 2_000_000,
+            jitter_sq_sum_ns2: 0.0,
+        };
+        let r = link_report(&s, Some(&c)).unwrap();
+        assert_eq!(r.realised_jitter_std_s, 0.0);
+        assert_eq!(r.realised_loss, 0.1);
+        assert_eq!(r.realised_delay_mean_s, 0.002);
+        assert_eq!(r.realised_delay_min_s, 0.002);
+        assert_eq!(r.realised_delay_max_s, 0.002);
+        assert_eq!((r.sent, r.lost, r.applied), (10, 1, 4));
+        assert_eq!(r.delay_s, 0.002);
+    }
+
+    #[test]
+    fn the_jitter_std_is_the_sample_std_of_the_delay_less_the_fixed_one() {
+        // Delays 2, 3 and 4 ms over a fixed 2 ms: jitters 0, 1 and 2 ms, sample std 1 ms.
+        let s = link_on(0.002);
+        let c = LinkCounters {
+            sent: 3,
+            applied: 3,
+            delay_sum_ns: 9_000_000,
+            delay_min_ns: 2_000_000,
+            delay_max_ns: 4_000_000,
+            jitter_sq_sum_ns2: 5e12,
+            ..Default::default()
+        };
+        let r = link_report(&s, Some(&c)).unwrap();
+        assert!((r.realised_jitter_std_s - 1e-3).abs() < 1e-15, "{r:?}");
+        assert!((r.realised_delay_mean_s - 3e-3).abs() < 1e-15);
+        assert_eq!(r.realised_loss, 0.0);
+    }
+
+    #[test]
+    fn what_the_link_did_not_do_is_not_a_number_and_an_off_link_has_no_report() {
+        assert!(link_report(&Scenario::default(), None).is_none());
+        let r = link_report(&link_on(0.001), None).unwrap();
+        assert_eq!((r.sent, r.applied), (0, 0));
+        for v in [
+            r.realised_loss,
+            r.realised_delay_mean_s,
+            r.realised_jitter_std_s,
+            r.realised_delay_min_s,
+            r.realised_delay_max_s,
+        ] {
+            assert!(v.is_nan());
+        }
+        // One applied Command has a mean but no std.
+        let c = LinkCounters {
+            sent: 1,
+            applied: 1,
+            delay_sum_ns: 1_000_000,
+            delay_min_ns: 1_000_000,
+            delay_max_ns: 1_000_000,
+            ..Default::default()
+        };
+        let r = link_report(&link_on(0.001), Some(&c)).unwrap();
+        assert_eq!(r.realised_delay_mean_s, 0.001);
+        assert!(r.realised_jitter_std_s.is_nan());
+    }
+
+    #[test]
+    fn the_realised_noise_is_measured_against_the_delayed_sample() {
+        // x measured one step late: the sample of step k is the pose of step k-1 (the first
+        // step's own), plus errors 0.1, -0.1, 0.3, 0.1.
+        let mut s = Scenario::default();
+        s.sim.rate = 100.0;
+        s.sensors.delay = 0.01;
+        s.sensors.x.std = 0.2;
+        s.sensors.x.bias = 0.05;
+        let columns = ImperfectColumns {
+            measured: vec![0],
+            ..ImperfectColumns::of(&s)
+        };
+        assert_eq!(columns.delay_steps, 1);
+        let mut noise = NoiseStats::new(&columns);
+        let xs = [1.0, 2.0, 4.0, 8.0];
+        let samples = [1.0, 1.0, 2.0, 4.0];
+        let errors = [0.1, -0.1, 0.3, 0.1];
+        for k in 0..4 {
+            let mut st = StateMsg::default();
+            st.pose[0] = xs[k];
+            st.measured[0] = samples[k] + errors[k];
+            noise.absorb(&st);
+        }
+        let (n, bias, std) = noise.realised(0);
+        assert_eq!(n, 4);
+        assert!((bias - 0.1).abs() < 1e-12, "{bias}");
+        let want_std = (0.08f64 / 3.0).sqrt();
+        assert!((std - want_std).abs() < 1e-12, "{std} vs {want_std}");
+        let (n, bias, std) = noise.realised(1);
+        assert_eq!(n, 0);
+        assert!(bias.is_nan() && std.is_nan());
+
+        let r = sensors_report(&s, &noise).unwrap();
+        assert_eq!(r.delay_steps, 1);
+        assert_eq!(r.fields.keys().collect::<Vec<_>>(), ["x"]);
+        let x = &r.fields["x"];
+        assert_eq!((x.std, x.bias, x.samples), (0.2, 0.05, 4));
+        assert!((x.realised_bias - 0.1).abs() < 1e-12);
+        assert!(sensors_report(&Scenario::default(), &noise).is_none());
+    }
+}
