@@ -21,11 +21,7 @@ use serde_json::{json, Value};
 pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Report {
     let s = &plan.scenario;
     let failure = o.failure();
-    let exit_reason = match (&o.plant_end, &failure) {
-        (Some(end), _) => end.clone(),
-        (None, Some(f)) => format!("failed: {f}"),
-        (None, None) => "completed".into(),
-    };
+    let exit_reason = exit_reason(o.plant_end.as_deref(), failure.as_deref());
     let reliability = reliability(plan, o, rec);
     let wall = o.wall.as_secs_f64();
     Report {
@@ -90,6 +86,16 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Report {
             rec.final_state.as_ref().map(|f| &f.link),
         ),
         sensors: dfav_recorder::imperfect_record::sensors_report(s, &rec.noise),
+    }
+}
+
+/// report.json `exit_reason`: the plant's own end as its log says it, else the failure, else
+/// "completed".
+fn exit_reason(plant_end: Option<&str>, failure: Option<&str>) -> String {
+    match (plant_end, failure) {
+        (Some(end), _) => end.to_string(),
+        (None, Some(f)) => format!("failed: {f}"),
+        (None, None) => "completed".into(),
     }
 }
 
@@ -297,4 +303,99 @@ fn plant_detection<'a>(h: &'a Hygiene, step: u64, process: &str) -> Option<&'a F
         .iter()
         .filter(|sp| sp.causes.contains(&cause))
         .min_by_key(|sp| sp.from_step.abs_diff(step))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dfav_recorder::failsafe::FailsafeCause;
+
+    #[test]
+    fn the_exit_reason_is_the_plants_end_else_the_failure() {
+        assert_eq!(
+            exit_reason(Some("terminal state (landed)"), Some("supervisor died")),
+            "terminal state (landed)"
+        );
+        assert_eq!(
+            exit_reason(None, Some("interrupted by a signal")),
+            "failed: interrupted by a signal"
+        );
+        assert_eq!(exit_reason(None, None), "completed");
+    }
+
+    #[test]
+    fn the_final_state_names_its_mode_and_copies_its_values() {
+        let mut s = StateMsg {
+            t: 4.5,
+            mode: 1,
+            pose: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            alpha: 0.1,
+            u_m: 7.0,
+            u_m_cmd: 7.5,
+            f_x: -2.0,
+            n_wall: 3.5,
+            n_ground: 0.25,
+            ..Default::default()
+        };
+        s.header.seq = 4500;
+        let f = final_state(&s);
+        assert_eq!(f.mode, PlantMode::ALL[1].name());
+        assert_eq!((f.t, f.seq), (4.5, 4500));
+        assert_eq!(
+            [f.x, f.z, f.phi, f.xd, f.zd, f.phid],
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+        );
+        assert_eq!((f.alpha, f.u_M, f.u_M_cmd), (0.1, 7.0, 7.5));
+        assert_eq!((f.F_X, f.N, f.N_g), (-2.0, 3.5, 0.25));
+        s.mode = 999;
+        assert_eq!(final_state(&s).mode, "?");
+    }
+
+    fn span(from_step: u64, cause: FailsafeCause) -> FailsafeSpan {
+        FailsafeSpan {
+            from_step,
+            to_step: from_step + 5,
+            t_from: from_step as f64 * 1e-3,
+            causes: vec![cause],
+            last_command_before: Some(from_step - 1),
+            detection_delay_steps: Some(0),
+            flagged_stamp_ns: from_step * 1000,
+        }
+    }
+
+    #[test]
+    fn the_plants_detection_is_the_span_of_that_death_nearest_the_launchers() {
+        let mut h = Hygiene::default();
+        h.failsafe_spans = vec![
+            span(100, FailsafeCause::ControllerDead),
+            span(480, FailsafeCause::SupervisorDead),
+            span(520, FailsafeCause::ControllerDead),
+            span(900, FailsafeCause::ControllerDead),
+        ];
+        let found = |step, p| plant_detection(&h, step, p).map(|sp| sp.from_step);
+        assert_eq!(found(500, "controller"), Some(520));
+        assert_eq!(found(500, "supervisor"), Some(480));
+        assert_eq!(found(100_000, "controller"), Some(900));
+        // The plant watches no bridge: no failsafe answers its death.
+        assert_eq!(found(500, "viewer-bridge"), None);
+        assert_eq!(plant_detection(&Hygiene::default(), 5, "controller"), None);
+    }
+
+    #[test]
+    fn a_process_entry_is_the_record_as_it_ended() {
+        let p = ProcessRecord {
+            name: "plant",
+            pid: 77,
+            status: "exited with code 0".into(),
+            log: "/runs/r/logs/plant.log".into(),
+            options: vec!["plant: option --mlock".into()],
+            exited_cleanly: true,
+        };
+        let e = process_entry(&p);
+        assert_eq!(e.name, "plant");
+        assert_eq!(e.pid, 77);
+        assert_eq!(e.status, "exited with code 0");
+        assert_eq!(e.log, "/runs/r/logs/plant.log");
+        assert_eq!(e.options, ["plant: option --mlock"]);
+    }
 }
