@@ -502,7 +502,8 @@ fn prestart_refuses_what_a_sweeps_run_does_not_use_naming_the_flag() {
         f(&mut a);
         prestart_frame(&a).unwrap_err().to_string()
     };
-    let cases: [(&str, &dyn Fn(&mut RunArgs)); 6] = [
+    type Change<'a> = &'a dyn Fn(&mut RunArgs);
+    let cases: [(&str, Change); 6] = [
         ("--mode realtime", &|a| a.mode = Some(TimingMode::Realtime)),
         ("no --no-bridge", &|a| a.no_bridge = false),
         ("--external", &|a| a.external = vec![bus::Role::Controller]),
