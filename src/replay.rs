@@ -162,6 +162,13 @@ impl Original {
             path: trace_path.clone(),
             why,
         })?;
+        // Every applied input must read back (a step with more arrivals than a State lists
+        // cannot be replayed): refused here rather than in the replay's plant.
+        protocol::applied::AppliedInputs::from_trace(&trace, &trace_path.display().to_string())
+            .map_err(|e| ReplayError::File {
+                path: trace_path.clone(),
+                why: e.to_string(),
+            })?;
         let rate = Some(report.rate_hz)
             .filter(|r| *r > 0.0 && r.is_finite())
             .ok_or_else(|| incompatible(format!("rate_hz {} is not a rate", report.rate_hz)))?;
