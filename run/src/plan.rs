@@ -574,6 +574,15 @@ pub fn resolve_scenario(args: &ScenarioArgs) -> Result<(Scenario, String), PlanE
     if let Some(r) = args.rate {
         s.sim.rate = r;
     }
+    // A measured jitter's run folder is relative to where dfav was started; the processes read
+    // the scenario from the run folder, so it is written absolute.
+    if let scenario::Jitter::Measured { run } = &mut s.link.jitter {
+        if run.is_relative() {
+            if let Ok(cwd) = std::env::current_dir() {
+                *run = cwd.join(&*run);
+            }
+        }
+    }
     validate_run_settings(&s).map_err(|error| PlanError::Invalid {
         origin: origin.clone(),
         error,
