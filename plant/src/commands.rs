@@ -19,11 +19,12 @@
 //! blocking wait goes through `CommandSource::wait_until`, which counts the steps that waited
 //! on a peer already known dead (`dead_peer_waits`, 0 by design, in report.json).
 
+use crate::error::PlantError;
 use crate::pacing::StepClock;
 use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
 use bus::{
-    chain_flags, clock, state_flags, Bus, CommandMsg, Receiver, Role, StateMsg, StepTiming,
-    WaitStrategy,
+    chain_flags, clock, state_flags, Bus, BusError, CommandMsg, Receiver, Role, StateMsg,
+    StepTiming, WaitStrategy,
 };
 use model::params::Params;
 use model::signals::{flags, Pose};
@@ -143,26 +144,21 @@ pub struct CommandPorts {
 }
 
 impl CommandPorts {
-    pub fn open(bus: &Bus) -> Result<CommandPorts, String> {
-        let watch = |role| PeerWatch::new(bus, role).map_err(|e| e.to_string());
+    pub fn open(bus: &Bus) -> Result<CommandPorts, BusError> {
         Ok(CommandPorts {
-            rx: bus
-                .command()
-                .and_then(|t| t.receiver(bus::LOOP_BUFFER))
-                .map_err(|e| e.to_string())?,
-            controller: watch(Role::Controller)?,
-            supervisor: watch(Role::Supervisor)?,
+            rx: bus.command().and_then(|t| t.receiver(bus::LOOP_BUFFER))?,
+            controller: PeerWatch::new(bus, Role::Controller)?,
+            supervisor: PeerWatch::new(bus, Role::Supervisor)?,
         })
     }
 }
 
 impl CommandPorts {
     /// Forget the run before (a resident plant's next run, `--resident`).
-    pub fn reset(&mut self) -> Result<(), String> {
-        let e = |e: bus::BusError| e.to_string();
-        self.rx.discard_queued().map_err(e)?;
-        self.controller.reset().map_err(e)?;
-        self.supervisor.reset().map_err(e)
+    pub fn reset(&mut self) -> Result<(), BusError> {
+        self.rx.discard_queued()?;
+        self.controller.reset()?;
+        self.supervisor.reset()
     }
 }
 
@@ -181,7 +177,7 @@ impl CommandSource {
         args: &ProcessArgs,
         scenario: &Scenario,
         await_restart: bool,
-    ) -> Result<CommandSource, String> {
+    ) -> Result<CommandSource, PlantError> {
         Ok(CommandSource {
             rx: ports.rx,
             controller: ports.controller,
@@ -198,8 +194,7 @@ impl CommandSource {
                     failsafe_ms: scenario.watchdog.failsafe_ms,
                 },
                 args.rate.unwrap_or(scenario.sim.rate),
-            )
-            .map_err(|e| e.to_string())?,
+            )?,
             failsafe: Failsafe {
                 params: scenario.params(),
                 since: None,
@@ -235,7 +230,7 @@ impl CommandSource {
         pose: &Pose,
         t: f64,
         stop: &StopFlag,
-    ) -> Result<(f64, f64), String> {
+    ) -> Result<(f64, f64), BusError> {
         self.fresh = None;
         let applied = if self.failsafe.since.is_some() {
             self.failsafe.inputs(pose, t)
@@ -283,7 +278,7 @@ impl CommandSource {
         k: u64,
         timeout: Duration,
         stop: &StopFlag,
-    ) -> Result<(), String> {
+    ) -> Result<(), BusError> {
         let give_up = clock::now_ns() + timeout.as_nanos() as u64;
         while self.received.is_none() && self.dead.is_none() && !stop.stopped() {
             match self.wait_until(give_up)? {
@@ -336,7 +331,7 @@ impl CommandSource {
         pose: &Pose,
         t: f64,
         stop: &StopFlag,
-    ) -> Result<(f64, f64), String> {
+    ) -> Result<(f64, f64), BusError> {
         self.step_flags = 0;
         self.timing = StepTiming::default();
         self.received = None;
@@ -362,7 +357,7 @@ impl CommandSource {
         }
     }
 
-    fn wait_lockstep(&mut self, k: u64, stop: &StopFlag) -> Result<Input, String> {
+    fn wait_lockstep(&mut self, k: u64, stop: &StopFlag) -> Result<Input, BusError> {
         loop {
             let until = clock::now_ns() + self.slice.as_nanos() as u64;
             if let Some(cmd) = self.wait_until(until)? {
@@ -386,7 +381,7 @@ impl CommandSource {
     }
 
     /// Lockstep with a dead peer: no waiting, except for a controller restart when asked to.
-    fn poll_while_dead(&mut self, k: u64, role: Role, stop: &StopFlag) -> Result<Input, String> {
+    fn poll_while_dead(&mut self, k: u64, role: Role, stop: &StopFlag) -> Result<Input, BusError> {
         if role == Role::Controller && self.await_restart {
             let deadline = clock::now_ns() + RESTART_WAIT.as_nanos() as u64;
             while !self.controller.poll() && clock::now_ns() < deadline && !stop.stopped() {
@@ -401,7 +396,7 @@ impl CommandSource {
 
     /// Realtime: Command k until its deadline, or, with a peer known dead, only what is already
     /// buffered (a restarted controller's first Command): the step keeps its deadline.
-    fn wait_realtime(&mut self, k: u64, clock: &StepClock) -> Result<Input, String> {
+    fn wait_realtime(&mut self, k: u64, clock: &StepClock) -> Result<Input, BusError> {
         if let Some(role) = self.dead {
             return Ok(self.take_pending(k).unwrap_or(Input::PeerDead(role)));
         }
@@ -422,11 +417,11 @@ impl CommandSource {
 
     /// The one blocking wait for a Command (every mode and phase of a step goes through it):
     /// it counts the waits on a peer already known dead, which the loop never does.
-    fn wait_until(&mut self, until_ns: u64) -> Result<Option<CommandMsg>, String> {
+    fn wait_until(&mut self, until_ns: u64) -> Result<Option<CommandMsg>, BusError> {
         if self.dead.is_some() && clock::now_ns() < until_ns {
             self.dead_peer_waits += 1;
         }
-        self.rx.recv_until(until_ns, self.wait).map_err(s)
+        self.rx.recv_until(until_ns, self.wait)
     }
 
     /// Command k if it is already buffered (without waiting).
@@ -598,10 +593,6 @@ impl LateCommands {
     fn as_slice(&self) -> &[CommandMsg] {
         &self.commands[..self.len]
     }
-}
-
-fn s(e: bus::BusError) -> String {
-    e.to_string()
 }
 
 /// Per-hop latencies from the stamps a Command carries.

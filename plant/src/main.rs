@@ -5,14 +5,16 @@
 //! garbled controller or supervisor switches the inputs to the failsafe law (see `commands`).
 
 mod commands;
+mod error;
 mod imperfect;
 mod pacing;
 
 use bus::applied::{AppliedInputs, Replay};
 use bus::process::{fail, Dropper, Heartbeat, PeersReady, ProcessArgs, StopFlag};
-use bus::{life, state_flags, Bus, Role, Sender, StateMsg, StepLog};
+use bus::{life, state_flags, Bus, BusError, Role, Sender, StateMsg, StepLog};
 use clap::Parser;
 use commands::{CommandPorts, CommandSource};
+use error::PlantError;
 use imperfect::ImperfectLoop;
 use pacing::{EndReason, FlowControl, RunState, StepClock};
 use plant::step_protocol::{self, Inputs, Pause};
@@ -73,40 +75,36 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(bus: &Bus, cli: &Cli) -> Result<Ports, String> {
-        let e = |e: bus::BusError| e.to_string();
+    fn open(bus: &Bus, cli: &Cli) -> Result<Ports, PlantError> {
         let args = &cli.common;
         Ok(Ports {
-            states: bus.state().and_then(|t| t.sender()).map_err(e)?,
+            states: bus.state().and_then(|t| t.sender())?,
             commands: CommandPorts::open(bus)?,
-            log: StepLog::new(bus).map_err(e)?,
+            log: StepLog::new(bus)?,
             flow: FlowControl::new(bus, &roles(&cli.flow_control)?, args.mode, args.wait)?,
-            heartbeat: Heartbeat::new(bus).map_err(e)?,
-            peers: PeersReady::open(bus, &roles(&cli.expect)?).map_err(e)?,
+            heartbeat: Heartbeat::new(bus)?,
+            peers: PeersReady::open(bus, &roles(&cli.expect)?)?,
         })
     }
 
     /// Forget what is left of the run before (nothing publishes while this one is held).
-    fn reset(&mut self) -> Result<(), String> {
+    fn reset(&mut self) -> Result<(), BusError> {
         self.commands.reset()?;
         self.flow.reset()?;
-        self.peers.reset().map_err(|e| e.to_string())
+        self.peers.reset()
     }
 }
 
 /// Every run the gate opens to (one, unless `--resident`), each logged with how it ended.
-fn run(cli: &Cli) -> Result<(), String> {
+fn run(cli: &Cli) -> Result<(), PlantError> {
     let args = &cli.common;
     bus::process::report_options("dfav-plant", &args.apply_process_options());
     let stop = StopFlag::install();
-    let bus = Bus::join(&args.run_id, Role::Plant).map_err(|e| e.to_string())?;
+    let bus = Bus::join(&args.run_id, Role::Plant)?;
     let mut ports = Ports::open(&bus, cli)?;
     let mut gate = args.gate();
     let mut runs = 0;
-    while let Some(opened) = gate
-        .pass("dfav-plant", args, &stop, || ports.reset())
-        .map_err(|e| e.to_string())?
-    {
+    while let Some(opened) = gate.pass("dfav-plant", args, &stop, || ports.reset())? {
         let (reason, back) = run_once(cli, &opened.scenario, ports, &stop)?;
         eprintln!("dfav-plant: run ended: {}", reason.describe());
         ports = back;
@@ -127,7 +125,7 @@ fn run_once(
     scenario: &Path,
     ports: Ports,
     stop: &StopFlag,
-) -> Result<(EndReason, Ports), String> {
+) -> Result<(EndReason, Ports), PlantError> {
     let args = &cli.common;
     let Ports {
         states,
@@ -137,7 +135,7 @@ fn run_once(
         heartbeat,
         peers,
     } = ports;
-    let scenario = Scenario::load(scenario).map_err(|e| e.to_string())?;
+    let scenario = Scenario::load(scenario)?;
     let rate = args.rate.unwrap_or(scenario.sim.rate);
     let h = 1.0 / rate;
     let steps = (cli.duration.unwrap_or(scenario.duration) * rate).round() as u64;
@@ -155,9 +153,7 @@ fn run_once(
     let mut drop = Dropper::new(args.drop_every);
     let mut heartbeat = heartbeat.paced(rate);
     heartbeat.beat(life::READY, 0);
-    peers
-        .wait(Duration::from_secs(30), stop)
-        .map_err(|e| e.to_string())?;
+    peers.wait(Duration::from_secs(30), stop)?;
     states.update_connections();
     log.update_connections();
 
@@ -188,7 +184,7 @@ fn run_once(
         // The terminal state is never dropped: every reader must learn that the run ended.
         let sent = end.is_some() || !drop.drop_this();
         if sent {
-            states.send(&seen).map_err(|e| e.to_string())?;
+            states.send(&seen)?;
         }
         // Lockstep: "State k published" at once (the peers tell a lost State from a slow one by
         // it); realtime: the State is the signal (a beat every 32 ms goes out after the step).
@@ -222,9 +218,8 @@ fn run_once(
         // after any Command of an earlier step that came too late to apply. State k goes there
         // even when the loop lost it (`--inject drop:state`): the record is the plant's, and
         // State k carries what the plant applied over step k-1.
-        log.late(commands.late()).map_err(|e| e.to_string())?;
-        log.step(Some(&msg), commands.received())
-            .map_err(|e| e.to_string())?;
+        log.late(commands.late())?;
+        log.step(Some(&msg), commands.received())?;
         if let Some(reason) = end {
             heartbeat.beat(life::DONE, k);
             let ports = Ports {
@@ -253,18 +248,17 @@ fn run_once(
             let mut msg = StateMsg::from_output(k, clock.publish_stamp(), at);
             msg.flags |= state_flags::RESAMPLE;
             let seen = imperfect.seen(k, sub, &mut msg);
-            states.send(&seen).map_err(|e| e.to_string())?;
+            states.send(&seen)?;
             let mut inputs = commands.resample(k, &clock, &at.pose, at.t, stop)?;
             if let Some(replay) = what_if.as_mut().filter(|r| r.replays_at(output.t, h)) {
                 inputs = replay.answer(k, true);
                 commands.replayed(inputs);
             }
             let (u_c, u_f) = inputs;
-            log.late(commands.late()).map_err(|e| e.to_string())?;
-            log.step(Some(&msg), commands.received())
-                .map_err(|e| e.to_string())?;
+            log.late(commands.late())?;
+            log.step(Some(&msg), commands.received())?;
             resampling_ns += bus::clock::now_ns() - asked;
-            Ok::<_, String>(imperfect.at_contact(
+            Ok::<_, PlantError>(imperfect.at_contact(
                 at.t,
                 sub,
                 commands.fresh(),
@@ -288,24 +282,25 @@ fn run_once(
 }
 
 /// `--replay-inputs`/`--replay-until`: the recorded inputs a what-if integrates before T.
-fn what_if(cli: &Cli) -> Result<Option<Replay>, String> {
+fn what_if(cli: &Cli) -> Result<Option<Replay>, PlantError> {
     let (Some(trace), Some(until)) = (&cli.replay_inputs, cli.replay_until) else {
         return Ok(None);
     };
-    let text = std::fs::read_to_string(trace)
-        .map_err(|e| format!("--replay-inputs {}: {e}", trace.display()))?;
-    let inputs = AppliedInputs::from_trace(&text, &trace.display().to_string())
-        .map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(trace).map_err(|source| PlantError::ReplayRead {
+        path: trace.clone(),
+        source,
+    })?;
+    let inputs = AppliedInputs::from_trace(&text, &trace.display().to_string())?;
     Ok(Some(Replay::new(inputs, Some(until))))
 }
 
 /// How long the plant waits for the terminal step's Command after its deadline (for the log).
 const TERMINAL_COMMAND_WAIT: Duration = Duration::from_millis(500);
 
-fn roles(names: &[String]) -> Result<Vec<Role>, String> {
+fn roles(names: &[String]) -> Result<Vec<Role>, PlantError> {
     names
         .iter()
         .filter(|n| !n.is_empty())
-        .map(|n| Role::parse(n).ok_or_else(|| format!("unknown role `{n}`")))
+        .map(|n| Role::parse(n).ok_or_else(|| PlantError::UnknownRole(n.clone())))
         .collect()
 }

@@ -2,7 +2,7 @@
 //! of a run. (The inputs of each step come from `commands`.)
 
 use bus::process::{StopFlag, TimingMode};
-use bus::{clock, life, Bus, Receiver, Role, WaitStrategy};
+use bus::{clock, life, Bus, BusError, Receiver, Role, WaitStrategy};
 use model::signals::{PlantMode, PlantOutput};
 use plant::PlantConfig;
 use std::time::Duration;
@@ -103,7 +103,7 @@ impl FlowControl {
         roles: &[Role],
         mode: TimingMode,
         wait: WaitStrategy,
-    ) -> Result<FlowControl, String> {
+    ) -> Result<FlowControl, BusError> {
         let readers = roles
             .iter()
             .map(|r| {
@@ -117,8 +117,7 @@ impl FlowControl {
                         alive: true,
                     })
             })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| e.to_string())?;
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(FlowControl {
             readers,
             enabled: mode == TimingMode::Lockstep,
@@ -129,9 +128,9 @@ impl FlowControl {
 
     /// Forget the run before (a resident plant's next run): the readers' beats queued, their
     /// progress and their end.
-    pub fn reset(&mut self) -> Result<(), String> {
+    pub fn reset(&mut self) -> Result<(), BusError> {
         for r in self.readers.iter_mut() {
-            r.rx.discard_queued().map_err(|e| e.to_string())?;
+            r.rx.discard_queued()?;
             r.progress = 0;
             r.pid = 0;
             r.alive = true;
@@ -141,13 +140,13 @@ impl FlowControl {
 
     /// Lockstep: wait until every live reader is within `WINDOW` steps of `k`. A reader that
     /// died (the bridge killed, say) is no longer waited for.
-    pub fn wait_for_readers(&mut self, k: u64, stop: &StopFlag) -> Result<(), String> {
+    pub fn wait_for_readers(&mut self, k: u64, stop: &StopFlag) -> Result<(), BusError> {
         if !self.enabled || !k.is_multiple_of(32) {
             return Ok(());
         }
         for r in self.readers.iter_mut() {
             loop {
-                while let Some(hb) = r.rx.try_recv().map_err(|e| e.to_string())? {
+                while let Some(hb) = r.rx.try_recv()? {
                     r.progress = r.progress.max(hb.step);
                     r.pid = hb.pid;
                     if hb.life >= life::DONE {

@@ -342,6 +342,44 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
+/// Why `set_path` cannot set a dotted path (`--set`, a sweep's axis, an `extends` override).
+#[derive(Clone, Debug, PartialEq)]
+enum PathError {
+    /// More than 16 parts.
+    TooDeep(String),
+    /// A key the tree does not have (and no optional key of the schema).
+    UnknownField(String),
+    /// A part after a list that is not an index.
+    NotAnIndex { list: String, part: String },
+    /// An index past the end of a list.
+    OutOfRange {
+        list: String,
+        len: usize,
+        index: usize,
+    },
+    /// A part after a value that is not a table or a list.
+    NotATable(String),
+}
+
+impl fmt::Display for PathError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PathError::TooDeep(path) => write!(f, "{path}: path too deep"),
+            PathError::UnknownField(walked) => write!(f, "unknown field `{walked}`"),
+            PathError::NotAnIndex { list, part } => {
+                write!(f, "`{list}` is a list: expected an index, got `{part}`")
+            }
+            PathError::OutOfRange { list, len, index } => write!(
+                f,
+                "`{list}` has {len} entries, index {index} is out of range"
+            ),
+            PathError::NotATable(path) => write!(f, "`{path}` is a value, not a table"),
+        }
+    }
+}
+
+impl std::error::Error for PathError {}
+
 fn err(origin: &str, message: impl Into<String>) -> ScenarioError {
     ScenarioError {
         origin: origin.to_string(),
@@ -437,7 +475,7 @@ impl Scenario {
             let value = parse_value(raw.trim());
             let mut tree =
                 toml::Value::try_from(&current).map_err(|e| err(&origin, e.to_string()))?;
-            set_path(&mut tree, path, value).map_err(|m| err(&origin, m))?;
+            set_path(&mut tree, path, value).map_err(|m| err(&origin, m.to_string()))?;
             current = tree.try_into().map_err(|e: toml::de::Error| {
                 err(
                     &origin,
@@ -494,10 +532,10 @@ fn parse_value(raw: &str) -> toml::Value {
 
 /// Set `path` (dotted; array elements by index, `phase.1.law.kp`) in `tree`. Missing leaf keys are
 /// inserted (the schema then accepts or rejects them); missing intermediate tables are errors.
-fn set_path(tree: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), String> {
+fn set_path(tree: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), PathError> {
     let parts: Vec<&str> = path.split('.').collect();
     if parts.len() > 16 {
-        return Err(format!("{path}: path too deep"));
+        return Err(PathError::TooDeep(path.to_string()));
     }
     let mut node = tree;
     for (i, part) in parts.iter().enumerate() {
@@ -508,27 +546,23 @@ fn set_path(tree: &mut toml::Value, path: &str, value: toml::Value) -> Result<()
             toml::Value::Table(t) => {
                 if last {
                     if !t.contains_key(*part) && !known_optional_key(&walked) {
-                        return Err(format!("unknown field `{walked}`"));
+                        return Err(PathError::UnknownField(walked));
                     }
                     t.insert(part.to_string(), value);
                     return Ok(());
                 }
-                t.get_mut(*part)
-                    .ok_or_else(|| format!("unknown field `{walked}`"))?
+                t.get_mut(*part).ok_or(PathError::UnknownField(walked))?
             }
             toml::Value::Array(a) => {
-                let idx: usize = part.parse().map_err(|_| {
-                    format!(
-                        "`{}` is a list: expected an index, got `{part}`",
-                        parts[..i].join(".")
-                    )
+                let idx: usize = part.parse().map_err(|_| PathError::NotAnIndex {
+                    list: parts[..i].join("."),
+                    part: part.to_string(),
                 })?;
                 let len = a.len();
-                let slot = a.get_mut(idx).ok_or_else(|| {
-                    format!(
-                        "`{}` has {len} entries, index {idx} is out of range",
-                        parts[..i].join(".")
-                    )
+                let slot = a.get_mut(idx).ok_or_else(|| PathError::OutOfRange {
+                    list: parts[..i].join("."),
+                    len,
+                    index: idx,
                 })?;
                 if last {
                     *slot = value;
@@ -536,12 +570,7 @@ fn set_path(tree: &mut toml::Value, path: &str, value: toml::Value) -> Result<()
                 }
                 slot
             }
-            _ => {
-                return Err(format!(
-                    "`{}` is a value, not a table",
-                    parts[..i].join(".")
-                ))
-            }
+            _ => return Err(PathError::NotATable(parts[..i].join("."))),
         };
     }
     Ok(())

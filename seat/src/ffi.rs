@@ -33,23 +33,70 @@ fn fail(why: impl std::fmt::Display) {
     });
 }
 
+/// An argument of a C call that cannot be used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ArgError {
+    /// A string argument (named) is NULL.
+    Null(&'static str),
+    /// A string argument (named) is not UTF-8.
+    NotUtf8(&'static str),
+    /// `timeout_s` is negative, NaN or too large for a duration.
+    Timeout(f64),
+}
+
+impl std::fmt::Display for ArgError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ArgError::Null(what) => write!(f, "{what} is NULL"),
+            ArgError::NotUtf8(what) => write!(f, "{what} is not UTF-8"),
+            ArgError::Timeout(t) => write!(f, "timeout_s {t} is not a duration in seconds"),
+        }
+    }
+}
+
+impl std::error::Error for ArgError {}
+
+/// Why `dfav_seat_open` returns NULL: an argument, or the seat itself.
+#[derive(Debug)]
+enum OpenError {
+    Arg(ArgError),
+    Seat(SeatError),
+}
+
+impl std::fmt::Display for OpenError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OpenError::Arg(e) => e.fmt(f),
+            OpenError::Seat(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for OpenError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            OpenError::Arg(e) => Some(e),
+            OpenError::Seat(e) => Some(e),
+        }
+    }
+}
+
 /// A C string argument, or why not.
 ///
 /// # Safety
 /// `s` is NULL or points to a NUL-terminated string that outlives the call.
-unsafe fn text<'a>(s: *const c_char, what: &str) -> Result<&'a str, String> {
+unsafe fn text<'a>(s: *const c_char, what: &'static str) -> Result<&'a str, ArgError> {
     if s.is_null() {
-        return Err(format!("{what} is NULL"));
+        return Err(ArgError::Null(what));
     }
     // SAFETY: not NULL, and NUL-terminated by the caller's contract.
     unsafe { CStr::from_ptr(s) }
         .to_str()
-        .map_err(|_| format!("{what} is not UTF-8"))
+        .map_err(|_| ArgError::NotUtf8(what))
 }
 
-fn timeout(timeout_s: c_double) -> Result<Duration, String> {
-    Duration::try_from_secs_f64(timeout_s)
-        .map_err(|_| format!("timeout_s {timeout_s} is not a duration in seconds"))
+fn timeout(timeout_s: c_double) -> Result<Duration, ArgError> {
+    Duration::try_from_secs_f64(timeout_s).map_err(|_| ArgError::Timeout(timeout_s))
 }
 
 /// `DfavSeat *dfav_seat_open(const char *run_id, const char *role, double timeout_s)`: claim
@@ -67,8 +114,8 @@ pub unsafe extern "C" fn dfav_seat_open(
     // SAFETY: forwarded from the caller's contract.
     let args = unsafe { (text(run_id, "run_id"), text(role, "role")) };
     let opened = match (args, timeout(timeout_s)) {
-        ((Ok(run_id), Ok(role)), Ok(t)) => Seat::open(run_id, role, t).map_err(|e| e.to_string()),
-        ((Err(e), _), _) | ((_, Err(e)), _) | (_, Err(e)) => Err(e),
+        ((Ok(run_id), Ok(role)), Ok(t)) => Seat::open(run_id, role, t).map_err(OpenError::Seat),
+        ((Err(e), _), _) | ((_, Err(e)), _) | (_, Err(e)) => Err(OpenError::Arg(e)),
     };
     match opened {
         Ok(seat) => Box::into_raw(Box::new(seat)),
