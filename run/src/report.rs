@@ -85,7 +85,10 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Report {
             .collect(),
         record: None,
         replay: None,
-        link: dfav_recorder::imperfect_record::link_report(s, rec.final_state.as_ref().map(|f| &f.link)),
+        link: dfav_recorder::imperfect_record::link_report(
+            s,
+            rec.final_state.as_ref().map(|f| &f.link),
+        ),
         sensors: dfav_recorder::imperfect_record::sensors_report(s, &rec.noise),
     }
 }
