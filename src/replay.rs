@@ -115,9 +115,9 @@ impl Original {
         };
         let report_path = file("report.json");
         let text = String::from_utf8(read(report_path.clone())?).unwrap_or_default();
-        let report = Report::parse(&text).map_err(|why| ReplayError::File {
+        let report = Report::parse(&text).map_err(|e| ReplayError::File {
             path: report_path.clone(),
-            why,
+            why: e.to_string(),
         })?;
         let incompatible = |why: String| ReplayError::Incompatible {
             path: report_path.clone(),

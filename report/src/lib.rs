@@ -118,17 +118,17 @@ impl Report {
     pub fn read(path: &Path) -> Result<Report, ReadError> {
         let text = std::fs::read_to_string(path).map_err(|e| ReadError {
             path: path.display().to_string(),
-            why: e.to_string(),
+            why: ReadFailure::Io(e.kind(), e.to_string()),
         })?;
-        Report::parse(&text).map_err(|why| ReadError {
+        Report::parse(&text).map_err(|e| ReadError {
             path: path.display().to_string(),
-            why,
+            why: ReadFailure::NotAReport(e),
         })
     }
 
     /// Parse report.json text.
-    pub fn parse(text: &str) -> Result<Report, String> {
-        serde_json::from_str(text).map_err(|e| format!("not a dfav report: {e}"))
+    pub fn parse(text: &str) -> Result<Report, ParseError> {
+        serde_json::from_str(text).map_err(|e| ParseError(e.to_string()))
     }
 
     /// The report as JSON (for writing, and for a reader that looks into a part kept as JSON).
@@ -147,11 +147,40 @@ impl Report {
     }
 }
 
+/// Text that is not a dfav report.json: serde_json's reason (line, column, the field).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError(pub String);
+
+impl std::fmt::Display for ParseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "not a dfav report: {}", self.0)
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// Why a report.json could not be read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReadFailure {
+    /// The file could not be read (its kind, and the OS's words).
+    Io(std::io::ErrorKind, String),
+    NotAReport(ParseError),
+}
+
+impl std::fmt::Display for ReadFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ReadFailure::Io(_, why) => f.write_str(why),
+            ReadFailure::NotAReport(e) => e.fmt(f),
+        }
+    }
+}
+
 /// A report.json that cannot be read: the file and why.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ReadError {
     pub path: String,
-    pub why: String,
+    pub why: ReadFailure,
 }
 
 impl std::fmt::Display for ReadError {
@@ -160,7 +189,14 @@ impl std::fmt::Display for ReadError {
     }
 }
 
-impl std::error::Error for ReadError {}
+impl std::error::Error for ReadError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match &self.why {
+            ReadFailure::NotAReport(e) => Some(e),
+            ReadFailure::Io(..) => None,
+        }
+    }
+}
 
 /// `null` read as NaN (the writer writes a non-finite number as `null`).
 pub mod nan {
@@ -796,7 +832,7 @@ mod tests {
 
     #[test]
     fn a_file_that_is_not_a_report_is_named() {
-        let e = Report::parse("{\"steps\": 3}").unwrap_err();
+        let e = Report::parse("{\"steps\": 3}").unwrap_err().to_string();
         assert!(e.starts_with("not a dfav report: missing field"), "{e}");
         let e = Report::read(Path::new("/nonexistent/report.json")).unwrap_err();
         assert_eq!(e.path, "/nonexistent/report.json");

@@ -204,7 +204,7 @@ pub(super) fn loop_with_external_seat(
         )
     })?;
     let _ = std::fs::remove_dir_all(&out);
-    Report::parse(&text)
+    Report::parse(&text).map_err(|e| e.to_string())
 }
 
 pub(super) struct LoopRun {
@@ -260,7 +260,7 @@ pub(super) fn full_loop(
         .map_err(|e| format!("full loop: {e}: {}", stderr.trim()))?;
     let histogram = std::fs::read_to_string(out.join("latency_histogram.csv")).unwrap_or_default();
     let _ = std::fs::remove_dir_all(&out);
-    let report = Report::parse(&text)?;
+    let report = Report::parse(&text).map_err(|e| e.to_string())?;
     let exceedance = serde_json::json!(exceedance_of_csv_column(&histogram, "closed_loop"));
     let procs = seen
         .lock()

@@ -100,7 +100,7 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report,
         )
     })?;
     let _ = std::fs::remove_dir_all(&out);
-    Report::parse(&text)
+    Report::parse(&text).map_err(|e| e.to_string())
 }
 
 fn end_within(child: &mut Child, limit: Duration) {

@@ -21,7 +21,9 @@ pub struct RunSummary {
 
 /// Read the parts of report.json text a sweep keeps.
 pub fn summarize(report: &str) -> Result<RunSummary, String> {
-    Report::parse(report).map(|r| summary(&r))
+    Report::parse(report)
+        .map(|r| summary(&r))
+        .map_err(|e| e.to_string())
 }
 
 /// The parts of `r` a sweep keeps.
