@@ -131,3 +131,20 @@ pub(crate) fn location_err(context: String, iceoryx2: String) -> BusError {
         )),
     }
 }
+
+/// `e` and its sources, joined by ": " (the message the user sees). A source whose text the
+/// message already ends with (an error that shows its source in its own Display, as
+/// [`BusError::RunId`] does) is not repeated.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut next = e.source();
+    while let Some(s) = next {
+        let part = s.to_string();
+        if !text.ends_with(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+        next = s.source();
+    }
+    text
+}

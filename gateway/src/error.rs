@@ -84,22 +84,8 @@ impl GatewayError {
     }
 }
 
-/// `e` and its sources, joined by ": ". A source whose text the message already ends with (an
-/// error that shows its source in its own Display, as `bus::BusError::RunId` does) is not
-/// repeated.
-pub fn chain(e: &dyn Error) -> String {
-    let mut text = e.to_string();
-    let mut next = e.source();
-    while let Some(s) = next {
-        let part = s.to_string();
-        if !text.ends_with(&part) {
-            text.push_str(": ");
-            text.push_str(&part);
-        }
-        next = s.source();
-    }
-    text
-}
+/// `e` and its sources, joined by ": " (one definition for every process: `bus::error::chain`).
+pub use bus::error::chain;
 
 impl fmt::Display for GatewayError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -87,22 +87,8 @@ impl From<bus::BusError> for StartError {
     }
 }
 
-/// `e` and its sources, joined by ": " (the message the user sees). A source whose text the
-/// message already ends with (an error that shows its source in its own Display, as
-/// `bus::BusError::RunId` does) is not repeated.
-pub fn chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut next = e.source();
-    while let Some(s) = next {
-        let part = s.to_string();
-        if !text.ends_with(&part) {
-            text.push_str(": ");
-            text.push_str(&part);
-        }
-        next = s.source();
-    }
-    text
-}
+/// `e` and its sources, joined by ": " (the message the user sees): `bus::error::chain`.
+pub use bus::error::chain;
 
 /// Load the run constants from the scenario file.
 pub fn context(run_id: &str, scenario: &Scenario) -> Context {
