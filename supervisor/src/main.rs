@@ -15,6 +15,9 @@ use std::process::ExitCode;
 use std::time::Duration;
 use supervisor::{StatePoint, Supervisor};
 
+mod process_error;
+use process_error::ProcessError;
+
 #[derive(Parser)]
 #[command(
     name = "dfav-supervisor",
@@ -34,17 +37,14 @@ fn main() -> ExitCode {
 }
 
 /// Every run the gate opens to (one, unless `--resident`).
-fn run(args: &ProcessArgs) -> Result<(), String> {
+fn run(args: &ProcessArgs) -> Result<(), ProcessError> {
     bus::process::report_options("dfav-supervisor", &args.apply_process_options());
     let stop = StopFlag::install();
-    let bus = Bus::join(&args.run_id, Role::Supervisor).map_err(|e| e.to_string())?;
+    let bus = Bus::join(&args.run_id, Role::Supervisor)?;
     // The ports need nothing of the scenario: a pre-started process opens them, then holds.
     let mut ports = Ports::open(&bus)?;
     let mut gate = args.gate();
-    while let Some(opened) = gate
-        .pass("dfav-supervisor", args, &stop, || ports.reset())
-        .map_err(|e| e.to_string())?
-    {
+    while let Some(opened) = gate.pass("dfav-supervisor", args, &stop, || ports.reset())? {
         ports = run_once(args, &opened.scenario, ports, &stop)?;
     }
     Ok(())
@@ -56,13 +56,9 @@ fn run_once(
     scenario: &std::path::Path,
     ports: Ports,
     stop: &StopFlag,
-) -> Result<Ports, String> {
-    let scenario = Scenario::load(scenario).map_err(|e| e.to_string())?;
-    let mut node = SupervisorNode::new(
-        ports,
-        args,
-        Supervisor::new(&scenario).map_err(|e| e.to_string())?,
-    );
+) -> Result<Ports, ProcessError> {
+    let scenario = Scenario::load(scenario)?;
+    let mut node = SupervisorNode::new(ports, args, Supervisor::new(&scenario)?);
     let silence = args.peer_wait_slice();
     let mut first = Some(announce_ready_until_first(
         &node.states,
@@ -77,12 +73,11 @@ fn run_once(
             Some(s) => Some(s),
             None => node
                 .heartbeat
-                .recv_beating(&node.states, silence, args.wait)
-                .map_err(|e| e.to_string())?,
+                .recv_beating(&node.states, silence, args.wait)?,
         };
         let Some(state) = next else {
             if stop.stopped() {
-                return Err("stopped by a signal".into());
+                return Err(ProcessError::Stopped);
             }
             node.on_silence(args.mode)?;
             continue;
@@ -102,23 +97,21 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(bus: &Bus) -> Result<Ports, String> {
-        let e = |e: BusError| e.to_string();
+    fn open(bus: &Bus) -> Result<Ports, BusError> {
         Ok(Ports {
-            states: bus.state().and_then(|t| t.receiver(16)).map_err(e)?,
-            modes: bus.mode().and_then(|t| t.sender()).map_err(e)?,
-            heartbeat: Heartbeat::new(bus).map_err(e)?,
-            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+            states: bus.state().and_then(|t| t.receiver(16))?,
+            modes: bus.mode().and_then(|t| t.sender())?,
+            heartbeat: Heartbeat::new(bus)?,
+            plant: PeerWatch::new(bus, Role::Plant)?,
         })
     }
 }
 
 impl Ports {
     /// Forget what is left of the run before (nothing publishes while this one is held).
-    fn reset(&mut self) -> Result<(), String> {
-        let e = |e: BusError| e.to_string();
-        self.states.discard_queued().map_err(e)?;
-        self.plant.reset().map_err(e)
+    fn reset(&mut self) -> Result<(), BusError> {
+        self.states.discard_queued()?;
+        self.plant.reset()
     }
 }
 
@@ -166,7 +159,7 @@ impl SupervisorNode {
     }
 
     /// State k: decide and publish Mode k. Returns true once the terminal state is handled.
-    fn on_state(&mut self, state: &StateMsg) -> Result<bool, String> {
+    fn on_state(&mut self, state: &StateMsg) -> Result<bool, BusError> {
         let received = clock::now_ns();
         let k = state.header.seq;
         let resample = state.flags & bus::state_flags::RESAMPLE != 0;
@@ -209,30 +202,30 @@ impl SupervisorNode {
 
     /// No State for a while: a dead plant ends this process; in lockstep, a State the plant
     /// reports published but that never arrived was lost: Mode k is the held decision.
-    fn on_silence(&mut self, mode: TimingMode) -> Result<(), String> {
+    fn on_silence(&mut self, mode: TimingMode) -> Result<(), ProcessError> {
         self.plant.poll();
         let expected = self.last_seq.map_or(0, |k| k + 1);
         if mode == TimingMode::Lockstep && self.plant.handled(expected) {
-            if let Some(state) = self.states.try_recv().map_err(|e| e.to_string())? {
+            if let Some(state) = self.states.try_recv()? {
                 self.on_state(&state)?;
                 return Ok(());
             }
             eprintln!("dfav-supervisor: State {expected} lost; decision held");
             let decision = flagged(&self.held, chain_flags::STATE_LOST);
             let mode = ModeMsg::from_decision(expected, 0, 0, clock::now_ns(), &decision);
-            return self.publish(&mode, false);
+            return Ok(self.publish(&mode, false)?);
         }
         if !self.plant.alive() {
-            return Err("the plant is gone (no State and its node is not alive)".into());
+            return Err(ProcessError::PlantGone);
         }
         Ok(())
     }
 
     /// Publish Mode k (unless the drop injection takes it; never the terminal one), then beat.
-    fn publish(&mut self, mode: &ModeMsg, terminal: bool) -> Result<(), String> {
+    fn publish(&mut self, mode: &ModeMsg, terminal: bool) -> Result<(), BusError> {
         let k = mode.header.seq;
         if terminal || !self.drop.drop_this() {
-            self.modes.send(mode).map_err(|e| e.to_string())?;
+            self.modes.send(mode)?;
         }
         self.last_seq = Some(k);
         self.heartbeat.handled_deferred(k, self.timing);
