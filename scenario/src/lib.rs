@@ -491,6 +491,14 @@ impl Scenario {
         self.vehicle.params()
     }
 
+    /// The stock supervisor's guard filter for this scenario's sensors and rate (`[guards]`,
+    /// sized through the longer lever arm of the feet and the bumper).
+    pub fn guard_filter(&self) -> GuardFilter {
+        let p = self.params();
+        let lever = p.foot_geom().l.max(p.bumper_geom().l);
+        self.guards.resolve(&self.sensors, self.sim.rate, lever)
+    }
+
     /// The control period h = 1 / rate.
     pub fn step(&self) -> f64 {
         1.0 / self.sim.rate

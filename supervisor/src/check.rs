@@ -188,8 +188,7 @@ pub fn check(s: &Scenario) -> CheckReport {
     let property1 = property1_check(&p, &mut v);
     let wall = wall_check(s, &p, variant.j_c(&p), &mut v);
     let imperfect_loop = (s.link.is_on() || s.sensors.is_on()).then(|| {
-        let lever = p.foot_geom().l.max(p.bumper_geom().l);
-        let f = s.guards.resolve(&s.sensors, s.sim.rate, lever);
+        let f = s.guard_filter();
         ImperfectCheck {
             contact_in_m: f.contact_in,
             contact_out_m: f.contact_out,

@@ -9,8 +9,9 @@
 use model::params::{ContactGeom, Guard, Params};
 use model::signals::{PlantMode, PlantOutput, Pose};
 
-/// A point this close to a surface counts as touching it (m).
-pub const CONTACT_TOL: f64 = 1e-9;
+/// A point this close to a surface counts as touching it (m): the paper's tolerance, which the
+/// guards' filter falls back to with exact sensors.
+pub const CONTACT_TOL: f64 = scenario::imperfect::PAPER_CONTACT_TOL;
 /// Horizontal half-width of the take-off bump that P2 rests on (m).
 pub const BUMP_HALF_WIDTH: f64 = 0.05;
 

@@ -151,10 +151,7 @@ impl Supervisor {
         let variant = scenario.model.controller.variant();
         let foot = ContactModel::foot(&params, variant);
         let bump = initial_bump(scenario, &foot.geom);
-        let lever = params.foot_geom().l.max(params.bumper_geom().l);
-        let filter = scenario
-            .guards
-            .resolve(&scenario.sensors, scenario.sim.rate, lever);
+        let filter = scenario.guard_filter();
         Ok(Supervisor {
             params,
             foot,
