@@ -437,9 +437,14 @@ struct DownState {
     /// The last Mode forwarded.
     forwarded: u64,
     terminal: Option<u64>,
+    /// The holder's liveliness token went away mid-run: its name, and when it counts as lost
+    /// (what it sent before leaving may still be on the way, and so may the run's last Mode).
+    lost: Option<(String, u64)>,
 }
 
-/// How long the terminal Command may come after its seat's liveliness token went away.
+/// How long the terminal Command may come after its seat's liveliness token went away (zenoh
+/// sends the token's end at a higher priority than the puts before it, and the downlink learns
+/// that a Mode went out only once its put returned: either may come after the token's end).
 const TERMINAL_GRACE: Duration = Duration::from_millis(500);
 
 /// How the downlink ends: the run relayed to its end, or the seat lost.
@@ -507,10 +512,20 @@ fn relay_commands(
         started: false,
         forwarded: 0,
         terminal: None,
+        lost: None,
     };
     let startup_end = clock::now_ns() + opts.startup.as_nanos() as u64;
     loop {
         let now = clock::now_ns();
+        if let Some((name, deadline)) = st.lost.take() {
+            if now >= deadline {
+                return Ok(Ended::SeatLost {
+                    name,
+                    step: st.pending.map_or(st.forwarded, |(k, _)| k),
+                });
+            }
+            st.lost = Some((name, deadline));
+        }
         // Before the first step: READY every 5 ms once a seat is there (the plant starts then).
         let wait_ns = match st.pending {
             _ if !st.started => 5_000_000,
@@ -518,6 +533,10 @@ fn relay_commands(
             Some((_, until)) => until.saturating_sub(now).clamp(1, 50_000_000),
             None => 50_000_000,
         };
+        let wait_ns = st
+            .lost
+            .as_ref()
+            .map_or(wait_ns, |(_, d)| wait_ns.min(d.saturating_sub(now).max(1)));
         // Step `answered` is handled: beat it for the plant; the terminal one ends the relay.
         let answered = |st: &mut DownState, k: u64, heartbeat: &mut Heartbeat| {
             st.pending = None;
@@ -603,10 +622,16 @@ fn relay_commands(
                         }
                         continue;
                     }
-                    return Ok(Ended::SeatLost {
-                        name,
-                        step: st.pending.map_or(st.forwarded, |(k, _)| k),
-                    });
+                    if !lockstep {
+                        // Realtime: the plant does not wait; the seat is lost at once.
+                        return Ok(Ended::SeatLost {
+                            name,
+                            step: st.pending.map_or(st.forwarded, |(k, _)| k),
+                        });
+                    }
+                    // Lockstep (the plant waits, so the wait changes no step): lost once what it
+                    // sent before leaving, and the run's last Mode, had their time to come.
+                    st.lost = Some((name, clock::now_ns() + TERMINAL_GRACE.as_nanos() as u64));
                 }
             },
             Ok(Down::End) | Err(RecvTimeoutError::Disconnected) => {
