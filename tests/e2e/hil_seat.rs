@@ -233,7 +233,20 @@ fn a_taken_seat_refuses_a_second_process() {
     let out = out_dir("hil_taken");
     let id = run_id("taken");
     let mut run = start_run(&out, &id, &["--external", "controller"]);
-    let first = start_seat("examples/python/hover.py", &[&id]);
+    // The first seat holds step 10 until the second claimant has been refused: the lockstep
+    // run waits for it, so the run is surely alive and its seat surely taken meanwhile.
+    let resume = out.with_file_name(format!("{id}.resume"));
+    let _ = std::fs::remove_file(&resume);
+    let first = start_seat(
+        "tests/seats/controller_under_test.py",
+        &[
+            &id,
+            "--pause-at-step",
+            "10",
+            "--resume-on",
+            resume.to_str().unwrap(),
+        ],
+    );
     let (_, rest) = read_until(&mut run, "took its seat");
     let second = start_seat(
         "tests/seats/controller_under_test.py",
@@ -244,7 +257,9 @@ fn a_taken_seat_refuses_a_second_process() {
     let said = text(&second);
     assert_eq!(second.status.code(), Some(3), "{said}");
     assert!(said.starts_with("SeatTaken:"), "{said}");
+    std::fs::write(&resume, b"").unwrap();
     let first = first.wait_with_output().unwrap();
+    let _ = std::fs::remove_file(&resume);
     assert!(first.status.success(), "{}", text(&first));
     assert!(run.wait().unwrap().success(), "{}", rest.join().unwrap());
     assert!(report(&out).completed);

@@ -5,7 +5,7 @@ the end: "flew N steps", or the name of the dfav exception it got and its messag
 
     controller_under_test.py RUN_ID [--connect ENDPOINT [--config FILE] [--name NAME]]
         [--misbehave KIND@STEP ...] [--nan-at T] [--kill-at T] [--exit-at-step K]
-        [--protocol N] [--timeout S]
+        [--protocol N] [--timeout S] [--pause-at-step K --resume-on FILE]
 
 --connect takes the seat over zenoh (dfav run --remote controller), else on the local bus.
 Misbehaviours, each at lockstep step STEP (the step's own Command is replaced):
@@ -15,12 +15,15 @@ Misbehaviours, each at lockstep step STEP (the step's own Command is replaced):
     duplicate  send it twice (the correct one, then the same bytes again)
     nan        send it with u_c = NaN
     version    send it with header.protocol = 99
+--pause-at-step K --resume-on FILE: on receiving step K, wait (up to 60 s) until FILE exists
+before replying; a lockstep run waits with it, so a test can act while the seat is surely taken.
 """
 
 import argparse
 import os
 import signal
 import sys
+import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples", "python"))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "python"))
@@ -70,6 +73,14 @@ def send_as(seat, kind, u_c, u_f, sat, err):
         seat._out.send = real_send
 
 
+def wait_for_file(path, limit_s):
+    deadline = time.monotonic() + limit_s
+    while not os.path.exists(path):
+        if time.monotonic() > deadline:
+            raise SystemExit(f"--resume-on {path}: not there after {limit_s} s")
+        time.sleep(0.01)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("run_id")
@@ -82,6 +93,8 @@ def main():
     ap.add_argument("--exit-at-step", type=int, help="leave the seat (close it) on receiving step K")
     ap.add_argument("--protocol", type=int, help="claim the seat with this protocol version")
     ap.add_argument("--timeout", type=float, default=30.0)
+    ap.add_argument("--pause-at-step", type=int, help="on receiving step K, wait for --resume-on")
+    ap.add_argument("--resume-on", help="the file whose existence ends the pause")
     a = ap.parse_args()
     plan = dict((step, kind) for kind, step in a.misbehave)
     steps = 0
@@ -106,6 +119,8 @@ def main():
                 if a.exit_at_step is not None and k >= a.exit_at_step:
                     print(f"left at step {k}", flush=True)
                     return 0
+                if a.pause_at_step is not None and k == a.pause_at_step:
+                    wait_for_file(a.resume_on, 60.0)
                 u_c, u_f, sat, err = hover.command_for(state, mode)
                 if a.nan_at is not None and state.t >= a.nan_at - 5e-4:
                     u_c, a.nan_at = float("nan"), None
