@@ -18,6 +18,7 @@ pub mod error;
 pub use model::failsafe;
 pub mod free_flight;
 pub mod land;
+pub mod step;
 pub mod takeoff;
 pub mod wall;
 

@@ -15,7 +15,7 @@ use bus::{
     chain_flags, clock, life, Bus, BusError, CommandMsg, ModeMsg, Receiver, Role, Sender, StateMsg,
 };
 use clap::Parser;
-use controller::{Controller, LawClock};
+use controller::step::{rejected_command, Rejected, SeatLaw};
 use model::signals::Law;
 use scenario::Scenario;
 use std::process::ExitCode;
@@ -163,7 +163,7 @@ impl Ports {
 
 /// The controller's ports and what it holds between steps.
 struct ControllerNode {
-    laws: Controller,
+    law: SeatLaw,
     h: f64,
     ports: Ports,
     drop: Dropper,
@@ -178,11 +178,8 @@ struct ControllerNode {
     /// Busy-poll on a shared core: the round-robin's watch, and the realtime period it draws in.
     order: YieldOrder,
     period_ns: Option<u64>,
-    /// Latest State and Mode used (held when one is lost).
+    /// Latest State used (held when one is lost).
     state: Option<StateMsg>,
-    mode: Option<ModeMsg>,
-    /// The dt each law evaluation integrates over (shorter around a resample).
-    law_clock: LawClock,
     /// `--replay`: the recorded inputs that answer each Mode.
     replay: Option<Replay>,
 }
@@ -193,7 +190,7 @@ impl ControllerNode {
         let period = Duration::from_secs_f64(h);
         let realtime = cli.common.mode == TimingMode::Realtime;
         Ok(ControllerNode {
-            laws: Controller::new(scenario).map_err(|e| e.to_string())?,
+            law: SeatLaw::new(scenario, h).map_err(|e| e.to_string())?,
             h,
             ports,
             drop: Dropper::new(cli.common.drop_every),
@@ -213,8 +210,6 @@ impl ControllerNode {
             },
             period_ns: realtime.then_some(period.as_nanos() as u64),
             state: None,
-            mode: None,
-            law_clock: LawClock::new(h),
             replay: match &cli.replay {
                 None => None,
                 Some(f) => {
@@ -303,12 +298,7 @@ impl ControllerNode {
         let k = mode.header.seq;
         match self.inputs_for(mode) {
             Ok((state, extra)) => {
-                let resample = mode.flags & chain_flags::RESAMPLE != 0;
-                let dt = self.law_clock.dt(state.t, resample);
-                let actuation = self.laws.compute(&state.output(), &mode.decision(), dt);
-                let mut c =
-                    CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &actuation);
-                c.flags |= extra;
+                let mut c = self.law.compute(mode, &state, extra, received);
                 self.corrupt_if_due(&mut c, state.t);
                 c
             }
@@ -321,11 +311,9 @@ impl ControllerNode {
 
     /// The State and the flags to compute Command k with: Mode k and State k both valid; a
     /// missing State k (lost) is replaced by the last one.
-    fn inputs_for(&mut self, mode: &ModeMsg) -> Result<(StateMsg, u32), String> {
+    fn inputs_for(&mut self, mode: &ModeMsg) -> Result<(StateMsg, u32), InputsError> {
         let k = mode.header.seq;
-        mode.validate()
-            .map_err(|why| format!("rejected Mode {k}: {why}"))?;
-        self.mode = Some(*mode);
+        self.law.accept_mode(mode)?;
         // State k was published before Mode k, but iceoryx2 delivers a sample to its subscribers
         // one after the other: a plant preempted inside that send may have reached the supervisor
         // and not yet us. So wait for it (briefly); only then count it lost.
@@ -337,19 +325,15 @@ impl ControllerNode {
         };
         let give_up = clock::now_ns() + wait_ns;
         // A resampled Mode k needs the resample State k (the contact), not the step's first.
-        let resample = mode.flags & chain_flags::RESAMPLE != 0;
-        let behind = |s: &StateMsg| {
-            s.header.seq < k
-                || (resample && s.header.seq == k && s.flags & bus::state_flags::RESAMPLE == 0)
-        };
-        while self.state.is_none_or(|s| behind(&s)) {
-            let next = match self.ports.states.try_recv().map_err(|e| e.to_string())? {
+        while self
+            .state
+            .is_none_or(|s| SeatLaw::state_is_behind(mode, &s))
+        {
+            let next = match self.ports.states.try_recv()? {
                 Some(s) => Some(s),
-                None if clock::now_ns() < give_up => self
-                    .ports
-                    .states
-                    .recv_until(give_up, self.wait)
-                    .map_err(|e| e.to_string())?,
+                None if clock::now_ns() < give_up => {
+                    self.ports.states.recv_until(give_up, self.wait)?
+                }
                 None => None,
             };
             match next {
@@ -357,34 +341,24 @@ impl ControllerNode {
                 None => break,
             }
         }
-        let state = self
-            .state
-            .ok_or_else(|| format!("State {k} missing and none held"))?;
-        state
-            .validate()
-            .map_err(|why| format!("rejected State {}: {why}", state.header.seq))?;
-        let extra = if state.header.seq == k {
-            0
-        } else {
-            chain_flags::STATE_LOST
-        };
-        Ok((state, extra))
+        Ok(SeatLaw::pair_state(k, self.state)?)
     }
 
     /// No Mode for a while. In lockstep, a Mode the supervisor reports published but that never
     /// arrived was lost: Command k is computed with the last decision.
     fn on_silence(&mut self, mode: TimingMode) -> Result<bool, String> {
         self.ports.supervisor.poll();
-        let expected = self.mode.map_or(0, |m| m.header.seq + 1);
+        let last = self.law.last_mode();
+        let expected = last.map_or(0, |m| m.header.seq + 1);
         if mode == TimingMode::Lockstep
-            && self.mode.is_some()
+            && last.is_some()
             && self.ports.supervisor.handled(expected)
         {
             if let Some(m) = self.ports.modes.try_recv().map_err(|e| e.to_string())? {
                 return self.on_mode(&m);
             }
             eprintln!("dfav-controller: Mode {expected} lost; last decision held");
-            let mut held = self.mode.expect("checked above");
+            let mut held = last.expect("checked above");
             held.header.seq = expected;
             held.flags |= chain_flags::MODE_LOST;
             return self.on_mode(&held);
@@ -412,15 +386,32 @@ impl ControllerNode {
     }
 }
 
-/// Zero inputs, flagged so that the plant applies its failsafe instead.
-fn rejected_command(k: u64, mode: &ModeMsg, received: u64) -> CommandMsg {
-    let off = model::signals::Actuation {
-        law: Law::Failsafe,
-        ..Default::default()
-    };
-    let mut c = CommandMsg::from_actuation(k, mode, received, clock::now_ns(), &off);
-    c.flags |= chain_flags::MODE_REJECTED;
-    c
+/// Why Command k is not computed: Mode k or its State unusable, or the bus failed reading State k.
+#[derive(Debug)]
+enum InputsError {
+    Rejected(Rejected),
+    Bus(BusError),
+}
+
+impl std::fmt::Display for InputsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InputsError::Rejected(r) => write!(f, "{r}"),
+            InputsError::Bus(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl From<Rejected> for InputsError {
+    fn from(r: Rejected) -> Self {
+        InputsError::Rejected(r)
+    }
+}
+
+impl From<BusError> for InputsError {
+    fn from(e: BusError) -> Self {
+        InputsError::Bus(e)
+    }
 }
 
 /// How long the chain may take to deliver Mode 0 after this process started.
