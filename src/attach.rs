@@ -10,7 +10,7 @@ use std::process::ExitCode;
 #[derive(Args, Clone, Debug)]
 pub struct AttachArgs {
     /// The seat and the options of `dfav-gateway attach`: controller --zenoh-connect ENDPOINT
-    /// [--run-id ID] [--domain NAME] [--timeout S] [--zenoh-config FILE] [--wait W].
+    /// [--run-id ID] [--timeout S] [--zenoh-config FILE].
     #[arg(trailing_var_arg = true, allow_hyphen_values = true, required = true)]
     pub args: Vec<String>,
 }

@@ -101,7 +101,7 @@ pub struct Controller {
     wall: WallModel,
     /// The law of each phase (shared, so a step borrows its law without cloning it: the hot
     /// path does not allocate).
-    phases: std::rc::Rc<[LawCfg]>,
+    phases: std::sync::Arc<[LawCfg]>,
     phase: Option<PhaseStart>,
     lambda_hat: f64,
     landing: land::LandState,
@@ -155,7 +155,7 @@ impl Controller {
     /// the step over which the plant holds it (used to integrate λ̂ of (23)).
     pub fn compute(&mut self, state: &PlantOutput, decision: &Decision, h: f64) -> Actuation {
         self.enter_phase(state, decision);
-        let phases = std::rc::Rc::clone(&self.phases);
+        let phases = std::sync::Arc::clone(&self.phases);
         let fallback;
         let cfg = match phases.get(decision.phase as usize) {
             Some(cfg) if cfg.law() == decision.law => Some(cfg),

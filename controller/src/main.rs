@@ -350,9 +350,7 @@ impl ControllerNode {
         self.ports.supervisor.poll();
         let last = self.law.last_mode();
         let expected = last.map_or(0, |m| m.header.seq + 1);
-        if mode == TimingMode::Lockstep
-            && last.is_some()
-            && self.ports.supervisor.handled(expected)
+        if mode == TimingMode::Lockstep && last.is_some() && self.ports.supervisor.handled(expected)
         {
             if let Some(m) = self.ports.modes.try_recv().map_err(|e| e.to_string())? {
                 return self.on_mode(&m);

@@ -1,18 +1,15 @@
 //! `dfav attach controller`: take a run's controller seat from another host. Waits for the sim
 //! side to answer (up to `--timeout`), fetches the run's description (run id, timing mode,
-//! resolved scenario), makes an iceoryx2 domain of its own, makes the plant's and the
-//! supervisor's services there, starts the stock dfav-controller on them and relays
-//! (`crate::remote`) until the run ends.
+//! resolved scenario), claims the seat, and flies it with the stock control law answering in
+//! the zenoh callbacks ([`crate::remote`]) until the run ends.
 
-use crate::domain::{self, Domain};
 use crate::info::RunInfo;
 use crate::link::{self, Role as LinkRole};
 use crate::owner::{Claim, Verdict};
 use crate::{keys, remote, GatewayError};
+use bus::clock;
 use bus::process::StopFlag;
-use bus::{clock, WaitStrategy};
 use std::path::PathBuf;
-use std::process::{Child, Command};
 use std::time::Duration;
 use zenoh::{Session, Wait};
 
@@ -20,14 +17,8 @@ use zenoh::{Session, Wait};
 pub struct AttachOptions {
     pub connect: Vec<String>,
     pub run_id: Option<String>,
-    /// The iceoryx2 domain's name (default `attach-<pid>`).
-    pub domain: Option<String>,
     pub timeout: Duration,
     pub config_file: Option<PathBuf>,
-    /// The remote controller's wait strategy.
-    pub wait: WaitStrategy,
-    /// More arguments for the remote controller (`--cpu 1`, `--fifo 80`).
-    pub controller_args: Vec<String>,
 }
 
 /// Attach, run the remote seat, and return once the run is over.
@@ -45,59 +36,30 @@ pub fn attach(opts: &AttachOptions) -> Result<(), GatewayError> {
     if let Some(id) = &opts.run_id {
         protocol::validate_run_id(id).map_err(GatewayError::RunId)?;
     }
-    let name = opts
-        .domain
-        .clone()
-        .unwrap_or_else(|| format!("attach-{}", std::process::id()));
-    domain::validate_name(&name)?;
     let config = link::config(
         &LinkRole::Connect(opts.connect.clone()),
         opts.config_file.as_deref(),
     )?;
-    let uid = nix::unistd::geteuid().as_raw();
-    let dom = Domain::create(&name, &std::env::temp_dir(), uid)?;
-    // Before any thread exists (zenoh's come with the session): this process and its controller
-    // use the domain's iceoryx2 location.
-    std::env::set_var(bus::location::CONFIG_ENV, &dom.config_file);
     let stop = StopFlag::install();
     let deadline = clock::now_ns() + opts.timeout.as_nanos() as u64;
     let session = open_when_reachable(config, opts, deadline, &stop)?;
     let info = fetch(&session, opts, deadline, &stop)?;
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "?".into());
     let token = claim(
         &session,
         &info,
-        &format!(
-            "dfav attach (pid {}, iceoryx2 domain {name})",
-            std::process::id()
-        ),
+        &format!("dfav attach (pid {} on {host})", std::process::id()),
     )?;
     eprintln!(
-        "dfav-gateway: attached to run {} ({}), iceoryx2 domain {} ({})",
+        "dfav-gateway: attached to run {} ({})",
         info.run_id,
-        info.mode.name(),
-        dom.name,
-        dom.dir.display()
+        info.mode.name()
     );
-    let scenario_file = dom.scenario_file();
-    std::fs::write(&scenario_file, &info.scenario)
-        .map_err(|e| GatewayError::io(&scenario_file, e))?;
-    let mut controller = None;
-    let relayed = remote::relay(
-        &session,
-        &info,
-        &token,
-        &mut controller,
-        || start_controller(&info, opts, &scenario_file),
-        opts.wait,
-        &stop,
-    );
-    let ended = match controller.as_mut() {
-        Some(c) => end_controller(c, relayed.is_ok()),
-        None => Ok(()),
-    };
+    let flown = remote::fly(&session, &info, &token, &stop);
     close_within(session, SESSION_CLOSE);
-    relayed?;
-    ended
+    flown
 }
 
 /// How long the end of an attach waits for its zenoh session to close.
@@ -224,56 +186,4 @@ pub fn claim(session: &Session, info: &RunInfo, name: &str) -> Result<String, Ga
         waiting: format!("for the sim side to answer the claim on {key}"),
         seconds: 5.0,
     })
-}
-
-/// The stock controller, from the folder this binary is in, on the domain's bus.
-fn start_controller(
-    info: &RunInfo,
-    opts: &AttachOptions,
-    scenario_file: &std::path::Path,
-) -> Result<Child, GatewayError> {
-    let exe = std::env::current_exe().map_err(|e| GatewayError::io("/proc/self/exe", e))?;
-    let path = exe.with_file_name("dfav-controller");
-    Command::new(&path)
-        .args(["--run-id", &info.run_id, "--scenario"])
-        .arg(scenario_file)
-        .args(["--mode", info.mode.name(), "--wait", &opts.wait.name()])
-        .arg("--die-with-parent")
-        .args(&opts.controller_args)
-        .spawn()
-        .map_err(|source| GatewayError::Io {
-            path,
-            doing: Some("cannot start the controller"),
-            source,
-        })
-}
-
-/// Wait for the controller after the run (it ends at the terminal step), or end it.
-fn end_controller(controller: &mut Child, run_ended: bool) -> Result<(), GatewayError> {
-    if run_ended {
-        for _ in 0..100 {
-            if let Ok(Some(status)) = controller.try_wait() {
-                return if status.success() {
-                    Ok(())
-                } else {
-                    Err(GatewayError::Gone(format!(
-                        "the controller ended with {status}"
-                    )))
-                };
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-    let pid = nix::unistd::Pid::from_raw(controller.id() as i32);
-    let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-    // SIGTERM ends it at once; one that does not within two seconds is killed.
-    for _ in 0..100 {
-        if let Ok(Some(_)) = controller.try_wait() {
-            return Ok(());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = controller.kill();
-    let _ = controller.wait();
-    Ok(())
 }

@@ -23,6 +23,8 @@ pub enum GatewayError {
     Bus(bus::BusError),
     /// The run's scenario cannot be read.
     Scenario(scenario::ScenarioError),
+    /// The control law cannot be built for the run's scenario (the remote side).
+    Law(controller::ControllerError),
     /// A thread of the gateway could not start, or ended before its time.
     Thread {
         what: &'static str,
@@ -102,6 +104,7 @@ impl fmt::Display for GatewayError {
             // The bus's and the scenario's errors say what failed themselves.
             GatewayError::Bus(e) => e.fmt(f),
             GatewayError::Scenario(e) => e.fmt(f),
+            GatewayError::Law(_) => write!(f, "the control law cannot fly this run"),
             GatewayError::Thread { what, .. } => f.write_str(what),
             GatewayError::Io { path, doing, .. } => match doing {
                 Some(doing) => write!(f, "{}: {doing}", path.display()),
@@ -127,6 +130,7 @@ impl Error for GatewayError {
             // Transparent: their Display is this one's, so the chain goes on from theirs.
             GatewayError::Bus(e) => e.source(),
             GatewayError::Scenario(e) => e.source(),
+            GatewayError::Law(e) => Some(e),
             GatewayError::Thread { source, .. } => source.as_ref().map(|e| e as &dyn Error),
             GatewayError::Io { source, .. } => Some(source),
             GatewayError::RunInfo(e) => Some(e),

@@ -7,9 +7,10 @@
 //!   takes the controller's seat on the run's iceoryx2 bus (subscribes State and Mode, publishes
 //!   Command and the controller's heartbeat, exactly as dfav-controller does) and relays the seat
 //!   over zenoh; it also answers a queryable with the run id and the resolved scenario;
-//! - **remote side** ([`remote`], [`attach`], `dfav attach controller`): fetches the run, makes
-//!   an iceoryx2 domain of its own, runs the stock dfav-controller there and plays the plant and
-//!   the supervisor for it, relaying State and Mode from zenoh and its Commands back.
+//! - **remote side** ([`attach`], [`remote`], `dfav attach controller`): fetches the run, claims
+//!   the seat and flies it with the stock control law (the controller crate's
+//!   [`controller::step::SeatLaw`]) computing Command k in the zenoh callback that receives
+//!   Mode k: no iceoryx2 and no second process on that host.
 //!
 //! The payloads are the wire structs' bytes ([`wire`]), under the key expressions of [`keys`];
 //! [`link`] builds the zenoh sessions (nothing listens unless told, no multicast, no gossip).
@@ -20,7 +21,6 @@ compile_error!(
 );
 
 pub mod attach;
-pub mod domain;
 pub mod error;
 pub mod floor;
 pub mod info;

@@ -6,7 +6,6 @@
 //!   floor for the remote seat).
 
 use bus::process::ProcessArgs;
-use bus::WaitStrategy;
 use clap::{Parser, Subcommand};
 use gateway::attach::AttachOptions;
 use gateway::seat::SeatOptions;
@@ -60,7 +59,7 @@ enum Cmd {
         #[arg(long = "zenoh-insecure")]
         insecure: bool,
     },
-    /// The remote side: fetch a run over zenoh and run the stock controller in its seat.
+    /// The remote side: fetch a run over zenoh and fly its controller seat with the stock law.
     Attach(AttachCli),
     /// (bench) The floor's ping: paced State+Mode puts, Command round trips, JSON on stdout.
     FloorPing {
@@ -94,21 +93,12 @@ struct AttachCli {
     /// The run to attach to (default: the one run that answers).
     #[arg(long)]
     run_id: Option<String>,
-    /// The iceoryx2 domain of this side (default attach-<pid>).
-    #[arg(long, value_name = "NAME")]
-    domain: Option<String>,
     /// How long to wait for the sim side to answer, in seconds.
     #[arg(long, default_value_t = 60.0, value_name = "S")]
     timeout: f64,
     /// zenoh configuration file (JSON5): TLS, access control, timeouts.
     #[arg(long = "zenoh-config", value_name = "FILE")]
     config: Option<PathBuf>,
-    /// The remote controller's wait strategy: event, busy-poll, spin-then-wait[:MICROS].
-    #[arg(long, default_value = "event", value_parser = WaitStrategy::parse)]
-    wait: WaitStrategy,
-    /// More arguments for the remote controller (repeatable), e.g. --controller-arg=--cpu=1.
-    #[arg(long = "controller-arg", allow_hyphen_values = true)]
-    controller_args: Vec<String>,
 }
 
 fn seconds(flag: &'static str, s: f64) -> Result<Duration, GatewayError> {
@@ -166,11 +156,8 @@ fn run(cli: Cli) -> Result<(), GatewayError> {
         Cmd::Attach(a) => gateway::attach::attach(&AttachOptions {
             connect: a.connect,
             run_id: a.run_id,
-            domain: a.domain,
             timeout: seconds("--timeout", a.timeout)?,
             config_file: a.config,
-            wait: a.wait,
-            controller_args: a.controller_args,
         }),
         Cmd::FloorPing {
             listen,

@@ -1,6 +1,6 @@
 //! The controller's seat over zenoh (docs/remote.md), through the real processes: `dfav run
 //! --remote controller --zenoh-listen` on 127.0.0.1 with a free port, and `dfav attach
-//! controller` in an iceoryx2 domain of its own, so that zenoh is the only path between the two
+//! controller`, whose law answers in its zenoh callbacks: zenoh is the only path between the two
 //! sides. Lockstep over the link is byte-identical to a local run; the gateway's death and the
 //! remote side's death fly the failsafe; a second attach rejoins.
 
@@ -45,8 +45,8 @@ fn spawn_remote_run(out: &Path, id: &str, ep: &str, args: &[&str]) -> Child {
         .expect("dfav run starts")
 }
 
-/// `dfav attach controller --zenoh-connect EP --run-id ID --domain NAME`, stderr to `log`.
-fn spawn_attach(ep: &str, id: &str, domain: &str, log: &Path) -> Child {
+/// `dfav attach controller --zenoh-connect EP --run-id ID`, stderr to `log`.
+fn spawn_attach(ep: &str, id: &str, log: &Path) -> Child {
     let err = std::fs::File::create(log).unwrap();
     dfav()
         .args([
@@ -57,7 +57,7 @@ fn spawn_attach(ep: &str, id: &str, domain: &str, log: &Path) -> Child {
             "--run-id",
             id,
         ])
-        .args(["--domain", domain, "--timeout", "60"])
+        .args(["--timeout", "60"])
         .stdout(Stdio::null())
         .stderr(err)
         .spawn()
@@ -113,12 +113,7 @@ fn lockstep_is_byte_identical(test: &str, file: &str) {
     let (id, ep) = (run_id(test), endpoint(free_port()));
     let run = spawn_remote_run(&remote, &id, &ep, &[&scenario(file), "--no-bridge"]);
     let log = remote.join("attach.log");
-    let attach = spawn_attach(
-        &ep,
-        &id,
-        &format!("t{}{}", &test[..2], std::process::id()),
-        &log,
-    );
+    let attach = spawn_attach(&ep, &id, &log);
     let o = wait_output(run, Duration::from_secs(300), "the remote run");
     let a = wait_child(attach, Duration::from_secs(30), "dfav attach");
     assert!(
@@ -172,7 +167,7 @@ fn the_gateways_death_is_the_controllers_death_failsafe() {
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = spawn_remote_run(&out, &id, &ep, &args);
     let log = out.join("attach.log");
-    let attach = spawn_attach(&ep, &id, &format!("tgk{}", std::process::id()), &log);
+    let attach = spawn_attach(&ep, &id, &log);
     let o = wait_output(run, Duration::from_secs(120), "the remote run");
     let a = wait_child(attach, Duration::from_secs(30), "dfav attach");
     assert!(
@@ -228,7 +223,6 @@ fn remote_side_killed_is_a_failure_and_a_new_attach_rejoins_a_restarted_seat() {
     let _one = realtime_slot();
     let out = out_dir("remote_seat_rejoin");
     let (id, ep) = (run_id("rejoin"), endpoint(free_port()));
-    let domain = format!("trj{}", std::process::id());
     let args = [
         scenario("hover-step.toml"),
         "--no-bridge".into(),
@@ -246,7 +240,7 @@ fn remote_side_killed_is_a_failure_and_a_new_attach_rejoins_a_restarted_seat() {
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = spawn_remote_run(&out, &id, &ep, &args);
     let first_log = out.join("attach-1.log");
-    let mut first = spawn_attach(&ep, &id, &domain, &first_log);
+    let mut first = spawn_attach(&ep, &id, &first_log);
     wait_for_line(&first_log, "seat of run", Duration::from_secs(60));
     // Let it fly a while (the order of events matters here, not their wall time).
     std::thread::sleep(Duration::from_millis(1200));
@@ -254,7 +248,7 @@ fn remote_side_killed_is_a_failure_and_a_new_attach_rejoins_a_restarted_seat() {
     first.wait().unwrap();
     std::thread::sleep(Duration::from_millis(800));
     let second_log = out.join("attach-2.log");
-    let second = spawn_attach(&ep, &id, &domain, &second_log);
+    let second = spawn_attach(&ep, &id, &second_log);
     let o = wait_output(run, Duration::from_secs(120), "the remote run");
     let b = wait_child(second, Duration::from_secs(30), "the second dfav attach");
     assert!(
