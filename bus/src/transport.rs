@@ -115,9 +115,15 @@ const HEARTBEAT: Sizing = Sizing {
     history: 1,
 };
 
-/// A process's membership of one run: its iceoryx2 node.
-pub struct Bus {
-    node: Node<ipc::Service>,
+/// iceoryx2's thread-safe service variant: ports that are `Send` and `Sync`.
+pub type ThreadSafe = ipc_threadsafe::Service;
+
+/// A process's membership of one run: its iceoryx2 node. `S` is iceoryx2's service variant:
+/// `ipc` (the default: ports for one thread), or `ipc_threadsafe` ([`Bus::join_threadsafe`]:
+/// ports that may be used from any thread, such as a zenoh callback's). The two are the same
+/// services in shared memory; only the ports' local locking differs.
+pub struct Bus<S: Service = ipc::Service> {
+    node: Node<S>,
     run_id: String,
     role: Role,
 }
@@ -141,6 +147,19 @@ impl Bus {
     /// Join run `run_id` as `role`. Creating the node also removes what dead nodes (a `kill -9`)
     /// left behind, so a rerun needs no manual cleanup.
     pub fn join(run_id: &str, role: Role) -> Result<Bus, BusError> {
+        Bus::join_as(run_id, role)
+    }
+}
+
+impl Bus<ipc_threadsafe::Service> {
+    /// [`Bus::join`] with ports that are `Send` and `Sync` (each port takes a lock per use).
+    pub fn join_threadsafe(run_id: &str, role: Role) -> Result<Self, BusError> {
+        Bus::join_as(run_id, role)
+    }
+}
+
+impl<S: Service> Bus<S> {
+    fn join_as(run_id: &str, role: Role) -> Result<Bus<S>, BusError> {
         services::validate_run_id(run_id)?;
         quiet_iceoryx2_logs();
         clock::precise_timers();
@@ -161,7 +180,7 @@ impl Bus {
             .config(loc.config())
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
+            .create::<S>()
             .map_err(|e| location_err(context(), format!("{e:?}")))?;
         Ok(Bus {
             node,
@@ -187,7 +206,7 @@ impl Bus {
         &self,
         topic_name: &str,
         sizing: Sizing,
-    ) -> Result<Topic<T>, BusError> {
+    ) -> Result<Topic<T, S>, BusError> {
         self.topic_with(topic_name, sizing, Some(protocol_verifier()?))
     }
 
@@ -198,7 +217,7 @@ impl Bus {
         topic_name: &str,
         sizing: Sizing,
         verifier: Option<AttributeVerifier>,
-    ) -> Result<Topic<T>, BusError> {
+    ) -> Result<Topic<T, S>, BusError> {
         let name = services::service_name(&self.run_id, topic_name);
         let sname: ServiceName = name
             .as_str()
@@ -237,13 +256,13 @@ impl Bus {
         })
     }
 
-    pub fn state(&self) -> Result<Topic<StateMsg>, BusError> {
+    pub fn state(&self) -> Result<Topic<StateMsg, S>, BusError> {
         self.topic(topic::STATE, LOOP)
     }
-    pub fn mode(&self) -> Result<Topic<ModeMsg>, BusError> {
+    pub fn mode(&self) -> Result<Topic<ModeMsg, S>, BusError> {
         self.topic(topic::MODE, LOOP)
     }
-    pub fn command(&self) -> Result<Topic<CommandMsg>, BusError> {
+    pub fn command(&self) -> Result<Topic<CommandMsg, S>, BusError> {
         self.topic(topic::COMMAND, LOOP)
     }
     /// The log services: State k, Mode k and Command k as the plant saw them, republished by the
@@ -251,27 +270,27 @@ impl Bus {
     /// read these, never the loop's own services: a reader of `state`, `mode` or `command` adds
     /// a connection to every send on the loop's path (~400 instructions each in iceoryx2 0.10)
     /// and, on another core, cache lines that the loop's core must take back at every step.
-    pub fn log_state(&self) -> Result<Topic<StateMsg>, BusError> {
+    pub fn log_state(&self) -> Result<Topic<StateMsg, S>, BusError> {
         self.topic(topic::LOG_STATE, LOG)
     }
-    pub fn log_mode(&self) -> Result<Topic<ModeMsg>, BusError> {
+    pub fn log_mode(&self) -> Result<Topic<ModeMsg, S>, BusError> {
         self.topic(topic::LOG_MODE, LOG)
     }
-    pub fn log_command(&self) -> Result<Topic<CommandMsg>, BusError> {
+    pub fn log_command(&self) -> Result<Topic<CommandMsg, S>, BusError> {
         self.topic(topic::LOG_COMMAND, LOG)
     }
     /// Heartbeat of `role` (one service per role, so each has a single publisher).
-    pub fn heartbeat(&self, role: Role) -> Result<Topic<HeartbeatMsg>, BusError> {
+    pub fn heartbeat(&self, role: Role) -> Result<Topic<HeartbeatMsg, S>, BusError> {
         self.topic(&services::heartbeat_topic(role), HEARTBEAT)
     }
 
     /// The claims of seat `role` (`seat/<role>`, a joiner publishes, the launcher reads) and the
     /// launcher's answers (`seat/<role>/reply`): without the protocol attribute, so that a joiner
     /// of another version can open them and be told why it is refused ([`protocol::seat`]).
-    pub fn seat_claims(&self, role: Role) -> Result<Topic<SeatMsg>, BusError> {
+    pub fn seat_claims(&self, role: Role) -> Result<Topic<SeatMsg, S>, BusError> {
         self.topic_with(&protocol::seat_topic(role), SEAT, None)
     }
-    pub fn seat_replies(&self, role: Role) -> Result<Topic<SeatMsg>, BusError> {
+    pub fn seat_replies(&self, role: Role) -> Result<Topic<SeatMsg, S>, BusError> {
         self.topic_with(&protocol::seat_reply_topic(role), SEAT, None)
     }
 
@@ -346,21 +365,21 @@ fn explain_open_error(service: &str, err: &str, size: usize) -> BusError {
 }
 
 /// A publish-subscribe service with its wake-up event service.
-pub struct Topic<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
+pub struct Topic<T: Copy + core::fmt::Debug + ZeroCopySend + 'static, S: Service = ipc::Service> {
     name: String,
-    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
-    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
+    event: iceoryx2::service::port_factory::event::PortFactory<S>,
     /// The largest buffer a subscriber may ask for (the service's sizing).
     max_buffer: usize,
 }
 
-impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static, S: Service> Topic<T, S> {
     pub fn name(&self) -> &str {
         &self.name
     }
 
     /// The single publisher of this service. A second one is refused.
-    pub fn sender(&self) -> Result<Sender<T>, BusError> {
+    pub fn sender(&self) -> Result<Sender<T, S>, BusError> {
         let publisher = self.pubsub.publisher_builder().create().map_err(|e| {
             let e = format!("{e:?}");
             if e.contains("ExceedsMaxSupportedPublishers") {
@@ -385,6 +404,20 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
         })
     }
 
+    pub fn number_of_subscribers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory;
+        self.pubsub.dynamic_config().number_of_subscribers()
+    }
+
+    pub fn number_of_publishers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory;
+        self.pubsub.dynamic_config().number_of_publishers()
+    }
+}
+
+/// Receivers wait on a listener's file descriptor, which only the single-threaded variant's
+/// ports are used for here.
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
     /// A subscriber with a buffer of `buffer` samples (clamped to 1..=the service's largest:
     /// [`LOOP_BUFFER`] for the loop's services, [`SUBSCRIBER_BUFFER`] for the log), with a listener
     /// for event wake-ups.
@@ -440,26 +473,16 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
             last_empty_poll_ns: std::cell::Cell::new(0),
         })
     }
-
-    pub fn number_of_subscribers(&self) -> usize {
-        use iceoryx2::service::port_factory::PortFactory;
-        self.pubsub.dynamic_config().number_of_subscribers()
-    }
-
-    pub fn number_of_publishers(&self) -> usize {
-        use iceoryx2::service::port_factory::PortFactory;
-        self.pubsub.dynamic_config().number_of_publishers()
-    }
 }
 
 /// Publishing side: copies the payload into a loaned shared-memory sample and notifies listeners.
-pub struct Sender<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+pub struct Sender<T: Copy + core::fmt::Debug + ZeroCopySend + 'static, S: Service = ipc::Service> {
+    publisher: Publisher<S, T, ()>,
+    notifier: Notifier<S>,
     name: String,
 }
 
-impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sender<T> {
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static, S: Service> Sender<T, S> {
     /// Publish `value` and wake the listeners.
     pub fn send(&self, value: &T) -> Result<(), BusError> {
         self.send_silent(value)?;

@@ -21,6 +21,7 @@ compile_error!(
 );
 
 pub mod attach;
+pub mod downlink;
 pub mod error;
 pub mod floor;
 pub mod info;

@@ -4,13 +4,13 @@
 //! dfav-controller does, so it is watched, reported and failsafe-handled as the controller is
 //! (its death is the controller's death).
 //!
-//! Two threads, each with its own iceoryx2 node (ports are not `Send`):
+//! The loop's two legs, each without a thread hand-off:
 //!
-//! - the **uplink** (the calling thread) waits for Mode k, puts State k and Mode k on zenoh
-//!   (`dfav/<run>/state`, `.../mode`) the moment Mode k arrives, and tells the downlink;
-//! - the **downlink** takes each Command of the seat's holder from zenoh (a subscriber callback
-//!   copies it into a bounded channel: no allocation) and publishes it with the heartbeat
-//!   "handled k".
+//! - **up**: the uplink (the calling thread) waits for Mode k on the run's bus and puts State k
+//!   and Mode k on zenoh (`dfav/<run>/state`, `.../mode`) the moment Mode k arrives;
+//! - **down**: the zenoh callback that receives the holder's Command k publishes it on the
+//!   run's bus with the heartbeat "handled k" before it returns ([`crate::downlink`], with
+//!   ports of iceoryx2's thread-safe variant); the downlink's own thread only keeps deadlines.
 //!
 //! **One owner** ([`crate::owner`]): the first remote seat that claims the seat on
 //! `dfav/<run>/claim` holds it for the run, under a secret token in its keys; later claimants
@@ -20,7 +20,7 @@
 //! **Exact under misbehaviour.** The gateway forwards every Command of the holder unchanged and
 //! reports to the plant only "step k handled" for the step it is at: a wrong sequence number,
 //! a duplicate, a Command of a past step, a NaN or a wrong protocol version costs exactly the
-//! one Command, as on the local bus (the plant judges; `relay_commands` says how).
+//! one Command, as on the local bus (the plant judges; [`crate::downlink`] says how).
 //!
 //! **A lost seat is a failure.** Once the run has started, the holder's liveliness token going
 //! away (its session closed, its link broke, or zenoh's lease on a silent link expired) ends
@@ -34,14 +34,15 @@
 //! Command, exactly what a muted controller does: the plant counts it lost, holds, then fails
 //! safe.
 
+use crate::downlink::{Down, Downlink, DownlinkOptions};
 use crate::info::RunInfo;
 use crate::link::{self, Role as LinkRole};
-use crate::owner::{new_token, Claim, Ownership, SeatEvent, Verdict};
+use crate::owner::{new_token, Claim, Ownership, Verdict};
 use crate::wire::Payload;
 use crate::{keys, GatewayError};
-use bus::process::{Dropper, Heartbeat, PeerWatch, ProcessArgs, StopFlag, TimingMode};
-use bus::{chain_flags, clock, life, state_flags, Bus, CommandMsg, HeartbeatMsg, Role, StateMsg};
-use crossbeam_channel::{Receiver as ChanRx, RecvTimeoutError, Sender as ChanTx};
+use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
+use bus::{chain_flags, clock, state_flags, Bus, CommandMsg, HeartbeatMsg, Role, StateMsg};
+use crossbeam_channel::Sender as ChanTx;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -64,30 +65,10 @@ pub struct SeatOptions {
     pub startup: Duration,
 }
 
-/// What the downlink thread learns, in order.
-#[allow(clippy::large_enum_variant)] // on the stack, copied into a preallocated channel slot
-enum Down {
-    /// A Command from the seat's holder (any sequence number: the plant judges it).
-    Command(CommandMsg),
-    /// The holder's lockstep heartbeat: it has handled step `step` (answered Mode `step`, or
-    /// decided not to).
-    Beat { life: u32, step: u64 },
-    /// Mode k (and State k) went out on zenoh at `at_ns`; `terminal`: it is the run's last step.
-    Forwarded {
-        seq: u64,
-        at_ns: u64,
-        terminal: bool,
-    },
-    /// The holder's liveliness token appeared or went away.
-    Seat(SeatEvent),
-    /// The plant is gone or a signal arrived: nothing left to relay.
-    End,
-}
-
 /// The seat's ownership, shared by the zenoh callbacks and the downlink.
-type Owners = Arc<Mutex<Ownership>>;
+pub(crate) type Owners = Arc<Mutex<Ownership>>;
 
-fn lock(o: &Owners) -> std::sync::MutexGuard<'_, Ownership> {
+pub(crate) fn lock_owners(o: &Owners) -> std::sync::MutexGuard<'_, Ownership> {
     o.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
@@ -120,29 +101,41 @@ pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
         &args.run_id,
         protocol::PROTOCOL_VERSION,
     )));
-    let (tx, rx) = crossbeam_channel::bounded::<Down>(256);
-    let zenoh = declare_sim_side(&session, &info, &owners, &tx)?;
+    let downlink = Downlink::open(
+        DownlinkOptions {
+            run_id: args.run_id.clone(),
+            mode: args.mode,
+            drop_every: args.drop_every,
+            link_timeout: opts.link_timeout,
+            startup: opts.startup,
+        },
+        Arc::clone(&owners),
+    )?;
+    let zenoh = declare_sim_side(&session, &info, &owners, &downlink)?;
     let (up_ready_tx, up_ready_rx) = crossbeam_channel::bounded::<()>(1);
-    let down_ended = Arc::new(AtomicBool::new(false));
     let down = {
-        let opts = opts.clone();
-        let stop = stop.clone();
-        let (owners, ended) = (Arc::clone(&owners), Arc::clone(&down_ended));
+        let (stop, downlink, run) = (stop.clone(), Arc::clone(&downlink), args.run_id.clone());
         std::thread::Builder::new()
             .name("downlink".into())
             .spawn(move || {
-                let r = downlink(&opts, &rx, &up_ready_rx, &owners, &stop);
-                ended.store(true, Ordering::Release);
-                r
+                up_ready_rx.recv().map_err(|_| GatewayError::Thread {
+                    what: "the uplink could not start",
+                    source: None,
+                })?;
+                eprintln!(
+                    "dfav-gateway: waiting for a remote seat to claim {} (dfav attach controller, or a seat of the Python package)",
+                    keys::claim(&run)
+                );
+                downlink.run(&stop)
             })
             .map_err(|e| GatewayError::Thread {
                 what: "cannot start the downlink thread",
                 source: Some(e),
             })?
     };
-    let up = uplink(&session, opts, h, &tx, up_ready_tx, &stop, &down_ended);
+    let up = uplink(&session, opts, h, &downlink, up_ready_tx, &stop);
     if up.is_err() {
-        let _ = tx.send(Down::End);
+        downlink.deliver(Down::End);
     }
     let down = down.join().map_err(|_| GatewayError::Thread {
         what: "the downlink thread panicked",
@@ -158,7 +151,7 @@ pub fn serve(opts: &SeatOptions) -> Result<(), GatewayError> {
 /// The seat's ownership at the end, into `seat.json` beside the run's scenario (the run
 /// folder), which the launcher puts into report.json; and one line when anything was ignored.
 fn report_ownership(args: &ProcessArgs, owners: &Owners) {
-    let o = lock(owners);
+    let o = lock_owners(owners);
     if o.foreign_commands + o.foreign_tokens + o.refused_claims > 0 {
         eprintln!(
             "dfav-gateway: ignored {} Command(s) and {} seat token(s) from sessions other than the seat's holder; refused {} claim(s)",
@@ -190,7 +183,7 @@ fn declare_sim_side(
     session: &Session,
     info: &RunInfo,
     owners: &Owners,
-    tx: &ChanTx<Down>,
+    downlink: &Arc<Downlink>,
 ) -> Result<SimSide, GatewayError> {
     let run = &info.run_id;
     let description = info.to_json();
@@ -215,7 +208,7 @@ fn declare_sim_side(
                     .unwrap_or_default();
                 let verdict = match (Claim::from_json(&text), new_token()) {
                     (Ok(claim), Ok(token)) => {
-                        let v = lock(&owners).claim(&claim, clock::now_ns(), token);
+                        let v = lock_owners(&owners).claim(&claim, clock::now_ns(), token);
                         match &v {
                             Verdict::Granted { .. } => {
                                 eprintln!("dfav-gateway: seat granted to {}", claim.name)
@@ -247,14 +240,18 @@ fn declare_sim_side(
         .wait()
         .map_err(|e| GatewayError::zenoh("liveliness token", e))?;
     let seat = {
-        let (owners, tx, prefix) = (Arc::clone(owners), tx.clone(), keys::seat_alive(run));
+        let (owners, tx, prefix) = (
+            Arc::clone(owners),
+            Arc::clone(downlink),
+            keys::seat_alive(run),
+        );
         session
             .liveliness()
             .declare_subscriber(keys::any_seat_alive(run))
             .history(true)
             .callback(move |s| {
                 let present = s.kind() == SampleKind::Put;
-                let mut o = lock(&owners);
+                let mut o = lock_owners(&owners);
                 let event = match keys::token_in(s.key_expr().as_str(), &prefix) {
                     Some(token) => o.seat_token(token, present),
                     None => {
@@ -266,20 +263,20 @@ fn declare_sim_side(
                 };
                 drop(o);
                 if let Some(e) = event {
-                    let _ = tx.send(Down::Seat(e));
+                    tx.deliver(Down::Seat(e));
                 }
             })
             .wait()
             .map_err(|e| GatewayError::zenoh("liveliness subscriber", e))?
     };
     let commands = {
-        let (owners, tx, prefix) = (Arc::clone(owners), tx.clone(), keys::command(run));
+        let (owners, tx, prefix) = (Arc::clone(owners), Arc::clone(downlink), keys::command(run));
         let warned = AtomicBool::new(false);
         session
             .declare_subscriber(keys::any_command(run))
             .callback(move |s| {
                 let key = s.key_expr().as_str();
-                if !lock(&owners).is_holders(keys::token_in(key, &prefix)) {
+                if !lock_owners(&owners).is_holders(keys::token_in(key, &prefix)) {
                     if !warned.swap(true, Ordering::Relaxed) {
                         eprintln!("dfav-gateway: a Command put on {key} by a session that does not hold the seat: ignored (all such puts are counted in seat.json)");
                     }
@@ -287,7 +284,8 @@ fn declare_sim_side(
                 }
                 match CommandMsg::read(&s.payload().to_bytes()) {
                     Ok(c) => {
-                        let _ = tx.send(Down::Command(c));
+                        // On the run's bus before this callback returns.
+                        tx.deliver(Down::Command(c));
                     }
                     Err(e) => eprintln!("dfav-gateway: dropped {e} from the seat's holder"),
                 }
@@ -298,17 +296,17 @@ fn declare_sim_side(
     let beats = {
         let (owners, tx, prefix) = (
             Arc::clone(owners),
-            tx.clone(),
+            Arc::clone(downlink),
             protocol::service_name(run, "beat"),
         );
         session
             .declare_subscriber(keys::any_beat(run))
             .callback(move |s| {
-                if !lock(&owners).holds(keys::token_in(s.key_expr().as_str(), &prefix)) {
+                if !lock_owners(&owners).holds(keys::token_in(s.key_expr().as_str(), &prefix)) {
                     return;
                 }
                 if let Ok(hb) = HeartbeatMsg::read(&s.payload().to_bytes()) {
-                    let _ = tx.send(Down::Beat {
+                    tx.deliver(Down::Beat {
                         life: hb.life,
                         step: hb.step,
                     });
@@ -342,10 +340,9 @@ fn uplink(
     session: &Session,
     opts: &SeatOptions,
     h: f64,
-    tx: &ChanTx<Down>,
+    downlink: &Downlink,
     ready: ChanTx<()>,
     stop: &StopFlag,
-    down_ended: &AtomicBool,
 ) -> Result<(), GatewayError> {
     let args = &opts.args;
     let run = &args.run_id;
@@ -367,20 +364,20 @@ fn uplink(
     // The last State put on zenoh (a resample Mode needs the resample State).
     let mut sent: Option<StateMsg> = None;
     loop {
-        if down_ended.load(Ordering::Acquire) {
+        if downlink.ended() {
             // The downlink ended first (the seat is lost): nothing goes out any more.
             return Ok(());
         }
         let Some(mode) = modes.recv_timeout(slice, args.wait)? else {
             if stop.stopped() {
-                let _ = tx.send(Down::End);
+                downlink.deliver(Down::End);
                 return Err(GatewayError::Stopped);
             }
 
             plant.poll();
             if !plant.alive() {
                 eprintln!("dfav-gateway: the plant is gone: nothing left to relay");
-                let _ = tx.send(Down::End);
+                downlink.deliver(Down::End);
                 return Ok(());
             }
             continue;
@@ -407,13 +404,15 @@ fn uplink(
             put(&state_pub, s.bytes(), "state")?;
             sent = Some(s);
         }
-        put(&mode_pub, mode.bytes(), "mode")?;
         let terminal = sent.is_some_and(|s| s.header.seq == k && s.is_terminal());
-        let _ = tx.send(Down::Forwarded {
+        // The downlink awaits Command k before Mode k goes out: the answer, which the zenoh
+        // callback delivers, may come before this thread is back from the put.
+        downlink.deliver(Down::Forwarded {
             seq: k,
             at_ns: clock::now_ns(),
             terminal,
         });
+        put(&mode_pub, mode.bytes(), "mode")?;
         if terminal {
             return Ok(());
         }
@@ -425,253 +424,4 @@ fn put(publisher: &Publisher<'_>, bytes: &[u8], what: &str) -> Result<(), Gatewa
         .put(bytes)
         .wait()
         .map_err(|e| GatewayError::zenoh(format!("put {what}"), e))
-}
-
-/// Where the downlink is in the run.
-struct DownState {
-    /// Mode k is out and Command k has not come: (k, when to give up on it, lockstep).
-    pending: Option<(u64, u64)>,
-    /// The holder, while its liveliness token is there.
-    seat: Option<String>,
-    started: bool,
-    /// The last Mode forwarded.
-    forwarded: u64,
-    terminal: Option<u64>,
-    /// The holder's liveliness token went away mid-run: its name, and when it counts as lost
-    /// (what it sent before leaving may still be on the way, and so may the run's last Mode).
-    lost: Option<(String, u64)>,
-}
-
-/// How long the terminal Command may come after its seat's liveliness token went away (zenoh
-/// sends the token's end at a higher priority than the puts before it, and the downlink learns
-/// that a Mode went out only once its put returned: either may come after the token's end).
-const TERMINAL_GRACE: Duration = Duration::from_millis(500);
-
-/// How the downlink ends: the run relayed to its end, or the seat lost.
-enum Ended {
-    Done(u64),
-    SeatLost { name: String, step: u64 },
-}
-
-fn downlink(
-    opts: &SeatOptions,
-    rx: &ChanRx<Down>,
-    up_ready: &ChanRx<()>,
-    owners: &Owners,
-    stop: &StopFlag,
-) -> Result<(), GatewayError> {
-    let args = &opts.args;
-    let bus = Bus::join(&args.run_id, Role::Controller)?;
-    let commands = bus.command()?.sender()?;
-    let mut heartbeat = Heartbeat::new(&bus)?;
-    up_ready.recv().map_err(|_| GatewayError::Thread {
-        what: "the uplink could not start",
-        source: None,
-    })?;
-    eprintln!(
-        "dfav-gateway: waiting for a remote seat to claim {} (dfav attach controller, or a seat of the Python package)",
-        keys::claim(&args.run_id)
-    );
-    let ended = relay_commands(opts, rx, owners, stop, &commands, &mut heartbeat)?;
-    match ended {
-        Ended::Done(k) => {
-            heartbeat.beat(life::DONE, k);
-            Ok(())
-        }
-        Ended::SeatLost { name, step } => {
-            heartbeat.beat(life::FAILED, step);
-            Err(GatewayError::Gone(format!(
-                "remote seat {name} gone at step {step} (its zenoh session closed, its link was lost or it withdrew its liveliness token): the controller's seat is empty"
-            )))
-        }
-    }
-}
-
-/// Each Command of the seat's holder to the bus with its "handled" beat, until the run's end.
-///
-/// Lockstep, for Command k awaited (Mode k is out): a Command numbered k, or wrongly numbered
-/// ahead, is the seat's answer to Mode k (the plant applies the one and rejects the other, as
-/// Command k lost); one numbered behind (a duplicate, a past step) goes to the plant, which
-/// discards it, and Command k is still awaited; the holder's heartbeat "step k handled" without
-/// a Command k means it sent none. The beat this process publishes for the plant is always "k
-/// handled", never a wrong number: the plant's count of lost Commands is the local seat's.
-fn relay_commands(
-    opts: &SeatOptions,
-    rx: &ChanRx<Down>,
-    owners: &Owners,
-    stop: &StopFlag,
-    commands: &bus::Sender<CommandMsg>,
-    heartbeat: &mut Heartbeat,
-) -> Result<Ended, GatewayError> {
-    let args = &opts.args;
-    let mut drop = Dropper::new(args.drop_every);
-    let lockstep = args.mode == TimingMode::Lockstep;
-    let mut st = DownState {
-        pending: None,
-        seat: None,
-        started: false,
-        forwarded: 0,
-        terminal: None,
-        lost: None,
-    };
-    let startup_end = clock::now_ns() + opts.startup.as_nanos() as u64;
-    loop {
-        let now = clock::now_ns();
-        if let Some((name, deadline)) = st.lost.take() {
-            if now >= deadline {
-                return Ok(Ended::SeatLost {
-                    name,
-                    step: st.pending.map_or(st.forwarded, |(k, _)| k),
-                });
-            }
-            st.lost = Some((name, deadline));
-        }
-        // Before the first step: READY every 5 ms once a seat is there (the plant starts then).
-        let wait_ns = match st.pending {
-            _ if !st.started => 5_000_000,
-            // Sliced, so that a signal is seen while Command k is awaited without a limit.
-            Some((_, until)) => until.saturating_sub(now).clamp(1, 50_000_000),
-            None => 50_000_000,
-        };
-        let wait_ns = st
-            .lost
-            .as_ref()
-            .map_or(wait_ns, |(_, d)| wait_ns.min(d.saturating_sub(now).max(1)));
-        // Step `answered` is handled: beat it for the plant; the terminal one ends the relay.
-        let answered = |st: &mut DownState, k: u64, heartbeat: &mut Heartbeat| {
-            st.pending = None;
-            heartbeat.handled(k, args.mode);
-            st.terminal.is_some_and(|t| k >= t)
-        };
-        match rx.recv_timeout(Duration::from_nanos(wait_ns)) {
-            Ok(Down::Command(c)) => {
-                let seq = c.header.seq;
-                if !drop.drop_this() {
-                    commands.send(&c)?;
-                }
-                if let Some((k, _)) = st.pending.filter(|&(k, _)| seq >= k) {
-                    if answered(&mut st, k, heartbeat) {
-                        return Ok(Ended::Done(k));
-                    }
-                }
-            }
-            Ok(Down::Beat { life: l, step }) => {
-                if l != life::RUNNING {
-                    continue;
-                }
-                if let Some((k, _)) = st.pending.filter(|&(k, _)| step >= k) {
-                    if answered(&mut st, k, heartbeat) {
-                        return Ok(Ended::Done(k));
-                    }
-                }
-            }
-            Ok(Down::Forwarded {
-                seq,
-                at_ns,
-                terminal,
-            }) => {
-                if !st.started {
-                    st.started = true;
-                    lock(owners).start();
-                }
-                st.forwarded = seq;
-                if terminal {
-                    st.terminal = Some(seq);
-                }
-                if lockstep && st.seat.is_none() {
-                    // No seat yet (a sim side restarted mid-run): nothing will answer; the
-                    // plant counts Command k lost at once, holds, then fails safe.
-                    if answered(&mut st, seq, heartbeat) {
-                        return Ok(Ended::Done(seq));
-                    }
-                    continue;
-                }
-                let limit = if lockstep {
-                    opts.link_timeout
-                } else {
-                    // Realtime: the plant does not wait; only the terminal step is waited for.
-                    Some(Duration::from_secs(1))
-                };
-                let until = limit.map_or(u64::MAX, |l| at_ns + l.as_nanos() as u64);
-                st.pending = Some((seq, until));
-            }
-            Ok(Down::Seat(event)) => match event {
-                SeatEvent::Joined(name) => {
-                    eprintln!("dfav-gateway: remote seat {name} joined");
-                    st.seat = Some(name);
-                    if st.started {
-                        // A sim side started mid-run (a restart): the plant counts the
-                        // controller back once it announces READY.
-                        heartbeat.beat(life::READY, st.forwarded);
-                    }
-                }
-                SeatEvent::LeftBeforeStart(name) => {
-                    eprintln!("dfav-gateway: remote seat {name} left before the run started: the seat is free again");
-                    st.seat = None;
-                }
-                SeatEvent::Lost(name) => {
-                    st.seat = None;
-                    if st.terminal.is_some() {
-                        // It left after the run's last Mode: the run is over for it too. Its
-                        // last Command may still be on the way (zenoh sends the token's end
-                        // at a higher priority than the put before it): wait for it a while.
-                        let grace = clock::now_ns() + TERMINAL_GRACE.as_nanos() as u64;
-                        match st.pending {
-                            Some((k, until)) => st.pending = Some((k, until.min(grace))),
-                            None => return Ok(Ended::Done(st.forwarded)),
-                        }
-                        continue;
-                    }
-                    if !lockstep {
-                        // Realtime: the plant does not wait; the seat is lost at once.
-                        return Ok(Ended::SeatLost {
-                            name,
-                            step: st.pending.map_or(st.forwarded, |(k, _)| k),
-                        });
-                    }
-                    // Lockstep (the plant waits, so the wait changes no step): lost once what it
-                    // sent before leaving, and the run's last Mode, had their time to come.
-                    st.lost = Some((name, clock::now_ns() + TERMINAL_GRACE.as_nanos() as u64));
-                }
-            },
-            Ok(Down::End) | Err(RecvTimeoutError::Disconnected) => {
-                return Ok(Ended::Done(st.forwarded))
-            }
-            Err(RecvTimeoutError::Timeout) => {
-                if !st.started {
-                    if st.seat.is_some() {
-                        heartbeat.beat(life::READY, 0);
-                    } else if clock::now_ns() > startup_end {
-                        return Err(GatewayError::Timeout {
-                            waiting: format!(
-                                "for a remote seat to claim {} (dfav attach controller)",
-                                keys::claim(&args.run_id)
-                            ),
-                            seconds: opts.startup.as_secs_f64(),
-                        });
-                    }
-                    if stop.stopped() {
-                        return Err(GatewayError::Stopped);
-                    }
-                    continue;
-                }
-                if let Some((k, until)) = st.pending {
-                    if clock::now_ns() >= until {
-                        if lockstep {
-                            eprintln!(
-                                "dfav-gateway: Command {k} did not come within {} ms: step reported handled without it (the plant holds, then fails safe)",
-                                opts.link_timeout.unwrap_or_default().as_millis()
-                            );
-                        }
-                        if answered(&mut st, k, heartbeat) {
-                            return Ok(Ended::Done(k));
-                        }
-                    }
-                }
-                if stop.stopped() {
-                    return Err(GatewayError::Stopped);
-                }
-            }
-        }
-    }
 }

@@ -36,7 +36,8 @@ fn tag() -> String {
 }
 
 /// `dfav run hover-step` realtime 1 kHz for `duration` s; with `endpoint`, its controller seat
-/// served there and taken by a `dfav attach` in a domain of its own. The report.
+/// served there and taken by a `dfav attach`, which flies the stock law in its zenoh callback.
+/// The report.
 fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let t = tag();
@@ -70,12 +71,6 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report,
                     ep,
                     "--run-id",
                     &run_id,
-                ])
-                .args([
-                    "--domain",
-                    &format!("b{}", clock::now_ns() % 1_000_000_000),
-                    "--wait",
-                    wait,
                 ])
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
@@ -192,7 +187,7 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
     let hop = |r: &Report, name: &str| r.latency(name, "p50_us");
     // Where the closed loop's p50 goes, stage by stage, locally and over zenoh. On one host the
     // stamps share one clock, so the two hops that cross the link (Mode to the controller,
-    // Command to the plant) carry it whole: gateway, zenoh, the remote side's relay and its bus.
+    // Command to the plant) carry it whole: the sim side's gateway callbacks and zenoh both ways.
     let stages = |side: fn(&Round) -> &Report| -> Vec<Value> {
         STAGES
             .iter()
@@ -240,7 +235,7 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
             "cyclictest": {"p50_us": r.3["p50_us"], "p99_us": r.3["p99_us"], "late_wakeups": r.3["over_one_period"]},
         })).collect::<Vec<_>>(),
     });
-    let ratio = num(&figures, &["remote", "p99_us"]) / num(&figures, &["floor", "p99_us"]);
+    let ratio = |p: &str| num(&figures, &["remote", p]) / num(&figures, &["floor", p]);
     println!(
         "{:<28} {:>10} {:>10} {:>8}",
         "closed loop, 1 kHz", "p50 µs", "p99 µs", "misses"
@@ -272,7 +267,11 @@ pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
         );
     }
     print_stages(&figures);
-    println!("loop over zenoh / floor, p99: {ratio:.2} (target <= 1.3)");
+    println!(
+        "loop over zenoh / floor: p50 {:.2}, p99 {:.2} (target <= 1.3 each)",
+        ratio("p50_us"),
+        ratio("p99_us")
+    );
     if let Some(path) = &a.json {
         write_json(path, &figures)?;
     }
@@ -308,7 +307,7 @@ fn print_stages(figures: &Value) {
     let legs = at("remote", 3) + at("remote", 5);
     let floor = num(figures, &["floor", "p50_us"]);
     println!(
-        "  the two link legs: {legs:.1} µs against the floor's round trip {floor:.1}: the relays (gateway, remote side) add {:.1}",
+        "  the two link legs: {legs:.1} µs against the floor's round trip {floor:.1}: the gateway's callbacks and the remote side's law add {:.1}",
         legs - floor
     );
 }

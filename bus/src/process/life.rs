@@ -42,8 +42,8 @@ impl StopFlag {
 /// or controller has no idle moment of its own: right after the step's message a beat sits on
 /// the loop's critical path, and on a timer half a period later it still costs a 10 kHz loop its
 /// p99 (docs/performance.md, "Heartbeats in realtime", has the measurements).
-pub struct Heartbeat {
-    sender: Sender<HeartbeatMsg>,
+pub struct Heartbeat<S: iceoryx2::prelude::Service = iceoryx2::prelude::ipc::Service> {
+    sender: Sender<HeartbeatMsg, S>,
     role: Role,
     seq: u64,
     pid: u32,
@@ -53,8 +53,8 @@ pub struct Heartbeat {
     pending: Option<u64>,
 }
 
-impl Heartbeat {
-    pub fn new(bus: &Bus) -> Result<Heartbeat, BusError> {
+impl<S: iceoryx2::prelude::Service> Heartbeat<S> {
+    pub fn new(bus: &Bus<S>) -> Result<Heartbeat<S>, BusError> {
         let sender = bus.heartbeat(bus.role())?.sender()?;
         Ok(Heartbeat {
             sender,
@@ -68,7 +68,7 @@ impl Heartbeat {
 
     /// Realtime beats ([`Heartbeat::after_step`]) at `rate_hz`: one every
     /// [`REALTIME_BEAT_PERIOD_S`], and at most every [`REALTIME_BEAT_EVERY`] steps.
-    pub fn paced(mut self, rate_hz: f64) -> Heartbeat {
+    pub fn paced(mut self, rate_hz: f64) -> Heartbeat<S> {
         self.every = realtime_beat_every(rate_hz);
         self
     }
