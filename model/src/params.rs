@@ -3,19 +3,23 @@
 //! Geometry conventions (docs/model.md section 1): body coordinates are (lateral along e, axial along b).
 //! A contact point sits at (+lateral, −below), the flap-force point P_F at (0, −d).
 
+use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 use std::fmt;
 
 /// Position of a contact point in body coordinates: `lateral` along e (towards +x at phi = 0),
 /// `below` the CoM along -b. Both in metres, positive.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ContactPoint {
     pub lateral: f64,
     pub below: f64,
 }
 
-/// Physical parameters of the DFAV, SI units. Defaults are docs/model.md section 4.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Physical parameters of the DFAV, SI units. Defaults are docs/model.md section 4. A scenario
+/// file's `[vehicle]` table is this struct: every field optional, its default here.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 #[allow(non_snake_case)]
 pub struct Params {
     pub m: f64,

@@ -17,7 +17,7 @@ use std::path::Path;
 pub struct Report {
     pub dfav_version: String,
     pub scenario: ScenarioInfo,
-    /// The vehicle's parameters as the scenario resolved them (scenario::Vehicle).
+    /// The vehicle's parameters as the scenario resolved them (model::params::Params, `[vehicle]`).
     pub parameters: Value,
     /// The model's variants and options (scenario::Model).
     pub model: Value,

@@ -10,7 +10,7 @@ pub use control::*;
 pub use imperfect::{GuardFilter, Guards, Jitter, Link, Noise, Sensors, MEASURED_FIELDS};
 pub use validate::*;
 
-use model::params::{ContactPoint, Guard, MotorModel, Params, Variant};
+use model::params::{Guard, MotorModel, Params, Variant};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -24,7 +24,8 @@ pub struct Scenario {
     /// Horizon in seconds of simulation time.
     pub duration: f64,
     pub sim: Sim,
-    pub vehicle: Vehicle,
+    /// `[vehicle]`: every parameter of docs/model.md section 4.
+    pub vehicle: Params,
     pub motor: Motor,
     pub model: ModelCfg,
     pub world: World,
@@ -58,7 +59,7 @@ impl Default for Scenario {
             description: String::new(),
             duration: 5.0,
             sim: Sim::default(),
-            vehicle: Vehicle::default(),
+            vehicle: Params::default(),
             motor: Motor::default(),
             model: ModelCfg::default(),
             world: World::default(),
@@ -91,80 +92,6 @@ impl Default for Sim {
             rate: 1000.0,
             substeps: 10,
             end_on: vec!["Fault".into(), "SING".into()],
-        }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Point {
-    pub lateral: f64,
-    pub below: f64,
-}
-
-/// `[vehicle]`: every parameter of docs/model.md section 4.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-#[allow(non_snake_case)]
-pub struct Vehicle {
-    pub m: f64,
-    pub J: f64,
-    pub g: f64,
-    pub d: f64,
-    pub k_F: f64,
-    pub u_F_max: f64,
-    pub u_M_max: f64,
-    pub foot: Point,
-    pub bumper: Point,
-    pub lambda_V: f64,
-    pub lambda_H: f64,
-}
-
-impl Default for Vehicle {
-    fn default() -> Self {
-        let p = Params::default();
-        Vehicle {
-            m: p.m,
-            J: p.J,
-            g: p.g,
-            d: p.d,
-            k_F: p.k_F,
-            u_F_max: p.u_F_max,
-            u_M_max: p.u_M_max,
-            foot: Point {
-                lateral: p.foot.lateral,
-                below: p.foot.below,
-            },
-            bumper: Point {
-                lateral: p.bumper.lateral,
-                below: p.bumper.below,
-            },
-            lambda_V: p.lambda_V,
-            lambda_H: p.lambda_H,
-        }
-    }
-}
-
-impl Vehicle {
-    pub fn params(&self) -> Params {
-        Params {
-            m: self.m,
-            J: self.J,
-            g: self.g,
-            d: self.d,
-            k_F: self.k_F,
-            u_F_max: self.u_F_max,
-            u_M_max: self.u_M_max,
-            foot: ContactPoint {
-                lateral: self.foot.lateral,
-                below: self.foot.below,
-            },
-            bumper: ContactPoint {
-                lateral: self.bumper.lateral,
-                below: self.bumper.below,
-            },
-            lambda_V: self.lambda_V,
-            lambda_H: self.lambda_H,
         }
     }
 }
@@ -488,7 +415,7 @@ impl Scenario {
 
     /// Model parameters of `[vehicle]`.
     pub fn params(&self) -> Params {
-        self.vehicle.params()
+        self.vehicle
     }
 
     /// The stock supervisor's guard filter for this scenario's sensors and rate (`[guards]`,
