@@ -6,6 +6,8 @@
 //! - [`seat`]: the handshake by which a process `dfav run` did not start takes a role;
 //! - [`layout`]: every message's layout and the constants as data, from which [`generate`]
 //!   writes the C header `include/dfav.h` and the Python structures `python/dfav/wire.py`;
+//! - [`pairing`]: State k, Mode k and Command k gathered into one step as a subscriber receives
+//!   them (the recorder's rows, the viewer-bridge's records);
 //! - [`applied`]: the inputs a recorded run's plant applied, read back from its trace.csv (what
 //!   `dfav replay` flies again);
 //! - [`services`]: the service names of one run (`dfav/<run-id>/<topic>`), the node names, the
@@ -66,6 +68,7 @@ pub mod applied;
 pub mod generate;
 pub mod layout;
 pub mod messages;
+pub mod pairing;
 pub mod seat;
 pub mod services;
 

@@ -9,7 +9,7 @@ use crate::timeline::{EventEntry, ModeEntry, PhaseEntry};
 use bus::process::Heartbeat;
 use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
 use model::signals::{flags, EventKind, Law, PlantMode};
-use std::collections::BTreeMap;
+use protocol::pairing::{Paired, StepPairing};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -202,13 +202,26 @@ impl Progress {
     }
 }
 
+/// Each contact inside a step: its instant and the inputs in force before it (from the resample
+/// State the plant publishes there).
+type Contacts = Vec<(f64, f64, f64)>;
+
 struct Row {
     state: StateMsg,
     mode: Option<ModeMsg>,
     command: Option<CommandMsg>,
-    /// Each contact inside the step: its instant and the inputs in force before it (from the
-    /// resample State the plant publishes there).
-    resamples: Vec<(f64, f64, f64)>,
+    resamples: Contacts,
+}
+
+impl From<Paired<Contacts>> for Row {
+    fn from(p: Paired<Contacts>) -> Row {
+        Row {
+            state: p.state,
+            mode: p.mode,
+            command: p.command,
+            resamples: p.extra,
+        }
+    }
 }
 
 pub struct Recorder {
@@ -219,10 +232,9 @@ pub struct Recorder {
     trace: BufWriter<File>,
     /// timing.csv: the timing of every step, beside the trace (not deterministic, so not in it).
     timing: BufWriter<File>,
-    pending: BTreeMap<u64, Row>,
-    orphans_mode: BTreeMap<u64, ModeMsg>,
-    orphans_cmd: BTreeMap<u64, CommandMsg>,
-    last_state_seq: Option<u64>,
+    /// The rows not yet written: State k, Mode k, Command k as they come, and the contacts
+    /// inside step k (protocol::pairing, as the viewer-bridge pairs them).
+    steps: StepPairing<Contacts>,
     rec: Recording,
     phase_names: Vec<String>,
     period_ns: i64,
@@ -398,10 +410,7 @@ impl Recorder {
             commands,
             heartbeat,
             trace,
-            pending: BTreeMap::new(),
-            orphans_mode: BTreeMap::new(),
-            orphans_cmd: BTreeMap::new(),
-            last_state_seq: None,
+            steps: StepPairing::default(),
             rec: Recording {
                 steps: 0,
                 modes: vec![],
@@ -469,16 +478,17 @@ impl Recorder {
             };
             if let Ok(Some(s)) = got_state {
                 self.on_state(s);
-            } else if self.last_state_seq.is_none() {
+            } else if self.steps.states.last().is_none() {
                 self.heartbeat.beat(life::READY, 0);
             }
             self.drain();
-            if let Some(last) = self.last_state_seq {
+            if let Some(last) = self.steps.states.last() {
                 progress.started.store(true, Ordering::Relaxed);
                 progress.t_us.store(
-                    self.pending
-                        .get(&last)
-                        .map(|r| (r.state.t * 1e6) as u64)
+                    self.steps
+                        .slot(last)
+                        .and_then(|r| r.state)
+                        .map(|s| (s.t * 1e6) as u64)
                         .unwrap_or(0),
                     Ordering::Relaxed,
                 );
@@ -488,16 +498,18 @@ impl Recorder {
                 }
             }
             // Flow control: report progress (the plant stays within a window of it in lockstep).
-            if let Some(last) = self.last_state_seq {
+            if let Some(last) = self.steps.states.last() {
                 if last >= last_beat + 32 || self.rec.terminal_seen {
                     self.heartbeat.beat(life::RUNNING, last);
                     last_beat = last;
                 }
             }
             let terminal_complete = self
-                .last_state_seq
-                .and_then(|k| self.pending.get(&k))
-                .is_some_and(|r| r.state.is_terminal() && r.mode.is_some() && r.command.is_some());
+                .steps
+                .states
+                .last()
+                .and_then(|k| self.steps.slot(k))
+                .is_some_and(|r| r.is_complete() && r.state.is_some_and(|s| s.is_terminal()));
             let terminal_waited_out =
                 terminal_at.is_some_and(|t0| clock::now_ns() - t0 > 1_000_000_000);
             if terminal_complete || terminal_waited_out || progress.stop.load(Ordering::Relaxed) {
@@ -509,7 +521,7 @@ impl Recorder {
         let _ = self.trace.flush();
         let _ = self.timing.flush();
         self.heartbeat
-            .beat(life::DONE, self.last_state_seq.unwrap_or(0));
+            .beat(life::DONE, self.steps.states.last().unwrap_or(0));
         let ports = RecorderPorts {
             bus: self.bus,
             states: self.states,
@@ -532,12 +544,7 @@ impl Recorder {
                 continue;
             }
             self.rec.hygiene.on_mode(&m);
-            match self.pending.get_mut(&m.header.seq) {
-                Some(row) => row.mode = Some(m),
-                None => {
-                    self.orphans_mode.insert(m.header.seq, m);
-                }
-            }
+            self.steps.push_mode(m);
         }
         while let Ok(Some(c)) = self.commands.try_recv() {
             if resampled(c.flags) {
@@ -551,17 +558,12 @@ impl Recorder {
             if c.order_flags & bus::order_flags::FELL_BACK != 0 {
                 self.rec.order_fallback_at_step.get_or_insert(c.header.seq);
             }
-            match self.pending.get_mut(&c.header.seq) {
-                Some(row) => row.command = Some(c),
-                None => {
-                    self.orphans_cmd.insert(c.header.seq, c);
-                }
-            }
+            self.steps.push_command(c);
         }
         // Row k needs State k+1 (it carries Command k's chain timing) and Command k, which the
         // plant logs once it has it: at step k, or when it finally arrives after a stall (see
         // ROW_LAG).
-        if let Some(last) = self.last_state_seq {
+        if let Some(last) = self.steps.states.last() {
             self.flush_rows(last.saturating_sub(ROW_LAG));
         }
     }
@@ -571,59 +573,37 @@ impl Recorder {
         if s.flags & bus::state_flags::RESAMPLE != 0 {
             // State k again, at a contact inside step k: no row of its own; the inputs in force
             // up to it go into row k, and it is kept for the contact figures.
-            if let Some(row) = self.pending.get_mut(&k) {
-                row.resamples.push((s.t, s.u_m_cmd, s.u_f));
+            if let Some(contacts) = self.steps.extra_mut(k) {
+                contacts.push((s.t, s.u_m_cmd, s.u_f));
             }
             self.contact_state = Some(s);
             return;
         }
         self.rec.hygiene.recorder_invalid[0] += u64::from(s.validate().is_err());
-        if let Some(prev) = self.last_state_seq {
-            if k <= prev {
-                return;
-            }
-            self.rec.gaps += k - prev - 1;
-        } else if k > 0 {
-            self.rec.gaps += k;
+        if !self.steps.push_state(s) {
+            return;
         }
-        self.last_state_seq = Some(k);
-        let mode = self.orphans_mode.remove(&k);
-        let command = self.orphans_cmd.remove(&k);
+        self.rec.gaps = self.steps.states.gaps;
         if s.is_terminal() {
             self.rec.terminal_seen = true;
         }
-        self.pending.insert(
-            k,
-            Row {
-                state: s,
-                mode,
-                command,
-                resamples: vec![],
-            },
-        );
     }
 
     /// Write every pending row with seq < `before`, in order.
     fn flush_rows(&mut self, before: u64) {
-        while let Some((&k, _)) = self.pending.first_key_value() {
-            if k >= before {
-                break;
-            }
-            let row = self.pending.remove(&k).expect("key exists");
+        while let Some(row) = self.steps.pop_first_if(|k, _| k < before) {
+            let row = Row::from(row);
+            let k = row.state.header.seq;
             self.absorb(&row);
             // One write per row: the buffer only ever holds whole rows when it spills to disk.
             let mut line = Vec::with_capacity(512);
-            let next = self.pending.get(&(k + 1)).map(|r| &r.state);
+            let next = self.steps.slot(k + 1).and_then(|r| r.state.as_ref());
             let _ = write_row(&mut line, &row, next, &self.columns);
             let _ = self.trace.write_all(&line);
             line.clear();
             let _ = write_timing_row(&mut line, &row.state, next);
             let _ = self.timing.write_all(&line);
         }
-        self.orphans_mode
-            .retain(|k, _| *k >= before.min(u64::MAX - 1));
-        self.orphans_cmd
-            .retain(|k, _| *k >= before.min(u64::MAX - 1));
     }
 
     /// Update the report's collections with one complete row.
@@ -883,6 +863,7 @@ fn opt(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::collections::BTreeMap;
 
     #[test]
     fn applied_flags_are_named_and_the_states_own_are_left_out() {

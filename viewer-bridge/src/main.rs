@@ -49,9 +49,9 @@ fn main() -> ExitCode {
     }
 
     fanout.finish(&mut summary);
-    summary.bus_gaps = reader.pairing.states.gaps;
-    summary.mode_gaps = reader.pairing.modes.gaps;
-    summary.command_gaps = reader.pairing.commands.gaps;
+    summary.bus_gaps = reader.pairing.states().gaps;
+    summary.mode_gaps = reader.pairing.modes().gaps;
+    summary.command_gaps = reader.pairing.commands().gaps;
     summary.cpu_s = cpu_seconds();
     reader.heartbeat(life::DONE);
     println!("{}", summary.json());

@@ -1,9 +1,11 @@
-//! Pairing of State k, Mode k and Command k into one step record, and sequence-gap counting.
+//! The bridge's step records: State k, Mode k and Command k paired by [`protocol::pairing`]
+//! (the recorder's pairing too), with what the bridge adds: the period since State k-1, and
+//! whether something discrete happened at the step.
 //!
 //! Pure bookkeeping (no bus, no clock), so it is unit-tested on its own.
 
+use protocol::pairing::{Paired, SeqTracker, StepPairing};
 use protocol::{CommandMsg, ModeMsg, StateMsg};
-use std::collections::BTreeMap;
 
 /// Everything the bridge knows about control step k.
 #[derive(Clone, Copy, Debug)]
@@ -26,54 +28,13 @@ impl StepRecord {
     }
 }
 
-/// Counts samples missing from one topic's sequence (the first expected sequence is 0).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct SeqTracker {
-    last: Option<u64>,
-    pub gaps: u64,
-    pub stale: u64,
-}
-
-impl SeqTracker {
-    /// Record `seq`; false if it is a duplicate or older than one already seen.
-    pub fn see(&mut self, seq: u64) -> bool {
-        match self.last {
-            None => self.gaps += seq,
-            Some(last) if seq > last => self.gaps += seq - last - 1,
-            Some(_) => {
-                self.stale += 1;
-                return false;
-            }
-        }
-        self.last = Some(seq);
-        true
-    }
-
-    pub fn last(&self) -> Option<u64> {
-        self.last
-    }
-}
-
-#[derive(Default)]
-struct Slot {
-    state: Option<StateMsg>,
-    mode: Option<ModeMsg>,
-    command: Option<CommandMsg>,
-}
-
 /// A record is emitted when its State, Mode and Command are all in, or when a State this many steps
 /// newer has arrived (the missing parts are then taken as lost).
 pub const PAIRING_LAG: u64 = 3;
 
 #[derive(Default)]
 pub struct Pairing {
-    slots: BTreeMap<u64, Slot>,
-    pub states: SeqTracker,
-    pub modes: SeqTracker,
-    pub commands: SeqTracker,
-    /// Mode/Command samples that arrived after their step was emitted, or whose State never came.
-    pub orphans: u64,
-    emitted: Option<u64>,
+    steps: StepPairing,
     prev_stamp: Option<(u64, u64)>,
     prev_plant: Option<(u32, u32)>,
     prev_sup: Option<(u32, u32, u32, u32)>,
@@ -81,74 +42,55 @@ pub struct Pairing {
 
 impl Pairing {
     pub fn push_state(&mut self, s: StateMsg) {
-        let k = s.header.seq;
-        if self.states.see(k) && !self.already_emitted(k) {
-            self.slots.entry(k).or_default().state = Some(s);
-        }
+        self.steps.push_state(s);
     }
 
     pub fn push_mode(&mut self, m: ModeMsg) {
-        let k = m.header.seq;
-        if self.modes.see(k) {
-            if self.already_emitted(k) {
-                self.orphans += 1;
-            } else {
-                self.slots.entry(k).or_default().mode = Some(m);
-            }
-        }
+        self.steps.push_mode(m);
     }
 
     pub fn push_command(&mut self, c: CommandMsg) {
-        let k = c.header.seq;
-        if self.commands.see(k) {
-            if self.already_emitted(k) {
-                self.orphans += 1;
-            } else {
-                self.slots.entry(k).or_default().command = Some(c);
-            }
-        }
+        self.steps.push_command(c);
     }
 
-    fn already_emitted(&self, k: u64) -> bool {
-        self.emitted.is_some_and(|e| k <= e)
+    /// The sequence of each topic: States, Modes, Commands.
+    pub fn states(&self) -> &SeqTracker {
+        &self.steps.states
+    }
+    pub fn modes(&self) -> &SeqTracker {
+        &self.steps.modes
+    }
+    pub fn commands(&self) -> &SeqTracker {
+        &self.steps.commands
     }
 
     /// Sum of the sequence gaps of the three topics.
     pub fn bus_gaps(&self) -> u64 {
-        self.states.gaps + self.modes.gaps + self.commands.gaps
+        self.steps.bus_gaps()
     }
 
     /// Is step `k` complete (State, Mode and Command in)?
     pub fn is_complete(&self, k: u64) -> bool {
-        self.slots
-            .get(&k)
-            .is_some_and(|s| s.state.is_some() && s.mode.is_some() && s.command.is_some())
+        self.steps.is_complete(k)
     }
 
     /// Move the records that are ready (in sequence order) to `out`; with `all`, everything pending.
     pub fn emit(&mut self, out: &mut Vec<StepRecord>, all: bool) {
-        let newest_state = self.states.last();
-        while let Some((&k, slot)) = self.slots.first_key_value() {
-            let complete = slot.state.is_some() && slot.mode.is_some() && slot.command.is_some();
-            let overtaken = newest_state.is_some_and(|n| n >= k + PAIRING_LAG);
-            if !(complete || overtaken || all) {
-                break;
-            }
-            let slot = self.slots.pop_first().map(|(_, s)| s).unwrap_or_default();
-            self.emitted = Some(k);
-            match slot.state {
-                Some(state) => out.push(self.record(state, slot.mode, slot.command)),
-                None => self.orphans += slot.mode.is_some() as u64 + slot.command.is_some() as u64,
-            }
+        let newest_state = self.steps.states.last();
+        while let Some(step) = self.steps.pop_first_if(|k, slot| {
+            all || slot.is_complete() || newest_state.is_some_and(|n| n >= k + PAIRING_LAG)
+        }) {
+            out.push(self.record(step));
         }
     }
 
-    fn record(
-        &mut self,
-        state: StateMsg,
-        mode: Option<ModeMsg>,
-        command: Option<CommandMsg>,
-    ) -> StepRecord {
+    fn record(&mut self, step: Paired<()>) -> StepRecord {
+        let Paired {
+            state,
+            mode,
+            command,
+            ..
+        } = step;
         let k = state.header.seq;
         let period_ns = match self.prev_stamp {
             Some((pk, ps)) if pk + 1 == k => Some(state.header.stamp_ns as i64 - ps as i64),
@@ -235,12 +177,12 @@ mod tests {
             vec![0, 1, 2, 5, 6, 7, 8]
         );
         assert!(out[1].mode.is_none());
-        assert_eq!(p.states.gaps, 2);
-        assert_eq!(p.modes.gaps, 1 + 2);
+        assert_eq!(p.states().gaps, 2);
+        assert_eq!(p.modes().gaps, 1 + 2);
         assert_eq!(out[3].period_ns, None);
         // A command arriving after its step was emitted is an orphan, not a record.
         p.push_command(command(1));
-        assert_eq!(p.commands.stale, 1);
+        assert_eq!(p.commands().stale, 1);
     }
 
     #[test]

@@ -149,7 +149,7 @@ impl BusReader {
     /// Report progress in the heartbeat: the newest State read, held back to at most
     /// [`FILE_SLACK`] steps beyond `file_progress` (the file logger's) when saving.
     pub fn report_progress(&mut self, file_progress: Option<Option<u64>>) {
-        let read = self.pairing.states.last().unwrap_or(0);
+        let read = self.pairing.states().last().unwrap_or(0);
         self.progress = match file_progress {
             None => read,
             Some(consumed) => read.min(consumed.map_or(FILE_SLACK, |c| c + FILE_SLACK)),
