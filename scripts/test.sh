@@ -7,7 +7,20 @@
 # binary runs even when one fails (--no-fail-fast); the script fails if any did.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/setup-venv.sh
+# The venv (pip downloads, mostly waiting on the network) is made while cargo builds; the tests
+# that need it wait for it below.
+venv_log=$(mktemp -t dfav-setup-venv.XXXXXX)
+scripts/setup-venv.sh >"$venv_log" 2>&1 &
+venv_pid=$!
+venv_ready() {
+    if ! wait "$venv_pid"; then
+        cat "$venv_log" >&2
+        echo "scripts/test.sh: scripts/setup-venv.sh failed (above): the recording and Python tests need .venv" >&2
+        exit 1
+    fi
+    cat "$venv_log"
+    rm -f "$venv_log"
+}
 # A full disk makes the linker die with SIGBUS ("ld terminated with signal 7"), which says
 # nothing about the cause. Say it up front.
 free_kb=$(df -Pk . | awk 'NR==2 {print $4}')
@@ -20,6 +33,7 @@ export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
 # invocation of its own, and so have its tests (scripts/build.sh says why).
 scripts/build.sh mission
 scripts/build.sh gateway
+venv_ready
 failed=0
 cargo test --release --workspace --exclude gateway --all-targets --no-fail-fast "$@" || failed=1
 cargo test --release -p gateway --all-targets --no-fail-fast "$@" || failed=1
