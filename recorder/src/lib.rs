@@ -4,6 +4,7 @@
 //!   (`log/state`, `log/mode`, `log/command`): it pairs each step's State, Mode and Command,
 //!   writes trace.csv and timing.csv, and collects the [`record::Recording`] the report is
 //!   built from;
+//! - `csv`: trace.csv's and timing.csv's columns, each name beside the code of its cell;
 //! - [`timeline`]: the mode, event and phase entries of the report (the types of
 //!   `dfav_report`);
 //! - [`figures`]: the scenario's key figures, fed step by step;
@@ -18,6 +19,7 @@
 //! report.json itself is a type of the lighter crate `dfav-report` (serde only), which the
 //! readers of a run (sweeps, bench, the tests) use without linking the bus.
 
+mod csv;
 pub mod failsafe;
 pub mod figures;
 pub mod flight_quality;
@@ -25,4 +27,6 @@ pub mod imperfect_record;
 pub mod record;
 pub mod seal;
 pub mod stats;
+#[cfg(test)]
+mod test_messages;
 pub mod timeline;

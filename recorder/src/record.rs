@@ -2,6 +2,7 @@
 //! collects what report.json needs (modes, events, final state, timing). It is the plant's
 //! flow-control reader in lockstep, so a lockstep trace is complete and deterministic.
 
+use crate::csv;
 use crate::failsafe::FailsafeCause;
 use crate::imperfect_record::{ImperfectColumns, NoiseStats};
 use crate::stats::TimingStats;
@@ -204,13 +205,13 @@ impl Progress {
 
 /// Each contact inside a step: its instant and the inputs in force before it (from the resample
 /// State the plant publishes there).
-type Contacts = Vec<(f64, f64, f64)>;
+pub(crate) type Contacts = Vec<(f64, f64, f64)>;
 
-struct Row {
-    state: StateMsg,
-    mode: Option<ModeMsg>,
-    command: Option<CommandMsg>,
-    resamples: Contacts,
+pub(crate) struct Row {
+    pub state: StateMsg,
+    pub mode: Option<ModeMsg>,
+    pub command: Option<CommandMsg>,
+    pub resamples: Contacts,
 }
 
 impl From<Paired<Contacts>> for Row {
@@ -248,26 +249,6 @@ pub struct Recorder {
 
 /// How often the trace is flushed to disk (rows are written whole: the file never ends inside one).
 const FLUSH_EVERY_NS: u64 = 200_000_000;
-
-/// trace.csv's columns. Row k is State k (t_k) with Mode k and Command k as the recorder received
-/// them (`u_M_cmd`, `u_F_cmd`, the controller's diagnostics; `u_M` and `u_F` are the State's,
-/// the plant's thrust and flap over the step into t_k), then what the plant applied over step
-/// k (from t_k to t_k+1, reported in State k+1): `applied_seq` (the Command the inputs came from;
-/// empty under the failsafe), `applied_u_M`, `applied_u_F` (after hold, failsafe and saturation;
-/// after a contact inside the step, the inputs of its last part) and `flags` (the State flags of
-/// step k, names joined by `|`). The last row has no step after it: its applied cells are empty.
-/// After a contact inside step k the applied inputs are those from the (last) contact on, and
-/// `resample_inputs` lists each contact as `t:u_M:u_F`, the inputs in force before it, joined by
-/// `;` (empty: no contact in the step). Together they are every input the plant integrated.
-pub const TRACE_HEADER: &str = "t,seq,mode,est_mode,law,phase,x,z,phi,xd,zd,phid,alpha,alphad,beta,betad,theta,thetad,\
-u_M,u_M_cmd,u_F,u_F_cmd,F_X,F_Z,N,N_g,x_r,z_r,theta_r,beta_r,F1,F2,lambda_hat,e_x,e_z,e_theta,e_beta,sat,sup_flags,\
-applied_seq,applied_u_M,applied_u_F,flags,resample_inputs";
-
-/// timing.csv: one row per step k, µs (empty: not measured). `jitter` is the plant's wake-up for
-/// step k minus its deadline; the hops, computes and loop are those of Command k; `held`, `lost`
-/// and `failsafe` say what the plant applied over step k instead; `misses` counts so far.
-pub const TIMING_HEADER: &str = "seq,t,jitter_us,hop_state_us,supervisor_compute_us,hop_mode_us,\
-controller_compute_us,hop_command_us,loop_us,plant_compute_us,held,lost,failsafe,misses";
 
 /// Why the recorder could not join the run or open its files.
 #[derive(Debug)]
@@ -355,11 +336,12 @@ fn open_outputs(
 ) -> Result<(BufWriter<File>, BufWriter<File>), RecordError> {
     let file = File::create(trace_path).map_err(|e| RecordError::File(trace_path.into(), e))?;
     let mut trace = BufWriter::with_capacity(1 << 20, file);
-    writeln!(trace, "{TRACE_HEADER}{}", columns.header())
+    writeln!(trace, "{}", csv::trace_header(columns))
         .map_err(|e| RecordError::File(trace_path.into(), e))?;
     let file = File::create(timing_path).map_err(|e| RecordError::File(timing_path.into(), e))?;
     let mut timing = BufWriter::with_capacity(1 << 18, file);
-    writeln!(timing, "{TIMING_HEADER}").map_err(|e| RecordError::File(timing_path.into(), e))?;
+    writeln!(timing, "{}", csv::timing_header())
+        .map_err(|e| RecordError::File(timing_path.into(), e))?;
     Ok((trace, timing))
 }
 
@@ -598,10 +580,10 @@ impl Recorder {
             // One write per row: the buffer only ever holds whole rows when it spills to disk.
             let mut line = Vec::with_capacity(512);
             let next = self.steps.slot(k + 1).and_then(|r| r.state.as_ref());
-            let _ = write_row(&mut line, &row, next, &self.columns);
+            let _ = csv::write_trace_row(&mut line, &row, next, &self.columns);
             let _ = self.trace.write_all(&line);
             line.clear();
-            let _ = write_timing_row(&mut line, &row.state, next);
+            let _ = csv::write_timing_row(&mut line, &row.state, next);
             let _ = self.timing.write_all(&line);
         }
     }
@@ -696,44 +678,6 @@ impl Recorder {
 /// on a loaded machine). trace.csv on disk lags this many steps more; nothing else changes.
 const ROW_LAG: u64 = 64;
 
-/// One timing.csv row. Row k holds the wake-up of step k (State k) and Command k's chain timing,
-/// which the plant reports in State k+1, so this is written when both are known.
-fn write_timing_row(
-    w: &mut impl Write,
-    s: &StateMsg,
-    next: Option<&StateMsg>,
-) -> std::io::Result<()> {
-    use bus::state_flags as sf;
-    let unknown = bus::StepTiming::default();
-    let chain = next.map_or(&unknown, |n| &n.timing);
-    write!(w, "{},{}", s.header.seq, s.t)?;
-    // Formatted straight into the row (no String per field: 10 000 rows/s at 10 kHz).
-    for ns in [
-        s.timing.wake_jitter_ns,
-        chain.hop_state_ns,
-        chain.supervisor_compute_ns,
-        chain.hop_mode_ns,
-        chain.controller_compute_ns,
-        chain.hop_command_ns,
-        chain.loop_ns,
-        chain.plant_compute_ns,
-    ] {
-        w.write_all(b",")?;
-        if ns >= 0 {
-            write!(w, "{:.3}", ns as f64 / 1e3)?;
-        }
-    }
-    match next {
-        Some(n) => {
-            for f in [sf::COMMAND_HELD, sf::COMMAND_LOST, sf::FAILSAFE] {
-                write!(w, ",{}", u8::from(n.flags & f != 0))?;
-            }
-            writeln!(w, ",{}", n.deadline_misses)
-        }
-        None => writeln!(w, ",,,,"),
-    }
-}
-
 fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventEntry {
     EventEntry {
         kind: kind.into(),
@@ -748,415 +692,10 @@ fn event_entry(kind: &str, t: f64, source: &'static str, p: &[f64; 6]) -> EventE
     }
 }
 
-/// The State flags that say what the plant applied over a step (not TERMINAL or RESAMPLE,
-/// which are about the State itself), by name.
-const APPLIED_FLAGS: [(u32, &str); 7] = [
-    (bus::state_flags::FAILSAFE, "FAILSAFE"),
-    (bus::state_flags::COMMAND_HELD, "COMMAND_HELD"),
-    (bus::state_flags::COMMAND_LOST, "COMMAND_LOST"),
-    (bus::state_flags::INPUT_REJECTED, "INPUT_REJECTED"),
-    (bus::state_flags::PEER_SILENT, "PEER_SILENT"),
-    (bus::state_flags::CONTROLLER_LOST, "CONTROLLER_LOST"),
-    (bus::state_flags::SUPERVISOR_LOST, "SUPERVISOR_LOST"),
-];
-
-/// `flags` as names joined by `|` (empty: none).
-pub fn applied_flag_names(flags: u32) -> String {
-    APPLIED_FLAGS
-        .iter()
-        .filter(|(bit, _)| flags & bit != 0)
-        .map(|(_, name)| *name)
-        .collect::<Vec<_>>()
-        .join("|")
-}
-
-/// The applied cells of a row: from State k+1, which reports what step k applied.
-fn write_applied(w: &mut impl Write, next: Option<&StateMsg>) -> std::io::Result<()> {
-    let Some(n) = next else {
-        return write!(w, ",,,");
-    };
-    let failsafe = n.flags & bus::state_flags::FAILSAFE != 0;
-    match n.applied_command_seq {
-        seq if !failsafe && seq != u64::MAX => write!(w, "{seq},")?,
-        _ => write!(w, ",")?,
-    }
-    write!(w, "{},{},{}", n.u_m_cmd, n.u_f, applied_flag_names(n.flags))
-}
-
-fn write_row(
-    w: &mut impl Write,
-    row: &Row,
-    next: Option<&StateMsg>,
-    columns: &ImperfectColumns,
-) -> std::io::Result<()> {
-    let s = &row.state;
-    let mode = PlantMode::from_u32(s.mode).map(|m| m.name()).unwrap_or("?");
-    let (est, law, phase, xr, zr, thr, br, sflags) = match &row.mode {
-        Some(m) => (
-            PlantMode::from_u32(m.est_mode)
-                .map(|m| m.name())
-                .unwrap_or("?"),
-            Law::from_u32(m.law).map(|l| l.name()).unwrap_or("?"),
-            m.phase.to_string(),
-            m.reference[0],
-            m.reference[5],
-            m.reference[10],
-            m.reference[13],
-            m.flags,
-        ),
-        None => (
-            "",
-            "",
-            String::new(),
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            0,
-        ),
-    };
-    let p = &s.pose;
-    write!(
-        w,
-        "{},{},{},{},{},{},",
-        s.t, s.header.seq, mode, est, law, phase
-    )?;
-    write!(w, "{},{},{},{},{},{},", p[0], p[1], p[2], p[3], p[4], p[5])?;
-    write!(
-        w,
-        "{},{},{},{},{},{},",
-        s.alpha, s.alphad, s.beta, s.betad, s.theta, s.thetad
-    )?;
-    match &row.command {
-        Some(c) => write!(w, "{},{},{},{},", s.u_m, c.u_m_cmd, s.u_f, c.u_f)?,
-        None => write!(w, "{},,{},,", s.u_m, s.u_f)?,
-    }
-    write!(w, "{},{},{},{},", s.f_x, s.f_z, s.n_wall, s.n_ground)?;
-    write!(w, "{},{},{},{},", opt(xr), opt(zr), opt(thr), opt(br))?;
-    match &row.command {
-        Some(c) => write!(
-            w,
-            "{},{},{},{},{},{},{},{},",
-            c.f1, c.f2, c.lambda_hat, c.err[0], c.err[1], c.err[2], c.err[3], c.sat
-        )?,
-        None => write!(w, ",,,,,,,,")?,
-    }
-    write!(w, "{sflags},")?;
-    write_applied(w, next)?;
-    write!(w, ",")?;
-    for (i, (t, u, f)) in row.resamples.iter().enumerate() {
-        let sep = if i == 0 { "" } else { ";" };
-        write!(w, "{sep}{t}:{u}:{f}")?;
-    }
-    columns.write_row(w, s, next)?;
-    writeln!(w)
-}
-
-fn opt(v: f64) -> String {
-    if v.is_nan() {
-        String::new()
-    } else {
-        v.to_string()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::collections::BTreeMap;
-
-    #[test]
-    fn applied_flags_are_named_and_the_states_own_are_left_out() {
-        use bus::state_flags as sf;
-        assert_eq!(applied_flag_names(0), "");
-        assert_eq!(
-            applied_flag_names(sf::FAILSAFE | sf::CONTROLLER_LOST | sf::TERMINAL),
-            "FAILSAFE|CONTROLLER_LOST"
-        );
-        assert_eq!(
-            applied_flag_names(sf::COMMAND_LOST | sf::INPUT_REJECTED | sf::RESAMPLE),
-            "COMMAND_LOST|INPUT_REJECTED"
-        );
-    }
-
-    #[test]
-    fn a_row_says_what_the_next_state_reports_applied() {
-        let mut next = StateMsg {
-            applied_command_seq: 41,
-            u_m_cmd: 7.25,
-            u_f: -0.1,
-            ..Default::default()
-        };
-        let mut w = Vec::new();
-        write_applied(&mut w, Some(&next)).unwrap();
-        assert_eq!(String::from_utf8(w).unwrap(), "41,7.25,-0.1,");
-        next.flags = bus::state_flags::FAILSAFE | bus::state_flags::PEER_SILENT;
-        let mut w = Vec::new();
-        write_applied(&mut w, Some(&next)).unwrap();
-        assert_eq!(
-            String::from_utf8(w).unwrap(),
-            ",7.25,-0.1,FAILSAFE|PEER_SILENT"
-        );
-        let mut w = Vec::new();
-        write_applied(&mut w, None).unwrap();
-        assert_eq!(String::from_utf8(w).unwrap(), ",,,");
-    }
-
-    /// The cells of one trace row, by the header's column names.
-    fn cells(header: &str, line: &[u8]) -> BTreeMap<String, String> {
-        let line = String::from_utf8(line.to_vec()).unwrap();
-        let line = line.strip_suffix('\n').expect("a row ends its line");
-        let names: Vec<&str> = header.split(',').collect();
-        let values: Vec<&str> = line.split(',').collect();
-        assert_eq!(names.len(), values.len(), "{line}");
-        names
-            .into_iter()
-            .zip(values)
-            .map(|(n, v)| (n.to_string(), v.to_string()))
-            .collect()
-    }
-
-    fn state(seq: u64, t: f64) -> StateMsg {
-        let mut s = StateMsg {
-            t,
-            pose: [1.0, 2.0, 0.5, -0.25, 0.125, 3.0],
-            alpha: 0.1,
-            alphad: 0.2,
-            beta: 0.3,
-            betad: 0.4,
-            theta: 0.5,
-            thetad: 0.6,
-            u_m: 7.5,
-            u_f: -0.05,
-            f_x: 11.0,
-            f_z: 12.0,
-            n_wall: 13.0,
-            n_ground: 14.0,
-            ..Default::default()
-        };
-        s.header.seq = seq;
-        s
-    }
-
-    fn mode(seq: u64) -> ModeMsg {
-        let mut m = ModeMsg {
-            est_mode: 1,
-            law: 2,
-            phase: 3,
-            flags: 5,
-            ..Default::default()
-        };
-        m.header.seq = seq;
-        m.reference[0] = 0.75;
-        m.reference[5] = 1.25;
-        m.reference[10] = -0.5;
-        m.reference[13] = 0.0625;
-        m
-    }
-
-    fn command(seq: u64) -> CommandMsg {
-        let mut c = CommandMsg {
-            u_m_cmd: 8.0,
-            u_f: 0.02,
-            f1: -1.5,
-            f2: 2.5,
-            lambda_hat: 0.9,
-            err: [0.01, 0.02, 0.03, 0.04],
-            sat: 1,
-            ..Default::default()
-        };
-        c.header.seq = seq;
-        c
-    }
-
-    #[test]
-    fn a_full_row_puts_each_value_under_its_column() {
-        let row = Row {
-            state: state(4, 0.004),
-            mode: Some(mode(4)),
-            command: Some(command(4)),
-            resamples: vec![(0.0042, 7.0, 0.01), (0.0045, 7.25, 0.02)],
-        };
-        let mut next = state(5, 0.005);
-        next.applied_command_seq = 4;
-        next.u_m_cmd = 7.75;
-        next.u_f = 0.015;
-        next.flags = bus::state_flags::COMMAND_HELD | bus::state_flags::TERMINAL;
-        let mut line = vec![];
-        write_row(&mut line, &row, Some(&next), &ImperfectColumns::default()).unwrap();
-        let c = cells(TRACE_HEADER, &line);
-        let want = [
-            ("t", "0.004"),
-            ("seq", "4"),
-            ("mode", PlantMode::ALL[0].name()),
-            ("est_mode", PlantMode::ALL[1].name()),
-            ("law", Law::ALL[2].name()),
-            ("phase", "3"),
-            ("x", "1"),
-            ("z", "2"),
-            ("phi", "0.5"),
-            ("xd", "-0.25"),
-            ("zd", "0.125"),
-            ("phid", "3"),
-            ("alpha", "0.1"),
-            ("alphad", "0.2"),
-            ("beta", "0.3"),
-            ("betad", "0.4"),
-            ("theta", "0.5"),
-            ("thetad", "0.6"),
-            ("u_M", "7.5"),
-            ("u_M_cmd", "8"),
-            ("u_F", "-0.05"),
-            ("u_F_cmd", "0.02"),
-            ("F_X", "11"),
-            ("F_Z", "12"),
-            ("N", "13"),
-            ("N_g", "14"),
-            ("x_r", "0.75"),
-            ("z_r", "1.25"),
-            ("theta_r", "-0.5"),
-            ("beta_r", "0.0625"),
-            ("F1", "-1.5"),
-            ("F2", "2.5"),
-            ("lambda_hat", "0.9"),
-            ("e_x", "0.01"),
-            ("e_z", "0.02"),
-            ("e_theta", "0.03"),
-            ("e_beta", "0.04"),
-            ("sat", "1"),
-            ("sup_flags", "5"),
-            ("applied_seq", "4"),
-            ("applied_u_M", "7.75"),
-            ("applied_u_F", "0.015"),
-            ("flags", "COMMAND_HELD"),
-            ("resample_inputs", "0.0042:7:0.01;0.0045:7.25:0.02"),
-        ];
-        assert_eq!(c.len(), want.len());
-        for (name, value) in want {
-            assert_eq!(c[name], value, "{name}");
-        }
-    }
-
-    #[test]
-    fn a_row_without_its_mode_command_or_next_state_leaves_their_cells_empty() {
-        let row = Row {
-            state: state(9, 0.009),
-            mode: None,
-            command: None,
-            resamples: vec![],
-        };
-        let mut line = vec![];
-        write_row(&mut line, &row, None, &ImperfectColumns::default()).unwrap();
-        let c = cells(TRACE_HEADER, &line);
-        for name in [
-            "est_mode",
-            "law",
-            "phase",
-            "u_M_cmd",
-            "u_F_cmd",
-            "x_r",
-            "z_r",
-            "theta_r",
-            "beta_r",
-            "F1",
-            "F2",
-            "lambda_hat",
-            "e_x",
-            "e_z",
-            "e_theta",
-            "e_beta",
-            "sat",
-            "applied_seq",
-            "applied_u_M",
-            "applied_u_F",
-            "flags",
-            "resample_inputs",
-        ] {
-            assert_eq!(c[name], "", "{name}");
-        }
-        assert_eq!(c["u_M"], "7.5");
-        assert_eq!(c["u_F"], "-0.05");
-        assert_eq!(c["sup_flags"], "0");
-        assert_eq!(c["seq"], "9");
-    }
-
-    #[test]
-    fn the_imperfect_columns_follow_the_header_and_the_row() {
-        let columns = ImperfectColumns {
-            link: true,
-            measured: vec![0, 2],
-            delay_steps: 0,
-        };
-        let header = format!("{TRACE_HEADER}{}", columns.header());
-        let mut s = state(2, 0.002);
-        s.measured = [1.5, 0.0, 0.25, 0.0, 0.0, 0.0];
-        let row = Row {
-            state: s,
-            mode: None,
-            command: None,
-            resamples: vec![],
-        };
-        let mut line = vec![];
-        write_row(&mut line, &row, None, &columns).unwrap();
-        let c = cells(&header, &line);
-        assert_eq!(c["meas_x"], "1.5");
-        assert_eq!(c["meas_phi"], "0.25");
-        assert_eq!(c["arrivals"], "");
-    }
-
-    #[test]
-    fn a_timing_row_holds_the_wake_up_of_its_step_and_the_chain_of_the_next() {
-        let mut s = state(3, 0.003);
-        s.timing.wake_jitter_ns = 1500;
-        let mut next = state(4, 0.004);
-        next.timing.hop_state_ns = 2000;
-        next.timing.supervisor_compute_ns = 2500;
-        next.timing.hop_mode_ns = -1;
-        next.timing.controller_compute_ns = 1;
-        next.timing.hop_command_ns = 10_000;
-        next.timing.loop_ns = 123_456;
-        next.timing.plant_compute_ns = 0;
-        next.flags = bus::state_flags::COMMAND_LOST | bus::state_flags::FAILSAFE;
-        next.deadline_misses = 2;
-        let mut w = vec![];
-        write_timing_row(&mut w, &s, Some(&next)).unwrap();
-        let c = cells(TIMING_HEADER, &w);
-        let want = [
-            ("seq", "3"),
-            ("t", "0.003"),
-            ("jitter_us", "1.500"),
-            ("hop_state_us", "2.000"),
-            ("supervisor_compute_us", "2.500"),
-            ("hop_mode_us", ""),
-            ("controller_compute_us", "0.001"),
-            ("hop_command_us", "10.000"),
-            ("loop_us", "123.456"),
-            ("plant_compute_us", "0.000"),
-            ("held", "0"),
-            ("lost", "1"),
-            ("failsafe", "1"),
-            ("misses", "2"),
-        ];
-        assert_eq!(c.len(), want.len());
-        for (name, value) in want {
-            assert_eq!(c[name], value, "{name}");
-        }
-        // The last row: nothing after it measured the chain.
-        let mut w = vec![];
-        write_timing_row(&mut w, &s, None).unwrap();
-        let c = cells(TIMING_HEADER, &w);
-        assert_eq!(c["jitter_us"], "1.500");
-        for name in [
-            "hop_state_us",
-            "loop_us",
-            "held",
-            "lost",
-            "failsafe",
-            "misses",
-        ] {
-            assert_eq!(c[name], "", "{name}");
-        }
-    }
+    use crate::test_messages::{command, state};
 
     #[test]
     fn a_failsafe_span_runs_over_the_flagged_steps_with_its_causes_and_delay() {
