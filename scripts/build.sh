@@ -5,10 +5,11 @@
 #   scripts/build.sh mission [CARGO ARGS]   the launcher and the mission's processes: dfav
 #                                           (over its libraries dfav-run and dfav-recorder),
 #                                           dfav-plant, dfav-supervisor, dfav-controller,
-#                                           dfav-viewer-bridge (what `./dfav run` needs), and
-#                                           the C seat library libdfav_seat.so / .a
+#                                           dfav-viewer-bridge (what `./dfav run` needs)
 #   scripts/build.sh gateway [CARGO ARGS]   the zenoh gateway, dfav-gateway (`--remote`,
-#                                           `dfav attach`, `dfav bench --remote`)
+#                                           `dfav attach`, `dfav bench --remote`), and the C
+#                                           seat library libdfav_seat.so / .a (dfav-seat: its
+#                                           zenoh seat is the gateway crate's client)
 #
 # The two are separate cargo invocations on purpose. Cargo unifies the features of shared
 # dependencies over the packages one invocation selects, and zenoh turns on features of crates
@@ -20,8 +21,8 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
 shift || true
 case "$what" in
-    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge -p dfav-seat) ;;
-    gateway) packages=(-p gateway) ;;
+    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge) ;;
+    gateway) packages=(-p gateway -p dfav-seat) ;;
     *)
         echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2
         exit 2

@@ -30,13 +30,14 @@ fi
 export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
 # The end-to-end tests start the process binaries (dfav-plant, dfav-gateway, ...) from
 # target/release, beside the dfav they run: build them all first. The gateway has a cargo
-# invocation of its own, and so have its tests (scripts/build.sh says why).
+# invocation of its own, and so have its tests and those of the C seat library, which depends
+# on it (scripts/build.sh says why).
 scripts/build.sh mission
 scripts/build.sh gateway
 venv_ready
 failed=0
-cargo test --release --workspace --exclude gateway --all-targets --no-fail-fast "$@" || failed=1
-cargo test --release -p gateway --all-targets --no-fail-fast "$@" || failed=1
+cargo test --release --workspace --exclude gateway --exclude dfav-seat --all-targets --no-fail-fast "$@" || failed=1
+cargo test --release -p gateway -p dfav-seat --all-targets --no-fail-fast "$@" || failed=1
 # The Python package's tests (python/tests): its layouts against include/dfav.h, the seat logic,
 # and its seats against real runs, local and over zenoh.
 .venv/bin/python -m pytest -q python/tests || failed=1

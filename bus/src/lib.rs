@@ -31,6 +31,7 @@ pub use process::yield_order;
 pub use protocol::applied;
 pub use protocol::messages;
 pub use protocol::messages::*;
+pub use protocol::seat_pairing;
 pub use protocol::{seat_timing, seat_verdict, service_name, validate_run_id, SeatMsg};
 
 pub use error::BusError;

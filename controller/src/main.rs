@@ -327,7 +327,7 @@ impl ControllerNode {
         // A resampled Mode k needs the resample State k (the contact), not the step's first.
         while self
             .state
-            .is_none_or(|s| SeatLaw::state_is_behind(mode, &s))
+            .is_none_or(|s| bus::seat_pairing::is_behind(mode, &s))
         {
             let next = match self.ports.states.try_recv()? {
                 Some(s) => Some(s),

@@ -11,7 +11,7 @@
 
 use crate::{Controller, ControllerError, LawClock};
 use bus::messages::Invalid;
-use bus::{chain_flags, clock, CommandMsg, ModeMsg, StateMsg};
+use bus::{chain_flags, clock, seat_pairing, CommandMsg, ModeMsg, StateMsg};
 use model::signals::{Actuation, Law};
 use scenario::Scenario;
 use std::fmt;
@@ -71,16 +71,6 @@ impl SeatLaw {
         self.mode
     }
 
-    /// Is `held` behind what Mode k needs (an earlier State, or a step's first State where a
-    /// resampled Mode k needs the resample State k of the contact)? The transport reads on while
-    /// it is.
-    pub fn state_is_behind(mode: &ModeMsg, held: &StateMsg) -> bool {
-        let k = mode.header.seq;
-        let resample = mode.flags & chain_flags::RESAMPLE != 0;
-        held.header.seq < k
-            || (resample && held.header.seq == k && held.flags & bus::state_flags::RESAMPLE == 0)
-    }
-
     /// The State to compute Command k on and the flags it adds: `held`, the newest State the
     /// transport has (State k, or an earlier one when State k was lost).
     pub fn pair_state(k: u64, held: Option<StateMsg>) -> Result<(StateMsg, u32), Rejected> {
@@ -89,12 +79,7 @@ impl SeatLaw {
             seq: state.header.seq,
             why,
         })?;
-        let extra = if state.header.seq == k {
-            0
-        } else {
-            chain_flags::STATE_LOST
-        };
-        Ok((state, extra))
+        Ok((state, seat_pairing::lost_flag(k, &state)))
     }
 
     /// Command k from the law Mode k selects, on `state` (from [`SeatLaw::pair_state`], with

@@ -2,11 +2,18 @@
  * (flatness feed-forward plus PD feedback, W3's gains) in double precision, in dfav's
  * controller seat, through libdfav_seat (include/dfav_seat.h).
  *
- *   scripts/build.sh mission     # builds target/release/libdfav_seat.so
+ *   scripts/build.sh gateway     # builds target/release/libdfav_seat.so
  *   cc -std=c11 -O2 -Iinclude examples/c/hover.c -Ltarget/release -ldfav_seat \
  *      -Wl,-rpath,$PWD/target/release -lm -o hover
+ *
+ * On this host (iceoryx2):
  *   ./dfav run scenarios/hover-step.toml --external controller --run-id hover1 &
  *   ./hover hover1
+ *
+ * Over zenoh (from this host or another; the endpoint is the sim side's --zenoh-listen):
+ *   ./dfav run scenarios/hover-step.toml --remote controller \
+ *        --zenoh-listen tcp/0.0.0.0:7447 --run-id hover1 &
+ *   ./hover hover1 tcp/SIM-HOST:7447
  *
  * The same law as examples/python/hover.py, operation for operation: the plant flies the same
  * trajectory, bit for bit. The vehicle parameters are the model crate's defaults (hover-step.toml
@@ -73,11 +80,12 @@ static void command_for(const DfavState *s, const DfavMode *m, double *u_c, doub
 }
 
 int main(int argc, char **argv) {
-    if (argc != 2) {
-        fprintf(stderr, "usage: hover RUN_ID\n");
+    if (argc != 2 && argc != 3) {
+        fprintf(stderr, "usage: hover RUN_ID [ZENOH_ENDPOINT]\n");
         return 2;
     }
-    DfavSeatHandle *seat = dfav_seat_open(argv[1], "controller", 30.0);
+    DfavSeatHandle *seat = argc == 3 ? dfav_seat_open_zenoh(argv[1], argv[2], 30.0)
+                                     : dfav_seat_open(argv[1], "controller", 30.0);
     if (!seat) {
         fprintf(stderr, "hover: %s\n", dfav_seat_last_error());
         return 1;

@@ -10,7 +10,10 @@
 //! - **remote side** ([`attach`], [`remote`], `dfav attach controller`): fetches the run, claims
 //!   the seat and flies it with the stock control law (the controller crate's
 //!   [`controller::step::SeatLaw`]) computing Command k in the zenoh callback that receives
-//!   Mode k: no iceoryx2 and no second process on that host.
+//!   Mode k: no iceoryx2 and no second process on that host;
+//! - **a client seat** ([`client`]): the remote side with the caller's law instead of the stock
+//!   one, pull-style (`next_step()`, `reply()`), which the C seat library's `dfav_seat_open_zenoh`
+//!   flies. Both join a run by the same steps ([`join`]).
 //!
 //! The payloads are the wire structs' bytes ([`wire`]), under the key expressions of [`keys`];
 //! [`link`] builds the zenoh sessions (nothing listens unless told, no multicast, no gossip).
@@ -21,10 +24,12 @@ compile_error!(
 );
 
 pub mod attach;
+pub mod client;
 pub mod downlink;
 pub mod error;
 pub mod floor;
 pub mod info;
+pub mod join;
 pub mod keys;
 pub mod link;
 pub mod owner;

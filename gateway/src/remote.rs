@@ -10,6 +10,7 @@
 //! liveliness, a signal.
 
 use crate::info::RunInfo;
+use crate::join::{self, SimWatch};
 use crate::seat::loop_publisher;
 use crate::wire::Payload;
 use crate::{keys, GatewayError};
@@ -33,28 +34,6 @@ enum Event {
     SimGone,
     /// A Command could not be put.
     Failed(GatewayError),
-}
-
-/// After this long without State or Mode, the watcher asks whether the sim side's liveliness
-/// token is still there (a client whose router vanished is not always told of the token's end).
-const QUIET_CHECK: Duration = Duration::from_secs(1);
-
-/// How many liveliness queries in a row must go unanswered before the sim side counts as gone.
-const QUIET_CHECKS_TO_GIVE_UP: u32 = 3;
-
-/// Is the sim side's gateway of `run` still on the link (its liveliness token answers)?
-fn sim_side_alive(session: &Session, run: &str) -> Result<bool, GatewayError> {
-    let replies = session
-        .liveliness()
-        .get(keys::gateway_alive(run))
-        .timeout(Duration::from_millis(500))
-        .wait()
-        .map_err(|e| GatewayError::zenoh("liveliness query", e))?;
-    let mut alive = false;
-    while let Ok(reply) = replies.recv() {
-        alive |= reply.result().is_ok();
-    }
-    Ok(alive)
 }
 
 /// The law and what it holds between callbacks.
@@ -126,17 +105,12 @@ pub fn fly(
         .wait()
         .map_err(|e| GatewayError::zenoh("liveliness token", e))?;
     eprintln!("dfav-gateway: seat of run {run} taken (the law answers in the zenoh callback)");
-    let mut unanswered = 0;
-    let mut quiet_since = clock::now_ns();
+    let mut watch = SimWatch::new();
     loop {
         match events.recv_timeout(Duration::from_millis(100)) {
             Ok(Event::Done) => return Ok(()),
             Ok(Event::Failed(e)) => return Err(e),
-            Ok(Event::SimGone) => {
-                return Err(GatewayError::Gone(format!(
-                    "the sim side of run {run} went away (its gateway left the link)"
-                )))
-            }
+            Ok(Event::SimGone) => return Err(join::sim_side_left(run)),
             Err(RecvTimeoutError::Disconnected) => {
                 return Err(GatewayError::Gone("the zenoh session closed".into()))
             }
@@ -144,23 +118,7 @@ pub fn fly(
                 if stop.stopped() {
                     return Err(GatewayError::Stopped);
                 }
-                let now = clock::now_ns();
-                let heard = last_heard.load(Ordering::Acquire).max(quiet_since);
-                if now.saturating_sub(heard) > QUIET_CHECK.as_nanos() as u64 {
-                    // One unanswered query is not the end: on a loaded host an answer can take
-                    // longer than the query's timeout (a slow lockstep step is quiet).
-                    unanswered = if sim_side_alive(session, run)? {
-                        0
-                    } else {
-                        unanswered + 1
-                    };
-                    if unanswered >= QUIET_CHECKS_TO_GIVE_UP {
-                        return Err(GatewayError::Gone(format!(
-                            "the sim side of run {run} went away (its liveliness token did not answer {unanswered} queries in a row)"
-                        )));
-                    }
-                    quiet_since = clock::now_ns();
-                }
+                watch.check(session, run, last_heard.load(Ordering::Acquire))?;
             }
         }
     }

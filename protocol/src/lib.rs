@@ -3,6 +3,8 @@
 //!
 //! - [`messages`]: the `#[repr(C)]` payloads (State, Mode, Command, Heartbeat), their flags,
 //!   [`PROTOCOL_VERSION`] and the input hygiene of each message (`validate`);
+//! - [`seat_pairing`]: how a controller's seat pairs Mode k with State k (the step handshake's
+//!   3.);
 //! - [`seat`]: the handshake by which a process `dfav run` did not start takes a role;
 //! - [`layout`]: every message's layout and the constants as data, from which [`generate`]
 //!   writes the C header `include/dfav.h` and the Python structures `python/dfav/wire.py`;
@@ -70,6 +72,7 @@ pub mod layout;
 pub mod messages;
 pub mod pairing;
 pub mod seat;
+pub mod seat_pairing;
 pub mod services;
 
 pub use messages::*;

@@ -568,6 +568,33 @@ impl CommandMsg {
         }
     }
 
+    /// A seat's reply to Mode k (the seat library's, local or over zenoh): the caller's
+    /// commanded thrust `u_m_cmd` and flap force `u_f` (N), sent as given; the sequence, the
+    /// chain's stamps and Mode k's law and flags (with `extra_flags`, `STATE_LOST` when State k
+    /// was replaced) filled in; nothing of the law's internals.
+    pub fn reply(
+        mode: &ModeMsg,
+        mode_recv_ns: u64,
+        stamp_ns: u64,
+        u_m_cmd: f64,
+        u_f: f64,
+        extra_flags: u32,
+    ) -> CommandMsg {
+        CommandMsg {
+            header: Header::new(mode.header.seq, stamp_ns),
+            state_stamp_ns: mode.state_stamp_ns,
+            state_recv_ns: mode.state_recv_ns,
+            mode_stamp_ns: mode.header.stamp_ns,
+            mode_recv_ns,
+            u_m_cmd,
+            u_f,
+            law: mode.law,
+            flags: mode.flags | extra_flags,
+            mode: *mode,
+            ..Default::default()
+        }
+    }
+
     pub fn actuation(&self) -> Actuation {
         Actuation {
             u_m_cmd: self.u_m_cmd,

@@ -9,7 +9,12 @@ use crate::{Seat, SeatError};
 use bus::{ModeMsg, StateMsg};
 use std::cell::RefCell;
 use std::ffi::{c_char, c_double, c_int, CStr};
+use std::path::Path;
 use std::time::Duration;
+
+/// The environment variable `dfav_seat_open_zenoh` reads a zenoh configuration file's path
+/// from (unset or empty: none).
+pub const ZENOH_CONFIG_ENV: &str = "DFAV_ZENOH_CONFIG";
 
 /// The last error's text, NUL-terminated, in a buffer that lives as long as its thread: the
 /// pointer `dfav_seat_last_error` returns never dangles (C may evaluate it before or after the
@@ -99,7 +104,7 @@ fn timeout(timeout_s: c_double) -> Result<Duration, ArgError> {
     Duration::try_from_secs_f64(timeout_s).map_err(|_| ArgError::Timeout(timeout_s))
 }
 
-/// `DfavSeat *dfav_seat_open(const char *run_id, const char *role, double timeout_s)`: claim
+/// `DfavSeatHandle *dfav_seat_open(const char *run_id, const char *role, double timeout_s)`: claim
 /// seat `role` ("controller" or "supervisor") of run `run_id` over iceoryx2, waiting up to
 /// `timeout_s` for the run; NULL on failure.
 ///
@@ -113,8 +118,71 @@ pub unsafe extern "C" fn dfav_seat_open(
 ) -> *mut Seat {
     // SAFETY: forwarded from the caller's contract.
     let args = unsafe { (text(run_id, "run_id"), text(role, "role")) };
+    open_with(args, timeout_s, Seat::open)
+}
+
+/// `DfavSeatHandle *dfav_seat_open_zenoh(const char *run_id, const char *endpoint, double
+/// timeout_s)`: claim the controller's seat of run `run_id` over zenoh from the sim side at
+/// `endpoint`, with the zenoh configuration file named by `DFAV_ZENOH_CONFIG` if that is set
+/// and not empty; NULL on failure.
+///
+/// # Safety
+/// `run_id` and `endpoint` are NULL or NUL-terminated strings.
+#[no_mangle]
+pub unsafe extern "C" fn dfav_seat_open_zenoh(
+    run_id: *const c_char,
+    endpoint: *const c_char,
+    timeout_s: c_double,
+) -> *mut Seat {
+    let config = std::env::var_os(ZENOH_CONFIG_ENV).filter(|v| !v.is_empty());
+    // SAFETY: forwarded from the caller's contract.
+    let args = unsafe { (text(run_id, "run_id"), text(endpoint, "endpoint")) };
+    open_with(args, timeout_s, |run_id, endpoint, t| {
+        Seat::open_zenoh(run_id, endpoint, config.as_deref().map(Path::new), t)
+    })
+}
+
+/// `DfavSeatHandle *dfav_seat_open_zenoh_config(const char *run_id, const char *endpoint, const char
+/// *config_path, double timeout_s)`: as `dfav_seat_open_zenoh`, with the zenoh JSON5
+/// configuration file `config_path` (NULL: none; `DFAV_ZENOH_CONFIG` is not read).
+///
+/// # Safety
+/// `run_id`, `endpoint` and `config_path` are NULL or NUL-terminated strings.
+#[no_mangle]
+pub unsafe extern "C" fn dfav_seat_open_zenoh_config(
+    run_id: *const c_char,
+    endpoint: *const c_char,
+    config_path: *const c_char,
+    timeout_s: c_double,
+) -> *mut Seat {
+    // SAFETY: forwarded from the caller's contract.
+    let args = unsafe { (text(run_id, "run_id"), text(endpoint, "endpoint")) };
+    let config = if config_path.is_null() {
+        Ok(None)
+    } else {
+        // SAFETY: not NULL, NUL-terminated by the caller's contract.
+        unsafe { text(config_path, "config_path") }.map(Some)
+    };
+    match config {
+        Ok(config) => open_with(args, timeout_s, |run_id, endpoint, t| {
+            Seat::open_zenoh(run_id, endpoint, config.map(Path::new), t)
+        }),
+        Err(e) => {
+            fail(e);
+            std::ptr::null_mut()
+        }
+    }
+}
+
+/// A seat opened by `open` on two string arguments and the timeout, as a handle; NULL (and
+/// the reason for `dfav_seat_last_error`) when an argument or the opening fails.
+fn open_with(
+    args: (Result<&str, ArgError>, Result<&str, ArgError>),
+    timeout_s: c_double,
+    open: impl FnOnce(&str, &str, Duration) -> Result<Seat, SeatError>,
+) -> *mut Seat {
     let opened = match (args, timeout(timeout_s)) {
-        ((Ok(run_id), Ok(role)), Ok(t)) => Seat::open(run_id, role, t).map_err(OpenError::Seat),
+        ((Ok(a), Ok(b)), Ok(t)) => open(a, b, t).map_err(OpenError::Seat),
         ((Err(e), _), _) | ((_, Err(e)), _) | (_, Err(e)) => Err(OpenError::Arg(e)),
     };
     match opened {
@@ -129,7 +197,7 @@ pub unsafe extern "C" fn dfav_seat_open(
 /// The seat behind a handle, or why not.
 ///
 /// # Safety
-/// `seat` is NULL or a handle from `dfav_seat_open` not yet closed.
+/// `seat` is NULL or a handle from `dfav_seat_open*` not yet closed.
 unsafe fn seat<'a>(seat: *mut Seat) -> Result<&'a mut Seat, SeatError> {
     // SAFETY: a live handle from Box::into_raw, by the caller's contract.
     unsafe { seat.as_mut() }.ok_or_else(|| SeatError::OutOfTurn("seat is NULL".into()))
@@ -145,7 +213,7 @@ fn code(r: Result<c_int, SeatError>) -> c_int {
     })
 }
 
-/// `int dfav_seat_next(DfavSeat *seat, DfavState *state, DfavMode *mode)`: wait for the next
+/// `int dfav_seat_next(DfavSeatHandle *seat, DfavState *state, DfavMode *mode)`: wait for the next
 /// step and copy State k (and, for the controller, Mode k; `mode` may be NULL) out. 1: a step,
 /// 0: the run ended (its terminal step was answered), -1: an error, -2: the run is gone.
 ///
@@ -179,7 +247,7 @@ pub unsafe extern "C" fn dfav_seat_next(
     })())
 }
 
-/// `int dfav_seat_reply(DfavSeat *seat, double u_c, double u_f)`: the controller's Command for
+/// `int dfav_seat_reply(DfavSeatHandle *seat, double u_c, double u_f)`: the controller's Command for
 /// this step. 0, or -1 (out of turn, or a supervisor seat).
 ///
 /// # Safety
@@ -190,7 +258,7 @@ pub unsafe extern "C" fn dfav_seat_reply(seat_: *mut Seat, u_c: c_double, u_f: c
     code(unsafe { seat(seat_) }.and_then(|s| s.reply_command(u_c, u_f).map(|()| 0)))
 }
 
-/// `int dfav_seat_reply_mode(DfavSeat *seat, uint32_t est_mode, uint32_t law, const double
+/// `int dfav_seat_reply_mode(DfavSeatHandle *seat, uint32_t est_mode, uint32_t law, const double
 /// reference[16], uint32_t phase, double phase_t0, uint32_t flags)`: the supervisor's Mode for
 /// this step (`reference` may be NULL: all zero). 0, or -1.
 ///
@@ -219,7 +287,7 @@ pub unsafe extern "C" fn dfav_seat_reply_mode(
     }))
 }
 
-/// `int dfav_seat_realtime(const DfavSeat *seat)`: 1 if the run steps in realtime, 0 in
+/// `int dfav_seat_realtime(const DfavSeatHandle *seat)`: 1 if the run steps in realtime, 0 in
 /// lockstep, -1 for NULL.
 ///
 /// # Safety
@@ -230,7 +298,7 @@ pub unsafe extern "C" fn dfav_seat_realtime(seat_: *mut Seat) -> c_int {
     code(unsafe { seat(seat_) }.map(|s| c_int::from(s.realtime())))
 }
 
-/// `void dfav_seat_close(DfavSeat *seat)`: leave the run (NULL: nothing).
+/// `void dfav_seat_close(DfavSeatHandle *seat)`: leave the run (NULL: nothing).
 ///
 /// # Safety
 /// `seat` is NULL or a live handle, not used after this call.

@@ -1,13 +1,19 @@
-//! A dfav seat for a process that `dfav run --external ROLE` did not start: claim the
-//! controller's or the supervisor's seat of a run over its iceoryx2 services, then take each
-//! step's State (and Mode) in order and answer it, until the run's terminal step
-//! (docs/protocol.md: the seat handshake, the step handshake, liveness).
+//! A dfav seat for a process that `dfav run` did not start: claim the controller's or the
+//! supervisor's seat of a run, then take each step's State (and Mode) in order and answer it,
+//! until the run's terminal step (docs/protocol.md: the seat handshake, the step handshake,
+//! liveness). Two ways in:
+//!
+//! - [`Seat::open`]: over the run's iceoryx2 services on this host (`dfav run --external ROLE`);
+//! - [`Seat::open_zenoh`]: the controller's seat over zenoh from any host (`dfav run --remote
+//!   controller --zenoh-listen ENDPOINT`, docs/remote.md), by the gateway crate's client seat
+//!   ([`gateway::client`]).
 //!
 //! [`Seat`] is the Rust API; [`ffi`] is the same as a C ABI (`include/dfav_seat.h`), built as
 //! `libdfav_seat.so` and `libdfav_seat.a`. The logic is that of the Python package's seats
 //! (python/dfav/seat.py): the claim repeated until answered, READY beats until the first step,
 //! a "handled" beat per step in lockstep, DONE after the terminal step, and the plant's
-//! liveness watched while waiting.
+//! liveness watched while waiting. Over zenoh the same steps, the same Commands and the same
+//! return values; the liveness watched is the sim side's (its zenoh liveliness token).
 
 #![deny(unsafe_code)]
 
@@ -20,11 +26,13 @@ pub use header::SEAT_HEADER;
 
 use bus::process::{process_alive, Heartbeat, TimingMode};
 use bus::{
-    chain_flags, clock, life, seat_verdict, state_flags, Bus, BusError, CommandMsg, Header,
-    HeartbeatMsg, ModeMsg, Receiver, Role, SeatMsg, Sender, StateMsg, WaitStrategy,
+    chain_flags, clock, life, seat_pairing, seat_verdict, state_flags, Bus, BusError, CommandMsg,
+    Header, HeartbeatMsg, ModeMsg, Receiver, Role, SeatMsg, Sender, StateMsg, WaitStrategy,
     PROTOCOL_VERSION,
 };
+use gateway::client::{ClientError, ClientOptions, ClientSeat};
 use std::fmt;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 /// How often an unanswered claim is sent again, and READY beaten before the first step.
@@ -32,9 +40,6 @@ const CLAIM_REPEAT: Duration = Duration::from_millis(50);
 const READY_EVERY: Duration = Duration::from_millis(5);
 /// How often a seat waiting for its next message checks that the plant still exists.
 const LIVENESS_EVERY: Duration = Duration::from_millis(100);
-/// How long a controller seat waits for State k once Mode k is in (lockstep, realtime).
-const STATE_WAIT_LOCKSTEP: Duration = Duration::from_millis(500);
-const STATE_WAIT_REALTIME: Duration = Duration::from_millis(1);
 
 /// Why a seat could not be taken or flown.
 #[derive(Debug)]
@@ -60,6 +65,9 @@ pub enum SeatError {
     OutOfTurn(String),
     /// The shared-memory transport failed.
     Bus(BusError),
+    /// The seat over zenoh could not be taken (a bad endpoint or configuration, nothing
+    /// answering within the timeout, the sim side's refusal) or its link failed.
+    Remote(ClientError),
 }
 
 impl fmt::Display for SeatError {
@@ -80,6 +88,7 @@ impl fmt::Display for SeatError {
             ),
             SeatError::RunEnded(why) | SeatError::OutOfTurn(why) => f.write_str(why),
             SeatError::Bus(e) => write!(f, "{e}"),
+            SeatError::Remote(e) => write!(f, "{e}"),
         }
     }
 }
@@ -89,6 +98,16 @@ impl std::error::Error for SeatError {
         match self {
             SeatError::Bus(e) => Some(e),
             _ => None,
+        }
+    }
+}
+
+impl From<ClientError> for SeatError {
+    fn from(e: ClientError) -> SeatError {
+        match e {
+            ClientError::RunEnded(why) => SeatError::RunEnded(why),
+            ClientError::OutOfTurn(why) => SeatError::OutOfTurn(why),
+            e => SeatError::Remote(e),
         }
     }
 }
@@ -133,8 +152,121 @@ struct Current {
     replied: bool,
 }
 
-/// A held seat of a run.
+/// A held seat of a run: on this host's iceoryx2 bus, or the controller's over zenoh.
 pub struct Seat {
+    inner: Inner,
+}
+
+/// The two transports (one per seat, never moved: the size difference is harmless).
+#[allow(clippy::large_enum_variant)]
+enum Inner {
+    Local(LocalSeat),
+    Zenoh(ClientSeat),
+}
+
+impl Seat {
+    /// Claim seat `role` ("controller" or "supervisor") of run `run_id` over iceoryx2, waiting
+    /// up to `timeout` for the run to answer.
+    pub fn open(run_id: &str, role: &str, timeout: Duration) -> Result<Seat, SeatError> {
+        Ok(Seat {
+            inner: Inner::Local(LocalSeat::open(run_id, role, timeout)?),
+        })
+    }
+
+    /// Claim the controller's seat of run `run_id` over zenoh from the sim side at `endpoint`
+    /// (`tcp/192.168.10.1:7447`), with the zenoh JSON5 configuration `config` if given
+    /// (user/password, TLS), waiting up to `timeout` for the sim side to accept the session and
+    /// the run to answer (and then as long again for the first step). The seat is shown to the
+    /// sim side and to later claimants as `libdfav_seat (pid P on HOST)`.
+    pub fn open_zenoh(
+        run_id: &str,
+        endpoint: &str,
+        config: Option<&Path>,
+        timeout: Duration,
+    ) -> Result<Seat, SeatError> {
+        let opts = ClientOptions {
+            run_id: run_id.to_string(),
+            connect: vec![endpoint.to_string()],
+            config_file: config.map(Path::to_path_buf),
+            timeout,
+            name: gateway::join::seat_name("libdfav_seat"),
+        };
+        Ok(Seat {
+            inner: Inner::Zenoh(ClientSeat::open(&opts)?),
+        })
+    }
+
+    /// Does the run step in realtime (else lockstep)?
+    pub fn realtime(&self) -> bool {
+        match &self.inner {
+            Inner::Local(s) => s.realtime(),
+            Inner::Zenoh(s) => s.realtime(),
+        }
+    }
+
+    /// Realtime: steps passed over because a newer one had already arrived.
+    pub fn skipped(&self) -> u64 {
+        match &self.inner {
+            Inner::Local(s) => s.skipped,
+            Inner::Zenoh(s) => s.skipped(),
+        }
+    }
+
+    /// The next step (None: the run's terminal step was answered). A step left unanswered is
+    /// not answered now: the plant counts its Command lost (in lockstep the seat reports the
+    /// step handled, so the run goes on).
+    pub fn next_step(&mut self) -> Result<Option<Step>, SeatError> {
+        match &mut self.inner {
+            Inner::Local(s) => s.next_step(),
+            Inner::Zenoh(s) => Ok(s.next_step()?.map(|step| Step {
+                state: step.state,
+                mode: Some(step.mode),
+            })),
+        }
+    }
+
+    /// The controller's Command for this step: commanded thrust `u_c` (N) and flap force `u_f`
+    /// (N). The header, the sequence, the chain's stamps, the law and the flags (Mode k's,
+    /// forwarded) are filled in. A non-finite or out-of-range input is sent as given: the plant
+    /// rejects it.
+    pub fn reply_command(&mut self, u_c: f64, u_f: f64) -> Result<(), SeatError> {
+        match &mut self.inner {
+            Inner::Local(s) => s.reply_command(u_c, u_f),
+            Inner::Zenoh(s) => Ok(s.reply(u_c, u_f)?),
+        }
+    }
+
+    /// The supervisor's Mode for this step: the estimated mode and law (protocol's PlantMode
+    /// and Law numbers), the reference (x_r[0..5], z_r[0..5], θ_r[0..3], β_r[0..3]), the phase
+    /// and its start time, and the supervisor flags.
+    pub fn reply_mode(
+        &mut self,
+        est_mode: u32,
+        law: u32,
+        reference: &[f64; 16],
+        phase: u32,
+        phase_t0: f64,
+        flags: u32,
+    ) -> Result<(), SeatError> {
+        match &mut self.inner {
+            Inner::Local(s) => s.reply_mode(est_mode, law, reference, phase, phase_t0, flags),
+            Inner::Zenoh(_) => Err(SeatError::OutOfTurn(
+                "reply_mode: this is a controller seat (it answers with a Command)".into(),
+            )),
+        }
+    }
+
+    /// The run this seat belongs to, and its role.
+    pub fn describe(&self) -> String {
+        match &self.inner {
+            Inner::Local(s) => s.describe(),
+            Inner::Zenoh(s) => s.describe(),
+        }
+    }
+}
+
+/// A held seat of a run on this host's iceoryx2 bus.
+struct LocalSeat {
     run_id: String,
     role: Role,
     timing: TimingMode,
@@ -147,15 +279,15 @@ pub struct Seat {
     first: bool,
     ended: bool,
     /// Realtime: steps passed over because a newer one had already arrived.
-    pub skipped: u64,
+    skipped: u64,
     // Dropped last: the ports above belong to its node.
     _bus: Bus,
 }
 
-impl Seat {
+impl LocalSeat {
     /// Claim seat `role` ("controller" or "supervisor") of run `run_id`, waiting up to
     /// `timeout` for the run to answer.
-    pub fn open(run_id: &str, role: &str, timeout: Duration) -> Result<Seat, SeatError> {
+    fn open(run_id: &str, role: &str, timeout: Duration) -> Result<LocalSeat, SeatError> {
         let role = match role {
             "controller" => Role::Controller,
             "supervisor" => Role::Supervisor,
@@ -187,7 +319,7 @@ impl Seat {
                 modes: bus.mode()?.sender()?,
             },
         };
-        Ok(Seat {
+        Ok(LocalSeat {
             run_id: run_id.to_string(),
             role,
             timing,
@@ -220,6 +352,10 @@ impl Seat {
                 }
                 self.heartbeat.beat(life::DONE, seq_of(&c));
                 self.ended = true;
+            } else if !c.replied {
+                // Lockstep: step k handled without an answer (the plant counts Command k lost,
+                // or the controller Mode k, and the run goes on instead of waiting for it).
+                self.heartbeat.handled(seq_of(&c), self.timing);
             }
         }
         if self.ended {
@@ -248,20 +384,7 @@ impl Seat {
             ));
         };
         let mode = c.mode.expect("a controller step has its Mode");
-        let mut cmd = CommandMsg {
-            header: Header::new(mode.header.seq, 0),
-            state_stamp_ns: mode.state_stamp_ns,
-            state_recv_ns: mode.state_recv_ns,
-            mode_stamp_ns: mode.header.stamp_ns,
-            mode_recv_ns: c.received_ns,
-            u_m_cmd: u_c,
-            u_f,
-            law: mode.law,
-            flags: mode.flags | c.lost,
-            mode,
-            ..Default::default()
-        };
-        cmd.header.stamp_ns = clock::now_ns();
+        let cmd = CommandMsg::reply(&mode, c.received_ns, clock::now_ns(), u_c, u_f, c.lost);
         commands.send(&cmd)?;
         self.replied(mode.header.seq);
         Ok(())
@@ -451,41 +574,19 @@ fn state_for(
     realtime: bool,
     run_id: &str,
 ) -> Result<(StateMsg, u32), SeatError> {
-    let k = mode.header.seq;
-    let resample = mode.flags & chain_flags::RESAMPLE != 0;
-    let behind = |s: &StateMsg| {
-        s.header.seq < k || (resample && s.header.seq == k && s.flags & state_flags::RESAMPLE == 0)
-    };
-    let wait = if mode.flags & chain_flags::STATE_LOST != 0 {
-        Duration::ZERO
-    } else if realtime {
-        STATE_WAIT_REALTIME
-    } else {
-        STATE_WAIT_LOCKSTEP
-    };
-    let give_up = Instant::now() + wait;
-    while last.is_none_or(|s| behind(&s)) {
-        if let Some(s) = states.try_recv()? {
-            *last = Some(s);
-            continue;
+    let recv = |wait: Duration| {
+        if wait.is_zero() {
+            states.try_recv()
+        } else {
+            states.recv_timeout(wait, WaitStrategy::Event)
         }
-        let left = give_up.saturating_duration_since(Instant::now());
-        if left.is_zero() {
-            break;
-        }
-        if let Some(s) = states.recv_timeout(left, WaitStrategy::Event)? {
-            *last = Some(s);
-        }
-    }
-    let state = last.ok_or_else(|| {
-        SeatError::RunEnded(format!("run {run_id}: Mode {k} came without any State"))
-    })?;
-    let lost = if state.header.seq == k {
-        0
-    } else {
-        chain_flags::STATE_LOST
     };
-    Ok((state, lost))
+    seat_pairing::await_state(last, mode, realtime, recv)?.ok_or_else(|| {
+        SeatError::RunEnded(format!(
+            "run {run_id}: Mode {} came without any State",
+            mode.header.seq
+        ))
+    })
 }
 
 fn seq_of(c: &Current) -> u64 {

@@ -11,12 +11,12 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// A TCP port nothing listens on right now (the kernel's pick).
-fn free_port() -> u16 {
+pub(crate) fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
     l.local_addr().unwrap().port()
 }
 
-fn endpoint(port: u16) -> String {
+pub(crate) fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
@@ -25,7 +25,7 @@ fn run_id(test: &str) -> String {
 }
 
 /// `dfav run ARGS --remote controller --zenoh-listen EP --run-id ID --out DIR`, in the background.
-fn spawn_remote_run(out: &Path, id: &str, ep: &str, args: &[&str]) -> Child {
+pub(crate) fn spawn_remote_run(out: &Path, id: &str, ep: &str, args: &[&str]) -> Child {
     dfav()
         .arg("run")
         .args(args)
@@ -65,7 +65,7 @@ fn spawn_attach(ep: &str, id: &str, log: &Path) -> Child {
 }
 
 /// Wait for a child (up to `limit`, then kill it and fail loudly).
-fn wait_output(child: Child, limit: Duration, what: &str) -> Output {
+pub(crate) fn wait_output(child: Child, limit: Duration, what: &str) -> Output {
     let pid = child.id();
     let t0 = Instant::now();
     let watchdog = std::thread::spawn(move || {
