@@ -350,16 +350,19 @@ impl ControllerNode {
         self.ports.supervisor.poll();
         let last = self.law.last_mode();
         let expected = last.map_or(0, |m| m.header.seq + 1);
-        if mode == TimingMode::Lockstep && last.is_some() && self.ports.supervisor.handled(expected)
-        {
-            if let Some(m) = self.ports.modes.try_recv().map_err(|e| e.to_string())? {
-                return self.on_mode(&m);
+        match last {
+            Some(mut held)
+                if mode == TimingMode::Lockstep && self.ports.supervisor.handled(expected) =>
+            {
+                if let Some(m) = self.ports.modes.try_recv().map_err(|e| e.to_string())? {
+                    return self.on_mode(&m);
+                }
+                eprintln!("dfav-controller: Mode {expected} lost; last decision held");
+                held.header.seq = expected;
+                held.flags |= chain_flags::MODE_LOST;
+                return self.on_mode(&held);
             }
-            eprintln!("dfav-controller: Mode {expected} lost; last decision held");
-            let mut held = last.expect("checked above");
-            held.header.seq = expected;
-            held.flags |= chain_flags::MODE_LOST;
-            return self.on_mode(&held);
+            _ => {}
         }
         // The plant's heartbeat names its pid: then liveness is a /proc read, not iceoryx2's
         // Node::list (milliseconds and ~10 000 allocations, which a loaded VM can ill afford).
