@@ -32,7 +32,7 @@ pub fn report(plan: &Plan, rec: &Recording, o: &WatchOutcome) -> Report {
             source: plan.origin.clone(),
             resolved: serde_json::to_value(s).unwrap_or(Value::Null),
         },
-        parameters: serde_json::to_value(&s.vehicle).unwrap_or(Value::Null),
+        parameters: serde_json::to_value(s.vehicle).unwrap_or(Value::Null),
         model: serde_json::to_value(&s.model).unwrap_or(Value::Null),
         timing_mode: plan.mode.name().into(),
         rate_hz: s.sim.rate,
