@@ -6,7 +6,9 @@
 #                                           (over its libraries dfav-run and dfav-recorder),
 #                                           dfav-plant, dfav-supervisor, dfav-controller,
 #                                           dfav-viewer-bridge (what `./dfav run` needs), and
-#                                           the C seat library libdfav_seat.so / .a
+#                                           the C seat library libdfav_seat.so / .a, and
+#                                           dfav-linkem (scripts/netns.sh's link where the
+#                                           kernel has no netem)
 #   scripts/build.sh gateway [CARGO ARGS]   the zenoh gateway, dfav-gateway (`--remote`,
 #                                           `dfav attach`, `dfav bench --remote`)
 #
@@ -20,7 +22,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
 shift || true
 case "$what" in
-    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge -p dfav-seat) ;;
+    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge -p dfav-seat -p linkem) ;;
     gateway) packages=(-p gateway) ;;
     *)
         echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2

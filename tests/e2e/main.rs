@@ -19,6 +19,7 @@ mod hil_seat;
 mod imperfect_loop;
 mod misbehaving_seats;
 mod multi_user;
+mod netns;
 mod recording_end;
 mod reliability;
 mod remote_seat;
