@@ -6,9 +6,7 @@
 #                                           (over its libraries dfav-run and dfav-recorder),
 #                                           dfav-plant, dfav-supervisor, dfav-controller,
 #                                           dfav-viewer-bridge (what `./dfav run` needs), and
-#                                           the C seat library libdfav_seat.so / .a, and
-#                                           dfav-linkem (scripts/netns.sh's link where the
-#                                           kernel has no netem)
+#                                           the C seat library libdfav_seat.so / .a
 #   scripts/build.sh gateway [CARGO ARGS]   the zenoh gateway, dfav-gateway (`--remote`,
 #                                           `dfav attach`, `dfav bench --remote`)
 #
@@ -17,6 +15,7 @@
 # Rerun uses too (serde_json, bitflags, futures-util, tokio-util, ...): built together, the
 # gateway would change the mission's dependency graph, and every build of one after the other
 # would recompile much of Rerun. Built apart, each keeps its own artifacts in target/release.
+# The mission build also makes dfav-linkem, scripts/netns.sh's link where the kernel has no netem.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"

@@ -165,6 +165,7 @@ stop_linkem() {
             kill -0 "$pid" 2>/dev/null || break
             sleep 0.01
         done
+        kill -0 "$pid" 2>/dev/null && kill -9 "$pid" 2>/dev/null || true
     fi
     rm -f "$state/$name.pid"
 }
@@ -319,7 +320,7 @@ cmd_show() {
     need_tools
     echo "link: $(link_of "$name")"
     if [ -f "$state/$name.log" ]; then
-        echo "dfav-linkem: $(tail -n 1 "$state/$name.log")"
+        tail -n 1 "$state/$name.log"
     fi
     local ns
     for ns in "$(ns_a "$name")" "$(ns_b "$name")"; do

@@ -72,7 +72,10 @@ impl Pair {
         let out = netns(&["up", &name, "--net", &net, "--link", &link]);
         let f: Vec<&str> = out.split_whitespace().collect();
         assert_eq!(f.len(), 5, "scripts/netns.sh up printed {out:?}");
-        eprintln!("netns: {} ({}) <-> {} ({}), link {}", f[0], f[1], f[2], f[3], f[4]);
+        eprintln!(
+            "netns: {} ({}) <-> {} ({}), link {}",
+            f[0], f[1], f[2], f[3], f[4]
+        );
         Pair {
             name,
             a: f[0].into(),
@@ -106,9 +109,7 @@ impl Pair {
 
 impl Drop for Pair {
     fn drop(&mut self) {
-        let o = Command::new(script())
-            .args(["down", &self.name])
-            .output();
+        let o = Command::new(script()).args(["down", &self.name]).output();
         match o {
             Ok(o) if o.status.success() => {}
             other => eprintln!("scripts/netns.sh down {}: {other:?}", self.name),
@@ -138,27 +139,43 @@ fn credentials(dir: &Path) -> (PathBuf, PathBuf) {
     (sim, board)
 }
 
-/// Kill a child that outlives `limit`, then fail naming `what`.
-fn wait_output(child: Child, limit: Duration, what: &str) -> Output {
-    let pid = child.id();
-    let t0 = Instant::now();
-    let watchdog = std::thread::spawn(move || {
-        while t0.elapsed() < limit {
-            std::thread::sleep(Duration::from_millis(100));
-            if !Path::new(&format!("/proc/{pid}")).exists() {
-                return;
+/// A child killed (SIGKILL) and reaped if the test lets go of it before it ended: a failing
+/// assertion never leaves a `dfav run` or `dfav attach` behind in a namespace being removed.
+struct Running(Option<Child>);
+
+impl Running {
+    /// Wait for the child, killing it once it outlives `limit` (then fail naming `what`).
+    fn output(mut self, limit: Duration, what: &str) -> Output {
+        let child = self.0.take().expect("a child");
+        let pid = child.id();
+        let t0 = Instant::now();
+        let watchdog = std::thread::spawn(move || {
+            while t0.elapsed() < limit {
+                std::thread::sleep(Duration::from_millis(100));
+                if !Path::new(&format!("/proc/{pid}")).exists() {
+                    return;
+                }
             }
+            let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+        });
+        let o = child.wait_with_output().expect("wait");
+        let _ = watchdog.join();
+        assert!(
+            t0.elapsed() < limit,
+            "{what} did not end within {limit:?}: {}",
+            said(&o)
+        );
+        o
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
         }
-        let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
-    });
-    let o = child.wait_with_output().expect("wait");
-    let _ = watchdog.join();
-    assert!(
-        t0.elapsed() < limit,
-        "{what} did not end within {limit:?}: {}",
-        said(&o)
-    );
-    o
+    }
 }
 
 /// The run `args` with the sim side in namespace a and `dfav attach` in namespace b, over the
@@ -169,7 +186,13 @@ fn over_the_link(pair: &Pair, out: &Path, id: &str, args: &[&str]) -> Report {
     let run = Pair::dfav(&pair.a)
         .arg("run")
         .args(args)
-        .args(["--no-bridge", "--remote", "controller", "--zenoh-listen", &ep])
+        .args([
+            "--no-bridge",
+            "--remote",
+            "controller",
+            "--zenoh-listen",
+            &ep,
+        ])
         .arg("--zenoh-config")
         .arg(&sim)
         .args(["--run-id", id, "--out"])
@@ -178,18 +201,27 @@ fn over_the_link(pair: &Pair, out: &Path, id: &str, args: &[&str]) -> Report {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
+        .map(|c| Running(Some(c)))
         .expect("dfav run starts");
     let attach = Pair::dfav(&pair.b)
-        .args(["attach", "controller", "--zenoh-connect", &ep, "--run-id", id])
+        .args([
+            "attach",
+            "controller",
+            "--zenoh-connect",
+            &ep,
+            "--run-id",
+            id,
+        ])
         .args(["--timeout", "60", "--zenoh-config"])
         .arg(&board)
         .env("IOX2_LOG_LEVEL", "Error")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
+        .map(|c| Running(Some(c)))
         .expect("dfav attach starts");
-    let o = wait_output(run, Duration::from_secs(300), "the run in namespace a");
-    let a = wait_output(attach, Duration::from_secs(60), "dfav attach in namespace b");
+    let o = run.output(Duration::from_secs(300), "the run in namespace a");
+    let a = attach.output(Duration::from_secs(60), "dfav attach in namespace b");
     assert!(
         o.status.success(),
         "dfav run over the link: {}\n{}\nattach: {}",
@@ -197,7 +229,12 @@ fn over_the_link(pair: &Pair, out: &Path, id: &str, args: &[&str]) -> Report {
         said(&o),
         said(&a)
     );
-    assert!(a.status.success(), "dfav attach: {}\n{}", a.status, said(&a));
+    assert!(
+        a.status.success(),
+        "dfav attach: {}\n{}",
+        a.status,
+        said(&a)
+    );
     assert_no_processes_of(id);
     report(&out.join("run"))
 }
@@ -238,11 +275,7 @@ fn lockstep_over_a_link_between_namespaces_is_byte_identical_to_a_local_run() {
 #[test]
 fn lockstep_with_delay_jitter_and_loss_is_byte_identical_to_a_local_run() {
     let _one = realtime_slot();
-    lockstep_is_byte_identical(
-        "netns_lockstep_netem",
-        "3",
-        Some(("1ms", "0.2ms", "1%")),
-    );
+    lockstep_is_byte_identical("netns_lockstep_netem", "3", Some(("1ms", "0.2ms", "1%")));
 }
 
 /// Realtime 1 kHz over the link with `delay_us` each way: the report and its closed loop.
@@ -256,7 +289,15 @@ fn realtime(test: &str, delay_us: u32) -> Report {
         &pair,
         &out,
         &id,
-        &[&hover, "--mode", "realtime", "--rate", "1000", "--duration", "3"],
+        &[
+            &hover,
+            "--mode",
+            "realtime",
+            "--rate",
+            "1000",
+            "--duration",
+            "3",
+        ],
     );
     assert_eq!(r.timing_mode, "realtime");
     assert!(r.completed, "{}", r.reliability);
@@ -279,16 +320,50 @@ fn assert_closed_loop_at_least(r: &Report, round_trip_us: f64) {
     }
 }
 
-/// 0.3 ms each way at 1 kHz: a round trip of 0.6 ms, within the period. The closed loop shows
-/// it; what misses the deadline is held and counted at the plant, as locally (docs/remote.md,
-/// "Semantics"). How many miss is the machine's business (the bench's), not this test's.
+/// What a failsafe over a slow link may be (docs/remote.md, "Semantics": a slow link is a silent
+/// controller): only the watchdog's, after `failsafe_ms` of silence, never a dead controller's.
+fn assert_failsafe_only_from_silence(r: &Report) {
+    let w = &r.reliability.watchdog;
+    for span in &r.reliability.failsafe.spans {
+        assert_eq!(
+            span.causes,
+            [FailsafeCause::ChainSilent],
+            "{}",
+            r.reliability
+        );
+        assert!(
+            w.longest_silence_ms >= w.failsafe_ms,
+            "a failsafe without failsafe_ms of silence: {w:?}"
+        );
+    }
+}
+
+/// 0.3 ms each way at 1 kHz: a round trip of 0.6 ms, within the period. Every Command the plant
+/// took on time crossed the link twice, so the closed loop is no shorter than 0.6 ms; what
+/// missed the deadline was held and counted at the plant, as locally (docs/remote.md,
+/// "Semantics"). How many miss is the machine's business (the figures are in
+/// docs/performance.md), not this test's: on a loaded 2-core VM the link's own cost can push
+/// most round trips past the period, so neither the count of on-time Commands nor the misses
+/// are asserted, only printed.
 #[test]
 fn realtime_with_a_delay_within_the_period_shows_the_round_trip_in_the_closed_loop() {
     let _one = realtime_slot();
     let r = realtime("netns_realtime_300us", 300);
-    let lat = &r.timing.latency_us["closed_loop"];
-    assert!(lat.count > 0, "no Command was on time: {lat}");
+    let t = &r.timing;
+    eprintln!(
+        "netns_realtime_300us: closed loop {}; {} deadline misses, {} held steps, {} late Commands, {} failsafe spans",
+        t.latency_us["closed_loop"],
+        t.deadline_misses,
+        t.held_steps,
+        t.late_commands,
+        r.reliability.failsafe.spans.len()
+    );
     assert_closed_loop_at_least(&r, 600.0);
+    assert!(
+        t.held_steps >= t.deadline_misses,
+        "every missed deadline is a held step: {t:?}"
+    );
+    assert_failsafe_only_from_silence(&r);
 }
 
 /// 2 ms each way at 1 kHz: every round trip (≥ 4 ms) is longer than the period, so no Command
@@ -305,7 +380,10 @@ fn realtime_with_a_delay_longer_than_the_period_holds_then_flies_the_failsafe() 
     assert_closed_loop_at_least(&r, 4000.0);
     let t = &r.timing;
     assert!(t.deadline_misses > 0 && t.held_steps > 0, "{t:?}");
-    assert!(t.late_commands > 0, "the late Commands came, and were discarded: {t:?}");
+    assert!(
+        t.late_commands > 0,
+        "the late Commands came, and were discarded: {t:?}"
+    );
     let w = &r.reliability.watchdog;
     assert!(
         w.longest_silence_ms >= w.failsafe_ms,
@@ -313,10 +391,30 @@ fn realtime_with_a_delay_longer_than_the_period_holds_then_flies_the_failsafe() 
     );
     let spans = &r.reliability.failsafe.spans;
     assert!(!spans.is_empty(), "the failsafe flew: {}", r.reliability);
-    assert_eq!(spans[0].causes[0], FailsafeCause::ChainSilent, "{spans:?}");
+    assert_failsafe_only_from_silence(&r);
     // The failsafe comes after the hold: not before failsafe_ms of silence, 200 steps at 1 kHz
     // (step 0 is the first silent one, so step 199 the 200th: docs/faults.md).
     assert!(spans[0].from_step >= 199, "{spans:?}");
+}
+
+/// A test that fails with its pair up leaves nothing behind: the namespaces and the pair's
+/// dfav-linkem go as the panic unwinds (`Pair`'s Drop runs `scripts/netns.sh down`).
+#[test]
+fn a_failing_test_leaves_no_namespace_behind() {
+    let mut name = String::new();
+    let failed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let pair = Pair::up();
+        name = pair.name.clone();
+        panic!("(expected) a test failing with its pair {} up", pair.name);
+    }));
+    assert!(failed.is_err() && !name.is_empty());
+    let left = netns(&["list"]);
+    assert!(
+        !left.contains(&format!("dfav-{name}-")),
+        "namespaces of {name} left: {left}"
+    );
+    let linkem = processes_with(&format!("dfav-{name}-a"));
+    assert!(linkem.is_empty(), "left running: {linkem:?}");
 }
 
 /// The script refuses, exit 3 with the reason, where it cannot work: here `ip` and `tc` not on
