@@ -16,12 +16,13 @@
 # Rerun uses too (serde_json, bitflags, futures-util, tokio-util, ...): built together, the
 # gateway would change the mission's dependency graph, and every build of one after the other
 # would recompile much of Rerun. Built apart, each keeps its own artifacts in target/release.
+# The mission build also makes dfav-linkem, scripts/netns.sh's link where the kernel has no netem.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
 shift || true
 case "$what" in
-    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge) ;;
+    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge -p linkem) ;;
     gateway) packages=(-p gateway -p dfav-seat) ;;
     *)
         echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2
