@@ -3,7 +3,8 @@
 # scripts/test.sh tests (tests run on the same artifacts; nothing is compiled twice).
 #
 #   scripts/build.sh mission [CARGO ARGS]   the launcher and the mission's processes: dfav
-#                                           (over its libraries dfav-run and dfav-recorder),
+#                                           (over its libraries dfav-run, dfav-recorder,
+#                                           dfav-bench, dfav-sweep and dfav-plot),
 #                                           dfav-plant, dfav-supervisor, dfav-controller,
 #                                           dfav-viewer-bridge (what `./dfav run` needs)
 #   scripts/build.sh gateway [CARGO ARGS]   the zenoh gateway, dfav-gateway (`--remote`,
@@ -22,7 +23,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 what="${1:-}"
 shift || true
 case "$what" in
-    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p plant -p supervisor -p controller -p viewer-bridge -p linkem) ;;
+    mission) packages=(-p dfav -p dfav-run -p dfav-recorder -p dfav-bench -p dfav-sweep -p dfav-plot -p plant -p supervisor -p controller -p viewer-bridge -p linkem) ;;
     gateway) packages=(-p gateway -p dfav-seat) ;;
     *)
         echo "usage: scripts/build.sh mission|gateway [CARGO ARGS]" >&2

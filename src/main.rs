@@ -5,7 +5,6 @@ mod args;
 mod attach;
 mod bench;
 mod check;
-mod plot_font;
 mod replay;
 mod sweep;
 
@@ -76,11 +75,11 @@ fn main() -> ExitCode {
             .run()
             .map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
-        Command::Sweep(args) => sweep::sweep(args).map_err(|e| e.to_string()),
+        Command::Sweep(args) => sweep::sweep(args),
         Command::Replay(args) => replay::replay(args).map_err(|e| e.to_string()),
         Command::Attach(args) => attach::attach(args),
-        Command::Bench(args) => bench::bench(args),
-        Command::ChainNode(args) => bench::chain_node(args),
+        Command::Bench(args) => bench::bench(args).map_err(|e| e.to_string()),
+        Command::ChainNode(args) => bench::chain_node(args).map_err(|e| e.to_string()),
         Command::PmQosGuard(args) => dfav_run::pmqos::guard(&args.cpus).map_err(|e| e.to_string()),
     };
     match result {

@@ -1,6 +1,6 @@
-//! `dfav bench`: the transport floor, the full closed loop and lockstep throughput, side by side,
-//! with cyclictest's OS wake-up jitter at the same rate, peak RSS per process and whether each
-//! real-time option (pinning, SCHED_FIFO, mlockall) took effect.
+//! `dfav bench` as a library: the transport floor, the full closed loop and lockstep throughput,
+//! side by side, with cyclictest's OS wake-up jitter at the same rate, peak RSS per process and
+//! whether each real-time option (pinning, SCHED_FIFO, mlockall) took effect.
 //!
 //! The floor is a chain with the same hops between the same number of processes as a run
 //! (source -> relay -> relay -> source, i.e. plant -> supervisor -> controller -> plant), the same
@@ -9,20 +9,26 @@
 //! absolute deadlines, with no physics. Every figure is the median of `--repeat` runs; each floor
 //! run is paired with a loop run, the two taking turns to go first.
 //!
-//! Each submodule uses only those listed before it here: `args` (the options), `values` (JSON
-//! figures), `procfs` (the /proc sampler), `chain` (the raw chain's processes), `setup` (a wait
-//! strategy's placement and real-time options), `cyclictest` (its driver), `launch` (one raw
-//! chain or full loop run), `options` (which options took effect), `measure` (a realtime
-//! comparison), `targets` (the judged targets), `auto` (`--wait auto`: its resolution, measured
-//! crossover and the defaults' targets) and `table` (the printed table); `exceedance`
-//! (latency distributions as exceedance curves) is used by `chain`, `cyclictest` and `launch`,
-//! `progress` (a line per measurement with the time left) and `plot` (the PNGs drawn from the
-//! table) only by this entry, which runs the sequence of measurements.
+//! The library runs inside the `dfav` binary: it starts that binary again (its running
+//! executable) for the raw chain's nodes (`dfav chain-node`, [`chain_node`]), the loop runs
+//! (`dfav run`) and, with `--remote`, `dfav attach`. The binary parses the command line into
+//! [`BenchOptions`] and [`ChainOptions`] (src/bench.rs); errors are [`BenchError`].
+//!
+//! Each submodule uses only those listed before it here: `error` ([`BenchError`]), `args` (the
+//! options), `values` (JSON figures), `procfs` (the /proc sampler), `chain` (the raw chain's
+//! processes), `setup` (a wait strategy's placement and real-time options), `cyclictest` (its
+//! driver), `launch` (one raw chain or full loop run), `options` (which options took effect),
+//! `measure` (a realtime comparison), `targets` (the judged targets), `auto` (`--wait auto`: its
+//! resolution, measured crossover and the defaults' targets) and `table` (the printed table);
+//! `exceedance` (latency distributions as exceedance curves) is used by `chain`, `cyclictest` and
+//! `launch`, `progress` (a line per measurement with the time left) and `plot` (the PNGs drawn
+//! from the table) only by this entry, which runs the sequence of measurements.
 
 mod args;
 mod auto;
 mod chain;
 mod cyclictest;
+mod error;
 mod exceedance;
 mod launch;
 mod measure;
@@ -37,8 +43,9 @@ mod table;
 mod targets;
 mod values;
 
-pub use args::BenchArgs;
-pub use chain::{chain_node, ChainArgs};
+pub use args::BenchOptions;
+pub use chain::{chain_node, ChainOptions};
+pub use error::BenchError;
 
 use bus::process::TimingMode;
 use cyclictest::cyclictest_for;
@@ -53,7 +60,7 @@ use table::print_table;
 use targets::evaluate_targets;
 use values::{finite, med, num};
 
-pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
+pub fn bench(a: BenchOptions) -> Result<ExitCode, BenchError> {
     if a.remote {
         return remote::bench_remote(&a);
     }
@@ -199,7 +206,10 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode, String> {
             path,
             serde_json::to_string_pretty(&table).unwrap_or_default() + "\n",
         )
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(|source| BenchError::Write {
+            path: path.clone(),
+            source,
+        })?;
     }
     let plot_dir = a.plot.clone().unwrap_or_else(|| {
         std::path::PathBuf::from("runs").join(format!("bench-{}", dfav_run::plan::utc_stamp()))

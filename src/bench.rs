@@ -1,7 +1,12 @@
-//! The command-line options of `dfav bench`.
+//! `dfav bench` and its hidden `dfav chain-node` as command lines (clap): each parsed into the
+//! options of dfav-bench, which measures.
 
+use bus::process::RtOptions;
+use bus::WaitStrategy;
 use clap::Args;
+use dfav_bench::{BenchError, BenchOptions, ChainOptions};
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 #[derive(Args, Clone, Debug)]
 pub struct BenchArgs {
@@ -73,4 +78,95 @@ pub struct BenchArgs {
     /// a new runs/bench-TIMESTAMP folder).
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
+}
+
+impl From<BenchArgs> for BenchOptions {
+    fn from(a: BenchArgs) -> BenchOptions {
+        BenchOptions {
+            duration: a.duration,
+            long_duration: a.long_duration,
+            rates: a.rates,
+            waits: a.waits,
+            lockstep_steps: a.lockstep_steps,
+            repeat: a.repeat,
+            placement: a.placement,
+            fifo: a.fifo,
+            no_mlock: a.no_mlock,
+            pm_qos: a.pm_qos,
+            memory_duration: a.memory_duration,
+            floor_observer: a.floor_observer,
+            python_seat: a.python_seat,
+            remote: a.remote,
+            json: a.json,
+            plot: a.plot,
+        }
+    }
+}
+
+/// Hidden helper: one process of the raw floor chain.
+#[derive(Args, Clone, Debug)]
+pub struct ChainArgs {
+    #[arg(long)]
+    pub run_id: String,
+    /// source | relay-state | relay-mode
+    #[arg(long)]
+    pub role: String,
+    #[arg(long, value_parser = WaitStrategy::parse, default_value = "event")]
+    pub wait: WaitStrategy,
+    /// Pacing rate (Hz) of the source; ignored with --lockstep.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    #[arg(long, default_value_t = 10000)]
+    pub steps: u64,
+    /// Unpaced: the source sends State k+1 as soon as Command k arrives.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Source: republish each step on the log services once Command k is in (as the plant).
+    #[arg(long)]
+    pub log: bool,
+    #[command(flatten)]
+    pub rt: RtOptions,
+}
+
+impl From<ChainArgs> for ChainOptions {
+    fn from(a: ChainArgs) -> ChainOptions {
+        ChainOptions {
+            run_id: a.run_id,
+            role: a.role,
+            wait: a.wait,
+            rate: a.rate,
+            steps: a.steps,
+            lockstep: a.lockstep,
+            log: a.log,
+            rt: a.rt,
+        }
+    }
+}
+
+/// `dfav bench ...`.
+pub fn bench(a: BenchArgs) -> Result<ExitCode, BenchError> {
+    dfav_bench::bench(a.into())
+}
+
+/// `dfav chain-node ...` (started by the bench).
+pub fn chain_node(a: ChainArgs) -> Result<ExitCode, BenchError> {
+    dfav_bench::chain_node(a.into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        a: BenchArgs,
+    }
+
+    #[test]
+    fn the_command_lines_defaults_are_the_librarys() {
+        let a: BenchOptions = Cli::parse_from(["bench"]).a.into();
+        assert_eq!(a, BenchOptions::default());
+    }
 }

@@ -12,7 +12,9 @@ use std::path::{Path, PathBuf};
 /// Why an output folder cannot be used or written.
 #[derive(Debug)]
 pub enum StoreError {
+    /// A file or folder could not be read or written.
     Io(PathBuf, std::io::Error),
+    /// A file of the folder (sweep.toml, a point's record) does not parse: why.
     Parse(PathBuf, String),
     /// DIR holds a sweep already and --resume was not given.
     Exists(PathBuf),
@@ -57,7 +59,14 @@ impl fmt::Display for StoreError {
     }
 }
 
-impl std::error::Error for StoreError {}
+impl std::error::Error for StoreError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            StoreError::Io(_, e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// sweep.toml: what the folder's points belong to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,7 @@
 //! One run of each side of a comparison: the raw chain (three `dfav chain-node` processes, and the
 //! observer with `--floor-observer`) and the full loop (`dfav run`, sampled in /proc).
 
+use super::error::BenchError;
 use super::exceedance::exceedance_of_csv_column;
 use super::procfs::{sampler, ProcSeen};
 use super::setup::Setup;
@@ -15,6 +16,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// The repository (the workspace's root): its scenarios and examples.
+pub(super) fn repo() -> PathBuf {
+    let bench = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    bench.parent().unwrap_or(bench).to_path_buf()
+}
+
 fn unique_id(tag: &str) -> String {
     format!(
         "bench{tag}{}-{}",
@@ -28,8 +35,8 @@ pub(super) fn raw_chain(
     rate: f64,
     steps: u64,
     lockstep: bool,
-) -> Result<Value, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+) -> Result<Value, BenchError> {
+    let exe = std::env::current_exe().map_err(BenchError::Executable)?;
     let run_id = unique_id("chain");
     // Realtime: the same PM QoS as the loop's run holds (held here, as `dfav run` does).
     let _pm_qos = if lockstep {
@@ -76,7 +83,7 @@ pub(super) fn raw_chain(
                 .stdout(Stdio::piped())
                 .stderr(Stdio::null())
                 .spawn()
-                .map_err(|e| e.to_string())?,
+                .map_err(BenchError::Process)?,
         );
     }
     for (role, index) in [("relay-state", 1), ("relay-mode", 2)] {
@@ -86,7 +93,7 @@ pub(super) fn raw_chain(
                 .stdout(Stdio::piped())
                 .stderr(Stdio::null())
                 .spawn()
-                .map_err(|e| e.to_string())?,
+                .map_err(BenchError::Process)?,
         );
     }
     let mut source_args = setup.chain_args(0);
@@ -96,7 +103,7 @@ pub(super) fn raw_chain(
     let out = Command::new(&exe)
         .args(common("source", source_args))
         .output()
-        .map_err(|e| e.to_string())?;
+        .map_err(BenchError::Process)?;
     let mut relay_outcomes = vec![];
     for mut r in relays {
         let t0 = Instant::now();
@@ -123,12 +130,9 @@ pub(super) fn raw_chain(
         .lines()
         .rev()
         .find_map(|l| serde_json::from_str::<Value>(l).ok())
-        .ok_or_else(|| {
-            format!(
-                "raw chain ({}) failed: {}",
-                setup.wait,
-                String::from_utf8_lossy(&out.stderr).trim()
-            )
+        .ok_or_else(|| BenchError::RawChain {
+            wait: setup.wait.clone(),
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
         })?;
     if let Some(o) = relay_outcomes.iter().find(|r| r["role"] == "observer") {
         v["observer_reads"] = o["read"].clone();
@@ -144,11 +148,11 @@ pub(super) fn loop_with_external_seat(
     python: &std::path::Path,
     rate: f64,
     duration: f64,
-) -> Result<Report, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+) -> Result<Report, BenchError> {
+    let exe = std::env::current_exe().map_err(BenchError::Executable)?;
     let run_id = unique_id("seat");
     let out = std::env::temp_dir().join(unique_id("-seat"));
-    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let repo = repo();
     let mut run = Command::new(&exe)
         .arg("run")
         .arg(repo.join("scenarios").join("hover-step.toml"))
@@ -166,7 +170,7 @@ pub(super) fn loop_with_external_seat(
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| e.to_string())?;
+        .map_err(BenchError::Process)?;
     // The seat gets the loop's SCHED_FIFO priority as the built-in controller does (chrt).
     let mut seat = match setup.fifo {
         Some(p) => {
@@ -182,7 +186,10 @@ pub(super) fn loop_with_external_seat(
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("{}: {e}", python.display()))?;
+        .map_err(|source| BenchError::Start {
+            program: python.display().to_string(),
+            source,
+        })?;
     if let Some([_, _, c]) = setup.cpus {
         let mut set = nix::sched::CpuSet::new();
         if set.set(c).is_ok() {
@@ -190,21 +197,25 @@ pub(super) fn loop_with_external_seat(
             let _ = nix::sched::sched_setaffinity(pid, &set);
         }
     }
-    let seat = seat.wait_with_output().map_err(|e| e.to_string())?;
+    let seat = seat.wait_with_output().map_err(BenchError::Process)?;
     let mut stderr = String::new();
     if let Some(mut e) = run.stderr.take() {
         let _ = e.read_to_string(&mut stderr);
     }
     let _ = run.wait();
-    let text = std::fs::read_to_string(out.join("report.json")).map_err(|e| {
-        format!(
-            "Python seat run: {e}: {} / {}",
-            stderr.trim(),
-            String::from_utf8_lossy(&seat.stderr).trim()
-        )
+    let text = std::fs::read_to_string(out.join("report.json")).map_err(|source| {
+        BenchError::NoReport {
+            run: "Python seat run".into(),
+            source,
+            stderr: format!(
+                "{} / {}",
+                stderr.trim(),
+                String::from_utf8_lossy(&seat.stderr).trim()
+            ),
+        }
     })?;
     let _ = std::fs::remove_dir_all(&out);
-    Report::parse(&text).map_err(|e| e.to_string())
+    Report::parse(&text).map_err(BenchError::Report)
 }
 
 pub(super) struct LoopRun {
@@ -220,12 +231,10 @@ pub(super) fn full_loop(
     rate: f64,
     duration: f64,
     bridge: bool,
-) -> Result<LoopRun, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+) -> Result<LoopRun, BenchError> {
+    let exe = std::env::current_exe().map_err(BenchError::Executable)?;
     let out = std::env::temp_dir().join(unique_id("-run"));
-    let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join("hover-step.toml");
+    let scenario = repo().join("scenarios").join("hover-step.toml");
     let mut cmd = Command::new(&exe);
     cmd.args(["run"]).arg(&scenario);
     if !bridge {
@@ -247,7 +256,7 @@ pub(super) fn full_loop(
     .args(setup.run_args())
     .stdout(Stdio::null())
     .stderr(Stdio::piped());
-    let mut child = cmd.spawn().map_err(|e| e.to_string())?;
+    let mut child = cmd.spawn().map_err(BenchError::Process)?;
     let done = Arc::new(AtomicBool::new(false));
     let seen = sampler(child.id(), Arc::clone(&done));
     let mut stderr = String::new();
@@ -256,11 +265,16 @@ pub(super) fn full_loop(
     }
     let _ = child.wait();
     done.store(true, Ordering::Relaxed);
-    let text = std::fs::read_to_string(out.join("report.json"))
-        .map_err(|e| format!("full loop: {e}: {}", stderr.trim()))?;
+    let text = std::fs::read_to_string(out.join("report.json")).map_err(|source| {
+        BenchError::NoReport {
+            run: "full loop".into(),
+            source,
+            stderr: stderr.trim().to_string(),
+        }
+    })?;
     let histogram = std::fs::read_to_string(out.join("latency_histogram.csv")).unwrap_or_default();
     let _ = std::fs::remove_dir_all(&out);
-    let report = Report::parse(&text).map_err(|e| e.to_string())?;
+    let report = Report::parse(&text).map_err(BenchError::Report)?;
     let exceedance = serde_json::json!(exceedance_of_csv_column(&histogram, "closed_loop"));
     let procs = seen
         .lock()

@@ -1,7 +1,7 @@
 //! The cyclictest driver: the OS wake-up jitter at the loop's rate, with the loop's policy,
 //! memory lock, core and PM QoS, read from cyclictest's histogram.
 
-use super::args::BenchArgs;
+use super::args::BenchOptions;
 use super::exceedance::exceedance_curve;
 use super::setup::Setup;
 use serde_json::{json, Value};
@@ -114,7 +114,12 @@ pub(super) fn cyclictest_plain(rate: f64, duration: f64) -> Value {
 }
 
 /// cyclictest right before the loop, on the plant's core, with the loop's policy and PM QoS.
-pub(super) fn cyclictest_for(a: &BenchArgs, setups: &[Setup], rate: f64, duration: f64) -> Value {
+pub(super) fn cyclictest_for(
+    a: &BenchOptions,
+    setups: &[Setup],
+    rate: f64,
+    duration: f64,
+) -> Value {
     let interval_us = (1e6 / rate).round() as u64;
     let cyc_cpu = setups.first().and_then(|s| s.cpus.map(|c| c[0]));
     cyclictest(

@@ -1,7 +1,10 @@
-//! The command line of `dfav sweep` as clap reads it.
+//! `dfav sweep` and `dfav sweep merge` as command lines (clap): each parsed into the options of
+//! dfav-sweep, which runs the sweep.
 
 use clap::{Args, Subcommand};
+use dfav_sweep::{MergeOptions, SweepError, SweepOptions};
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 #[derive(Args, Clone, Debug)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
@@ -46,6 +49,28 @@ pub struct MergeArgs {
     /// The shards' folders.
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
+}
+
+/// `dfav sweep FILE ...` or `dfav sweep merge OUT DIR...`.
+/// The message is dfav-sweep's [`SweepError`]'s, or that the sweep file is missing (clap
+/// requires it without a subcommand, so only a change to the command line could get there).
+pub fn sweep(args: SweepArgs) -> Result<ExitCode, String> {
+    let result = match args.command {
+        Some(SweepCommand::Merge(m)) => dfav_sweep::merge(&MergeOptions {
+            out: m.out,
+            dirs: m.dirs,
+        }),
+        None => dfav_sweep::sweep(&SweepOptions {
+            sweep: args.sweep.ok_or("give a sweep file")?,
+            out: args.out,
+            jobs: args.jobs,
+            shard: args.shard,
+            resume: args.resume,
+            keep_runs: args.keep_runs,
+            no_prestart: args.no_prestart,
+        }),
+    };
+    result.map_err(|e: SweepError| e.to_string())
 }
 
 /// `I/N` with N >= 1 and I < N.

@@ -1,18 +1,51 @@
-//! The font every plot of `dfav` draws its text with: DejaVu Sans, bundled in the binary
-//! (assets/fonts, its licence beside it), so plotting needs no system font libraries.
+//! What the plots of `dfav bench` (dfav-bench) and `dfav sweep` (dfav-sweep) share: the font
+//! they draw their text with, DejaVu Sans, bundled in the binary (assets/fonts, its licence
+//! beside it), so plotting needs no system font libraries; titles wrapped to a plot's width;
+//! and [`PlotError`], a plot that could not be drawn or written.
 
 use plotters::style::FontStyle;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The bundled font's bytes.
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// A plot that could not be drawn or written: the file (or folder) and plotters' or the
+/// system's error as its source.
+#[derive(Debug)]
+pub struct PlotError {
+    pub path: PathBuf,
+    pub source: Box<dyn std::error::Error + Send + Sync + 'static>,
+}
+
+impl PlotError {
+    /// `path` and the error drawing or writing it.
+    pub fn new(path: &Path, source: impl std::error::Error + Send + Sync + 'static) -> PlotError {
+        PlotError {
+            path: path.to_path_buf(),
+            source: Box::new(source),
+        }
+    }
+}
+
+impl fmt::Display for PlotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.source)
+    }
+}
+
+impl std::error::Error for PlotError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(self.source.as_ref())
+    }
+}
 
 /// Register the bundled font as plotters' "sans-serif" (idempotent: a second call replaces the
 /// same font).
 pub fn register() {
     // The bytes are a valid TrueType font, checked by the test below; a font plotters cannot
     // read would leave text undrawn, not fail the plot.
-    let _ = plotters::style::register_font(
-        "sans-serif",
-        FontStyle::Normal,
-        include_bytes!("../assets/fonts/DejaVuSans.ttf"),
-    );
+    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
 }
 
 /// `title` in lines of at most `width` pixels in the bundled font at `size` (word-wrapped; a
@@ -64,7 +97,7 @@ mod tests {
         assert!(plotters::style::register_font(
             "sans-serif",
             plotters::style::FontStyle::Normal,
-            include_bytes!("../assets/fonts/DejaVuSans.ttf"),
+            super::FONT,
         )
         .is_ok());
     }

@@ -2,7 +2,7 @@
 //! of `--jobs` workers, each running one point's `dfav run` at a time), keep each finished
 //! point, show progress, stop cleanly on Ctrl-C, and write the outputs; and `merge`.
 
-use super::args::{MergeArgs, SweepArgs};
+use super::options::{MergeOptions, SweepOptions};
 use super::results::{self, PointRecord, SummaryContext};
 use super::runner::{self, RunWait, RunnerConfig, Running};
 use super::spec::{self, Point, SweepSpec};
@@ -17,11 +17,8 @@ use std::time::{Duration, Instant};
 /// How often the progress line is printed when stderr is not a terminal.
 const PROGRESS_LINE_EVERY: Duration = Duration::from_secs(5);
 
-pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
-    let file = args
-        .sweep
-        .clone()
-        .ok_or_else(|| SweepError::Arg("give a sweep file".into()))?;
+pub fn run(args: &SweepOptions) -> Result<ExitCode, SweepError> {
+    let file = args.sweep.clone();
     let spec = SweepSpec::load(&file)?;
     let points = spec.points();
     spec.check_points(&points)?;
@@ -57,8 +54,7 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, SweepError> {
         super::runner::default_jobs(std::thread::available_parallelism().map_or(1, |n| n.get()))
     });
     let cfg = RunnerConfig {
-        exe: std::env::current_exe()
-            .map_err(|e| SweepError::Arg(format!("cannot find the dfav binary: {e}")))?,
+        exe: std::env::current_exe().map_err(SweepError::Executable)?,
         scenario: spec
             .scenario
             .canonicalize()
@@ -150,8 +146,12 @@ fn run_points(
 ) -> Result<(usize, bool), SweepError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .map_err(|e| SweepError::Arg(format!("cannot handle signal {sig}: {e}")))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|source| {
+            SweepError::Signal {
+                signal: sig,
+                source,
+            }
+        })?;
     }
     let running = Running::default();
     let next = AtomicUsize::new(0);
@@ -292,7 +292,7 @@ fn write_outputs(
 }
 
 /// `dfav sweep merge OUT DIR...`: the shards' points gathered into OUT, every point once.
-pub fn merge(args: &MergeArgs) -> Result<ExitCode, SweepError> {
+pub fn merge(args: &MergeOptions) -> Result<ExitCode, SweepError> {
     let (manifest, records) = store::gather(&args.dirs)?;
     std::fs::create_dir_all(&args.out).map_err(|e| store::StoreError::Io(args.out.clone(), e))?;
     store::open(&args.out, &manifest, true)?;

@@ -2,37 +2,30 @@
 //! and Mode relays standing for the supervisor and the controller, and the observer with the
 //! recorder's reads. Each prints one JSON line with its figures and real-time option outcomes.
 
+use super::error::BenchError;
 use super::exceedance::exceedance_curve;
 use bus::process::{OptionOutcome, RtOptions, TimingMode};
 use bus::{clock, Bus, CommandMsg, ModeMsg, Role, StateMsg, WaitStrategy};
-use clap::Args;
 use dfav_recorder::stats::TimingStats;
 use serde_json::{json, Map, Value};
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Hidden helper: one process of the raw floor chain.
-#[derive(Args, Clone, Debug)]
-pub struct ChainArgs {
-    #[arg(long)]
+/// One process of the raw floor chain (`dfav chain-node`, which the bench starts; the binary's
+/// hidden subcommand fills these from its command line).
+#[derive(Clone, Debug)]
+pub struct ChainOptions {
     pub run_id: String,
-    /// source | relay-state | relay-mode
-    #[arg(long)]
+    /// source | relay-state | relay-mode | observer
     pub role: String,
-    #[arg(long, value_parser = WaitStrategy::parse, default_value = "event")]
     pub wait: WaitStrategy,
-    /// Pacing rate (Hz) of the source; ignored with --lockstep.
-    #[arg(long, default_value_t = 1000.0)]
+    /// Pacing rate (Hz) of the source; ignored with `lockstep`.
     pub rate: f64,
-    #[arg(long, default_value_t = 10000)]
     pub steps: u64,
     /// Unpaced: the source sends State k+1 as soon as Command k arrives.
-    #[arg(long)]
     pub lockstep: bool,
     /// Source: republish each step on the log services once Command k is in (as the plant).
-    #[arg(long)]
     pub log: bool,
-    #[command(flatten)]
     pub rt: RtOptions,
 }
 
@@ -41,12 +34,12 @@ fn outcome_json(o: &OptionOutcome) -> Value {
 }
 
 /// Apply the chain node's real-time options with the same code the dfav processes use.
-fn apply_chain_options(a: &ChainArgs) -> Vec<Value> {
+fn apply_chain_options(a: &ChainOptions) -> Vec<Value> {
     a.rt.apply().iter().map(outcome_json).collect()
 }
 
-pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
-    let e = |e: bus::BusError| e.to_string();
+pub fn chain_node(a: ChainOptions) -> Result<ExitCode, BenchError> {
+    let e = BenchError::Bus;
     let options = apply_chain_options(&a);
     let silence = Duration::from_secs(5);
     match a.role.as_str() {
@@ -116,7 +109,7 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
         }
         "source" => chain_source(&a, options),
         "observer" => chain_observer(&a, options),
-        other => Err(format!("unknown chain role `{other}`")),
+        other => Err(BenchError::ChainRole(other.to_string())),
     }
 }
 
@@ -125,7 +118,7 @@ pub fn chain_node(a: ChainArgs) -> Result<ExitCode, String> {
 /// are the loop's; None after `silence` without a message.
 fn relay_recv<T>(
     recv_timeout: impl Fn(Duration) -> Result<Option<T>, bus::BusError>,
-    a: &ChainArgs,
+    a: &ChainOptions,
     silence: Duration,
 ) -> Result<Option<T>, bus::BusError> {
     let mode = if a.lockstep {
@@ -148,8 +141,8 @@ fn relay_recv<T>(
 /// The recorder's reads without the recorder: polls the log services (State, Mode and Command,
 /// republished by the source with `--log`) as `dfav run`'s recorder does (every 1 ms when idle,
 /// never listening). Ends with the terminal State, or after 5 s of silence.
-fn chain_observer(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> {
-    let e = |e: bus::BusError| e.to_string();
+fn chain_observer(a: &ChainOptions, options: Vec<Value>) -> Result<ExitCode, BenchError> {
+    let e = BenchError::Bus;
     let bus = Bus::join(&a.run_id, Role::Recorder).map_err(e)?;
     let buffer = bus::SUBSCRIBER_BUFFER;
     let states = bus
@@ -201,8 +194,8 @@ fn chain_observer(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String
     Ok(ExitCode::SUCCESS)
 }
 
-fn chain_source(a: &ChainArgs, options: Vec<Value>) -> Result<ExitCode, String> {
-    let e = |e: bus::BusError| e.to_string();
+fn chain_source(a: &ChainOptions, options: Vec<Value>) -> Result<ExitCode, BenchError> {
+    let e = BenchError::Bus;
     let bus = Bus::join(&a.run_id, Role::Plant).map_err(e)?;
     let tx = bus.state().and_then(|t| t.sender()).map_err(e)?;
     let rx = bus.command().and_then(|t| t.receiver(16)).map_err(e)?;

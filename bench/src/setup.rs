@@ -1,7 +1,8 @@
 //! One wait strategy's setup: CPU placement, SCHED_FIFO, mlockall and PM QoS, and the
 //! arguments that give them to the chain nodes and to `dfav run`.
 
-use super::args::BenchArgs;
+use super::args::BenchOptions;
+use super::error::BenchError;
 use bus::process::TimingMode;
 
 /// Where each process runs and which real-time options it gets, for one wait strategy.
@@ -27,11 +28,11 @@ pub(super) struct Setup {
 impl Setup {
     /// The setup of `wait` (a strategy or `auto`) at `rate` Hz in `mode`.
     pub(super) fn new(
-        a: &BenchArgs,
+        a: &BenchOptions,
         requested: &str,
         rate: f64,
         mode: TimingMode,
-    ) -> Result<Setup, String> {
+    ) -> Result<Setup, BenchError> {
         let (strategy, auto_reason) = super::auto::resolve(a, requested, rate, mode)?;
         let wait = strategy.name();
         let cpus = match a.placement.as_str() {
@@ -44,11 +45,17 @@ impl Setup {
             // loop p99 439 us against 68 us on one core, docs/performance.md.)
             "auto" => Some([1, 1, 1]),
             fixed => {
-                let pin = dfav_run::pin::Pinning::parse(fixed)
-                    .map_err(|e| format!("--placement `{fixed}`: {e}"))?;
-                let get = |role: &str| {
-                    pin.core_of(role)
-                        .ok_or_else(|| format!("--placement `{fixed}`: no core for {role}"))
+                let pin = dfav_run::pin::Pinning::parse(fixed).map_err(|source| {
+                    BenchError::Placement {
+                        text: fixed.to_string(),
+                        source,
+                    }
+                })?;
+                let get = |role: &'static str| {
+                    pin.core_of(role).ok_or_else(|| BenchError::PlacementRole {
+                        text: fixed.to_string(),
+                        role,
+                    })
                 };
                 Some([get("plant")?, get("supervisor")?, get("controller")?])
             }
@@ -150,11 +157,11 @@ impl Setup {
     }
 
     /// Hold this setup's PM QoS (realtime measurements only).
-    pub(super) fn hold_pm_qos(&self) -> Result<Option<dfav_run::pmqos::Guard>, String> {
+    pub(super) fn hold_pm_qos(&self) -> Result<Option<dfav_run::pmqos::Guard>, BenchError> {
         self.pm_qos
             .as_deref()
             .map(dfav_run::pmqos::Guard::start)
             .transpose()
-            .map_err(|e| format!("--pm-qos: {e}"))
+            .map_err(BenchError::PmQos)
     }
 }

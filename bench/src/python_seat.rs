@@ -4,6 +4,7 @@
 //! two take turns, `--repeat` times, and the row gives the medians of closed-loop p50/p99 and
 //! deadline misses of each, and what the Python seat costs over the Rust controller.
 
+use super::error::BenchError;
 use super::launch::{full_loop, loop_with_external_seat};
 use super::setup::Setup;
 use super::values::{finite, med};
@@ -19,7 +20,7 @@ pub(super) fn python_seat_row(
     python: &Path,
     duration: f64,
     repeat: usize,
-) -> Result<Value, String> {
+) -> Result<Value, BenchError> {
     let (mut builtin, mut seat) = (vec![], vec![]);
     for i in 0..repeat {
         let mut pair = [None, None];

@@ -2,7 +2,8 @@
 //! of the auto rule measured (the event loop's closed-loop p99 here), and the judged targets of
 //! the defaults (10 kHz realtime, the lockstep run).
 
-use super::args::BenchArgs;
+use super::args::BenchOptions;
+use super::error::BenchError;
 use super::values::finite;
 use bus::process::TimingMode;
 use bus::WaitStrategy;
@@ -25,7 +26,7 @@ fn machine() -> Machine {
 }
 
 /// Where the bench's `--placement` puts the plant, the supervisor and the controller.
-fn placement(a: &BenchArgs) -> LoopPlacement {
+fn placement(a: &BenchOptions) -> LoopPlacement {
     match a.placement.as_str() {
         "auto" => LoopPlacement::OneCore(1),
         "none" => LoopPlacement::Unpinned,
@@ -40,12 +41,12 @@ fn placement(a: &BenchArgs) -> LoopPlacement {
 /// The strategy `requested` (`auto` or a strategy) measures at `rate` in `mode`, and why `auto`
 /// chose it (with the built-in figure, as `dfav run` chooses).
 pub(super) fn resolve(
-    a: &BenchArgs,
+    a: &BenchOptions,
     requested: &str,
     rate: f64,
     mode: TimingMode,
-) -> Result<(WaitStrategy, Option<String>), String> {
-    match WaitRequest::parse(requested).map_err(|e| e.to_string())? {
+) -> Result<(WaitStrategy, Option<String>), BenchError> {
+    match WaitRequest::parse(requested).map_err(BenchError::Wait)? {
         WaitRequest::Fixed(w) => Ok((w, None)),
         WaitRequest::Auto => {
             let c = default_choice(a, rate, mode);
@@ -54,7 +55,7 @@ pub(super) fn resolve(
     }
 }
 
-fn default_choice(a: &BenchArgs, rate: f64, mode: TimingMode) -> (WaitStrategy, String) {
+fn default_choice(a: &BenchOptions, rate: f64, mode: TimingMode) -> (WaitStrategy, String) {
     let c = choose_wait(
         WaitRequest::Auto,
         mode,
@@ -68,7 +69,7 @@ fn default_choice(a: &BenchArgs, rate: f64, mode: TimingMode) -> (WaitStrategy, 
 
 /// The auto rule against this machine: the event loop's closed-loop p99 measured (the worst of
 /// the event rows' medians), the crossover it gives, and what `--wait auto` chooses per rate.
-pub(super) fn crossover(a: &BenchArgs, rows: &[Value]) -> Value {
+pub(super) fn crossover(a: &BenchOptions, rows: &[Value]) -> Value {
     let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let worst = rows
         .iter()
@@ -102,7 +103,7 @@ pub(super) fn crossover(a: &BenchArgs, rows: &[Value]) -> Value {
     })
 }
 
-fn measured_choice(a: &BenchArgs, rate: f64, p99: f64) -> (Value, Value) {
+fn measured_choice(a: &BenchOptions, rate: f64, p99: f64) -> (Value, Value) {
     if !p99.is_finite() {
         return (Value::Null, Value::Null);
     }
@@ -155,7 +156,7 @@ pub(super) fn print_crossover(c: &Value) {
 /// cyclictest's and its deadline misses against cyclictest's late wake-ups (the strategy `--rt`
 /// chooses there named as the default); the default lockstep run at 0.8 x the raw chain's
 /// steps/s with the same strategy.
-pub(super) fn default_targets(a: &BenchArgs, rows: &[Value], lockstep: &[Value]) -> Vec<Value> {
+pub(super) fn default_targets(a: &BenchOptions, rows: &[Value], lockstep: &[Value]) -> Vec<Value> {
     let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let mut t = vec![];
     let (rt10k, _) = default_choice(a, 10000.0, TimingMode::Realtime);

@@ -3,6 +3,8 @@
 //! cyclictest's wake-up latency, the three the table compares; and the long 1 kHz run with its
 //! own cyclictest. Drawn from the bench's JSON table, so they show what the table shows.
 
+use super::error::BenchError;
+use dfav_plot::PlotError;
 use plotters::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -17,9 +19,9 @@ struct Panel {
 const COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), BLACK];
 
 /// Write the plots of a bench table into `dir` (made if missing); the files written.
-pub(super) fn write_plots(table: &Value, dir: &Path) -> Result<Vec<PathBuf>, String> {
-    crate::plot_font::register();
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+pub(super) fn write_plots(table: &Value, dir: &Path) -> Result<Vec<PathBuf>, BenchError> {
+    dfav_plot::register();
+    std::fs::create_dir_all(dir).map_err(|e| BenchError::Plot(PlotError::new(dir, e)))?;
     let rows = table["realtime"].as_array().cloned().unwrap_or_default();
     let mut rates: Vec<f64> = rows.iter().filter_map(|r| r["rate_hz"].as_f64()).collect();
     rates.dedup();
@@ -97,14 +99,14 @@ fn curve(v: &Value) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
-    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), BenchError> {
+    let e = |e: DrawingAreaErrorKind<_>| BenchError::Plot(PlotError::new(path, e));
     let width = 560 * panels.len().max(1) as u32;
     let root = BitMapBackend::new(path, (width, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(&x))?;
+    root.fill(&WHITE).map_err(e)?;
     let mut root = root;
-    for line in crate::plot_font::title_lines(title, width - 40, 20) {
-        root = root.titled(&line, ("sans-serif", 20)).map_err(|x| e(&x))?;
+    for line in dfav_plot::title_lines(title, width - 40, 20) {
+        root = root.titled(&line, ("sans-serif", 20)).map_err(e)?;
     }
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (area, panel) in areas.iter().zip(panels) {
@@ -115,7 +117,7 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
                 (20, 40),
                 ("sans-serif", 16),
             ))
-            .map_err(|x| e(&x))?;
+            .map_err(e)?;
             continue;
         }
         let x_min = points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
@@ -130,7 +132,7 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
                 (x_min * 0.8..x_max * 1.25).log_scale(),
                 (p_min * 0.5..1.5).log_scale(),
             )
-            .map_err(|x| e(&x))?;
+            .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc("latency (µs)")
@@ -138,14 +140,14 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
             .y_desc("P(latency ≥ x)")
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()
-            .map_err(|x| e(&x))?;
+            .map_err(e)?;
         for ((name, c), colour) in panel.curves.iter().zip(COLOURS) {
             if c.is_empty() {
                 continue;
             }
             chart
                 .draw_series(LineSeries::new(c.iter().copied(), colour.stroke_width(2)))
-                .map_err(|x| e(&x))?
+                .map_err(e)?
                 .label(*name)
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
@@ -158,9 +160,9 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
             .position(SeriesLabelPosition::UpperRight)
             .label_font(("sans-serif", 14))
             .draw()
-            .map_err(|x| e(&x))?;
+            .map_err(e)?;
     }
-    root.present().map_err(|x| e(&x))
+    root.present().map_err(e)
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! One realtime comparison of a setup at a rate: repeated pairs of a raw chain run and a full
 //! loop run, and the row of their medians.
 
+use super::error::BenchError;
 use super::launch::{full_loop, raw_chain};
 use super::options::option_report;
 use super::procfs::ProcSeen;
@@ -23,7 +24,7 @@ pub(super) fn measure_realtime(
     duration: f64,
     repeat: usize,
     cyc: &Value,
-) -> Result<Measured, String> {
+) -> Result<Measured, BenchError> {
     let cyc_p99 = num(cyc, &["p99_us"]);
     let cyc_frac = num(cyc, &["fraction_over_one_period"]);
     let steps = ((duration * rate) as u64).max(100);
@@ -112,7 +113,7 @@ pub(super) fn measure_realtime(
         }
         last = Some((floor, run));
     }
-    let (floor, run) = last.ok_or("no repeat")?;
+    let (floor, run) = last.ok_or(BenchError::NoRepeat)?;
     let options = option_report(setup, &run, &floor);
     // The plots' distributions: the last repeat's loop and raw chain.
     let exceedance = json!({"loop": run.exceedance,

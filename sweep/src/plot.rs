@@ -4,6 +4,7 @@
 //! (a choice of strings) are placed at their rank among the values the sweep took.
 
 use super::results::PointRecord;
+use dfav_plot::PlotError;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -100,8 +101,8 @@ pub fn plot(
     title: &str,
     paths: &[String],
     records: &[PointRecord],
-) -> Result<(), String> {
-    crate::plot_font::register();
+) -> Result<(), PlotError> {
+    dfav_plot::register();
     let x = axis(records.iter().map(|r| r.values[0].clone()).collect());
     let (y, y_desc) = if paths.len() >= 2 {
         let y = axis(records.iter().map(|r| r.values[1].clone()).collect());
@@ -125,10 +126,10 @@ pub fn plot(
         170
     };
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-    let e = |err: DrawingAreaErrorKind<_>| format!("{}: {err}", path.display());
+    let e = |err: DrawingAreaErrorKind<_>| PlotError::new(path, err);
     root.fill(&WHITE).map_err(e)?;
     let (mut area, legend) = root.split_horizontally(w - legend_w);
-    for line in crate::plot_font::title_lines(title, w - legend_w - 32, 22) {
+    for line in dfav_plot::title_lines(title, w - legend_w - 32, 22) {
         area = area.titled(&line, ("sans-serif", 22)).map_err(e)?;
     }
     let mut chart = ChartBuilder::on(&area)

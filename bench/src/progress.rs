@@ -2,7 +2,7 @@
 //! time, and a line on stderr as each ends, with the time left (the estimates of what remains,
 //! scaled by how the finished ones compared with theirs).
 
-use super::args::BenchArgs;
+use super::args::BenchOptions;
 use std::time::Instant;
 
 /// Seconds a `dfav run` or a raw chain takes besides its measured duration (processes, bus,
@@ -23,7 +23,7 @@ pub(super) struct BenchProgress {
 
 impl BenchProgress {
     /// Every measurement `bench` makes with these options, in its order.
-    pub(super) fn plan(a: &BenchArgs, repeat: usize) -> BenchProgress {
+    pub(super) fn plan(a: &BenchOptions, repeat: usize) -> BenchProgress {
         let r = repeat as f64;
         let mut planned = vec![];
         let mut add = |label: String, estimate_s: f64| planned.push(Planned { label, estimate_s });
@@ -133,13 +133,7 @@ mod tests {
 
     #[test]
     fn the_plan_has_every_measurement_of_the_default_bench() {
-        use clap::Parser;
-        #[derive(Parser)]
-        struct Cli {
-            #[command(flatten)]
-            a: BenchArgs,
-        }
-        let a = Cli::parse_from(["bench"]).a;
+        let a = BenchOptions::default();
         let p = BenchProgress::plan(&a, a.repeat);
         let (rates, waits) = (a.rates.len(), a.waits.len());
         // Per rate a cyclictest and a row per wait; the long run; lockstep per wait; memory.

@@ -6,8 +6,9 @@
 //! order; the table shows medians, and where the loop's time goes (its hops on the sim side's
 //! bus; the rest is the link and the remote side).
 
-use super::args::BenchArgs;
+use super::args::BenchOptions;
 use super::cyclictest::cyclictest_plain;
+use super::error::BenchError;
 use super::values::{med, num};
 use bus::clock;
 use dfav_report::Report;
@@ -19,14 +20,14 @@ use std::time::{Duration, Instant};
 /// The loop's rate of this comparison.
 const RATE: f64 = 1000.0;
 
-fn free_endpoint() -> Result<String, String> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| format!("bind: {e}"))?;
-    let port = l.local_addr().map_err(|e| e.to_string())?.port();
+fn free_endpoint() -> Result<String, BenchError> {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(BenchError::Bind)?;
+    let port = l.local_addr().map_err(BenchError::Endpoint)?.port();
     Ok(format!("tcp/127.0.0.1:{port}"))
 }
 
 fn scenario() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    super::launch::repo()
         .join("scenarios")
         .join("hover-step.toml")
 }
@@ -38,8 +39,8 @@ fn tag() -> String {
 /// `dfav run hover-step` realtime 1 kHz for `duration` s; with `endpoint`, its controller seat
 /// served there and taken by a `dfav attach`, which flies the stock law in its zenoh callback.
 /// The report.
-fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report, BenchError> {
+    let exe = std::env::current_exe().map_err(BenchError::Executable)?;
     let t = tag();
     let out = std::env::temp_dir().join(format!("dfav-bench-remote-{t}"));
     let run_id = format!("benchremote{t}");
@@ -60,7 +61,10 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report,
     if let Some(ep) = endpoint {
         cmd.args(["--remote", "controller", "--zenoh-listen", ep]);
     }
-    let run = cmd.spawn().map_err(|e| format!("dfav run: {e}"))?;
+    let run = cmd.spawn().map_err(|source| BenchError::Start {
+        program: "dfav run".into(),
+        source,
+    })?;
     let mut attach = match endpoint {
         Some(ep) => Some(
             Command::new(&exe)
@@ -75,27 +79,33 @@ fn loop_run(wait: &str, duration: f64, endpoint: Option<&str>) -> Result<Report,
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
                 .spawn()
-                .map_err(|e| format!("dfav attach: {e}"))?,
+                .map_err(|source| BenchError::Start {
+                    program: "dfav attach".into(),
+                    source,
+                })?,
         ),
         None => None,
     };
-    let o = run.wait_with_output().map_err(|e| e.to_string())?;
+    let o = run.wait_with_output().map_err(BenchError::Process)?;
     if let Some(a) = attach.as_mut() {
         end_within(a, Duration::from_secs(10));
     }
-    let text = std::fs::read_to_string(out.join("report.json")).map_err(|e| {
-        format!(
-            "loop run ({}): {e}: {}",
-            if endpoint.is_some() {
-                "remote"
-            } else {
-                "local"
-            },
-            String::from_utf8_lossy(&o.stderr).trim()
-        )
+    let text = std::fs::read_to_string(out.join("report.json")).map_err(|source| {
+        BenchError::NoReport {
+            run: format!(
+                "loop run ({})",
+                if endpoint.is_some() {
+                    "remote"
+                } else {
+                    "local"
+                }
+            ),
+            source,
+            stderr: String::from_utf8_lossy(&o.stderr).trim().to_string(),
+        }
     })?;
     let _ = std::fs::remove_dir_all(&out);
-    Report::parse(&text).map_err(|e| e.to_string())
+    Report::parse(&text).map_err(BenchError::Report)
 }
 
 fn end_within(child: &mut Child, limit: Duration) {
@@ -108,9 +118,9 @@ fn end_within(child: &mut Child, limit: Duration) {
 }
 
 /// The floor: `steps` paced round trips of the loop's payloads over zenoh on loopback.
-fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
+fn floor_run(steps: u64, duration: f64) -> Result<Value, BenchError> {
     let gateway =
-        dfav_run::children::built(dfav_run::children::GATEWAY).map_err(|e| e.to_string())?;
+        dfav_run::children::built(dfav_run::children::GATEWAY).map_err(BenchError::Gateway)?;
     let ep = free_endpoint()?;
     let ping = Command::new(&gateway)
         .args([
@@ -124,15 +134,21 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("{}: {e}", gateway.display()))?;
+        .map_err(|source| BenchError::Start {
+            program: gateway.display().to_string(),
+            source,
+        })?;
     let mut echo = Command::new(&gateway)
         .args(["floor-echo", "--zenoh-connect", &ep])
         .args(["--seconds", &(duration + 40.0).to_string()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("{}: {e}", gateway.display()))?;
-    let o = ping.wait_with_output().map_err(|e| e.to_string())?;
+        .map_err(|source| BenchError::Start {
+            program: gateway.display().to_string(),
+            source,
+        })?;
+    let o = ping.wait_with_output().map_err(BenchError::Process)?;
     end_within(&mut echo, Duration::ZERO);
     let echo_err = echo
         .stderr
@@ -147,12 +163,9 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
     text.lines()
         .rev()
         .find_map(|l| serde_json::from_str::<Value>(l).ok())
-        .ok_or_else(|| {
-            format!(
-                "floor: {} (the echo: {})",
-                String::from_utf8_lossy(&o.stderr).trim(),
-                echo_err.trim()
-            )
+        .ok_or_else(|| BenchError::Floor {
+            stderr: String::from_utf8_lossy(&o.stderr).trim().to_string(),
+            echo: echo_err.trim().to_string(),
         })
 }
 
@@ -161,7 +174,7 @@ fn floor_run(steps: u64, duration: f64) -> Result<Value, String> {
 struct Round(Report, Report, Value, Value);
 
 /// The comparison: `--repeat` rounds of the local loop, the loop over zenoh and the floor.
-pub(super) fn bench_remote(a: &BenchArgs) -> Result<ExitCode, String> {
+pub(super) fn bench_remote(a: &BenchOptions) -> Result<ExitCode, BenchError> {
     let wait = a.waits.first().cloned().unwrap_or_else(|| "event".into());
     let repeat = a.repeat.max(1);
     let steps = ((a.duration * RATE) as u64).max(100);
@@ -312,7 +325,10 @@ fn print_stages(figures: &Value) {
     );
 }
 
-fn write_json(path: &Path, v: &Value) -> Result<(), String> {
-    let text = serde_json::to_string_pretty(v).map_err(|e| e.to_string())?;
-    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+fn write_json(path: &Path, v: &Value) -> Result<(), BenchError> {
+    let text = serde_json::to_string_pretty(v).map_err(BenchError::Json)?;
+    std::fs::write(path, text).map_err(|source| BenchError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }
