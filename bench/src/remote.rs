@@ -285,6 +285,12 @@ pub(super) fn bench_remote(a: &BenchOptions) -> Result<ExitCode, BenchError> {
         ratio("p50_us"),
         ratio("p99_us")
     );
+    if wait != "busy-poll" {
+        // Each event wake-up on the path costs about one local hop (docs/performance.md).
+        println!(
+            "  (waits: {wait}; `--waits busy-poll` measures the loop with pollers, as a bench with cores to spare runs it)"
+        );
+    }
     if let Some(path) = &a.json {
         write_json(path, &figures)?;
     }
