@@ -250,7 +250,7 @@ fn resident_worker<'a>(
                 record
             }
             Err(why) => {
-                let why = why.clone();
+                let why = why.to_string();
                 resident = None;
                 runner::failed_record(cfg, p.index, values, why)
             }

@@ -5,10 +5,76 @@
 use super::results::PointRecord;
 use super::summary;
 use std::collections::BTreeMap;
+use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
+
+/// Why a point's run could not be started, or a resident run could not take its point. Its
+/// message is the point's `exit` in the results.
+#[derive(Debug)]
+pub enum RunError {
+    /// The run folder or a file in it could not be made.
+    Folder {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The dfav binary could not be started.
+    Start {
+        exe: PathBuf,
+        source: std::io::Error,
+    },
+    /// Waiting for a point's `dfav run` failed.
+    Wait(std::io::Error),
+    /// The resident run was started without its stdin or stdout.
+    NoPipes,
+    /// The resident run's stdin is already closed.
+    StdinClosed,
+    /// A `--set` value with a line break (the resident run reads one per line).
+    LineBreak(String),
+    /// The resident run ended without answering: with this exit code (None: a signal).
+    ResidentEnded(Option<i32>),
+    /// Waiting for the resident run that did not answer failed.
+    ResidentWait(std::io::Error),
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunError::Folder { path, source } => write!(f, "{}: {source}", path.display()),
+            RunError::Start { exe, source } => {
+                write!(f, "cannot start {}: {source}", exe.display())
+            }
+            RunError::Wait(e) => write!(f, "waiting for dfav run: {e}"),
+            RunError::NoPipes => f.write_str("the resident run has no stdin or stdout"),
+            RunError::StdinClosed => f.write_str("the resident run's stdin is closed"),
+            RunError::LineBreak(set) => {
+                write!(f, "error: --set {set:?}: a value with a line break")
+            }
+            RunError::ResidentEnded(Some(c)) => {
+                write!(
+                    f,
+                    "error: dfav run (resident) exited with code {c} without a report"
+                )
+            }
+            RunError::ResidentEnded(None) => {
+                f.write_str("error: dfav run (resident) was killed by a signal")
+            }
+            RunError::ResidentWait(e) => write!(f, "error: waiting for dfav run (resident): {e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RunError::Folder { source, .. } | RunError::Start { source, .. } => Some(source),
+            RunError::Wait(e) | RunError::ResidentWait(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// What every point's run shares.
 #[derive(Debug, Clone)]
@@ -150,7 +216,7 @@ pub fn run_point(
             record.wall_pid = pid;
             read_outcome(&mut record, &dir, code);
         }
-        Err(why) => record.exit = why,
+        Err(why) => record.exit = why.to_string(),
     }
     record.wall_time_s = started.elapsed().as_secs_f64();
     if !cfg.keep_runs {
@@ -196,20 +262,21 @@ fn launch(
     sets: &[String],
     dir: &Path,
     running: &Running,
-) -> Result<(u32, Option<i32>), String> {
+) -> Result<(u32, Option<i32>), RunError> {
     let mut cmd = run_command(cfg, &index.to_string(), dir)?;
     for s in sets {
         cmd.arg("--set").arg(s);
     }
     cmd.stdin(Stdio::null());
-    let mut child = cmd
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", cfg.exe.display()))?;
+    let mut child = cmd.spawn().map_err(|source| RunError::Start {
+        exe: cfg.exe.clone(),
+        source,
+    })?;
     let pid = child.id();
     running.add(pid);
     let status = child.wait();
     running.remove(pid);
-    let status = status.map_err(|e| format!("waiting for dfav run: {e}"))?;
+    let status = status.map_err(RunError::Wait)?;
     Ok((pid, status.code()))
 }
 
@@ -234,7 +301,7 @@ pub fn start_resident(
     worker: usize,
     generation: usize,
     running: &Running,
-) -> Result<ResidentRun, String> {
+) -> Result<ResidentRun, RunError> {
     let name = format!("w{worker}-{generation}");
     let dir = cfg.runs_dir.join(&name);
     let mut cmd = run_command(cfg, &name, &dir)?;
@@ -242,15 +309,16 @@ pub fn start_resident(
         .arg("--resident")
         .stdin(Stdio::piped())
         .stdout(Stdio::piped());
-    let mut child = cmd
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", cfg.exe.display()))?;
+    let mut child = cmd.spawn().map_err(|source| RunError::Start {
+        exe: cfg.exe.clone(),
+        source,
+    })?;
     running.add(child.id());
     let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
         let _ = child.kill();
         let _ = child.wait();
         running.remove(child.id());
-        return Err("the resident run has no stdin or stdout".into());
+        return Err(RunError::NoPipes);
     };
     Ok(ResidentRun {
         child,
@@ -282,7 +350,7 @@ impl ResidentRun {
                 goes_on
             }
             Err(why) => {
-                record.exit = why;
+                record.exit = why.to_string();
                 false
             }
         };
@@ -292,20 +360,17 @@ impl ResidentRun {
 
     /// Write the point (`out DIR`, `set PATH=VALUE` lines, `go`) and read the reply
     /// (`done CODE more|last`): the run's exit code and whether another point may follow.
-    fn hand_over(&mut self, dir: &Path, sets: &[String]) -> Result<(i32, bool), String> {
+    fn hand_over(&mut self, dir: &Path, sets: &[String]) -> Result<(i32, bool), RunError> {
         use std::io::{BufRead, Write};
         if let Some(bad) = sets.iter().find(|s| s.contains('\n')) {
-            return Err(format!("error: --set {bad:?}: a value with a line break"));
+            return Err(RunError::LineBreak(bad.clone()));
         }
         let _ = std::fs::remove_dir_all(dir);
         let mut text = format!("out {}\n", dir.display());
         text.extend(sets.iter().map(|s| format!("set {s}\n")));
         text.push_str("go\n");
         let mut reply = String::new();
-        let stdin = self
-            .stdin
-            .as_mut()
-            .ok_or("the resident run's stdin is closed")?;
+        let stdin = self.stdin.as_mut().ok_or(RunError::StdinClosed)?;
         let read = stdin
             .write_all(text.as_bytes())
             .and_then(|()| stdin.flush())
@@ -322,15 +387,10 @@ impl ResidentRun {
     }
 
     /// The resident launcher did not answer: it ended (how, from its exit status).
-    fn why_gone(&mut self) -> String {
+    fn why_gone(&mut self) -> RunError {
         match self.child.wait() {
-            Ok(status) => match status.code() {
-                Some(c) => {
-                    format!("error: dfav run (resident) exited with code {c} without a report")
-                }
-                None => "error: dfav run (resident) was killed by a signal".into(),
-            },
-            Err(e) => format!("error: waiting for dfav run (resident): {e}"),
+            Ok(status) => RunError::ResidentEnded(status.code()),
+            Err(e) => RunError::ResidentWait(e),
         }
     }
 }
@@ -347,13 +407,11 @@ impl Drop for ResidentRun {
 
 /// `dfav run` with run id `<tag>-<name>` in `dir` (made afresh, with run.stdout and
 /// run.stderr), the sweep's options, without a point's `--set`s.
-fn run_command(cfg: &RunnerConfig, name: &str, dir: &Path) -> Result<Command, String> {
+fn run_command(cfg: &RunnerConfig, name: &str, dir: &Path) -> Result<Command, RunError> {
     let _ = std::fs::remove_dir_all(dir);
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let file = |name: &str| {
-        std::fs::File::create(dir.join(name))
-            .map_err(|e| format!("{}: {e}", dir.join(name).display()))
-    };
+    let folder = |path: PathBuf| move |source| RunError::Folder { path, source };
+    std::fs::create_dir_all(dir).map_err(folder(dir.to_path_buf()))?;
+    let file = |name: &str| std::fs::File::create(dir.join(name)).map_err(folder(dir.join(name)));
     let mut cmd = Command::new(&cfg.exe);
     cmd.arg("run").arg(&cfg.scenario);
     if !cfg.bridge {
@@ -386,7 +444,7 @@ fn read_outcome(record: &mut PointRecord, dir: &Path, code: Option<i32>) {
         .find_map(|l| l.strip_prefix("dfav: error: "))
         .map(str::to_string);
     let summary = match (code, report) {
-        (Some(0 | 1), Ok(text)) => summary::summarize(&text),
+        (Some(0 | 1), Ok(text)) => summary::summarize(&text).map_err(|e| e.to_string()),
         (Some(2), _) => Err(error_line.unwrap_or_else(|| "dfav run exited with code 2".into())),
         (code, _) => Err(match code {
             Some(c) => format!("dfav run exited with code {c} without a report"),
@@ -413,8 +471,39 @@ fn read_outcome(record: &mut PointRecord, dir: &Path, code: Option<i32>) {
 
 #[cfg(test)]
 mod tests {
-    use super::{default_jobs, RunWait};
+    use super::{default_jobs, RunError, RunWait};
     use bus::WaitStrategy;
+
+    /// A point's `exit` in the results is the error's message: these are what the results hold.
+    #[test]
+    fn a_run_error_reads_as_the_results_record_it() {
+        let io = || std::io::Error::from(std::io::ErrorKind::NotFound);
+        let cases = [
+            (
+                RunError::Start {
+                    exe: "/x/dfav".into(),
+                    source: io(),
+                },
+                "cannot start /x/dfav: entity not found",
+            ),
+            (
+                RunError::LineBreak("a=1\nb".into()),
+                "error: --set \"a=1\\nb\": a value with a line break",
+            ),
+            (
+                RunError::ResidentEnded(Some(3)),
+                "error: dfav run (resident) exited with code 3 without a report",
+            ),
+            (
+                RunError::ResidentEnded(None),
+                "error: dfav run (resident) was killed by a signal",
+            ),
+            (RunError::StdinClosed, "the resident run's stdin is closed"),
+        ];
+        for (e, text) in cases {
+            assert_eq!(e.to_string(), text);
+        }
+    }
 
     #[test]
     fn one_run_at_a_time_below_eight_cores_then_one_per_two_cores() {

@@ -183,7 +183,7 @@ impl SweepSpec {
                             "expected { dist = \"uniform\" | \"normal\" | \"choice\", ... }".into(),
                         )
                     })
-                    .and_then(|t| parse_dist(t).map_err(|why| e(&key, why)))?;
+                    .and_then(|t| parse_dist(t, |why| e(&key, why)))?;
                 axes.push((path, Axis::Random(dist)));
             }
         }
@@ -349,15 +349,19 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-fn parse_dist(t: &toml::Table) -> Result<Dist, String> {
+/// The distribution of a `[random]` entry; `refuse` makes the error of a reason.
+fn parse_dist(t: &toml::Table, refuse: impl Fn(String) -> SpecError) -> Result<Dist, SpecError> {
     let num = |k: &str| match t.get(k) {
         Some(toml::Value::Float(f)) if f.is_finite() => Ok(*f),
         Some(toml::Value::Integer(i)) => Ok(*i as f64),
-        Some(_) => Err(format!("`{k}` must be a finite number")),
-        None => Err(format!("missing `{k}`")),
+        Some(_) => Err(refuse(format!("`{k}` must be a finite number"))),
+        None => Err(refuse(format!("missing `{k}`"))),
     };
     let only = |keys: &[&str]| match t.keys().find(|k| !keys.contains(&k.as_str())) {
-        Some(k) => Err(format!("unknown key `{k}` (expected {})", keys.join(", "))),
+        Some(k) => Err(refuse(format!(
+            "unknown key `{k}` (expected {})",
+            keys.join(", ")
+        ))),
         None => Ok(()),
     };
     match t.get("dist").and_then(|d| d.as_str()) {
@@ -365,7 +369,7 @@ fn parse_dist(t: &toml::Table) -> Result<Dist, String> {
             only(&["dist", "min", "max"])?;
             let (min, max) = (num("min")?, num("max")?);
             if min > max {
-                return Err(format!("uniform: min {min} > max {max}"));
+                return Err(refuse(format!("uniform: min {min} > max {max}")));
             }
             Ok(Dist::Uniform { min, max })
         }
@@ -373,7 +377,7 @@ fn parse_dist(t: &toml::Table) -> Result<Dist, String> {
             only(&["dist", "mean", "std"])?;
             let (mean, std) = (num("mean")?, num("std")?);
             if std < 0.0 {
-                return Err(format!("normal: std {std} < 0"));
+                return Err(refuse(format!("normal: std {std} < 0")));
             }
             Ok(Dist::Normal { mean, std })
         }
@@ -381,14 +385,14 @@ fn parse_dist(t: &toml::Table) -> Result<Dist, String> {
             only(&["dist", "values"])?;
             match t.get("values") {
                 Some(toml::Value::Array(a)) if !a.is_empty() => Ok(Dist::Choice(a.clone())),
-                Some(toml::Value::Array(_)) => Err("choice: empty `values`".into()),
-                _ => Err("choice: missing `values` (a list)".into()),
+                Some(toml::Value::Array(_)) => Err(refuse("choice: empty `values`".into())),
+                _ => Err(refuse("choice: missing `values` (a list)".into())),
             }
         }
-        Some(other) => Err(format!(
+        Some(other) => Err(refuse(format!(
             "unknown distribution `{other}` (expected uniform, normal or choice)"
-        )),
-        None => Err("missing `dist` (uniform, normal or choice)".into()),
+        ))),
+        None => Err(refuse("missing `dist` (uniform, normal or choice)".into())),
     }
 }
 

@@ -1,7 +1,7 @@
 //! What a sweep keeps of a run's report.json ([`dfav_report::Report`], whose floats read back
 //! to the bits the run wrote).
 
-use dfav_report::Report;
+use dfav_report::{ParseError, Report};
 use std::collections::BTreeMap;
 
 /// What a sweep keeps of a run's report.json.
@@ -20,10 +20,8 @@ pub struct RunSummary {
 }
 
 /// Read the parts of report.json text a sweep keeps.
-pub fn summarize(report: &str) -> Result<RunSummary, String> {
-    Report::parse(report)
-        .map(|r| summary(&r))
-        .map_err(|e| e.to_string())
+pub fn summarize(report: &str) -> Result<RunSummary, ParseError> {
+    Report::parse(report).map(|r| summary(&r))
 }
 
 /// The parts of `r` a sweep keeps.
@@ -92,6 +90,9 @@ mod tests {
         assert_eq!(s.events.len(), 2);
         assert_eq!(s.figures.len(), 1, "a null figure is not kept");
         assert_eq!((s.steps, s.t_end), (Some(1344.0), Some(1.343)));
-        assert!(summarize("{}").unwrap_err().contains("not a dfav report"));
+        assert!(summarize("{}")
+            .unwrap_err()
+            .to_string()
+            .contains("not a dfav report"));
     }
 }
