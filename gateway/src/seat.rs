@@ -41,7 +41,7 @@ use crate::owner::{new_token, Claim, Ownership, Verdict};
 use crate::wire::Payload;
 use crate::{keys, GatewayError};
 use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
-use bus::{chain_flags, clock, state_flags, Bus, CommandMsg, HeartbeatMsg, Role, StateMsg};
+use bus::{chain_flags, clock, seat_pairing, Bus, CommandMsg, HeartbeatMsg, Role, StateMsg};
 use crossbeam_channel::Sender as ChanTx;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -383,18 +383,13 @@ fn uplink(
             continue;
         };
         let k = mode.header.seq;
-        let resample = mode.flags & chain_flags::RESAMPLE != 0;
-        let behind = |s: &StateMsg| {
-            s.header.seq < k
-                || (resample && s.header.seq == k && s.flags & state_flags::RESAMPLE == 0)
-        };
         let give_up = if mode.flags & chain_flags::STATE_LOST != 0 {
             0
         } else {
             clock::now_ns() + state_wait.as_nanos() as u64
         };
         // State k before Mode k, as on the bus; earlier States that queued up go too.
-        while sent.is_none_or(|s| behind(&s)) {
+        while sent.is_none_or(|s| seat_pairing::is_behind(&mode, &s)) {
             let next = match states.try_recv()? {
                 Some(s) => Some(s),
                 None if clock::now_ns() < give_up => states.recv_until(give_up, args.wait)?,
