@@ -1,4 +1,4 @@
-/* dfav wire protocol v5: the payloads dfav's processes exchange over iceoryx2 shared memory.
+/* dfav wire protocol v6: the payloads dfav's processes exchange over iceoryx2 shared memory.
  * Generated from the Rust types (protocol/src/layout.rs) by `cargo run -p protocol --bin dfav-header -- --write`: do not edit.
  * docs/protocol.md says what each field means (unit, frame, sign) and the step handshake. */
 #ifndef DFAV_H
@@ -14,7 +14,7 @@
 #endif
 
 
-#define DFAV_PROTOCOL_VERSION 5u
+#define DFAV_PROTOCOL_VERSION 6u
 #define DFAV_MAX_EVENTS_PER_STEP 4u
 #define DFAV_MAX_ARRIVALS_PER_STEP 8u
 #define DFAV_SEAT_MAGIC 1447118404u
@@ -108,7 +108,7 @@
 #define DFAV_TOPIC_LOG_COMMAND "log/command"
 #define DFAV_TOPIC_HEARTBEAT "heartbeat"
 #define DFAV_TOPIC_SEAT "seat"
-#define DFAV_TYPE_NAME_STATE "dfav::State/v4"
+#define DFAV_TYPE_NAME_STATE "dfav::State/v5"
 #define DFAV_TYPE_NAME_MODE "dfav::Mode/v1"
 #define DFAV_TYPE_NAME_COMMAND "dfav::Command/v3"
 #define DFAV_TYPE_NAME_HEARTBEAT "dfav::Heartbeat/v1"
@@ -196,7 +196,7 @@ DFAV_STATIC_ASSERT(offsetof(DfavStepTiming, wake_jitter_ns) == 48, "DfavStepTimi
 DFAV_STATIC_ASSERT(offsetof(DfavStepTiming, plant_compute_ns) == 56, "DfavStepTiming.plant_compute_ns at 56");
 
 /* State k, published by the plant at t_k (docs/protocol.md, "State"). */
-#define DFAV_STATE_TYPE_NAME "dfav::State/v4"
+#define DFAV_STATE_TYPE_NAME "dfav::State/v5"
 typedef struct DfavState {
     DfavHeader header; /* offset 0, 24 bytes */
     double t; /* offset 24, 8 bytes */
@@ -234,8 +234,9 @@ typedef struct DfavState {
     uint32_t n_arrivals; /* offset 712, 4 bytes */
     uint32_t _pad; /* offset 716, 4 bytes */
     DfavArrival arrivals[8]; /* offset 720, 256 bytes */
+    double start_forces[2]; /* offset 976, 16 bytes */
 } DfavState;
-DFAV_STATIC_ASSERT(sizeof(DfavState) == 976, "DfavState: 976 bytes");
+DFAV_STATIC_ASSERT(sizeof(DfavState) == 992, "DfavState: 992 bytes");
 DFAV_STATIC_ASSERT(offsetof(DfavState, header) == 0, "DfavState.header at 0");
 DFAV_STATIC_ASSERT(offsetof(DfavState, t) == 24, "DfavState.t at 24");
 DFAV_STATIC_ASSERT(offsetof(DfavState, mode) == 32, "DfavState.mode at 32");
@@ -272,6 +273,7 @@ DFAV_STATIC_ASSERT(offsetof(DfavState, start_inputs) == 696, "DfavState.start_in
 DFAV_STATIC_ASSERT(offsetof(DfavState, n_arrivals) == 712, "DfavState.n_arrivals at 712");
 DFAV_STATIC_ASSERT(offsetof(DfavState, _pad) == 716, "DfavState._pad at 716");
 DFAV_STATIC_ASSERT(offsetof(DfavState, arrivals) == 720, "DfavState.arrivals at 720");
+DFAV_STATIC_ASSERT(offsetof(DfavState, start_forces) == 976, "DfavState.start_forces at 976");
 
 /* Mode k, published by the supervisor after State k (docs/protocol.md, "Mode"). */
 #define DFAV_MODE_TYPE_NAME "dfav::Mode/v1"

@@ -84,7 +84,7 @@ mod tests {
     #[test]
     fn the_layout_docs_remote_md_gives() {
         use std::mem::{offset_of, size_of};
-        assert_eq!(size_of::<StateMsg>(), 976);
+        assert_eq!(size_of::<StateMsg>(), 992);
         assert_eq!(size_of::<ModeMsg>(), 192);
         assert_eq!(size_of::<CommandMsg>(), 352);
         assert_eq!(offset_of!(StateMsg, t), 24);
@@ -103,6 +103,7 @@ mod tests {
         assert_eq!(offset_of!(StateMsg, start_inputs), 696);
         assert_eq!(offset_of!(StateMsg, n_arrivals), 712);
         assert_eq!(offset_of!(StateMsg, arrivals), 720);
+        assert_eq!(offset_of!(StateMsg, start_forces), 976);
         assert_eq!(offset_of!(ModeMsg, est_mode), 40);
         assert_eq!(offset_of!(ModeMsg, flags), 52);
         assert_eq!(offset_of!(ModeMsg, phase_t0), 56);

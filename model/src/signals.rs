@@ -171,6 +171,12 @@ pub struct PlantOutput {
     /// True contact reactions: wall N (SS, else 0) and ground N_g (ToL/L, else 0).
     pub n_wall: f64,
     pub n_ground: f64,
+    /// F_X of (1) and the wall's N (0 outside SS) at the last control instant before t (the
+    /// step's start, or a wall contact inside the step where the control was resampled), right
+    /// after the inputs given there took effect: the wall forces of a control instant t_k+, which
+    /// `f_x` and `n_wall` (at t, with the inputs held up to it) are not. 0 before the first step.
+    pub start_f_x: f64,
+    pub start_n_wall: f64,
     pub n_events: u32,
     pub events: [Option<Event>; MAX_EVENTS_PER_STEP],
 }

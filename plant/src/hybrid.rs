@@ -158,6 +158,9 @@ pub struct HybridPlant {
     spot: Option<RestSpot>,
     u_c: f64,
     u_f: f64,
+    /// (F_X, N) right after the inputs of the last control instant took effect
+    /// (`PlantOutput::start_f_x`).
+    start_forces: (f64, f64),
     events: [Option<Event>; MAX_EVENTS_PER_STEP],
     n_events: usize,
     events_this_step: usize,
@@ -215,6 +218,7 @@ impl HybridPlant {
             spot: None,
             u_c: 0.0,
             u_f: 0.0,
+            start_forces: (0.0, 0.0),
             events: [None; MAX_EVENTS_PER_STEP],
             n_events: 0,
             events_this_step: 0,
@@ -369,6 +373,7 @@ impl HybridPlant {
         self.span = (self.t, self.t + h, self.cfg.substeps);
         if !self.frozen {
             self.set_inputs(u_c, u_f);
+            self.start_forces = self.control_instant_forces();
             self.run_entry_checks();
         }
         self.integrate()
@@ -380,9 +385,13 @@ impl HybridPlant {
         if !self.paused {
             return false;
         }
+        let at_contact = !self.at_switch;
         self.paused = false;
         self.at_switch = false;
         self.set_inputs(u_c, u_f);
+        if at_contact {
+            self.start_forces = self.control_instant_forces();
+        }
         self.run_entry_checks();
         self.integrate()
     }
@@ -456,6 +465,8 @@ impl HybridPlant {
             u_f: self.u_f,
             f_x,
             f_z,
+            start_f_x: self.start_forces.0,
+            start_n_wall: self.start_forces.1,
             n_events: self.n_events as u32,
             events: self.events,
             ..PlantOutput::default()
@@ -706,6 +717,18 @@ impl HybridPlant {
         let u_f = self.pivot.sign * self.u_f;
         let (_, tdd) = self.pivot_accel(y, u_f);
         self.foot.ground_reaction(y[1], y[3], tdd, y[U_M], u_f)
+    }
+
+    /// F_X of (1) and the wall's N (0 outside SS) now, with the inputs in force: taken right
+    /// after a control instant's inputs took effect, before its entry checks.
+    fn control_instant_forces(&self) -> (f64, f64) {
+        let phi = self.pose_of(&self.y).phi;
+        let (f_x, _) = dynamics::resultant_forces(&self.cfg.params, phi, self.y[U_M], self.u_f);
+        let n = match self.mode {
+            PlantMode::SS => self.wall_reaction(&self.y),
+            _ => 0.0,
+        };
+        (f_x, n)
     }
 
     /// N of the wall (SS layout).

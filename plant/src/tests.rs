@@ -695,6 +695,89 @@ fn a_step_pauses_at_a_wall_impact_for_resampled_inputs() {
     assert_eq!(a.mode(), PlantMode::SS);
 }
 
+/// F_X and N right after a control instant's inputs took effect (`start_f_x`, `start_n_wall`):
+/// at a step's start in SS, the pose there with the step's saturated inputs; at a wall contact,
+/// the post-impact pose with the inputs resampled there; in flight, N is 0.
+#[test]
+fn the_wall_forces_after_each_control_instant_are_reported() {
+    let p = Params::default();
+    let forces_at = |o: &PlantOutput, u_c: f64, u_f: f64| {
+        let (u_m, u_f) = (p.clamp_thrust(u_c), p.clamp_flap(u_f));
+        let (f_x, _) = model::dynamics::resultant_forces(&p, o.pose.phi, u_m, u_f);
+        let wall = model::dynamics::WallCoords {
+            beta: o.beta,
+            theta: o.theta,
+            betad: o.betad,
+            thetad: o.thetad,
+        };
+        let n = ContactModel::bumper(&p, Variant::C).wall_reaction(&wall, u_m, u_f);
+        (f_x, n)
+    };
+    // In SS from the start: every step's start, with inputs beyond the flap's limit.
+    let b = p.bumper_geom();
+    let init = InitialCondition::Wall {
+        beta: 1.0,
+        theta: b.gamma + 0.05,
+        betad: 0.0,
+        thetad: 0.02,
+    };
+    let mut plant = wall_plant(Variant::C, Guard::Reaction, ModeSet::EMPTY, init);
+    assert_eq!(
+        (plant.output().start_f_x, plant.output().start_n_wall),
+        (0.0, 0.0),
+        "nothing applied before the first step"
+    );
+    for k in 0..20 {
+        let (u_c, u_f) = (7.9 + 0.01 * k as f64, 0.05 + 0.2 * k as f64);
+        let before = plant.output();
+        plant.step(u_c, u_f, H);
+        let after = plant.output();
+        assert_eq!(before.mode, PlantMode::SS);
+        assert_eq!(
+            (after.start_f_x, after.start_n_wall),
+            forces_at(&before, u_c, u_f)
+        );
+        assert_ne!(after.start_f_x, after.f_x, "t_k+, not t_(k+1)-");
+    }
+    // A contact inside a step: the State there reports the step's start (in flight, N 0), the
+    // State after it the contact's, with the resampled inputs.
+    let free = InitialCondition::Free {
+        pose: approach_pose(),
+        foot_height: None,
+    };
+    let mut plant = wall_plant(
+        Variant::C,
+        Guard::Paper,
+        ModeSet::of(&[PlantMode::SEP]),
+        free,
+    );
+    let (pressing, resampled) = ((p.weight(), 0.1), (p.weight() + 0.5, 0.2));
+    for _ in 0..100 {
+        let before = plant.output();
+        let mut contact = None;
+        let r: Result<(), ()> = advance(&mut plant, Inputs::new(pressing.0, pressing.1), H, |at| {
+            contact = Some(*at);
+            Ok(Inputs::new(resampled.0, resampled.1))
+        });
+        assert_eq!(r, Ok(()));
+        let Some(at) = contact else {
+            continue;
+        };
+        assert_eq!(before.mode, PlantMode::FF);
+        let (f_x, _) =
+            model::dynamics::resultant_forces(&p, before.pose.phi, pressing.0, pressing.1);
+        assert_eq!((at.start_f_x, at.start_n_wall), (f_x, 0.0));
+        let after = plant.output();
+        assert_eq!(after.mode, PlantMode::SS);
+        assert_eq!(
+            (after.start_f_x, after.start_n_wall),
+            forces_at(&at, resampled.0, resampled.1)
+        );
+        return;
+    }
+    panic!("no wall impact in 0.1 s");
+}
+
 #[test]
 fn separation_without_end_continues_in_free_flight() {
     let p = Params::default();

@@ -145,7 +145,7 @@ macro_rules! field {
 
 /// The iceoryx2 type names of the payloads (the `#[type_name]` attributes of messages.rs and
 /// seat.rs; a unit test reads them there).
-pub const STATE_TYPE_NAME: &str = "dfav::State/v4";
+pub const STATE_TYPE_NAME: &str = "dfav::State/v5";
 pub const MODE_TYPE_NAME: &str = "dfav::Mode/v1";
 pub const COMMAND_TYPE_NAME: &str = "dfav::Command/v3";
 pub const HEARTBEAT_TYPE_NAME: &str = "dfav::Heartbeat/v1";
@@ -278,6 +278,7 @@ pub fn structs() -> Vec<StructLayout> {
                 field!(StateMsg, n_arrivals, U32),
                 field!(StateMsg, _pad, U32),
                 field!(StateMsg, arrivals, Struct("DfavArrival"), MAX_ARRIVALS_PER_STEP),
+                field!(StateMsg, start_forces, F64, 2),
             ],
         },
         StructLayout {

@@ -15,7 +15,7 @@ use std::fmt;
 
 /// Bumped whenever a payload's layout or meaning changes. Processes of different protocol versions
 /// refuse to connect (service attribute `dfav.protocol`, and the type names below).
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;
 
 /// Why a received message fails its input hygiene (`validate`): the receiver does not use it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -189,7 +189,7 @@ impl Default for StepTiming {
 /// State k: published by the plant at t_k.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("dfav::State/v4")]
+#[type_name("dfav::State/v5")]
 pub struct StateMsg {
     pub header: Header,
     pub t: f64,
@@ -245,6 +245,11 @@ pub struct StateMsg {
     pub n_arrivals: u32,
     pub _pad: u32,
     pub arrivals: [ArrivalMsg; MAX_ARRIVALS_PER_STEP],
+    /// F_X of (1) and the wall's reaction N (0 outside SS) at the last control instant before
+    /// this State (the step's start, or a wall contact inside the step where the control was
+    /// resampled, i.e. the previous State the plant logged), right after the inputs given there
+    /// took effect: the wall forces at t_k+. The plant's values, from the true pose. 0 in State 0.
+    pub start_forces: [f64; 2],
 }
 
 /// How many Command arrivals inside one step a State lists.
@@ -347,6 +352,7 @@ impl StateMsg {
             n_arrivals: 0,
             _pad: 0,
             arrivals: [ArrivalMsg::default(); MAX_ARRIVALS_PER_STEP],
+            start_forces: [o.start_f_x, o.start_n_wall],
         }
     }
 
@@ -384,6 +390,8 @@ impl StateMsg {
             f_z: self.f_z,
             n_wall: self.n_wall,
             n_ground: self.n_ground,
+            start_f_x: self.start_forces[0],
+            start_n_wall: self.start_forces[1],
             n_events: self.n_events,
             events,
         }
@@ -420,6 +428,7 @@ impl StateMsg {
         if floats
             .iter()
             .chain(self.pose.iter())
+            .chain(self.start_forces.iter())
             .any(|v| !v.is_finite())
         {
             return Err(Invalid::NonFinite);

@@ -1,4 +1,4 @@
-"""dfav wire protocol v5: ctypes structures of the payloads, as include/dfav.h.
+"""dfav wire protocol v6: ctypes structures of the payloads, as include/dfav.h.
 
 Generated from the Rust types (protocol/src/layout.rs) by `cargo run -p protocol --bin dfav-header -- --write`: do not edit.
 docs/protocol.md says what each field means.
@@ -7,7 +7,7 @@ docs/protocol.md says what each field means.
 import ctypes
 
 
-PROTOCOL_VERSION = 5
+PROTOCOL_VERSION = 6
 MAX_EVENTS_PER_STEP = 4
 MAX_ARRIVALS_PER_STEP = 8
 SEAT_MAGIC = 1447118404
@@ -100,7 +100,7 @@ TOPIC_LOG_MODE = "log/mode"
 TOPIC_LOG_COMMAND = "log/command"
 TOPIC_HEARTBEAT = "heartbeat"
 TOPIC_SEAT = "seat"
-TYPE_NAME_STATE = "dfav::State/v4"
+TYPE_NAME_STATE = "dfav::State/v5"
 TYPE_NAME_MODE = "dfav::Mode/v1"
 TYPE_NAME_COMMAND = "dfav::Command/v3"
 TYPE_NAME_HEARTBEAT = "dfav::Heartbeat/v1"
@@ -210,11 +210,12 @@ class State(ctypes.Structure):
         ("n_arrivals", ctypes.c_uint32),
         ("_pad", ctypes.c_uint32),
         ("arrivals", Arrival * 8),
+        ("start_forces", ctypes.c_double * 2),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "dfav::State/v4"
+        return "dfav::State/v5"
 
 
 class Mode(ctypes.Structure):
@@ -311,7 +312,7 @@ RUST_LAYOUT = {
     "Arrival": (32, 8, [("t", 0, 8), ("seq", 8, 8), ("u_m", 16, 8), ("u_f", 24, 8)]),
     "LinkCounters": (64, 8, [("sent", 0, 8), ("lost", 8, 8), ("overtaken", 16, 8), ("applied", 24, 8), ("delay_sum_ns", 32, 8), ("delay_min_ns", 40, 8), ("delay_max_ns", 48, 8), ("jitter_sq_sum_ns2", 56, 8)]),
     "StepTiming": (64, 8, [("hop_state_ns", 0, 8), ("supervisor_compute_ns", 8, 8), ("hop_mode_ns", 16, 8), ("controller_compute_ns", 24, 8), ("hop_command_ns", 32, 8), ("loop_ns", 40, 8), ("wake_jitter_ns", 48, 8), ("plant_compute_ns", 56, 8)]),
-    "State": (976, 8, [("header", 0, 24), ("t", 24, 8), ("mode", 32, 4), ("pivot", 36, 4), ("pose", 40, 48), ("alpha", 88, 8), ("alphad", 96, 8), ("beta", 104, 8), ("betad", 112, 8), ("theta", 120, 8), ("thetad", 128, 8), ("u_m", 136, 8), ("u_m_cmd", 144, 8), ("u_f", 152, 8), ("f_x", 160, 8), ("f_z", 168, 8), ("n_wall", 176, 8), ("n_ground", 184, 8), ("flags", 192, 4), ("n_events", 196, 4), ("events", 200, 256), ("applied_command_seq", 456, 8), ("timing", 464, 64), ("deadline_misses", 528, 8), ("late_commands", 536, 8), ("rejected_commands", 544, 8), ("steps_out_of_order", 552, 8), ("order_redraws", 560, 8), ("dead_peer_waits", 568, 8), ("measured", 576, 48), ("applied_arrival_ns", 624, 8), ("link", 632, 64), ("start_inputs", 696, 16), ("n_arrivals", 712, 4), ("_pad", 716, 4), ("arrivals", 720, 256)]),
+    "State": (992, 8, [("header", 0, 24), ("t", 24, 8), ("mode", 32, 4), ("pivot", 36, 4), ("pose", 40, 48), ("alpha", 88, 8), ("alphad", 96, 8), ("beta", 104, 8), ("betad", 112, 8), ("theta", 120, 8), ("thetad", 128, 8), ("u_m", 136, 8), ("u_m_cmd", 144, 8), ("u_f", 152, 8), ("f_x", 160, 8), ("f_z", 168, 8), ("n_wall", 176, 8), ("n_ground", 184, 8), ("flags", 192, 4), ("n_events", 196, 4), ("events", 200, 256), ("applied_command_seq", 456, 8), ("timing", 464, 64), ("deadline_misses", 528, 8), ("late_commands", 536, 8), ("rejected_commands", 544, 8), ("steps_out_of_order", 552, 8), ("order_redraws", 560, 8), ("dead_peer_waits", 568, 8), ("measured", 576, 48), ("applied_arrival_ns", 624, 8), ("link", 632, 64), ("start_inputs", 696, 16), ("n_arrivals", 712, 4), ("_pad", 716, 4), ("arrivals", 720, 256), ("start_forces", 976, 16)]),
     "Mode": (192, 8, [("header", 0, 24), ("state_stamp_ns", 24, 8), ("state_recv_ns", 32, 8), ("est_mode", 40, 4), ("law", 44, 4), ("phase", 48, 4), ("flags", 52, 4), ("phase_t0", 56, 8), ("reference", 64, 128)]),
     "Command": (352, 8, [("header", 0, 24), ("state_stamp_ns", 24, 8), ("state_recv_ns", 32, 8), ("mode_stamp_ns", 40, 8), ("mode_recv_ns", 48, 8), ("u_m_cmd", 56, 8), ("u_f", 64, 8), ("law", 72, 4), ("sat", 76, 4), ("flags", 80, 4), ("order_flags", 84, 4), ("f1", 88, 8), ("f2", 96, 8), ("lambda_hat", 104, 8), ("err", 112, 32), ("steps_out_of_order", 144, 8), ("order_redraws", 152, 8), ("mode", 160, 192)]),
     "Heartbeat": (48, 8, [("header", 0, 24), ("role", 24, 4), ("pid", 28, 4), ("life", 32, 4), ("_pad", 36, 4), ("step", 40, 8)]),

@@ -6,13 +6,16 @@ use std::collections::BTreeMap;
 
 /// Key figures accumulated row by row (names of docs/model.md section 7 where it names them).
 ///
-/// Wall forces (min_F_X, min_N) are sampled at t_k+, the instant Command k takes effect: F_X of
-/// (1) and the true reaction N from the pose at t_k and the inputs held over [t_k, t_k + h]. That
+/// Wall forces (min_F_X, min_N, F_X_plus_after_command) are sampled at the control instants in
+/// SS, right after the inputs given there took effect (t_k+, and a wall contact where the control
+/// was resampled): the plant reports them in the State after each (`StateMsg::start_forces`). That
 /// is what a continuous-time reference reports at the control instants; the trace's F_X, N columns
 /// are the plant's values at t_k- (with the inputs of the step that ended at t_k).
 #[derive(Default)]
 pub struct Figures {
-    physics: Option<(model::params::Params, model::params::Variant, bool)>,
+    /// The seq and mode of the last State the plant logged (the loop's or one resampled at a
+    /// contact).
+    last_logged: Option<(u64, u32)>,
     pub last_sup_flags: u32,
     marks: Vec<f64>,
     contact_marks: Vec<f64>,
@@ -23,33 +26,11 @@ pub struct Figures {
 
 impl Figures {
     pub fn new(s: &scenario::Scenario) -> Figures {
-        let instant = s.motor.model == scenario::MotorKind::Instant;
         Figures {
-            physics: Some((s.params(), s.model.plant.variant(), instant)),
             marks: s.report.marks.clone(),
             contact_marks: s.report.contact_marks.clone(),
             ..Default::default()
         }
-    }
-
-    /// (F_X, N) at t_k+ in SS: the pose at t_k with Command k's inputs.
-    fn wall_forces_after_command(&self, s: &StateMsg, c: &CommandMsg) -> Option<(f64, f64)> {
-        let (p, variant, instant) = self.physics?;
-        let u_m = if instant {
-            p.clamp_thrust(c.u_m_cmd)
-        } else {
-            s.u_m
-        };
-        let u_f = p.clamp_flap(c.u_f);
-        let (f_x, _) = model::dynamics::resultant_forces(&p, s.pose[2], u_m, u_f);
-        let wall = model::dynamics::WallCoords {
-            beta: s.beta,
-            theta: s.theta,
-            betad: s.betad,
-            thetad: s.thetad,
-        };
-        let n = model::dynamics::ContactModel::bumper(&p, variant).wall_reaction(&wall, u_m, u_f);
-        Some((f_x, n))
     }
 
     fn max(&mut self, name: &str, v: f64) {
@@ -68,16 +49,24 @@ impl Figures {
         self.values.entry(name.to_string()).or_insert(v);
     }
 
-    /// A wall contact inside a step: the State at the contact (right after the impact map) and
-    /// the Command resampled there. The post-impact rates and the wall forces under the wall
-    /// law's first command are exactly docs/model.md's θ̇⁺, β̇⁺ and F_X⁺ (no half-step of flight).
-    pub fn absorb_contact(&mut self, s: &StateMsg, c: &CommandMsg) {
-        if PlantMode::from_u32(s.mode) != Some(PlantMode::SS) {
-            return;
+    /// Every State the plant logged, in its order (the loop's, and those resampled at a wall
+    /// contact inside a step): the wall forces at the control instant of the State before it,
+    /// which this one carries, count if that State was in SS (and is the one before: none
+    /// missing from the log). A resampled State's post-impact rates are exactly
+    /// docs/model.md's θ̇⁺, β̇⁺, and the forces after it those under the wall law's first command,
+    /// F_X⁺ (no half-step of flight).
+    pub fn absorb_logged(&mut self, s: &StateMsg) {
+        let resampled = s.flags & bus::state_flags::RESAMPLE != 0;
+        if resampled && PlantMode::from_u32(s.mode) == Some(PlantMode::SS) {
+            self.first("thetad_plus", s.thetad);
+            self.first("betad_plus", s.betad);
         }
-        self.first("thetad_plus", s.thetad);
-        self.first("betad_plus", s.betad);
-        if let Some((f_x, n)) = self.wall_forces_after_command(s, c) {
+        let k = s.header.seq;
+        let before = self.last_logged.replace((k, s.mode));
+        let in_ss_just_before = before
+            .is_some_and(|(seq, mode)| mode == PlantMode::SS as u32 && (seq == k || seq + 1 == k));
+        if in_ss_just_before {
+            let [f_x, n] = s.start_forces;
             self.first("F_X_plus_after_command", f_x);
             self.min("min_F_X", f_x);
             self.min("min_N", n);
@@ -120,13 +109,6 @@ impl Figures {
                 self.first("N_plus", s.n_wall);
             }
             self.max("max_phi_in_SS", phi);
-            if let Some((f_x, n)) = cmd.and_then(|c| self.wall_forces_after_command(s, c)) {
-                if self.last_mode != Some(PlantMode::SS as u32) {
-                    self.first("F_X_plus_after_command", f_x);
-                }
-                self.min("min_F_X", f_x);
-                self.min("min_N", n);
-            }
             if let Some(c) = cmd {
                 self.max("max_abs_u_F_in_SS", c.u_f.abs());
                 self.max("max_F1", c.f1);
@@ -199,4 +181,42 @@ impl Figures {
 /// A number report.json can hold (JSON has no NaN or infinity: None is written null).
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_messages::state;
+
+    fn logged(seq: u64, t: f64, mode: PlantMode, start_forces: [f64; 2]) -> StateMsg {
+        let mut s = state(seq, t);
+        s.mode = mode as u32;
+        s.start_forces = start_forces;
+        s
+    }
+
+    /// The wall forces a State carries count for the control instant of the State before it,
+    /// when that one was in SS: a step's start, or a contact (a resampled State, whose rates are
+    /// the post-impact ones); none across a State missing from the log.
+    #[test]
+    fn wall_forces_are_those_after_each_control_instant_in_ss() {
+        let mut f = Figures::default();
+        f.absorb_logged(&logged(0, 0.0, PlantMode::FF, [0.0, 0.0]));
+        // Step 0 began in flight: its forces (carried by the contact's State) do not count.
+        let mut contact = logged(0, 0.0005, PlantMode::SS, [-9.0, 0.0]);
+        contact.flags |= bus::state_flags::RESAMPLE;
+        contact.thetad = 0.25;
+        f.absorb_logged(&contact);
+        f.absorb_logged(&logged(1, 0.001, PlantMode::SS, [0.5, 0.25]));
+        f.absorb_logged(&logged(2, 0.002, PlantMode::SS, [0.75, 0.125]));
+        // State 3 is missing: what State 4 carries belongs to step 3, in an unknown mode.
+        f.absorb_logged(&logged(4, 0.004, PlantMode::SS, [-5.0, -5.0]));
+        f.absorb_logged(&logged(5, 0.005, PlantMode::FF, [0.25, 0.5]));
+        f.absorb_logged(&logged(6, 0.006, PlantMode::FF, [-7.0, -7.0]));
+        let v = f.values(None);
+        assert_eq!(v["thetad_plus"], Some(0.25));
+        assert_eq!(v["F_X_plus_after_command"], Some(0.5));
+        assert_eq!(v["min_F_X"], Some(0.25));
+        assert_eq!(v["min_N"], Some(0.125));
+    }
 }
