@@ -21,6 +21,9 @@ use scenario::Scenario;
 use std::process::ExitCode;
 use std::time::Duration;
 
+mod process_error;
+use process_error::ProcessError;
+
 #[derive(Parser)]
 #[command(
     name = "dfav-controller",
@@ -67,18 +70,15 @@ fn main() -> ExitCode {
 }
 
 /// Every run the gate opens to (one, unless `--resident`).
-fn run(cli: &Cli) -> Result<(), String> {
+fn run(cli: &Cli) -> Result<(), ProcessError> {
     let args = &cli.common;
     bus::process::report_options("dfav-controller", &args.apply_process_options());
     let stop = StopFlag::install();
-    let bus = Bus::join(&args.run_id, Role::Controller).map_err(|e| e.to_string())?;
+    let bus = Bus::join(&args.run_id, Role::Controller)?;
     // The ports need nothing of the scenario: a pre-started process opens them, then holds.
     let mut ports = Ports::open(&bus)?;
     let mut gate = args.gate();
-    while let Some(opened) = gate
-        .pass("dfav-controller", args, &stop, || ports.reset())
-        .map_err(|e| e.to_string())?
-    {
+    while let Some(opened) = gate.pass("dfav-controller", args, &stop, || ports.reset())? {
         ports = run_once(cli, &opened.scenario, ports, &stop)?;
     }
     Ok(())
@@ -90,9 +90,9 @@ fn run_once(
     scenario: &std::path::Path,
     ports: Ports,
     stop: &StopFlag,
-) -> Result<Ports, String> {
+) -> Result<Ports, ProcessError> {
     let args = &cli.common;
-    let scenario = Scenario::load(scenario).map_err(|e| e.to_string())?;
+    let scenario = Scenario::load(scenario)?;
     let mut node = ControllerNode::new(ports, cli, &scenario)?;
     // Started mid-run (a restart): the first Mode that arrives is the step we rejoin at.
     let mut first = Some(announce_ready_until_first(
@@ -111,13 +111,12 @@ fn run_once(
                 let wait = node.order.wait(args.wait);
                 node.ports
                     .heartbeat
-                    .recv_beating(&node.ports.modes, slice, wait)
-                    .map_err(|e| e.to_string())?
+                    .recv_beating(&node.ports.modes, slice, wait)?
             }
         };
         let done = match next {
             Some(mode) => node.on_mode(&mode)?,
-            None if stop.stopped() => return Err("stopped by a signal".into()),
+            None if stop.stopped() => return Err(ProcessError::Stopped),
             None => node.on_silence(args.mode)?,
         };
         if done {
@@ -137,27 +136,25 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(bus: &Bus) -> Result<Ports, String> {
-        let e = |e: BusError| e.to_string();
+    fn open(bus: &Bus) -> Result<Ports, BusError> {
         Ok(Ports {
-            states: bus.state().and_then(|t| t.receiver_polled(16)).map_err(e)?,
-            modes: bus.mode().and_then(|t| t.receiver(16)).map_err(e)?,
-            commands: bus.command().and_then(|t| t.sender()).map_err(e)?,
-            heartbeat: Heartbeat::new(bus).map_err(e)?,
-            supervisor: PeerWatch::new(bus, Role::Supervisor).map_err(e)?,
-            plant: PeerWatch::new(bus, Role::Plant).map_err(e)?,
+            states: bus.state().and_then(|t| t.receiver_polled(16))?,
+            modes: bus.mode().and_then(|t| t.receiver(16))?,
+            commands: bus.command().and_then(|t| t.sender())?,
+            heartbeat: Heartbeat::new(bus)?,
+            supervisor: PeerWatch::new(bus, Role::Supervisor)?,
+            plant: PeerWatch::new(bus, Role::Plant)?,
         })
     }
 }
 
 impl Ports {
     /// Forget what is left of the run before (nothing publishes while this one is held).
-    fn reset(&mut self) -> Result<(), String> {
-        let e = |e: BusError| e.to_string();
-        self.states.discard_queued().map_err(e)?;
-        self.modes.discard_queued().map_err(e)?;
-        self.supervisor.reset().map_err(e)?;
-        self.plant.reset().map_err(e)
+    fn reset(&mut self) -> Result<(), BusError> {
+        self.states.discard_queued()?;
+        self.modes.discard_queued()?;
+        self.supervisor.reset()?;
+        self.plant.reset()
     }
 }
 
@@ -185,12 +182,12 @@ struct ControllerNode {
 }
 
 impl ControllerNode {
-    fn new(ports: Ports, cli: &Cli, scenario: &Scenario) -> Result<Self, String> {
+    fn new(ports: Ports, cli: &Cli, scenario: &Scenario) -> Result<Self, ProcessError> {
         let h = 1.0 / cli.common.rate.unwrap_or(scenario.sim.rate);
         let period = Duration::from_secs_f64(h);
         let realtime = cli.common.mode == TimingMode::Realtime;
         Ok(ControllerNode {
-            law: SeatLaw::new(scenario, h).map_err(|e| e.to_string())?,
+            law: SeatLaw::new(scenario, h)?,
             h,
             ports,
             drop: Dropper::new(cli.common.drop_every),
@@ -213,11 +210,12 @@ impl ControllerNode {
             replay: match &cli.replay {
                 None => None,
                 Some(f) => {
-                    let text = std::fs::read_to_string(f)
-                        .map_err(|e| format!("--replay {}: {e}", f.display()))?;
-                    let what = f.display().to_string();
-                    let inputs =
-                        AppliedInputs::from_trace(&text, &what).map_err(|e| e.to_string())?;
+                    let text =
+                        std::fs::read_to_string(f).map_err(|source| ProcessError::ReplayRead {
+                            path: f.clone(),
+                            source,
+                        })?;
+                    let inputs = AppliedInputs::from_trace(&text, &f.display().to_string())?;
                     Some(Replay::new(inputs, None))
                 }
             },
@@ -250,7 +248,7 @@ impl ControllerNode {
     }
 
     /// Mode k: compute and publish Command k. Returns true once the terminal step is handled.
-    fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, String> {
+    fn on_mode(&mut self, mode: &ModeMsg) -> Result<bool, BusError> {
         let received = clock::now_ns();
         let k = mode.header.seq;
         let mut command = self.command_for(mode, received);
@@ -266,10 +264,7 @@ impl ControllerNode {
             t >= from - 0.5 * self.h && t < to - 0.5 * self.h
         });
         if terminal || (!self.drop.drop_this() && !muted) {
-            self.ports
-                .commands
-                .send(&command)
-                .map_err(|e| e.to_string())?;
+            self.ports.commands.send(&command)?;
         }
         self.ports.heartbeat.handled_deferred(k, self.timing);
         if terminal {
@@ -346,7 +341,7 @@ impl ControllerNode {
 
     /// No Mode for a while. In lockstep, a Mode the supervisor reports published but that never
     /// arrived was lost: Command k is computed with the last decision.
-    fn on_silence(&mut self, mode: TimingMode) -> Result<bool, String> {
+    fn on_silence(&mut self, mode: TimingMode) -> Result<bool, BusError> {
         self.ports.supervisor.poll();
         let last = self.law.last_mode();
         let expected = last.map_or(0, |m| m.header.seq + 1);
@@ -354,7 +349,7 @@ impl ControllerNode {
             Some(mut held)
                 if mode == TimingMode::Lockstep && self.ports.supervisor.handled(expected) =>
             {
-                if let Some(m) = self.ports.modes.try_recv().map_err(|e| e.to_string())? {
+                if let Some(m) = self.ports.modes.try_recv()? {
                     return self.on_mode(&m);
                 }
                 eprintln!("dfav-controller: Mode {expected} lost; last decision held");

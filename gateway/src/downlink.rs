@@ -22,7 +22,7 @@
 //! lost Commands is the local seat's.
 
 use crate::owner::SeatEvent;
-use crate::seat::{lock_owners, Owners};
+use crate::owner::{lock_owners, Owners};
 use crate::GatewayError;
 use bus::process::{Dropper, Heartbeat, StopFlag, TimingMode};
 use bus::{clock, life, Bus, CommandMsg, Role, ThreadSafe};

@@ -133,6 +133,13 @@ pub struct Holder {
     pub joined: bool,
 }
 
+/// The seat's ownership, shared by the zenoh callbacks and the downlink.
+pub(crate) type Owners = std::sync::Arc<std::sync::Mutex<Ownership>>;
+
+pub(crate) fn lock_owners(o: &Owners) -> std::sync::MutexGuard<'_, Ownership> {
+    o.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// The seat's owner and what was refused, for the run.
 #[derive(Debug)]
 pub struct Ownership {

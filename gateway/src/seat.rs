@@ -37,7 +37,7 @@
 use crate::downlink::{Down, Downlink, DownlinkOptions};
 use crate::info::RunInfo;
 use crate::link::{self, Role as LinkRole};
-use crate::owner::{new_token, Claim, Ownership, Verdict};
+use crate::owner::{lock_owners, new_token, Claim, Owners, Ownership, Verdict};
 use crate::wire::Payload;
 use crate::{keys, GatewayError};
 use bus::process::{PeerWatch, ProcessArgs, StopFlag, TimingMode};
@@ -63,13 +63,6 @@ pub struct SeatOptions {
     pub link_timeout: Option<Duration>,
     /// How long to wait for a remote seat before the run can start.
     pub startup: Duration,
-}
-
-/// The seat's ownership, shared by the zenoh callbacks and the downlink.
-pub(crate) type Owners = Arc<Mutex<Ownership>>;
-
-pub(crate) fn lock_owners(o: &Owners) -> std::sync::MutexGuard<'_, Ownership> {
-    o.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// Serve the seat until the run ends (the terminal step is relayed, or the plant is gone).

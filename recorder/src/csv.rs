@@ -4,7 +4,7 @@
 //! 10 kHz).
 
 use crate::imperfect_record::ImperfectColumns;
-use crate::record::Row;
+use crate::row::Row;
 use bus::{state_flags, ModeMsg, StateMsg, StepTiming};
 use model::signals::{Law, PlantMode};
 use std::io::{self, Write};

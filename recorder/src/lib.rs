@@ -25,6 +25,7 @@ pub mod figures;
 pub mod flight_quality;
 pub mod imperfect_record;
 pub mod record;
+mod row;
 pub mod seal;
 pub mod stats;
 #[cfg(test)]

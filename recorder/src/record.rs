@@ -5,12 +5,13 @@
 use crate::csv;
 use crate::failsafe::FailsafeCause;
 use crate::imperfect_record::{ImperfectColumns, NoiseStats};
+use crate::row::{Contacts, Row};
 use crate::stats::TimingStats;
 use crate::timeline::{EventEntry, ModeEntry, PhaseEntry};
 use bus::process::Heartbeat;
 use bus::{clock, life, Bus, CommandMsg, ModeMsg, Receiver, Role, StateMsg};
 use model::signals::{flags, EventKind, Law, PlantMode};
-use protocol::pairing::{Paired, StepPairing};
+use protocol::pairing::StepPairing;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -203,28 +204,6 @@ impl Progress {
     }
 }
 
-/// Each contact inside a step: its instant and the inputs in force before it (from the resample
-/// State the plant publishes there).
-pub(crate) type Contacts = Vec<(f64, f64, f64)>;
-
-pub(crate) struct Row {
-    pub state: StateMsg,
-    pub mode: Option<ModeMsg>,
-    pub command: Option<CommandMsg>,
-    pub resamples: Contacts,
-}
-
-impl From<Paired<Contacts>> for Row {
-    fn from(p: Paired<Contacts>) -> Row {
-        Row {
-            state: p.state,
-            mode: p.mode,
-            command: p.command,
-            resamples: p.extra,
-        }
-    }
-}
-
 pub struct Recorder {
     states: Receiver<StateMsg>,
     modes: Receiver<ModeMsg>,
@@ -240,8 +219,6 @@ pub struct Recorder {
     phase_names: Vec<String>,
     period_ns: i64,
     previous_late: bool,
-    /// The last State published at a contact inside a step (state_flags::RESAMPLE).
-    contact_state: Option<StateMsg>,
     /// The imperfect loop's columns (none when it is off).
     columns: ImperfectColumns,
     bus: Bus,
@@ -425,7 +402,6 @@ impl Recorder {
             phase_names,
             period_ns: period_ns as i64,
             previous_late: false,
-            contact_state: None,
             bus,
         })
     }
@@ -530,9 +506,6 @@ impl Recorder {
         }
         while let Ok(Some(c)) = self.commands.try_recv() {
             if resampled(c.flags) {
-                if let Some(at) = self.contact_state.filter(|s| s.header.seq == c.header.seq) {
-                    self.rec.figures.absorb_contact(&at, &c);
-                }
                 continue;
             }
             self.rec.hygiene.on_command(&c);
@@ -554,17 +527,18 @@ impl Recorder {
         let k = s.header.seq;
         if s.flags & bus::state_flags::RESAMPLE != 0 {
             // State k again, at a contact inside step k: no row of its own; the inputs in force
-            // up to it go into row k, and it is kept for the contact figures.
+            // up to it go into row k; its contact figures are taken here.
             if let Some(contacts) = self.steps.extra_mut(k) {
                 contacts.push((s.t, s.u_m_cmd, s.u_f));
             }
-            self.contact_state = Some(s);
+            self.rec.figures.absorb_logged(&s);
             return;
         }
         self.rec.hygiene.recorder_invalid[0] += u64::from(s.validate().is_err());
         if !self.steps.push_state(s) {
             return;
         }
+        self.rec.figures.absorb_logged(&s);
         self.rec.gaps = self.steps.states.gaps;
         if s.is_terminal() {
             self.rec.terminal_seen = true;
