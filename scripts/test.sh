@@ -2,24 +2,45 @@
 # Run every dfav test: prepares the Rerun CLI venv the recording tests use, then the whole
 # workspace's tests (unit, property and end-to-end over real processes and shared memory).
 #
+#   scripts/test.sh [TEST BINARY ARGS]   e.g. `scripts/test.sh watchdog::` (a filter) or
+#                                        `scripts/test.sh --test-threads=1`, given to every test
+#                                        binary
+#
 # One build: the tests run on the release artifacts `./dfav run` builds (scripts/build.sh), so
-# after `./dfav run` only the test harnesses and the zenoh gateway are compiled. Every test
-# binary runs even when one fails (--no-fail-fast); the script fails if any did.
+# after `./dfav run` only the test harnesses and the zenoh gateway are compiled. The gateway's
+# build (a chain of zenoh's crates that mostly keeps one core busy) runs in the background while
+# the tests that do not need it run; the end-to-end tests that do (tests/e2e/gateway/) and the
+# gateway's own run after it. The test binaries are run directly, not through `cargo test`,
+# which would wait for the build directory the gateway's build holds; each one in its package's
+# folder, as cargo runs them. Every test binary runs even when one fails; the script fails if
+# any did, and names them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+root=$(pwd)
+work=$(mktemp -d -t dfav-test.XXXXXX)
+gateway_pid=""
+venv_pid=""
+cleanup() {
+    for pid in $gateway_pid $venv_pid; do
+        kill "$pid" 2>/dev/null || true
+    done
+    rm -rf "$work"
+}
+trap cleanup EXIT
+
 # The venv (pip downloads, mostly waiting on the network) is made while cargo builds; the tests
 # that need it wait for it below.
-venv_log=$(mktemp -t dfav-setup-venv.XXXXXX)
-scripts/setup-venv.sh >"$venv_log" 2>&1 &
+scripts/setup-venv.sh >"$work/venv.log" 2>&1 &
 venv_pid=$!
 venv_ready() {
     if ! wait "$venv_pid"; then
-        cat "$venv_log" >&2
+        venv_pid=""
+        cat "$work/venv.log" >&2
         echo "scripts/test.sh: scripts/setup-venv.sh failed (above): the recording and Python tests need .venv" >&2
         exit 1
     fi
-    cat "$venv_log"
-    rm -f "$venv_log"
+    venv_pid=""
+    cat "$work/venv.log"
 }
 # A full disk makes the linker die with SIGBUS ("ld terminated with signal 7"), which says
 # nothing about the cause. Say it up front.
@@ -28,20 +49,89 @@ if [ "${free_kb:-0}" -lt 4000000 ]; then
     echo "scripts/test.sh: only $((free_kb / 1024)) MB free on $(df -P . | awk 'NR==2 {print $6}'); the build needs about 4 GB" >&2
 fi
 export IOX2_LOG_LEVEL="${IOX2_LOG_LEVEL:-Error}"
+
+# The test binaries of `cargo test ... --no-run` (its JSON messages on stdin), one per line:
+# the package's folder, a tab, the executable.
+test_binaries() {
+    python3 -c '
+import json, os, sys
+for line in sys.stdin:
+    try:
+        m = json.loads(line)
+    except ValueError:
+        continue
+    if m.get("reason") == "compiler-artifact" and m.get("profile", {}).get("test") and m.get("executable"):
+        print(os.path.dirname(m["manifest_path"]) + "\t" + m["executable"])
+'
+}
+
+failed_binaries=()
+# Run every binary of the list file $1 with the arguments after it; an e2e binary also gets
+# the extra arguments in E2E_ARGS (which part of it runs).
+run_binaries() {
+    local list=$1
+    shift
+    local dir exe extra
+    while IFS=$'\t' read -r dir exe; do
+        extra=()
+        case "$(basename "$exe")" in
+            e2e-*) extra=("${E2E_ARGS[@]}") ;;
+        esac
+        echo "     Running ${exe#"$root"/} ${extra[*]:-}"
+        if ! (cd "$dir" && "$exe" "${extra[@]}" "$@"); then
+            failed_binaries+=("${exe#"$root"/} ${extra[*]:-}")
+        fi
+    done <"$list"
+}
+
 # The end-to-end tests start the process binaries (dfav-plant, dfav-gateway, ...) from
-# target/release, beside the dfav they run: build them all first. The gateway has a cargo
-# invocation of its own, and so have its tests and those of the C seat library, which depends
-# on it (scripts/build.sh says why).
+# target/release, beside the dfav they run: build them first, then the test harnesses.
 scripts/build.sh mission
-scripts/build.sh gateway
+cargo test --release --workspace --exclude gateway --exclude dfav-seat --all-targets --no-run \
+    --message-format=json-render-diagnostics | test_binaries >"$work/mission-tests"
+
+# The gateway and the C seat library, and their tests' harnesses, in the background: a cargo
+# invocation of its own (scripts/build.sh says why). Its output goes to a log, shown at the end.
+echo "scripts/test.sh: building the gateway (zenoh) in the background while the tests that do not need it run"
+(
+    scripts/build.sh gateway &&
+        cargo test --release -p gateway -p dfav-seat --all-targets --no-run \
+            --message-format=json-render-diagnostics | test_binaries >"$work/gateway-tests"
+) >"$work/gateway.log" 2>&1 &
+gateway_pid=$!
+
 venv_ready
-failed=0
-cargo test --release --workspace --exclude gateway --exclude dfav-seat --all-targets --no-fail-fast "$@" || failed=1
-cargo test --release -p gateway -p dfav-seat --all-targets --no-fail-fast "$@" || failed=1
+E2E_ARGS=(--skip gateway::)
+run_binaries "$work/mission-tests" "$@"
+
+gateway_built=1
+if ! wait "$gateway_pid"; then
+    gateway_built=0
+fi
+gateway_pid=""
+echo "scripts/test.sh: the gateway's build:"
+grep -v '^{' "$work/gateway.log" | tail -n 3 || true
+if [ "$gateway_built" -ne 1 ]; then
+    grep -v '^{' "$work/gateway.log" >&2 || true
+    echo "scripts/test.sh: the gateway did not build (above): its tests and the end-to-end tests over zenoh did not run" >&2
+    failed_binaries+=("scripts/build.sh gateway")
+else
+    # The end-to-end tests over zenoh and with the C seat library, then the gateway's own.
+    grep '/e2e-' "$work/mission-tests" >"$work/e2e-test" || true
+    E2E_ARGS=(gateway::)
+    run_binaries "$work/e2e-test" "$@"
+    E2E_ARGS=()
+    run_binaries "$work/gateway-tests" "$@"
+fi
+
 # The Python package's tests (python/tests): its layouts against include/dfav.h, the seat logic,
 # and its seats against real runs, local and over zenoh.
-.venv/bin/python -m pytest -q python/tests || failed=1
-if [ "$failed" -ne 0 ]; then
-    echo "scripts/test.sh: some tests failed (see above)" >&2
+echo "     Running python/tests (pytest)"
+.venv/bin/python -m pytest -q python/tests || failed_binaries+=("python/tests (pytest)")
+
+if [ "${#failed_binaries[@]}" -ne 0 ]; then
+    echo "scripts/test.sh: tests failed in:" >&2
+    printf '  %s\n' "${failed_binaries[@]}" >&2
+    exit 1
 fi
-exit "$failed"
+echo "scripts/test.sh: every test passed"

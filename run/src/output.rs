@@ -108,7 +108,10 @@ pub fn print_summary(json: bool, r: &Report, out: &Path) {
         "  outputs: {}/{{report.json, trace.csv, timing.csv,{recording} latency_histogram.csv}}",
         out.display()
     );
-    let segments = r.bridge["file_segments"].as_u64().unwrap_or(0);
+    let segments = r
+        .bridge_summary()
+        .and_then(|b| b.file_segments)
+        .map_or(0, u64::from);
     if segments > 1 {
         println!(
             "  recording: {segments} segments (recording.rrd, recording-001.rrd, ...): open them together, \

@@ -1,6 +1,6 @@
 /* What libdfav_seat says when a call cannot be carried out: each failing call returns NULL or a
  * negative number and leaves its reason in dfav_seat_last_error(). Prints one line per case,
- * "CASE RETURN REASON", for tests/e2e/c_seat.rs to check.
+ * "CASE RETURN REASON", for tests/e2e/gateway/c_seat.rs to check.
  *
  *   c_seat_errors ABSENT_RUN_ID ENDPOINT   (ENDPOINT: a zenoh endpoint nothing listens on) */
 #include <stdio.h>

@@ -182,6 +182,7 @@ impl Fanout {
                     base: path.clone(),
                     steps,
                 }),
+                done_after_close: true,
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);
             outlets.push(Outlet {
@@ -202,6 +203,7 @@ impl Fanout {
                 // Bounded by the live sink's own quota (LIVE_MAX_BYTES_IN_FLIGHT).
                 batch_flush: None,
                 segments: None,
+                done_after_close: false,
             };
             let (tx, rx) = crossbeam_channel::bounded(capacity);
             let primary = outlets.is_empty();

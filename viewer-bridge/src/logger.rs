@@ -52,6 +52,11 @@ pub struct LoggerCfg {
     pub batch_flush: Option<Duration>,
     /// Cut the file into segments (None: one stream, never switched).
     pub segments: Option<Segments>,
+    /// The sink writes its end when the stream is closed (an .rrd file's footer): the thread
+    /// reports done only once it is. Otherwise (the live viewer) done comes after the final
+    /// flush, and the stream is closed after: closing a gRPC stream whose viewer is gone waits
+    /// on the connection far longer than the flush's timeout.
+    pub done_after_close: bool,
 }
 
 /// A running logger thread.
@@ -78,9 +83,15 @@ impl Logger {
         thread::Builder::new()
             .name(format!("rerun-{}", cfg.name))
             .spawn(move || {
+                let done_after_close = cfg.done_after_close;
                 let stats = run(&rec, &rx, &ctx, cfg, &mark);
-                drop(rec);
-                let _ = done_tx.send(stats);
+                if done_after_close {
+                    drop(rec);
+                    let _ = done_tx.send(stats);
+                } else {
+                    let _ = done_tx.send(stats);
+                    drop(rec);
+                }
             })
             .expect("spawn a logger thread");
         Logger {

@@ -38,7 +38,7 @@ fn start_run(out: &Path, id: &str, ep: &str, config: &Path) -> Child {
         ])
         .args([
             "--duration",
-            "30",
+            "5",
             "--remote",
             "controller",
             "--zenoh-listen",
@@ -56,9 +56,22 @@ fn start_run(out: &Path, id: &str, ep: &str, config: &Path) -> Child {
 
 /// The test seat over zenoh with `config` (None: no credentials at all).
 fn seat(id: &str, ep: &str, config: Option<&Path>, name: &str, timeout: &str) -> Child {
+    seat_with(id, ep, config, name, timeout, &[])
+}
+
+/// [`seat`] with more arguments of the test seat.
+fn seat_with(
+    id: &str,
+    ep: &str,
+    config: Option<&Path>,
+    name: &str,
+    timeout: &str,
+    extra: &[&str],
+) -> Child {
     let mut c = Command::new(python());
     c.arg(repo().join("tests/seats/controller_under_test.py"))
-        .args([id, "--connect", ep, "--name", name, "--timeout", timeout]);
+        .args([id, "--connect", ep, "--name", name, "--timeout", timeout])
+        .args(extra);
     if let Some(f) = config {
         c.arg("--config").arg(f);
     }
@@ -112,7 +125,16 @@ fn only_the_holder_flies(
         let _ = std::io::Read::read_to_string(&mut std::io::BufReader::new(stderr), &mut s);
         s
     });
-    let first = seat(&id, ep, Some(holder), "bench-board", "60");
+    // The holder stops at step 100 until the other claims are answered (lockstep: the run waits
+    // for it), so that the run cannot end before them however slow they are.
+    let resume = out.join("resume");
+    let holder_args = [
+        "--pause-at-step",
+        "100",
+        "--resume-on",
+        resume.to_str().unwrap(),
+    ];
+    let first = seat_with(&id, ep, Some(holder), "bench-board", "60", &holder_args);
     wait_joined(&out, "bench-board");
     for config in refused {
         let o = seat(&id, ep, *config, "no-credentials", "3")
@@ -140,6 +162,7 @@ fn only_the_holder_flies(
         s.contains("SeatTaken:") && s.contains("held by bench-board"),
         "{s}"
     );
+    std::fs::write(&resume, b"").unwrap();
     let first = first.wait_with_output().unwrap();
     let status = run.wait().unwrap();
     assert!(
