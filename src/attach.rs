@@ -3,7 +3,7 @@
 //! `dfav-gateway attach` from the folder of the dfav binaries, in this process's place.
 
 use clap::Args;
-use dfav_run::children;
+use dfav_run::children::{self, SpawnError};
 use std::os::unix::process::CommandExt;
 use std::process::ExitCode;
 
@@ -15,11 +15,12 @@ pub struct AttachArgs {
     pub args: Vec<String>,
 }
 
-pub fn attach(a: AttachArgs) -> Result<ExitCode, String> {
-    let gateway = children::built(children::GATEWAY).map_err(|e| e.to_string())?;
+/// Returns only if dfav-gateway is not built or does not start.
+pub fn attach(a: AttachArgs) -> Result<ExitCode, SpawnError> {
+    let gateway = children::built(children::GATEWAY)?;
     let e = std::process::Command::new(&gateway)
         .arg("attach")
         .args(&a.args)
         .exec();
-    Err(format!("cannot start {}: {e}", gateway.display()))
+    Err(SpawnError::Start(gateway, e))
 }

@@ -75,9 +75,9 @@ fn main() -> ExitCode {
             .run()
             .map_err(|e| e.to_string()),
         Command::Check(args) => check::check(args).map_err(|e| e.to_string()),
-        Command::Sweep(args) => sweep::sweep(args),
+        Command::Sweep(args) => sweep::sweep(args).map_err(|e| e.to_string()),
         Command::Replay(args) => replay::replay(args).map_err(|e| e.to_string()),
-        Command::Attach(args) => attach::attach(args),
+        Command::Attach(args) => attach::attach(args).map_err(|e| e.to_string()),
         Command::Bench(args) => bench::bench(args).map_err(|e| e.to_string()),
         Command::ChainNode(args) => bench::chain_node(args).map_err(|e| e.to_string()),
         Command::PmQosGuard(args) => dfav_run::pmqos::guard(&args.cpus).map_err(|e| e.to_string()),

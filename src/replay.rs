@@ -18,10 +18,10 @@
 use crate::args::RunArgs;
 use clap::{Args, Parser};
 use dfav_recorder::seal::{checksum, hex};
-use dfav_report::{EventEntry, Report};
+use dfav_report::{EventEntry, ReplayCompared, ReplayVerdict, Report};
 use dfav_run::run::RunError;
 use plant::fingerprint::physics_fingerprint;
-use serde_json::{json, Value};
+use serde::Serialize;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -279,14 +279,19 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode, ReplayError> {
         .run_code()
         .map_err(ReplayError::Run)?;
     let verdict = verdict(&args, seats, &original, &out, h)?;
-    let exact = verdict["exact"].as_bool().unwrap_or(false);
+    let exact = verdict.exact;
     let report_path = out.join("report.json");
     let mut report = Report::read(&report_path).map_err(|e| ReplayError::File {
         path: report_path.clone(),
         why: format!("the replay's report: {}", e.why),
     })?;
-    eprintln!("dfav: {}", verdict["summary"].as_str().unwrap_or(""));
-    report.replay = Some(verdict);
+    eprintln!("dfav: {}", verdict.summary);
+    report.replay = Some(
+        serde_json::to_value(&verdict).map_err(|e| ReplayError::File {
+            path: report_path.clone(),
+            why: format!("the replay's verdict: {e}"),
+        })?,
+    );
     dfav_run::output::write_report(&out, &report).map_err(|e| ReplayError::File {
         path: report_path,
         why: e.to_string(),
@@ -347,7 +352,7 @@ fn verdict(
     o: &Original,
     out: &Path,
     h: f64,
-) -> Result<Value, ReplayError> {
+) -> Result<ReplayVerdict, ReplayError> {
     let path = out.join("trace.csv");
     let replayed = std::fs::read_to_string(&path).map_err(|e| ReplayError::File {
         path: path.clone(),
@@ -379,29 +384,38 @@ fn verdict(
                 .filter(|e| e.source == "plant")
                 .count()
         ),
-        (Some(d), _) => format!("{what}: NOT exact: {}", d["says"].as_str().unwrap_or("")),
+        (Some(d), _) => format!("{what}: NOT exact: {}", d.says),
         (None, Some(e)) => format!("{what}: NOT exact: {e}"),
     };
-    Ok(json!({
-        "of": of.display().to_string(),
-        "run_id": o.report.run_id,
-        "timing_mode": o.report.timing_mode,
-        "from": args.from,
-        "controller": args.from.map(|_| controller),
-        "supervisor": args.from.map(|_| supervisor),
-        "exact": exact,
-        "compared": {
-            "rows": c.rows,
-            "rows_original": c.rows_original,
-            "rows_replay": c.rows_replay,
-            "up_to_t": before,
-            "columns": PLANT_COLUMNS,
-            "events": true,
+    let first_difference = c
+        .difference
+        .as_ref()
+        .map(serde_json::to_value)
+        .transpose()
+        .map_err(|e| ReplayError::File {
+            path: path.clone(),
+            why: format!("the trace's difference: {e}"),
+        })?;
+    Ok(ReplayVerdict {
+        of: of.display().to_string(),
+        run_id: o.report.run_id.clone(),
+        timing_mode: o.report.timing_mode.clone(),
+        from: args.from,
+        controller: args.from.map(|_| controller.to_string()),
+        supervisor: args.from.map(|_| supervisor.to_string()),
+        exact,
+        compared: ReplayCompared {
+            rows: c.rows as u64,
+            rows_original: c.rows_original as u64,
+            rows_replay: c.rows_replay as u64,
+            up_to_t: before,
+            columns: PLANT_COLUMNS.iter().map(|c| c.to_string()).collect(),
+            events: true,
         },
-        "first_difference": c.difference,
-        "event_difference": events_differ,
-        "summary": summary,
-    }))
+        first_difference,
+        event_difference: events_differ.map(serde_json::Value::String),
+        summary,
+    })
 }
 
 /// How two traces compare on the plant columns.
@@ -410,8 +424,40 @@ pub struct Comparison {
     pub rows: usize,
     pub rows_original: usize,
     pub rows_replay: usize,
-    /// The first cell that differs (or the row count), as JSON.
-    pub difference: Option<Value>,
+    /// The first cell that differs, or the row count.
+    pub difference: Option<TraceDifference>,
+}
+
+/// Where two traces first differ (report.json `replay.first_difference`): a cell (its row, t,
+/// column and both values), or the number of rows.
+#[derive(Debug, PartialEq, Serialize)]
+pub struct TraceDifference {
+    /// trace.csv's line number (the header is line 1).
+    pub row: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub column: Option<&'static str>,
+    /// The cell in each trace (null: the row has no such cell); absent for a row count.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub original: Option<Option<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay: Option<Option<String>>,
+    /// The difference in words.
+    pub says: String,
+}
+
+impl TraceDifference {
+    fn rows(row: usize, says: String) -> TraceDifference {
+        TraceDifference {
+            row,
+            t: None,
+            column: None,
+            original: None,
+            replay: None,
+            says,
+        }
+    }
 }
 
 /// Compare the plant columns of two traces, every row (or, with `before`, the rows whose time
@@ -454,39 +500,48 @@ pub fn compare(original: &str, replay: &str, before: Option<f64>) -> Comparison 
     };
     for (i, orow) in scoped.iter().enumerate() {
         let Some(rrow) = rr.get(i) else {
-            c.difference = Some(json!({
-                "row": i + 2,
-                "says": format!("the replay ended after {} rows, the original has {}", rr.len(), scoped.len()),
-            }));
+            c.difference = Some(TraceDifference::rows(
+                i + 2,
+                format!(
+                    "the replay ended after {} rows, the original has {}",
+                    rr.len(),
+                    scoped.len()
+                ),
+            ));
             return c;
         };
         for name in PLANT_COLUMNS {
             let (a, b) = (cell(&ho, orow, name), cell(&hr, rrow, name));
             if a != b {
                 let t = cell(&ho, orow, "t").unwrap_or_default();
-                c.difference = Some(json!({
-                    "row": i + 2,
-                    "t": t,
-                    "column": name,
-                    "original": a,
-                    "replay": b,
-                    "says": format!(
-                        "trace.csv line {}, t = {t}, column {name}: {} in the original, {} in the replay",
-                        i + 2,
-                        a.as_deref().unwrap_or("(none)"),
-                        b.as_deref().unwrap_or("(none)")
-                    ),
-                }));
+                let says = format!(
+                    "trace.csv line {}, t = {t}, column {name}: {} in the original, {} in the replay",
+                    i + 2,
+                    a.as_deref().unwrap_or("(none)"),
+                    b.as_deref().unwrap_or("(none)")
+                );
+                c.difference = Some(TraceDifference {
+                    row: i + 2,
+                    t: Some(t),
+                    column: Some(name),
+                    original: Some(a),
+                    replay: Some(b),
+                    says,
+                });
                 return c;
             }
         }
         c.rows += 1;
     }
     if before.is_none() && rr.len() != ro.len() {
-        c.difference = Some(json!({
-            "row": ro.len().min(rr.len()) + 2,
-            "says": format!("the original has {} rows, the replay {}", ro.len(), rr.len()),
-        }));
+        c.difference = Some(TraceDifference::rows(
+            ro.len().min(rr.len()) + 2,
+            format!(
+                "the original has {} rows, the replay {}",
+                ro.len(),
+                rr.len()
+            ),
+        ));
     }
     c
 }
@@ -561,15 +616,9 @@ mod tests {
         let a = trace(&[ROW0, ROW1]);
         let b = trace(&[ROW0, &ROW1.replace("1.0000001", "1.0000002")]);
         let d = compare(&a, &b, None).difference.unwrap();
-        assert_eq!(
-            (d["row"].as_u64(), d["column"].as_str()),
-            (Some(3), Some("z"))
-        );
+        assert_eq!((d.row, d.column), (3, Some("z")));
         let short = compare(&a, &trace(&[ROW0]), None).difference.unwrap();
-        assert!(short["says"]
-            .as_str()
-            .unwrap()
-            .contains("the replay ended after 1 rows"));
+        assert!(short.says.contains("the replay ended after 1 rows"));
     }
 
     #[test]

@@ -52,16 +52,22 @@ pub struct MergeArgs {
 }
 
 /// `dfav sweep FILE ...` or `dfav sweep merge OUT DIR...`.
-/// The message is dfav-sweep's [`SweepError`]'s, or that the sweep file is missing (clap
-/// requires it without a subcommand, so only a change to the command line could get there).
-pub fn sweep(args: SweepArgs) -> Result<ExitCode, String> {
-    let result = match args.command {
+/// A missing sweep file is clap's usage error (clap requires it without a subcommand, so only
+/// a change to the command line could get there).
+pub fn sweep(args: SweepArgs) -> Result<ExitCode, SweepError> {
+    match args.command {
         Some(SweepCommand::Merge(m)) => dfav_sweep::merge(&MergeOptions {
             out: m.out,
             dirs: m.dirs,
         }),
         None => dfav_sweep::sweep(&SweepOptions {
-            sweep: args.sweep.ok_or("give a sweep file")?,
+            sweep: args.sweep.unwrap_or_else(|| {
+                clap::Error::raw(
+                    clap::error::ErrorKind::MissingRequiredArgument,
+                    "give a sweep file\n",
+                )
+                .exit()
+            }),
             out: args.out,
             jobs: args.jobs,
             shard: args.shard,
@@ -69,8 +75,7 @@ pub fn sweep(args: SweepArgs) -> Result<ExitCode, String> {
             keep_runs: args.keep_runs,
             no_prestart: args.no_prestart,
         }),
-    };
-    result.map_err(|e: SweepError| e.to_string())
+    }
 }
 
 /// `I/N` with N >= 1 and I < N.
