@@ -14,11 +14,14 @@
 //! - [`stats`]: the latency histograms and percentiles;
 //! - [`failsafe`]: the causes of a failsafe from the plant's flags and from a process's death;
 //! - [`seal`]: report.json `record`, the physics fingerprint and the trace checksum a replay
-//!   checks.
+//!   checks;
+//! - [`compare`]: how a replay's record compares with the original's (the plant's columns of
+//!   trace.csv and its events), and the steps a trace holds.
 //!
 //! report.json itself is a type of the lighter crate `dfav-report` (serde only), which the
 //! readers of a run (sweeps, bench, the tests) use without linking the bus.
 
+pub mod compare;
 mod csv;
 pub mod failsafe;
 pub mod figures;
