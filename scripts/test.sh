@@ -89,6 +89,10 @@ run_binaries() {
 scripts/build.sh mission
 cargo test --release --workspace --exclude gateway --exclude dfav-seat --all-targets --no-run \
     --message-format=json-render-diagnostics | test_binaries >"$work/mission-tests"
+if ! grep -q '/e2e-' "$work/mission-tests"; then
+    echo "scripts/test.sh: no end-to-end test binary among the built tests (cargo's JSON not read?): nothing would be tested" >&2
+    exit 1
+fi
 
 # The gateway and the C seat library, and their tests' harnesses, in the background: a cargo
 # invocation of its own (scripts/build.sh says why). Its output goes to a log, shown at the end.
@@ -115,6 +119,9 @@ if [ "$gateway_built" -ne 1 ]; then
     grep -v '^{' "$work/gateway.log" >&2 || true
     echo "scripts/test.sh: the gateway did not build (above): its tests and the end-to-end tests over zenoh did not run" >&2
     failed_binaries+=("scripts/build.sh gateway")
+elif [ ! -s "$work/gateway-tests" ]; then
+    echo "scripts/test.sh: the gateway's build gave no test binary (cargo's JSON not read?)" >&2
+    failed_binaries+=("the gateway's tests (none found)")
 else
     # The end-to-end tests over zenoh and with the C seat library, then the gateway's own.
     grep '/e2e-' "$work/mission-tests" >"$work/e2e-test" || true

@@ -345,7 +345,22 @@ fn a_second_claimant_is_refused_by_name_and_foreign_commands_are_ignored() {
     let ep = format!("tcp/127.0.0.1:{}", free_port());
     // A longer run, so that the intruders come while it flies (hover-step lasts 5 s of sim time).
     let mut run = start_run(Path2::Zenoh, &out, &id, &ep, &["--duration", "30"]);
-    let holder = start_seat(Path2::Zenoh, &id, &ep, &["--name", "the-holder"]);
+    // The holder stops at step 100 until the second claimant is answered (lockstep: the run
+    // waits for it), so that a loaded machine cannot end the run before that claim.
+    let resume = out.join("resume");
+    let holder = start_seat(
+        Path2::Zenoh,
+        &id,
+        &ep,
+        &[
+            "--name",
+            "the-holder",
+            "--pause-at-step",
+            "100",
+            "--resume-on",
+            resume.to_str().unwrap(),
+        ],
+    );
     let mut reader = BufReader::new(run.stderr.take().unwrap());
     let rest = std::thread::spawn(move || {
         let mut s = String::new();
@@ -382,6 +397,7 @@ fn a_second_claimant_is_refused_by_name_and_foreign_commands_are_ignored() {
             && said.contains("held by the-holder"),
         "{said}"
     );
+    std::fs::write(&resume, b"").unwrap();
     // A raw zenoh client puts zero-thrust Commands on the bare and on a made-up Command key.
     let raw = Command::new(python())
         .arg("-c")
