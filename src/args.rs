@@ -142,21 +142,46 @@ pub struct RunArgs {
     pub replay_from: Option<f64>,
 }
 
-fn parse_segment_secs(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!(
-            "`{s}` is not a number of simulated seconds >= 0 (0: one file)"
-        )),
+/// A flag's value that the command line refuses (clap prints it after the flag).
+#[derive(Debug, PartialEq)]
+pub enum BadValue {
+    /// `--segment-secs`: not a number of seconds >= 0.
+    SegmentSecs(String),
+    /// `--restart-on-failure`: a process that cannot rejoin a run.
+    NotRestartable(String),
+    /// `dfav sweep --shard`: not I/N with 0 <= I < N.
+    Shard { given: String, why: &'static str },
+}
+
+impl std::fmt::Display for BadValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BadValue::SegmentSecs(s) => write!(
+                f,
+                "`{s}` is not a number of simulated seconds >= 0 (0: one file)"
+            ),
+            BadValue::NotRestartable(s) => write!(
+                f,
+                "`{s}` cannot be restarted (only the controller is stateless enough to rejoin mid-run)"
+            ),
+            BadValue::Shard { given, why } => write!(f, "`{given}`: {why}"),
+        }
     }
 }
 
-fn parse_restartable(s: &str) -> Result<String, String> {
+impl std::error::Error for BadValue {}
+
+fn parse_segment_secs(s: &str) -> Result<f64, BadValue> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(BadValue::SegmentSecs(s.to_string())),
+    }
+}
+
+fn parse_restartable(s: &str) -> Result<String, BadValue> {
     match s {
         "controller" => Ok(s.to_string()),
-        other => Err(format!(
-            "`{other}` cannot be restarted (only the controller is stateless enough to rejoin mid-run)"
-        )),
+        other => Err(BadValue::NotRestartable(other.to_string())),
     }
 }
 

@@ -1,6 +1,7 @@
 //! `dfav sweep` and `dfav sweep merge` as command lines (clap): each parsed into the options of
 //! dfav-sweep, which runs the sweep.
 
+use crate::args::BadValue;
 use clap::{Args, Subcommand};
 use dfav_sweep::{MergeOptions, SweepError, SweepOptions};
 use std::path::PathBuf;
@@ -79,20 +80,18 @@ pub fn sweep(args: SweepArgs) -> Result<ExitCode, SweepError> {
 }
 
 /// `I/N` with N >= 1 and I < N.
-pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+pub fn parse_shard(s: &str) -> Result<(usize, usize), BadValue> {
+    let bad = |why| BadValue::Shard {
+        given: s.to_string(),
+        why,
+    };
     let (i, n) = s
         .split_once('/')
-        .ok_or_else(|| format!("`{s}`: expected I/N, for example 0/4"))?;
-    let i: usize = i
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}`: I is not a number"))?;
-    let n: usize = n
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}`: N is not a number"))?;
+        .ok_or_else(|| bad("expected I/N, for example 0/4"))?;
+    let i: usize = i.trim().parse().map_err(|_| bad("I is not a number"))?;
+    let n: usize = n.trim().parse().map_err(|_| bad("N is not a number"))?;
     if n == 0 || i >= n {
-        return Err(format!("`{s}`: need 0 <= I < N"));
+        return Err(bad("need 0 <= I < N"));
     }
     Ok((i, n))
 }

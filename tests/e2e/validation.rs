@@ -42,13 +42,13 @@ const OVERRIDES: &[&str] = &[
 ];
 
 /// Can the three processes' libraries be built from `s`? The error of the first that cannot.
-fn constructors(s: &Scenario) -> Result<(), String> {
+fn constructors(s: &Scenario) -> Result<(), Box<dyn std::error::Error>> {
     let config = plant::setup::plant_config(s)?;
     let initial = plant::setup::initial_state(s)?;
     plant::HybridPlant::new(config, initial)?;
-    plant::watchdog::Watchdog::new(s.watchdog_limits(), s.sim.rate).map_err(|e| e.to_string())?;
-    supervisor::Supervisor::new(s).map_err(|e| e.to_string())?;
-    controller::Controller::new(s).map_err(|e| e.to_string())?;
+    plant::watchdog::Watchdog::new(s.watchdog_limits(), s.sim.rate)?;
+    supervisor::Supervisor::new(s)?;
+    controller::Controller::new(s)?;
     Ok(())
 }
 
