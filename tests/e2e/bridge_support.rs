@@ -7,6 +7,7 @@
 #![allow(clippy::field_reassign_with_default)]
 
 // The names the bridge tests use, re-exported so each test file needs only `use bridge_support::*`.
+pub use crate::common::free_port;
 pub use bus::{
     clock, life, state_flags, Bus, CommandMsg, EventMsg, Header, ModeMsg, Role, StateMsg,
     StepTiming,
@@ -396,14 +397,6 @@ pub fn texts(v: &Value) -> Vec<(String, String, String)> {
             (s(0), s(1), s(2))
         })
         .collect()
-}
-
-pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 /// A rerun CLI process started by a test, stopped on drop: SIGTERM, then SIGKILL after 3 s.

@@ -306,6 +306,12 @@ pub fn assert_left_nothing(run_id: &str) {
     );
 }
 
+/// A TCP port on loopback that was free a moment ago (the OS's pick).
+pub fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
+    l.local_addr().unwrap().port()
+}
+
 /// The venv's Python (scripts/setup-venv.sh) if it imports `modules` (e.g. "dfav, zenoh");
 /// fails loudly otherwise, naming what to run.
 pub fn venv_python(modules: &str) -> PathBuf {

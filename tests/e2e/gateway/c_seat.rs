@@ -6,7 +6,7 @@
 //! local and over zenoh.
 
 use crate::common::*;
-use crate::gateway::remote_seat::{endpoint, free_port, spawn_remote_run, wait_output};
+use crate::gateway::remote_seat::{endpoint, spawn_remote_run, wait_output};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;

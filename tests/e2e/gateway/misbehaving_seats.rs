@@ -7,6 +7,7 @@
 //! duplicate costs nothing. A remote seat that leaves mid-run is the controller's failure; a
 //! second claimant of a held seat is refused by name, and its Commands are ignored and counted.
 
+use super::python;
 use crate::common::*;
 use dfav_report::Report;
 use std::io::BufReader;
@@ -15,15 +16,6 @@ use std::process::{Child, Command, Output, Stdio};
 
 const HOVER: &str = "hover-step.toml";
 const STEP: u64 = 1500;
-
-fn python() -> PathBuf {
-    venv_python("dfav, zenoh")
-}
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    l.local_addr().unwrap().port()
-}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Path2 {

@@ -4,6 +4,7 @@
 //! sides. Lockstep over the link is byte-identical to a local run; the gateway's death and the
 //! remote side's death fly the failsafe; a second attach rejoins.
 
+use super::python;
 use crate::common::*;
 use dfav_report::{FailsafeSpan, Report};
 use std::path::Path;
@@ -11,11 +12,6 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// A TCP port nothing listens on right now (the kernel's pick).
-pub(crate) fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    l.local_addr().unwrap().port()
-}
-
 pub(crate) fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
@@ -329,10 +325,6 @@ fn remote_without_zenoh_listen_is_refused_with_exit_2() {
 }
 
 /// The venv's Python with the packages these tests need; fails loudly without them.
-fn python() -> std::path::PathBuf {
-    crate::common::venv_python("dfav, zenoh")
-}
-
 /// A Python seat: `script` of the repository with `args`, its output kept.
 fn spawn_python(script: &str, args: &[&str]) -> Child {
     Command::new(python())

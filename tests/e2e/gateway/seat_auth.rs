@@ -5,20 +5,12 @@
 //! second client with valid credentials is refused the held seat by name. A non-loopback
 //! endpoint without authentication is refused unless --zenoh-insecure.
 
+use super::python;
 use crate::common::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn python() -> PathBuf {
-    venv_python("dfav, zenoh")
-}
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    l.local_addr().unwrap().port()
-}
 
 fn write(path: &Path, text: &str) -> PathBuf {
     std::fs::File::create(path)
