@@ -12,11 +12,13 @@
 #                                           seat library libdfav_seat.so / .a (dfav-seat: its
 #                                           zenoh seat is the gateway crate's client)
 #
-# The two are separate cargo invocations on purpose. Cargo unifies the features of shared
-# dependencies over the packages one invocation selects, and zenoh turns on features of crates
-# Rerun uses too (serde_json, bitflags, futures-util, tokio-util, ...): built together, the
-# gateway would change the mission's dependency graph, and every build of one after the other
-# would recompile much of Rerun. Built apart, each keeps its own artifacts in target/release.
+# The two are separate cargo invocations: the mission's build compiles none of zenoh's
+# crates. Cargo unifies the features of shared dependencies over the packages one invocation
+# selects, and zenoh asks for features of crates Rerun uses too (serde, bitflags, futures-util,
+# tokio-util, ...): the two would compile each of those twice, with two feature sets, but for
+# workspace-hack, a crate in both graphs whose dependencies ask each build for the union
+# (scripts/workspace-hack.py keeps it complete). So the gateway's build reuses what the mission's
+# built and compiles only zenoh's own crates and the gateway's.
 # The mission build also makes dfav-linkem, scripts/netns.sh's link where the kernel has no netem.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"

@@ -10,6 +10,7 @@ mod bench;
 mod bridge;
 mod bridge_support;
 mod bridge_viewer;
+mod build;
 mod cli;
 mod flight_quality;
 mod foundation;
