@@ -7,21 +7,24 @@
 #                                        binary
 #
 # One build: the tests run on the release artifacts `./dfav run` builds (scripts/build.sh), so
-# after `./dfav run` only the test harnesses and the zenoh gateway are compiled. The gateway's
-# build (a chain of zenoh's crates that mostly keeps one core busy) runs in the background while
-# the tests that do not need it run; the end-to-end tests that do (tests/e2e/gateway/) and the
-# gateway's own run after it. The test binaries are run directly, not through `cargo test`,
-# which would wait for the build directory the gateway's build holds; each one in its package's
-# folder, as cargo runs them. Every test binary runs even when one fails; the script fails if
-# any did, and names them.
+# after `./dfav run` only the test harnesses and the zenoh gateway are compiled. The order puts
+# the gateway's build (a chain of zenoh's crates that mostly keeps one core busy) beside tests:
+# the end-to-end harness first; the gateway in the background while the end-to-end tests that do
+# not need it run; then the other harnesses in the background while the end-to-end tests that
+# need the gateway (tests/e2e/gateway/) run; then the unit tests, the gateway's and pytest. The
+# test binaries are run directly, not through `cargo test`, which would wait for the build
+# directory a build beside it holds; each one in its package's folder, as cargo runs them. Every
+# test binary runs even when one fails; the script fails if any did, and names them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
 work=$(mktemp -d -t dfav-test.XXXXXX)
 gateway_pid=""
+harnesses_pid=""
 venv_pid=""
 cleanup() {
-    for pid in $gateway_pid $venv_pid; do
+    for pid in $gateway_pid $harnesses_pid $venv_pid; do
+        pkill -P "$pid" 2>/dev/null || true
         kill "$pid" 2>/dev/null || true
     done
     rm -rf "$work"
@@ -85,28 +88,26 @@ run_binaries() {
 }
 
 # The end-to-end tests start the process binaries (dfav-plant, dfav-gateway, ...) from
-# target/release, beside the dfav they run: build them first, then the test harnesses.
+# target/release, beside the dfav they run: build them first, then the end-to-end harness alone
+# (every workspace package selected, so that its features are the whole suite's).
 scripts/build.sh mission
-cargo test --release --workspace --exclude gateway --exclude dfav-seat --all-targets --no-run \
-    --message-format=json-render-diagnostics | test_binaries >"$work/mission-tests"
-if ! grep -q '/e2e-' "$work/mission-tests"; then
+cargo test --release --workspace --exclude gateway --exclude dfav-seat --test e2e --no-run \
+    --message-format=json-render-diagnostics | test_binaries >"$work/e2e-test"
+if ! grep -q '/e2e-' "$work/e2e-test"; then
     echo "scripts/test.sh: no end-to-end test binary among the built tests (cargo's JSON not read?): nothing would be tested" >&2
     exit 1
 fi
 
-# The gateway and the C seat library, and their tests' harnesses, in the background: a cargo
-# invocation of its own (scripts/build.sh says why). Its output goes to a log, shown at the end.
+# The gateway and the C seat library in the background, a cargo invocation of its own
+# (scripts/build.sh says why), while the end-to-end tests that do not need them run. Its output
+# goes to a log, shown when it is done.
 echo "scripts/test.sh: building the gateway (zenoh) in the background while the tests that do not need it run"
-(
-    scripts/build.sh gateway &&
-        cargo test --release -p gateway -p dfav-seat --all-targets --no-run \
-            --message-format=json-render-diagnostics | test_binaries >"$work/gateway-tests"
-) >"$work/gateway.log" 2>&1 &
+scripts/build.sh gateway >"$work/gateway.log" 2>&1 &
 gateway_pid=$!
 
 venv_ready
 E2E_ARGS=(--skip gateway::)
-run_binaries "$work/mission-tests" "$@"
+run_binaries "$work/e2e-test" "$@"
 
 gateway_built=1
 if ! wait "$gateway_pid"; then
@@ -114,21 +115,49 @@ if ! wait "$gateway_pid"; then
 fi
 gateway_pid=""
 echo "scripts/test.sh: the gateway's build:"
-grep -v '^{' "$work/gateway.log" | tail -n 3 || true
+tail -n 3 "$work/gateway.log" || true
 if [ "$gateway_built" -ne 1 ]; then
-    grep -v '^{' "$work/gateway.log" >&2 || true
-    echo "scripts/test.sh: the gateway did not build (above): its tests and the end-to-end tests over zenoh did not run" >&2
+    cat "$work/gateway.log" >&2 || true
+    echo "scripts/test.sh: the gateway did not build (above): the end-to-end tests over zenoh and the gateway's tests did not run" >&2
     failed_binaries+=("scripts/build.sh gateway")
-elif [ ! -s "$work/gateway-tests" ]; then
-    echo "scripts/test.sh: the gateway's build gave no test binary (cargo's JSON not read?)" >&2
-    failed_binaries+=("the gateway's tests (none found)")
-else
-    # The end-to-end tests over zenoh and with the C seat library, then the gateway's own.
-    grep '/e2e-' "$work/mission-tests" >"$work/e2e-test" || true
+fi
+
+# The unit and integration test harnesses of every package, the gateway's last, in the
+# background while the end-to-end tests over zenoh and with the C seat library run.
+(
+    cargo test --release --workspace --exclude gateway --exclude dfav-seat --all-targets --no-run \
+        --message-format=json-render-diagnostics | test_binaries | grep -v '/e2e-' >"$work/mission-tests"
+    if [ "$gateway_built" -eq 1 ]; then
+        cargo test --release -p gateway -p dfav-seat --all-targets --no-run \
+            --message-format=json-render-diagnostics | test_binaries >"$work/gateway-tests"
+    fi
+) >"$work/harnesses.log" 2>&1 &
+harnesses_pid=$!
+
+if [ "$gateway_built" -eq 1 ]; then
     E2E_ARGS=(gateway::)
     run_binaries "$work/e2e-test" "$@"
-    E2E_ARGS=()
-    run_binaries "$work/gateway-tests" "$@"
+fi
+
+if ! wait "$harnesses_pid"; then
+    cat "$work/harnesses.log" >&2
+    echo "scripts/test.sh: the test harnesses did not build (above)" >&2
+    failed_binaries+=("the test harnesses (cargo test --no-run)")
+fi
+harnesses_pid=""
+E2E_ARGS=()
+if [ ! -s "$work/mission-tests" ]; then
+    echo "scripts/test.sh: no unit test binary among the built tests (cargo's JSON not read?)" >&2
+    failed_binaries+=("the unit tests (none found)")
+fi
+run_binaries "$work/mission-tests" "$@"
+if [ "$gateway_built" -eq 1 ]; then
+    if [ ! -s "$work/gateway-tests" ]; then
+        echo "scripts/test.sh: the gateway's build gave no test binary (cargo's JSON not read?)" >&2
+        failed_binaries+=("the gateway's tests (none found)")
+    else
+        run_binaries "$work/gateway-tests" "$@"
+    fi
 fi
 
 # The Python package's tests (python/tests): its layouts against include/dfav.h, the seat logic,

@@ -26,5 +26,8 @@ fn the_two_builds_share_every_crate_they_both_compile() {
         "{stdout}\nstderr: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(stdout.contains("compile every crate they share once"), "{stdout}");
+    assert!(
+        stdout.contains("compile every crate they share once"),
+        "{stdout}"
+    );
 }
