@@ -88,11 +88,9 @@ run_binaries() {
 }
 
 # The end-to-end tests start the process binaries (dfav-plant, dfav-gateway, ...) from
-# target/release, beside the dfav they run: build them first, then the end-to-end harness alone
-# (every workspace package selected, so that its features are the whole suite's).
-scripts/build.sh mission
-cargo test --release --workspace --exclude gateway --exclude dfav-seat --test e2e --no-run \
-    --message-format=json-render-diagnostics | test_binaries >"$work/e2e-test"
+# target/release, beside the dfav they run: the mission's build, with the end-to-end harness in
+# the same invocation (on a fresh clone it compiles beside the build's last crates).
+scripts/build.sh mission --test e2e --message-format=json-render-diagnostics | test_binaries >"$work/e2e-test"
 if ! grep -q '/e2e-' "$work/e2e-test"; then
     echo "scripts/test.sh: no end-to-end test binary among the built tests (cargo's JSON not read?): nothing would be tested" >&2
     exit 1

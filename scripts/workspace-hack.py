@@ -11,8 +11,8 @@ graphs hold would be compiled twice, with two feature sets, unless something in 
 for the union. workspace-hack (a dependency of the launcher and of the gateway, in both graphs)
 asks for it: its dependencies name each crate that would differ with the union of its features,
 as a [dependency] where the crate is compiled for the target and a [build-dependency] where it is
-compiled for build scripts and proc macros. The test harnesses' invocations (dev-dependencies)
-are included, so that `cargo test` reuses the builds as well.
+compiled for build scripts and proc macros. The test harnesses' invocations of scripts/test.sh
+(dev-dependencies) are included, so that they reuse the builds as well.
 
 The graphs are cargo's unit graphs (`--unit-graph`, unstable: RUSTC_BOOTSTRAP=1 lets the stable
 toolchain print it; nothing is compiled). A unit is compared with its dependencies, so a crate
@@ -33,12 +33,24 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MANIFEST = os.path.join(ROOT, "workspace-hack", "Cargo.toml")
 LEFT_APART = {"rustls", "rustls-webpki", "tokio-rustls"}
-MISSION = ["dfav", "dfav-run", "dfav-recorder", "dfav-bench", "dfav-sweep", "dfav-plot",
-           "plant", "supervisor", "controller", "viewer-bridge", "linkem"]
-GATEWAY = ["gateway", "dfav-seat"]
+
+
+def build_packages(what):
+    """The packages `scripts/build.sh WHAT` builds, read from that script (one list, one place)."""
+    text = open(os.path.join(ROOT, "scripts", "build.sh")).read()
+    m = re.search(r"^\s*%s\) packages=\(([^)]*)\)" % what, text, re.M)
+    if not m:
+        sys.exit("scripts/workspace-hack.py: no `%s) packages=(...)` in scripts/build.sh" % what)
+    return re.findall(r"-p (\S+)", m.group(1))
+
+
+MISSION = build_packages("mission")
+GATEWAY = build_packages("gateway")
 # The invocations of scripts/build.sh and scripts/test.sh.
 INVOCATIONS = {
     "the mission's build": ["build", "--release", "--bins", "--lib"] + [a for p in MISSION for a in ("-p", p)],
+    "the mission's build with the end-to-end harness": ["build", "--release", "--bins", "--lib"]
+    + [a for p in MISSION for a in ("-p", p)] + ["--test", "e2e"],
     "the gateway's build": ["build", "--release", "--bins", "--lib"] + [a for p in GATEWAY for a in ("-p", p)],
     "the mission's tests": ["test", "--release", "--workspace", "--exclude", "gateway", "--exclude",
                             "dfav-seat", "--all-targets", "--no-run"],

@@ -47,17 +47,34 @@ fn listeners(port: u16) -> Vec<String> {
     v
 }
 
-/// Start a bridge with `--spawn` (the venv's rerun on PATH) on a free port; the argv of the
-/// viewer it started and the listening sockets seen on that port while it ran.
+/// Start a bridge with `--spawn` on a free port; the argv the bridge started its viewer with
+/// and the listening sockets seen on that port while it ran. The `rerun` the bridge finds on
+/// PATH is a shim that writes its argv to a file and execs the venv's `rerun`: a viewer without
+/// a display exits within milliseconds, sooner than a watch of /proc can be sure to see it on a
+/// loaded machine, and the file is there however short its life was.
 fn spawned_viewer(test: &str, extra: &[&str]) -> (Vec<String>, Vec<String>) {
+    use std::os::unix::fs::PermissionsExt;
     let dir = out_dir(test);
     let id = run_id(test);
     let scenario = write_scenario(&dir);
     let port = free_port();
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let shim_dir = dir.join("shim");
+    std::fs::create_dir_all(&shim_dir).unwrap();
+    let shim = shim_dir.join("rerun");
+    std::fs::write(
+        &shim,
+        format!(
+            "#!/bin/sh\nprintf '%s\\n' \"$@\" > '{}/viewer-argv-'$$\nexec '{}' \"$@\"\n",
+            dir.display(),
+            venv_bin("rerun").display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&shim, std::fs::Permissions::from_mode(0o755)).unwrap();
     let path = format!(
         "{}:{}",
-        venv_bin("rerun").parent().unwrap().display(),
+        shim_dir.display(),
         std::env::var("PATH").unwrap_or_default()
     );
     let fake = FakeRun::join(&id);
@@ -78,51 +95,58 @@ fn spawned_viewer(test: &str, extra: &[&str]) -> (Vec<String>, Vec<String>) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("the bridge starts");
-    // The viewer is the process given `--port=<port>`; it may exit soon (no display), so a
-    // thread watches closely from before the spawn until the bridge is done.
-    let needle = format!("--port={port}");
+    // Where a viewer can start (a display and a GPU), it listens: a thread watches the port's
+    // sockets from before the spawn until the bridge is done.
     let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let watch = {
         let done = done.clone();
         std::thread::spawn(move || {
-            let (mut viewers, mut socks): (Vec<(u32, Vec<String>)>, Vec<String>) = (vec![], vec![]);
+            let mut socks: Vec<String> = vec![];
             let t0 = Instant::now();
             while !done.load(std::sync::atomic::Ordering::Relaxed)
                 && t0.elapsed() < Duration::from_secs(60)
             {
-                for p in processes_with(&needle) {
-                    if !viewers.iter().any(|(pid, _)| *pid == p.0) {
-                        viewers.push(p);
-                    }
-                }
                 socks.extend(listeners(port));
                 std::thread::sleep(Duration::from_millis(2));
             }
-            (viewers, socks)
+            socks
         })
     };
     wait_ready(&id, &mut bridge);
     fake.publish(200, 1000.0, true);
     let summary = finish(bridge, Duration::from_secs(60));
     done.store(true, std::sync::atomic::Ordering::Relaxed);
-    let (viewers, socks) = watch.join().unwrap();
-    assert_eq!(summary.steps_logged, Some(200), "{summary}");
-    for (pid, _) in &viewers {
+    let socks = watch.join().unwrap();
+    // A viewer that could start is still running: stop it.
+    for (pid, _) in processes_with(&format!("--port={port}")) {
         let _ = nix::sys::signal::kill(
-            nix::unistd::Pid::from_raw(*pid as i32),
+            nix::unistd::Pid::from_raw(pid as i32),
             nix::sys::signal::Signal::SIGTERM,
         );
     }
-    assert!(
-        !viewers.is_empty(),
-        "no process with --port={port} appeared: the bridge did not spawn a viewer"
+    assert_eq!(summary.steps_logged, Some(200), "{summary}");
+    let spawns: Vec<Vec<String>> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with("viewer-argv-"))
+        .map(|e| {
+            std::fs::read_to_string(e.path())
+                .unwrap()
+                .lines()
+                .map(str::to_string)
+                .collect()
+        })
+        .collect();
+    // Rerun's spawn asks `rerun --version` first; the viewer is the one given the port.
+    let port_arg = format!("--port={port}");
+    let viewers: Vec<&Vec<String>> = spawns.iter().filter(|a| a.contains(&port_arg)).collect();
+    assert_eq!(
+        viewers.len(),
+        1,
+        "the bridge started one viewer on the stream's port {port}: {spawns:?}"
     );
-    // The real viewer binary is the one that got the --bind (a Python launcher passes it on).
-    let bin = viewers
-        .iter()
-        .find(|(_, argv)| argv.iter().any(|a| a.starts_with("--bind")))
-        .unwrap_or_else(|| panic!("no spawned viewer has --bind: {viewers:?}"));
-    (bin.1.clone(), socks)
+    let argv = viewers[0].clone();
+    (argv, socks)
 }
 
 #[test]
