@@ -27,8 +27,9 @@ fn require_root() {
 
 /// A folder every uid can reach and write (the run's outputs of another uid go there, and the
 /// scenario it reads). It is in the temporary directory, not in the checkout's target/: a clone
-/// in a private folder (mode 0700, as many home directories are) is closed to other uids.
-fn shared_out(test: &str) -> PathBuf {
+/// in a private folder (mode 0700, as many home directories are) is closed to other uids. It is
+/// removed when the test ends, passed or failed.
+fn shared_out(test: &str) -> SharedOut {
     let dir = std::env::temp_dir().join(format!("dfav-{test}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -38,7 +39,23 @@ fn shared_out(test: &str) -> PathBuf {
         "{} must be reachable by every uid (is TMPDIR private?)",
         dir.display()
     );
-    dir
+    SharedOut(dir)
+}
+
+/// The folder of [`shared_out`]; dropping it removes it.
+struct SharedOut(PathBuf);
+
+impl std::ops::Deref for SharedOut {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for SharedOut {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// Can every user reach `path` (search its folders, read and run it)?
@@ -52,18 +69,22 @@ fn reachable_by_all(path: &Path) -> bool {
 }
 
 /// The dfav launcher another uid can run: the built one, or (when a folder above it is closed
-/// to other users) a copy of the launcher and the loop's process binaries beside each other.
-fn dfav_for_others() -> PathBuf {
+/// to other users) a copy of the launcher and the loop's process binaries beside each other, in
+/// the test's shared folder `out`.
+fn dfav_for_others(out: &Path) -> PathBuf {
     let built = PathBuf::from(env!("CARGO_BIN_EXE_dfav"));
     if reachable_by_all(&built) {
         return built;
     }
-    let dir = std::env::temp_dir().join(format!("dfav-multi-user-bin-{}", std::process::id()));
+    let dir = out.join("bin");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
     let from = built.parent().unwrap();
     for bin in ["dfav", "dfav-plant", "dfav-supervisor", "dfav-controller"] {
         let to = dir.join(bin);
+        if to.exists() {
+            continue;
+        }
         std::fs::copy(from.join(bin), &to).unwrap_or_else(|e| {
             panic!("copy {bin} for another uid: {e} (build with `cargo build --workspace --bins`)")
         });
@@ -94,7 +115,7 @@ fn dfav_run(
                 .arg(format!("--regid={uid}"))
                 .arg("--clear-groups")
                 .arg("--")
-                .arg(dfav_for_others())
+                .arg(dfav_for_others(out))
                 // HOME stays root's otherwise: the run needs none, but give it one it may use.
                 .env("HOME", out);
             c
